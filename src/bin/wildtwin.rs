@@ -1,0 +1,230 @@
+//! The `wildtwin` command line: parse arguments, load files, call the
+//! library, print. Bad input exits with status 2.
+
+use anyhow::{Result, bail};
+use clap::{Parser, Subcommand};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use wildtwin::modal::{self, Mode, ModalModel};
+use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
+use wildtwin::site::{Site, SiteError};
+use wildtwin::track::{Support, TieBody, Track};
+
+#[derive(Parser)]
+#[command(name = "wildtwin", version, about = "Digital twin of a wayside wheel impact load detector")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Natural frequencies and mode shapes of a tie, a track, or a
+    /// car-wheel-track system (Dong 1994, chapter 3).
+    Modes(ModesArgs),
+}
+
+#[derive(clap::Args)]
+struct ModesArgs {
+    /// Built-in model (default: cn-type-a-tie). One of: cn-type-a-tie, ct3-tie,
+    /// ct3-tie-tbef, fig-3.9-car-wheel-track, br-track, cp-track,
+    /// table-6.1-track, table-7.1-track.
+    #[arg(long, conflicts_with = "site")]
+    preset: Option<String>,
+    /// A site file (sites/*.toml): analyse its track.
+    #[arg(long)]
+    site: Option<PathBuf>,
+    /// With --site: analyse the site's tie alone, free-free.
+    #[arg(long, requires = "site")]
+    tie: bool,
+    /// With --tie: put the tie on an elastic foundation (N/m^2).
+    #[arg(long, requires = "tie")]
+    tie_foundation_n_per_m2: Option<f64>,
+    /// Use Euler-Bernoulli beams (G = 2e13 Pa, no rotary inertia).
+    #[arg(long)]
+    euler: bool,
+    /// How many modes to report, lowest first.
+    #[arg(long, default_value_t = 20)]
+    count: usize,
+    /// Rail elements per tie span (discrete tracks), overriding the site.
+    #[arg(long)]
+    elements_per_span: Option<usize>,
+    /// Print a JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Write the mode shapes (beam deflection at every node) to this CSV file.
+    #[arg(long)]
+    shapes: Option<PathBuf>,
+}
+
+/// An error in what the user gave: exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct InputError(String);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Modes(args) => run_modes(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let input = e.downcast_ref::<SiteError>().is_some() || e.downcast_ref::<InputError>().is_some();
+            ExitCode::from(if input { 2 } else { 1 })
+        }
+    }
+}
+
+fn input_error(msg: impl Into<String>) -> anyhow::Error {
+    InputError(msg.into()).into()
+}
+
+/// The model the arguments ask for: a description and the subject.
+fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
+    if let Some(path) = &args.site {
+        let site = Site::load(path)?;
+        if !args.tie {
+            let name = format!("{} ({})", site.name, path.display());
+            return Ok((name, ModalSubject::Track { site, wheels: vec![] }));
+        }
+        let beam = match site.track.support.ties().first().map(|t| &t.tie) {
+            Some(TieBody::Beam(b)) => (**b).clone(),
+            _ => return Err(input_error(format!("{}: --tie needs a site whose [tie] has model = \"beam\"", path.display()))),
+        };
+        let foundation = args.tie_foundation_n_per_m2.unwrap_or(0.0);
+        if !(foundation.is_finite() && foundation >= 0.0) {
+            return Err(input_error(format!("--tie-foundation-n-per-m2 must be a finite number >= 0 (got {foundation})")));
+        }
+        return Ok((format!("tie of {}", site.name), ModalSubject::Beam { beam, foundation }));
+    }
+    let name = args.preset.as_deref().unwrap_or(MODAL_PRESETS[0]);
+    match presets::modal_preset(name)? {
+        Some(p) => Ok((p.description, p.subject)),
+        None => Err(input_error(format!("unknown preset `{name}`; the presets are: {}", MODAL_PRESETS.join(", ")))),
+    }
+}
+
+fn run_modes(args: &ModesArgs) -> Result<()> {
+    if args.count == 0 {
+        return Err(input_error("--count must be at least 1"));
+    }
+    let (name, mut subject) = modal_subject(args)?;
+    if args.euler {
+        subject.use_euler();
+    }
+    if let Some(n) = args.elements_per_span {
+        set_elements_per_span(&mut subject, n)?;
+    }
+    let (model, track) = build(&subject)?;
+    // Tracks: every mode, to find the pinned-pinned one; output is cut to --count.
+    let wanted = if track.is_some() { model.dof() } else { args.count };
+    let mut modes = model.modes(wanted)?;
+    let pinned = track.as_ref().and_then(|t| modal::pinned_pinned_hz(t, &modes));
+    modes.truncate(args.count);
+    if let Some(path) = &args.shapes {
+        write_shapes(path, &model, &modes)?;
+    }
+    let frequencies: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
+    let model_name = format!("{name}, {}", subject.theory_label());
+    if args.json {
+        let out = serde_json::json!({
+            "model": model_name,
+            "dof": model.dof(),
+            "frequencies_hz": frequencies,
+            "pinned_pinned_hz": pinned,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print_table(&model_name, model.dof(), &frequencies, pinned);
+    }
+    Ok(())
+}
+
+fn set_elements_per_span(subject: &mut ModalSubject, n: usize) -> Result<()> {
+    if n == 0 {
+        return Err(input_error("--elements-per-span must be at least 1"));
+    }
+    match subject {
+        ModalSubject::Track { site, .. } => match &mut site.track.support {
+            Support::Discrete { elements_per_span, .. } => *elements_per_span = n,
+            Support::Continuous { .. } => bail!(InputError("--elements-per-span applies to a discretely supported track".into())),
+        },
+        ModalSubject::Beam { beam, .. } => beam.elements = n,
+    }
+    Ok(())
+}
+
+fn build(subject: &ModalSubject) -> Result<(ModalModel, Option<Track>)> {
+    Ok(match subject {
+        ModalSubject::Beam { beam, foundation } => {
+            let (nodes, elements) = beam.full_mesh(*foundation);
+            let end = wildtwin::assembly::EndCondition::Free; // eq 3.1
+            (ModalModel::beam(nodes, elements, end, end), None)
+        }
+        ModalSubject::Track { site, wheels } => {
+            let track = Track::build(site.track.clone());
+            let model = if wheels.is_empty() {
+                ModalModel::track(&track)
+            } else {
+                ModalModel::track_with_wheels(&track, wheels)?
+            };
+            (model, Some(track))
+        }
+    })
+}
+
+fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>) {
+    println!("{model}: {dof} degrees of freedom");
+    println!("{:>5}  {:>12}", "mode", "frequency_hz");
+    for (i, f) in frequencies.iter().enumerate() {
+        let note = if f.abs() < 1e-3 * frequencies.iter().cloned().fold(0.0, f64::max) {
+            "  (rigid body)"
+        } else {
+            ""
+        };
+        println!("{:>5}  {:>12.2}{note}", i + 1, f);
+    }
+    if let Some(p) = pinned {
+        println!("pinned-pinned rail mode: {p:.1} Hz");
+    }
+}
+
+/// Mode shapes as CSV: x, then the main beam's deflection in each mode,
+/// scaled to a largest magnitude of 1. Written to a temporary file first and
+/// renamed, so a failure never leaves half a file.
+fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
+    let mut text = String::from("x_m");
+    for (i, m) in modes.iter().enumerate() {
+        text += &format!(",mode_{}_{:.2}_hz", i + 1, m.frequency_hz);
+    }
+    text.push('\n');
+    let line = &model.line;
+    let deflection = |m: &Mode| -> Vec<f64> {
+        let u: Vec<f64> = line.nodes.iter().map(|&x| line.field(x, &m.shape).map_or(0.0, |f| f.displacement)).collect();
+        let peak = u.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        u.iter().map(|v| if peak > 0.0 { v / peak } else { 0.0 }).collect()
+    };
+    let columns: Vec<Vec<f64>> = modes.iter().map(deflection).collect();
+    for (i, x) in line.nodes.iter().enumerate() {
+        text += &format!("{x:.6}");
+        for c in &columns {
+            text += &format!(",{:.6}", c[i]);
+        }
+        text.push('\n');
+    }
+    let tmp = path.with_extension("csv.partial");
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        input_error(format!("{}: cannot write the mode shapes: {e}", path.display()))
+    })?;
+    Ok(())
+}

@@ -1,0 +1,14 @@
+//! wildtwin: a digital twin of a wayside wheel impact load detector.
+//!
+//! The physics is the finite-element vehicle-track model of R. Dong,
+//! *Vertical Dynamics of Railway Vehicle-Track System* (Concordia University,
+//! 1994). Module docs cite the thesis's equations and tables.
+
+pub mod assembly;
+pub mod beam;
+pub mod modal;
+pub mod presets;
+pub mod site;
+pub mod solver;
+pub mod tie;
+pub mod track;

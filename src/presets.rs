@@ -1,0 +1,197 @@
+//! Built-in models that reproduce the thesis's modal results (Dong 1994,
+//! chapter 3), and the built-in sites.
+//!
+//! The site presets are the files in `sites/`, compiled in, so a preset and
+//! its file can never disagree.
+
+use crate::beam::BeamTheory;
+use crate::modal::AttachedWheel;
+use crate::site::{Site, SiteError};
+use crate::tie::{Profile, TieBeam};
+use crate::track::{Support, TieBody};
+
+/// Built-in site files: (file name, contents).
+pub const SITES: [(&str, &str); 5] = [
+    ("br-newton-clark.toml", include_str!("../sites/br-newton-clark.toml")),
+    ("cp-mountain-sub.toml", include_str!("../sites/cp-mountain-sub.toml")),
+    ("table-6-1-steady-state.toml", include_str!("../sites/table-6-1-steady-state.toml")),
+    ("table-7-1-corrugation.toml", include_str!("../sites/table-7-1-corrugation.toml")),
+    ("fig-3-9-car-wheel-track.toml", include_str!("../sites/fig-3-9-car-wheel-track.toml")),
+];
+
+/// A built-in site by file name.
+pub fn builtin_site(file: &str) -> Result<Site, SiteError> {
+    let (name, text) = SITES
+        .iter()
+        .find(|(n, _)| *n == file)
+        .expect("preset names refer to built-in sites");
+    Site::parse(text, &format!("sites/{name}"))
+}
+
+/// What a modal preset analyses.
+#[derive(Clone, Debug)]
+pub enum ModalSubject {
+    /// A lone free-free beam, on an elastic foundation `k_f` (N/m^2) if > 0.
+    Beam { beam: TieBeam, foundation: f64 },
+    /// A track, with wheels rigidly attached.
+    Track { site: Site, wheels: Vec<AttachedWheel> },
+}
+
+impl ModalSubject {
+    /// The beam theories in the model, e.g. "Timoshenko rail, Euler ties".
+    pub fn theory_label(&self) -> String {
+        let name = |t: BeamTheory| match t {
+            BeamTheory::Timoshenko => "Timoshenko",
+            BeamTheory::Euler => "Euler",
+        };
+        match self {
+            ModalSubject::Beam { beam, .. } => format!("{} beam", name(beam.theory)),
+            ModalSubject::Track { site, .. } => {
+                let rail = format!("{} rail", name(site.track.rail.theory));
+                match site.track.support.ties().first().map(|t| &t.tie) {
+                    Some(TieBody::Beam(b)) => format!("{rail}, {} ties", name(b.theory)),
+                    Some(TieBody::Rigid { .. }) => format!("{rail}, rigid ties"),
+                    None => rail,
+                }
+            }
+        }
+    }
+
+    /// Switch every beam in the model to the Euler theory (after eq 2.22).
+    pub fn use_euler(&mut self) {
+        match self {
+            ModalSubject::Beam { beam, .. } => beam.theory = BeamTheory::Euler,
+            ModalSubject::Track { site, .. } => {
+                site.track.rail.theory = BeamTheory::Euler;
+                if let Support::Discrete { ties, .. } = &mut site.track.support {
+                    for t in ties {
+                        if let TieBody::Beam(b) = &mut t.tie {
+                            std::sync::Arc::make_mut(b).theory = BeamTheory::Euler;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A named modal model.
+#[derive(Clone, Debug)]
+pub struct ModalPreset {
+    pub name: &'static str,
+    pub description: String,
+    pub subject: ModalSubject,
+}
+
+/// Names of the modal presets, the first being the default.
+pub const MODAL_PRESETS: [&str; 8] = [
+    "cn-type-a-tie",
+    "ct3-tie",
+    "ct3-tie-tbef",
+    "fig-3.9-car-wheel-track",
+    "br-track",
+    "cp-track",
+    "table-6.1-track",
+    "table-7.1-track",
+];
+
+/// The CN Type-A concrete bridge tie of Table 3.1 (section 3.2.1): uniform,
+/// with the area from its mass per length and density.
+pub fn cn_type_a_tie() -> TieBeam {
+    TieBeam {
+        length: 3.658,
+        young: 3.214e10,
+        shear_modulus: 1.340e10,
+        shear_coefficient: 0.845, // eq 3.4
+        density: 2458.0,
+        theory: BeamTheory::Timoshenko,
+        profile: Profile::Uniform {
+            area: 206.8 / 2458.0,
+            second_moment: 6.4936e-4, // 1560 in^4 (the text prints "6.4936 m4")
+            // Fig 3.3's section is not in the text; width and depth matter only
+            // for a pitch inertia, which a free-free bending analysis never uses.
+            width: 0.3,
+            height: 0.28,
+        },
+        rail_seat_from_centre: 0.7525,
+        elements: 40,
+    }
+}
+
+/// The CT-3 tie of the CP site (Table 3.2), from `sites/cp-mountain-sub.toml`.
+pub fn ct3_tie() -> Result<TieBeam, SiteError> {
+    let site = builtin_site("cp-mountain-sub.toml")?;
+    match &site.track.support.ties()[0].tie {
+        TieBody::Beam(b) => Ok((**b).clone()),
+        TieBody::Rigid { .. } => unreachable!("the CP site has beam ties"),
+    }
+}
+
+/// Table 3.2's TBEF foundation stiffness. The thesis prints
+/// "2.977 x 10^8 N/m (4318 lb/in^2)", but 4318 lb/in^2 is 2.977e7 N/m^2, and
+/// only 2.977e7 gives the table's near-rigid TBEF modes of 70-72 Hz
+/// (eq 3.6's constant term: sqrt(k_f/m)/2pi = 71 Hz with m = 147 kg/m).
+pub const CT3_TBEF_FOUNDATION_N_PER_M2: f64 = 2.977e7;
+
+/// Wheel positions of Fig 3.9: four wheels, axle spacing 1.74 m within each
+/// vehicle and 2.9 m between the vehicles' adjacent wheelsets, centred on the
+/// 16.24 m track (the text does not give them; centring is our choice).
+pub fn fig_3_9_wheels() -> Vec<AttachedWheel> {
+    let (la, lw, length) = (1.74, 2.9, 16.24);
+    let first = (length - (2.0 * la + lw)) / 2.0;
+    [first, first + la, first + la + lw, first + 2.0 * la + lw]
+        .into_iter()
+        .map(|x| AttachedWheel {
+            x,
+            mass: 500.0,                   // Fig 3.9, M_w
+            sprung: Some((10000.0, 3.0e6)), // Fig 3.9, M_c and K_1
+        })
+        .collect()
+}
+
+/// A modal preset by name.
+pub fn modal_preset(name: &str) -> Result<Option<ModalPreset>, SiteError> {
+    let track = |file: &str, wheels: Vec<AttachedWheel>| -> Result<ModalSubject, SiteError> {
+        Ok(ModalSubject::Track {
+            site: builtin_site(file)?,
+            wheels,
+        })
+    };
+    let (description, subject) = match name {
+        "cn-type-a-tie" => (
+            "CN Type-A concrete bridge tie, free-free (Table 3.1)",
+            ModalSubject::Beam {
+                beam: cn_type_a_tie(),
+                foundation: 0.0,
+            },
+        ),
+        "ct3-tie" => (
+            "CT-3 concrete tie, free-free (Table 3.2, FTB)",
+            ModalSubject::Beam {
+                beam: ct3_tie()?,
+                foundation: 0.0,
+            },
+        ),
+        "ct3-tie-tbef" => (
+            "CT-3 concrete tie on an elastic foundation (Table 3.2, TBEF)",
+            ModalSubject::Beam {
+                beam: ct3_tie()?,
+                foundation: CT3_TBEF_FOUNDATION_N_PER_M2,
+            },
+        ),
+        "fig-3.9-car-wheel-track" => (
+            "car-wheel-track system, four wheels with sprung masses (Fig 3.9, Table 3.4)",
+            track("fig-3-9-car-wheel-track.toml", fig_3_9_wheels())?,
+        ),
+        "br-track" => ("British Rail test track (Table 4.1)", track("br-newton-clark.toml", vec![])?),
+        "cp-track" => ("CP Rail detector site track (Table 4.2)", track("cp-mountain-sub.toml", vec![])?),
+        "table-6.1-track" => ("steady-state study track (Table 6.1)", track("table-6-1-steady-state.toml", vec![])?),
+        "table-7.1-track" => ("corrugation study track (Table 7.1)", track("table-7-1-corrugation.toml", vec![])?),
+        _ => return Ok(None),
+    };
+    Ok(Some(ModalPreset {
+        name: MODAL_PRESETS.iter().find(|n| **n == name).expect("listed"),
+        description: description.to_string(),
+        subject,
+    }))
+}

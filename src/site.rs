@@ -1,0 +1,733 @@
+//! Site files (`sites/*.toml`): parse, validate, and turn into a typed
+//! [`TrackSpec`] in SI units.
+//!
+//! Keys carry their unit as a suffix (`stiffness_n_per_m`). Every rule broken
+//! is reported with the file, the full key and the rule, e.g.
+//! `sites/x.toml: key `pad.stiffness_n_per_m`: must be > 0 (got -2e8)`.
+//! Unknown keys are errors too, so a misspelt key is never silently ignored.
+//!
+//! ```toml
+//! [site]       name, source
+//! [rail]       young_pa, shear_pa, shear_coefficient, area_m2, second_moment_m4,
+//!              mass_per_length_kg_per_m, theory = "timoshenko" | "euler",
+//!              axial_force_n | temperature_above_neutral_k (+ thermal_expansion_per_k)
+//! [track]      support = "discrete" | "continuous"
+//!              discrete: tie_count + tie_spacing_m, or tie_positions_m = [...];
+//!                        elements_per_span, overhang_m
+//!              continuous: length_m, element_length_m
+//!              boundary_vertical_stiffness_n_per_m, boundary_rotational_stiffness_n_m_per_rad,
+//!              end_damping_n_s_per_m2, end_damping_length_m
+//! [pad]        model = "point" | "distributed", length_m, stiffness_n_per_m, damping_n_s_per_m
+//! [tie]        model = "rigid": mass_kg, pitch_inertia_kg_m2
+//!              model = "beam": length_m, young_pa, shear_pa, shear_coefficient, density_kg_per_m3,
+//!                      theory, elements, rail_seat_from_centre_m, and either
+//!                      area_m2 + second_moment_m4 + width_m + height_m (uniform) or
+//!                      [[tie.station]] from_centre_m, height_m, bottom_width_m, top_width_m
+//! [ballast]    stiffness_n_per_m, damping_n_s_per_m, bottom_width_m
+//! [fastener]   vertical_stiffness_n_per_m, rotational_stiffness_n_m_per_rad   (optional)
+//! [foundation] stiffness_n_per_m2, damping_n_s_per_m2, added_mass_kg_per_m   (continuous)
+//! [[tie_override]] tie (0-based index), pad_stiffness_n_per_m, pad_damping_n_s_per_m,
+//!              ballast_stiffness_n_per_m, ballast_damping_n_s_per_m, height_offset_m
+//! ```
+
+use crate::beam::{BeamTheory, Section};
+use crate::tie::{Profile, Station, TieBeam};
+use crate::track::{
+    Ballast, Boundary, Fastener, Pad, PadModel, RailSpec, Support, TieBody, TieSupport, TrackSpec,
+};
+use serde::Deserialize;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Thermal expansion of rail steel (1/K), the usual value for carbon rail
+/// steel (AREMA Manual for Railway Engineering, ch. 4; 11.5e-6 /K).
+pub const RAIL_THERMAL_EXPANSION_PER_K: f64 = 11.5e-6;
+
+/// A site file that breaks a rule.
+#[derive(Debug, thiserror::Error)]
+pub enum SiteError {
+    #[error("{file}: cannot read the file: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Syntax { file: String, message: String },
+    #[error("{file}: key `{key}`: {rule}")]
+    Invalid {
+        file: String,
+        key: String,
+        rule: String,
+    },
+}
+
+/// A validated site.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Site {
+    pub name: String,
+    pub source: String,
+    pub track: TrackSpec,
+}
+
+impl Site {
+    /// Read and validate a site file.
+    pub fn load(path: &Path) -> Result<Self, SiteError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SiteError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parse and validate site TOML; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, SiteError> {
+        let raw: SiteFile = toml::from_str(text).map_err(|e| SiteError::Syntax {
+            file: file.to_string(),
+            message: e.message().to_string() + &location(text, e.span()),
+        })?;
+        let v = Validator { file };
+        v.site(raw)
+    }
+}
+
+/// " (line N)" for an error span, if known.
+fn location(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    span.map(|s| format!(" (line {})", text[..s.start.min(text.len())].lines().count().max(1)))
+        .unwrap_or_default()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SiteFile {
+    site: Option<MetaFile>,
+    rail: Option<RailFile>,
+    track: Option<TrackFile>,
+    pad: Option<PadFile>,
+    tie: Option<TieFile>,
+    ballast: Option<BallastFile>,
+    fastener: Option<FastenerFile>,
+    foundation: Option<FoundationFile>,
+    #[serde(default)]
+    tie_override: Vec<OverrideFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MetaFile {
+    name: Option<String>,
+    source: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RailFile {
+    young_pa: Option<f64>,
+    shear_pa: Option<f64>,
+    shear_coefficient: Option<f64>,
+    area_m2: Option<f64>,
+    second_moment_m4: Option<f64>,
+    mass_per_length_kg_per_m: Option<f64>,
+    theory: Option<String>,
+    axial_force_n: Option<f64>,
+    temperature_above_neutral_k: Option<f64>,
+    thermal_expansion_per_k: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrackFile {
+    support: Option<String>,
+    tie_count: Option<i64>,
+    tie_spacing_m: Option<f64>,
+    tie_positions_m: Option<Vec<f64>>,
+    elements_per_span: Option<i64>,
+    overhang_m: Option<f64>,
+    length_m: Option<f64>,
+    element_length_m: Option<f64>,
+    boundary_vertical_stiffness_n_per_m: Option<f64>,
+    boundary_rotational_stiffness_n_m_per_rad: Option<f64>,
+    end_damping_n_s_per_m2: Option<f64>,
+    end_damping_length_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PadFile {
+    model: Option<String>,
+    length_m: Option<f64>,
+    stiffness_n_per_m: Option<f64>,
+    damping_n_s_per_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TieFile {
+    model: Option<String>,
+    mass_kg: Option<f64>,
+    pitch_inertia_kg_m2: Option<f64>,
+    length_m: Option<f64>,
+    young_pa: Option<f64>,
+    shear_pa: Option<f64>,
+    shear_coefficient: Option<f64>,
+    density_kg_per_m3: Option<f64>,
+    theory: Option<String>,
+    elements: Option<i64>,
+    rail_seat_from_centre_m: Option<f64>,
+    area_m2: Option<f64>,
+    second_moment_m4: Option<f64>,
+    width_m: Option<f64>,
+    height_m: Option<f64>,
+    #[serde(default)]
+    station: Vec<StationFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StationFile {
+    from_centre_m: Option<f64>,
+    height_m: Option<f64>,
+    bottom_width_m: Option<f64>,
+    top_width_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BallastFile {
+    stiffness_n_per_m: Option<f64>,
+    damping_n_s_per_m: Option<f64>,
+    bottom_width_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FastenerFile {
+    vertical_stiffness_n_per_m: Option<f64>,
+    rotational_stiffness_n_m_per_rad: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FoundationFile {
+    stiffness_n_per_m2: Option<f64>,
+    damping_n_s_per_m2: Option<f64>,
+    added_mass_kg_per_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OverrideFile {
+    tie: Option<i64>,
+    pad_stiffness_n_per_m: Option<f64>,
+    pad_damping_n_s_per_m: Option<f64>,
+    ballast_stiffness_n_per_m: Option<f64>,
+    ballast_damping_n_s_per_m: Option<f64>,
+    height_offset_m: Option<f64>,
+}
+
+/// The rule a number must obey.
+#[derive(Clone, Copy)]
+enum Rule {
+    Positive,
+    NonNegative,
+    Finite,
+}
+
+struct Validator<'a> {
+    file: &'a str,
+}
+
+type Result<T, E = SiteError> = std::result::Result<T, E>;
+
+impl Validator<'_> {
+    fn invalid(&self, key: &str, rule: impl Into<String>) -> SiteError {
+        SiteError::Invalid {
+            file: self.file.to_string(),
+            key: key.to_string(),
+            rule: rule.into(),
+        }
+    }
+
+    fn required<T>(&self, key: &str, v: Option<T>) -> Result<T> {
+        v.ok_or_else(|| self.invalid(key, "missing (required)"))
+    }
+
+    fn check(&self, key: &str, v: f64, rule: Rule) -> Result<f64> {
+        let ok = v.is_finite()
+            && match rule {
+                Rule::Positive => v > 0.0,
+                Rule::NonNegative => v >= 0.0,
+                Rule::Finite => true,
+            };
+        if ok {
+            return Ok(v);
+        }
+        let text = match rule {
+            Rule::Positive => "must be a finite number > 0",
+            Rule::NonNegative => "must be a finite number >= 0",
+            Rule::Finite => "must be a finite number",
+        };
+        Err(self.invalid(key, format!("{text} (got {v})")))
+    }
+
+    fn num(&self, key: &str, v: Option<f64>, rule: Rule) -> Result<f64> {
+        self.check(key, self.required(key, v)?, rule)
+    }
+
+    fn num_or(&self, key: &str, v: Option<f64>, default: f64, rule: Rule) -> Result<f64> {
+        self.check(key, v.unwrap_or(default), rule)
+    }
+
+    fn count(&self, key: &str, v: Option<i64>, default: Option<i64>, min: i64) -> Result<usize> {
+        let n = match v.or(default) {
+            Some(n) => n,
+            None => return Err(self.invalid(key, "missing (required)")),
+        };
+        if n < min {
+            return Err(self.invalid(key, format!("must be an integer >= {min} (got {n})")));
+        }
+        Ok(n as usize)
+    }
+
+    fn choice<'s>(&self, key: &str, v: Option<&'s str>, default: Option<&'s str>, allowed: &[&str]) -> Result<&'s str> {
+        let s = self.required(key, v.or(default))?;
+        if allowed.contains(&s) {
+            Ok(s)
+        } else {
+            Err(self.invalid(key, format!("must be one of {allowed:?} (got \"{s}\")")))
+        }
+    }
+
+    fn theory(&self, key: &str, v: Option<&str>) -> Result<BeamTheory> {
+        Ok(match self.choice(key, v, Some("timoshenko"), &["timoshenko", "euler"])? {
+            "euler" => BeamTheory::Euler,
+            _ => BeamTheory::Timoshenko,
+        })
+    }
+
+    fn site(&self, raw: SiteFile) -> Result<Site> {
+        let meta = self.required("site", raw.site)?;
+        let name = self.required("site.name", meta.name)?;
+        let source = meta.source.unwrap_or_default();
+        let rail = self.rail(self.required("rail", raw.rail)?)?;
+        let track = self.required("track", raw.track)?;
+        let boundary = self.boundary(&track)?;
+        let support = match self.choice(
+            "track.support",
+            track.support.as_deref(),
+            None,
+            &["discrete", "continuous"],
+        )? {
+            "continuous" => self.continuous(&track, self.required("foundation", raw.foundation)?)?,
+            _ => {
+                let parts = DiscreteParts {
+                    pad: self.required("pad", raw.pad)?,
+                    tie: self.required("tie", raw.tie)?,
+                    ballast: self.required("ballast", raw.ballast)?,
+                    fastener: raw.fastener,
+                    overrides: raw.tie_override,
+                };
+                self.discrete(&track, parts)?
+            }
+        };
+        Ok(Site {
+            name,
+            source,
+            track: TrackSpec {
+                rail,
+                support,
+                boundary,
+            },
+        })
+    }
+
+    fn rail(&self, r: RailFile) -> Result<RailSpec> {
+        use Rule::*;
+        let section = Section {
+            young: self.num("rail.young_pa", r.young_pa, Positive)?,
+            shear_modulus: self.num("rail.shear_pa", r.shear_pa, Positive)?,
+            shear_coefficient: self.num("rail.shear_coefficient", r.shear_coefficient, Positive)?,
+            area: self.num("rail.area_m2", r.area_m2, Positive)?,
+            second_moment: self.num("rail.second_moment_m4", r.second_moment_m4, Positive)?,
+            density: 0.0,
+        };
+        let mass = self.num("rail.mass_per_length_kg_per_m", r.mass_per_length_kg_per_m, Positive)?;
+        let section = Section {
+            density: mass / section.area,
+            ..section
+        };
+        let axial_force = match (r.axial_force_n, r.temperature_above_neutral_k) {
+            (Some(_), Some(_)) => {
+                return Err(self.invalid(
+                    "rail.temperature_above_neutral_k",
+                    "give either rail.axial_force_n or rail.temperature_above_neutral_k, not both",
+                ));
+            }
+            (Some(n), None) => self.check("rail.axial_force_n", n, Finite)?,
+            (None, Some(dt)) => {
+                let dt = self.check("rail.temperature_above_neutral_k", dt, Finite)?;
+                let a = self.num_or(
+                    "rail.thermal_expansion_per_k",
+                    r.thermal_expansion_per_k,
+                    RAIL_THERMAL_EXPANSION_PER_K,
+                    Positive,
+                )?;
+                RailSpec::thermal_axial_force(&section, a, dt)
+            }
+            (None, None) => 0.0,
+        };
+        Ok(RailSpec {
+            section,
+            theory: self.theory("rail.theory", r.theory.as_deref())?,
+            axial_force,
+        })
+    }
+
+    fn boundary(&self, t: &TrackFile) -> Result<Boundary> {
+        use Rule::NonNegative;
+        Ok(Boundary {
+            vertical_stiffness: self.num_or(
+                "track.boundary_vertical_stiffness_n_per_m",
+                t.boundary_vertical_stiffness_n_per_m,
+                0.0,
+                NonNegative,
+            )?,
+            rotational_stiffness: self.num_or(
+                "track.boundary_rotational_stiffness_n_m_per_rad",
+                t.boundary_rotational_stiffness_n_m_per_rad,
+                0.0,
+                NonNegative,
+            )?,
+            end_damping: self.num_or("track.end_damping_n_s_per_m2", t.end_damping_n_s_per_m2, 0.0, NonNegative)?,
+            end_damping_length: self.num_or("track.end_damping_length_m", t.end_damping_length_m, 0.0, NonNegative)?,
+        })
+    }
+
+    fn continuous(&self, t: &TrackFile, f: FoundationFile) -> Result<Support> {
+        use Rule::*;
+        let length = self.num("track.length_m", t.length_m, Positive)?;
+        let element_length = self.num("track.element_length_m", t.element_length_m, Positive)?;
+        if element_length > length {
+            return Err(self.invalid(
+                "track.element_length_m",
+                format!("must not exceed track.length_m = {length} (got {element_length})"),
+            ));
+        }
+        Ok(Support::Continuous {
+            length,
+            element_length,
+            stiffness: self.num("foundation.stiffness_n_per_m2", f.stiffness_n_per_m2, Positive)?,
+            damping: self.num_or("foundation.damping_n_s_per_m2", f.damping_n_s_per_m2, 0.0, NonNegative)?,
+            added_mass_per_length: self.num_or(
+                "foundation.added_mass_kg_per_m",
+                f.added_mass_kg_per_m,
+                0.0,
+                NonNegative,
+            )?,
+        })
+    }
+
+    fn tie_positions(&self, t: &TrackFile) -> Result<Vec<f64>> {
+        if let Some(xs) = &t.tie_positions_m {
+            if t.tie_count.is_some() || t.tie_spacing_m.is_some() {
+                return Err(self.invalid(
+                    "track.tie_positions_m",
+                    "give either tie_positions_m or tie_count with tie_spacing_m, not both",
+                ));
+            }
+            if xs.len() < 2 {
+                return Err(self.invalid("track.tie_positions_m", "needs at least 2 ties"));
+            }
+            for (i, w) in xs.windows(2).enumerate() {
+                self.check(&format!("track.tie_positions_m[{i}]"), w[0], Rule::Finite)?;
+                if !(w[1] > w[0]) || !w[1].is_finite() {
+                    return Err(self.invalid(
+                        &format!("track.tie_positions_m[{}]", i + 1),
+                        format!("must be finite and greater than the previous tie ({} m), got {}", w[0], w[1]),
+                    ));
+                }
+            }
+            return Ok(xs.clone());
+        }
+        let n = self.count("track.tie_count", t.tie_count, None, 2)?;
+        let s = self.num("track.tie_spacing_m", t.tie_spacing_m, Rule::Positive)?;
+        Ok((0..n).map(|i| i as f64 * s).collect())
+    }
+
+    fn discrete(&self, t: &TrackFile, parts: DiscreteParts) -> Result<Support> {
+        use Rule::*;
+        let xs = self.tie_positions(t)?;
+        let min_spacing = xs.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        let pad = self.pad(&parts.pad, min_spacing)?;
+        let tie = self.tie(&parts.tie)?;
+        let ballast = Ballast {
+            stiffness: self.num("ballast.stiffness_n_per_m", parts.ballast.stiffness_n_per_m, Positive)?,
+            damping: self.num_or("ballast.damping_n_s_per_m", parts.ballast.damping_n_s_per_m, 0.0, NonNegative)?,
+            bottom_width: self.num("ballast.bottom_width_m", parts.ballast.bottom_width_m, Positive)?,
+        };
+        let fastener = match parts.fastener {
+            None => None,
+            Some(f) => Some(Fastener {
+                vertical_stiffness: self.num(
+                    "fastener.vertical_stiffness_n_per_m",
+                    f.vertical_stiffness_n_per_m,
+                    NonNegative,
+                )?,
+                rotational_stiffness: self.num_or(
+                    "fastener.rotational_stiffness_n_m_per_rad",
+                    f.rotational_stiffness_n_m_per_rad,
+                    0.0,
+                    NonNegative,
+                )?,
+            }),
+        };
+        let mut ties: Vec<TieSupport> = xs
+            .iter()
+            .map(|&x| TieSupport {
+                x,
+                pad,
+                fastener,
+                tie: tie.clone(),
+                ballast,
+                height_offset: 0.0,
+            })
+            .collect();
+        for (i, o) in parts.overrides.iter().enumerate() {
+            self.apply_override(&mut ties, i, o)?;
+        }
+        let elements_per_span = self.count("track.elements_per_span", t.elements_per_span, Some(4), 1)?;
+        let overhang = self.num_or("track.overhang_m", t.overhang_m, min_spacing / 2.0, Positive)?;
+        if let PadModel::Distributed { length } = pad.model
+            && overhang < length / 2.0
+        {
+            return Err(self.invalid(
+                "track.overhang_m",
+                format!("must be at least half the pad length ({} m), got {overhang}", length / 2.0),
+            ));
+        }
+        Ok(Support::Discrete {
+            ties,
+            overhang,
+            elements_per_span,
+        })
+    }
+
+    fn pad(&self, p: &PadFile, min_spacing: f64) -> Result<Pad> {
+        use Rule::*;
+        let model = match self.choice("pad.model", p.model.as_deref(), None, &["point", "distributed"])? {
+            "distributed" => {
+                let length = self.num("pad.length_m", p.length_m, Positive)?;
+                if length >= min_spacing {
+                    return Err(self.invalid(
+                        "pad.length_m",
+                        format!("must be less than the smallest tie spacing ({min_spacing} m), got {length}"),
+                    ));
+                }
+                PadModel::Distributed { length }
+            }
+            _ => {
+                if p.length_m.is_some() {
+                    return Err(self.invalid("pad.length_m", "applies only to pad.model = \"distributed\""));
+                }
+                PadModel::Point
+            }
+        };
+        Ok(Pad {
+            model,
+            stiffness: self.num("pad.stiffness_n_per_m", p.stiffness_n_per_m, Positive)?,
+            damping: self.num_or("pad.damping_n_s_per_m", p.damping_n_s_per_m, 0.0, NonNegative)?,
+        })
+    }
+
+    fn tie(&self, t: &TieFile) -> Result<TieBody> {
+        use Rule::*;
+        match self.choice("tie.model", t.model.as_deref(), None, &["rigid", "beam"])? {
+            "rigid" => Ok(TieBody::Rigid {
+                mass: self.num("tie.mass_kg", t.mass_kg, Positive)?,
+                pitch_inertia: self.num_or("tie.pitch_inertia_kg_m2", t.pitch_inertia_kg_m2, 0.0, NonNegative)?,
+            }),
+            _ => Ok(TieBody::Beam(Arc::new(self.tie_beam(t)?))),
+        }
+    }
+
+    fn tie_beam(&self, t: &TieFile) -> Result<TieBeam> {
+        use Rule::*;
+        let length = self.num("tie.length_m", t.length_m, Positive)?;
+        let seat = self.num("tie.rail_seat_from_centre_m", t.rail_seat_from_centre_m, Positive)?;
+        if seat >= length / 2.0 {
+            return Err(self.invalid(
+                "tie.rail_seat_from_centre_m",
+                format!("must be less than half the tie length ({} m), got {seat}", length / 2.0),
+            ));
+        }
+        let profile = if t.station.is_empty() {
+            Profile::Uniform {
+                area: self.num("tie.area_m2", t.area_m2, Positive)?,
+                second_moment: self.num("tie.second_moment_m4", t.second_moment_m4, Positive)?,
+                width: self.num("tie.width_m", t.width_m, Positive)?,
+                height: self.num("tie.height_m", t.height_m, Positive)?,
+            }
+        } else {
+            Profile::Trapezoid(self.stations(&t.station, length)?)
+        };
+        Ok(TieBeam {
+            length,
+            young: self.num("tie.young_pa", t.young_pa, Positive)?,
+            shear_modulus: self.num("tie.shear_pa", t.shear_pa, Positive)?,
+            shear_coefficient: self.num("tie.shear_coefficient", t.shear_coefficient, Positive)?,
+            density: self.num("tie.density_kg_per_m3", t.density_kg_per_m3, Positive)?,
+            theory: self.theory("tie.theory", t.theory.as_deref())?,
+            profile,
+            rail_seat_from_centre: seat,
+            elements: self.count("tie.elements", t.elements, Some(40), 4)?,
+        })
+    }
+
+    fn stations(&self, raw: &[StationFile], length: f64) -> Result<Vec<Station>> {
+        use Rule::*;
+        let mut out: Vec<Station> = Vec::with_capacity(raw.len());
+        for (i, s) in raw.iter().enumerate() {
+            let key = |k: &str| format!("tie.station[{i}].{k}");
+            let st = Station {
+                from_centre: self.num(&key("from_centre_m"), s.from_centre_m, NonNegative)?,
+                height: self.num(&key("height_m"), s.height_m, Positive)?,
+                bottom_width: self.num(&key("bottom_width_m"), s.bottom_width_m, Positive)?,
+                top_width: self.num(&key("top_width_m"), s.top_width_m, Positive)?,
+            };
+            if let Some(prev) = out.last()
+                && st.from_centre <= prev.from_centre
+            {
+                return Err(self.invalid(
+                    &key("from_centre_m"),
+                    format!("stations must increase from the centre (previous {} m, got {})", prev.from_centre, st.from_centre),
+                ));
+            }
+            out.push(st);
+        }
+        let (first, last) = (out[0].from_centre, out[out.len() - 1].from_centre);
+        if first != 0.0 {
+            return Err(self.invalid("tie.station[0].from_centre_m", format!("the first station must be at the centre, 0 m (got {first})")));
+        }
+        if (last - length / 2.0).abs() > 1e-9 {
+            return Err(self.invalid(
+                &format!("tie.station[{}].from_centre_m", out.len() - 1),
+                format!("the last station must be at the tie end, tie.length_m / 2 = {} m (got {last})", length / 2.0),
+            ));
+        }
+        Ok(out)
+    }
+
+    fn apply_override(&self, ties: &mut [TieSupport], i: usize, o: &OverrideFile) -> Result<()> {
+        use Rule::*;
+        let key = |k: &str| format!("tie_override[{i}].{k}");
+        let n = ties.len() as i64;
+        let index = self.required(&key("tie"), o.tie)?;
+        if !(0..n).contains(&index) {
+            return Err(self.invalid(&key("tie"), format!("must be a tie index from 0 to {} (got {index})", n - 1)));
+        }
+        let t = &mut ties[index as usize];
+        if let Some(v) = o.pad_stiffness_n_per_m {
+            t.pad.stiffness = self.check(&key("pad_stiffness_n_per_m"), v, NonNegative)?;
+        }
+        if let Some(v) = o.pad_damping_n_s_per_m {
+            t.pad.damping = self.check(&key("pad_damping_n_s_per_m"), v, NonNegative)?;
+        }
+        if let Some(v) = o.ballast_stiffness_n_per_m {
+            t.ballast.stiffness = self.check(&key("ballast_stiffness_n_per_m"), v, Positive)?;
+        }
+        if let Some(v) = o.ballast_damping_n_s_per_m {
+            t.ballast.damping = self.check(&key("ballast_damping_n_s_per_m"), v, NonNegative)?;
+        }
+        if let Some(v) = o.height_offset_m {
+            t.height_offset = self.check(&key("height_offset_m"), v, Finite)?;
+        }
+        Ok(())
+    }
+}
+
+struct DiscreteParts {
+    pad: PadFile,
+    tie: TieFile,
+    ballast: BallastFile,
+    fastener: Option<FastenerFile>,
+    overrides: Vec<OverrideFile>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[site]
+name = "test"
+[rail]
+young_pa = 2.07e11
+shear_pa = 8.1e10
+shear_coefficient = 0.34
+area_m2 = 7.17e-3
+second_moment_m4 = 2.35e-5
+mass_per_length_kg_per_m = 56.0
+[track]
+support = "discrete"
+tie_count = 5
+tie_spacing_m = 0.6
+[pad]
+model = "distributed"
+length_m = 0.16
+stiffness_n_per_m = 2.8e8
+[tie]
+model = "rigid"
+mass_kg = 143.0
+[ballast]
+stiffness_n_per_m = 4.66e7
+bottom_width_m = 0.3
+"#;
+
+    fn error_of(text: &str) -> String {
+        Site::parse(text, "t.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn minimal_site_parses() {
+        let s = Site::parse(MINIMAL, "t.toml").unwrap();
+        assert_eq!(s.track.support.ties().len(), 5);
+        assert!((s.track.rail.section.mass_per_length() - 56.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn negative_stiffness_names_the_key_and_rule() {
+        let e = error_of(&MINIMAL.replace("stiffness_n_per_m = 2.8e8", "stiffness_n_per_m = -2.8e8"));
+        assert_eq!(e, "t.toml: key `pad.stiffness_n_per_m`: must be a finite number > 0 (got -280000000)");
+    }
+
+    #[test]
+    fn pad_wider_than_spacing_is_refused() {
+        let e = error_of(&MINIMAL.replace("length_m = 0.16", "length_m = 0.65"));
+        assert!(e.starts_with("t.toml: key `pad.length_m`: must be less than the smallest tie spacing"), "{e}");
+    }
+
+    #[test]
+    fn missing_key_is_named() {
+        let e = error_of(&MINIMAL.replace("mass_kg = 143.0", ""));
+        assert_eq!(e, "t.toml: key `tie.mass_kg`: missing (required)");
+    }
+
+    #[test]
+    fn unknown_key_is_refused() {
+        let e = error_of(&MINIMAL.replace("mass_kg = 143.0", "mass_kg = 143.0\nmas_kg = 1.0"));
+        assert!(e.contains("unknown field `mas_kg`"), "{e}");
+    }
+
+    #[test]
+    fn override_out_of_range_is_refused() {
+        let e = error_of(&format!("{MINIMAL}\n[[tie_override]]\ntie = 9\nheight_offset_m = -0.002\n"));
+        assert_eq!(e, "t.toml: key `tie_override[0].tie`: must be a tie index from 0 to 4 (got 9)");
+    }
+
+    #[test]
+    fn temperature_gives_compression() {
+        let s = Site::parse(&MINIMAL.replace("mass_per_length_kg_per_m = 56.0", "mass_per_length_kg_per_m = 56.0\ntemperature_above_neutral_k = 30"), "t.toml").unwrap();
+        let expected = -11.5e-6 * 2.07e11 * 7.17e-3 * 30.0;
+        assert!((s.track.rail.axial_force - expected).abs() < 1e-6 * expected.abs());
+    }
+}

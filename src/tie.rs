@@ -1,0 +1,258 @@
+//! Ties (sleepers): a rigid body, or a non-uniform beam (Dong 1994,
+//! sections 2.3.2 and 3.2).
+//!
+//! A rigid tie has bounce `U_T` and pitch `theta` (rotation about the axis
+//! across the track) with mass `M_t` and pitch inertia `J_t`.
+//!
+//! A beam tie is a non-uniform Timoshenko (or, by the Euler switch, Euler)
+//! beam along its own length, across the track. In the single-rail track
+//! model the track is symmetric about its centre line (section 2.7), so half
+//! the tie is modelled, from the centre (a plane of symmetry: `phi = 0`,
+//! `u' = 0`) to the free end (eq 3.1), with the rail seat at a node. The
+//! ballast under it is an elastic foundation along the tie
+//! (`k_f = K_b / (L/2)`), and its pitch is a rigid rotation with the pitch
+//! inertia of the half tie, on the rotational ballast stiffness of eq 2.33.
+//!
+//! Sections are constant along a beam (`Uniform`) or interpolated linearly
+//! between stations of a trapezoidal cross-section (`Trapezoid`: height,
+//! bottom and top width), the shape of a prestressed concrete tie that is
+//! thinner at the centre than at the rail seats (Fig 3.4).
+
+use crate::beam::{BeamTheory, ElementProperties, Section};
+
+/// A station of a trapezoidal tie profile.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Station {
+    /// Distance from the tie centre (m).
+    pub from_centre: f64,
+    /// Section depth (m).
+    pub height: f64,
+    /// Width of the tie bottom, along the rail (m).
+    pub bottom_width: f64,
+    /// Width of the tie top (m).
+    pub top_width: f64,
+}
+
+impl Station {
+    /// Area of the trapezoid.
+    pub fn area(&self) -> f64 {
+        self.height * (self.bottom_width + self.top_width) / 2.0
+    }
+
+    /// Second moment of the trapezoid about its horizontal centroidal axis:
+    /// `h^3 (a^2 + 4ab + b^2) / (36 (a + b))`.
+    pub fn second_moment(&self) -> f64 {
+        let (a, b, h) = (self.bottom_width, self.top_width, self.height);
+        h.powi(3) * (a * a + 4.0 * a * b + b * b) / (36.0 * (a + b))
+    }
+
+    /// Pitch inertia per unit length about the centroid, for density `rho`:
+    /// `rho A (w^2 + h^2) / 12`, `w` the mean width (a rectangle's formula on
+    /// the mean width).
+    pub fn pitch_inertia_per_length(&self, density: f64) -> f64 {
+        let w = (self.bottom_width + self.top_width) / 2.0;
+        density * self.area() * (w * w + self.height * self.height) / 12.0
+    }
+
+    fn lerp(a: &Station, b: &Station, y: f64) -> Station {
+        let t = (y - a.from_centre) / (b.from_centre - a.from_centre);
+        let mix = |p: f64, q: f64| p + t * (q - p);
+        Station {
+            from_centre: y,
+            height: mix(a.height, b.height),
+            bottom_width: mix(a.bottom_width, b.bottom_width),
+            top_width: mix(a.top_width, b.top_width),
+        }
+    }
+}
+
+/// The cross-section of a tie along its length.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Profile {
+    /// Constant section.
+    Uniform {
+        area: f64,
+        second_moment: f64,
+        /// Width along the rail, for the pitch inertia (m).
+        width: f64,
+        /// Depth, for the pitch inertia (m).
+        height: f64,
+    },
+    /// Stations from the centre (first at 0) to the end (last at L/2).
+    Trapezoid(Vec<Station>),
+}
+
+/// A tie as a beam: material, length, profile, rail seat.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TieBeam {
+    pub length: f64,
+    pub young: f64,
+    pub shear_modulus: f64,
+    pub shear_coefficient: f64,
+    pub density: f64,
+    pub theory: BeamTheory,
+    pub profile: Profile,
+    /// Distance of the rail seat (the rail centre line) from the tie centre.
+    pub rail_seat_from_centre: f64,
+    /// Elements over the whole length (the half tie gets half of them).
+    pub elements: usize,
+}
+
+impl TieBeam {
+    /// The station at distance `y` from the centre (|y| <= L/2).
+    pub fn station(&self, y: f64) -> Station {
+        let y = y.abs();
+        match &self.profile {
+            Profile::Uniform { width, height, .. } => Station {
+                from_centre: y,
+                height: *height,
+                bottom_width: *width,
+                top_width: *width,
+            },
+            Profile::Trapezoid(st) => {
+                let k = st.partition_point(|s| s.from_centre <= y).clamp(1, st.len() - 1);
+                Station::lerp(&st[k - 1], &st[k], y)
+            }
+        }
+    }
+
+    /// The beam section at distance `y` from the centre.
+    pub fn section(&self, y: f64) -> Section {
+        let (area, second_moment) = match &self.profile {
+            Profile::Uniform {
+                area,
+                second_moment,
+                ..
+            } => (*area, *second_moment),
+            Profile::Trapezoid(_) => {
+                let s = self.station(y);
+                (s.area(), s.second_moment())
+            }
+        };
+        Section {
+            young: self.young,
+            shear_modulus: self.shear_modulus,
+            shear_coefficient: self.shear_coefficient,
+            area,
+            second_moment,
+            density: self.density,
+        }
+    }
+
+    /// Integrate `f(y)` over `[a, b]` by the midpoint rule on `n` strips.
+    fn integrate(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
+        let dy = (b - a) / n as f64;
+        (0..n).map(|i| f(a + (i as f64 + 0.5) * dy) * dy).sum()
+    }
+
+    /// Mass of the whole tie (kg).
+    pub fn mass(&self) -> f64 {
+        let half = self.length / 2.0;
+        2.0 * Self::integrate(0.0, half, 2000, |y| self.section(y).mass_per_length())
+    }
+
+    /// Pitch inertia of the half tie under one rail (kg m^2).
+    pub fn half_pitch_inertia(&self) -> f64 {
+        Self::integrate(0.0, self.length / 2.0, 2000, |y| {
+            self.station(y).pitch_inertia_per_length(self.density)
+        })
+    }
+
+    /// Node coordinates (from the centre) of a mesh over `[from, to]` with
+    /// about `self.elements * (to - from) / length` elements and nodes at
+    /// every breakpoint in `at`.
+    fn nodes_between(&self, from: f64, to: f64, at: &[f64]) -> Vec<f64> {
+        let mut breaks: Vec<f64> = std::iter::once(from)
+            .chain(at.iter().copied().filter(|&p| p > from && p < to))
+            .chain(std::iter::once(to))
+            .collect();
+        breaks.dedup();
+        let target = self.length / self.elements as f64;
+        let mut nodes = vec![from];
+        for w in breaks.windows(2) {
+            let n = ((w[1] - w[0]) / target).round().max(1.0) as usize;
+            nodes.extend((1..=n).map(|i| w[0] + (w[1] - w[0]) * i as f64 / n as f64));
+        }
+        nodes
+    }
+
+    /// Element properties on the given nodes, each from the section at the
+    /// element's midpoint, with foundation `k_f` and `c_f` per length.
+    fn elements_on(&self, nodes: &[f64], k_f: f64, c_f: f64) -> Vec<ElementProperties> {
+        nodes
+            .windows(2)
+            .map(|w| {
+                let mut p = ElementProperties::bare(self.section((w[0] + w[1]) / 2.0), self.theory);
+                p.foundation_stiffness = k_f;
+                p.foundation_damping = c_f;
+                p
+            })
+            .collect()
+    }
+
+    /// Nodes and elements of the whole tie, end to end (x from `-L/2`), on
+    /// a uniform elastic foundation `k_f` (0 for free-free).
+    pub fn full_mesh(&self, k_f: f64) -> (Vec<f64>, Vec<ElementProperties>) {
+        let half = self.length / 2.0;
+        let seat = self.rail_seat_from_centre;
+        let nodes: Vec<f64> = self
+            .nodes_between(-half, half, &[-seat, 0.0, seat]);
+        let elements = self.elements_on(&nodes, k_f, 0.0);
+        (nodes, elements)
+    }
+
+    /// Nodes and elements of the half tie under one rail (y from 0 at the
+    /// centre to L/2), with node `seat_node` at the rail seat.
+    pub fn half_mesh(&self, k_f: f64, c_f: f64) -> HalfTieMesh {
+        let half = self.length / 2.0;
+        let seat = self.rail_seat_from_centre;
+        let nodes = self.nodes_between(0.0, half, &[seat]);
+        let seat_node = nodes
+            .iter()
+            .position(|&y| (y - seat).abs() < 1e-12)
+            .expect("the rail seat is a breakpoint of the mesh");
+        let elements = self.elements_on(&nodes, k_f, c_f);
+        HalfTieMesh {
+            nodes,
+            elements,
+            seat_node,
+        }
+    }
+}
+
+/// The mesh of a half tie and the node under the rail.
+#[derive(Clone, Debug)]
+pub struct HalfTieMesh {
+    pub nodes: Vec<f64>,
+    pub elements: Vec<ElementProperties>,
+    pub seat_node: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trapezoid_reduces_to_rectangle() {
+        let s = Station {
+            from_centre: 0.0,
+            height: 0.2,
+            bottom_width: 0.3,
+            top_width: 0.3,
+        };
+        assert!((s.area() - 0.06).abs() < 1e-15);
+        assert!((s.second_moment() - 0.3 * 0.008 / 12.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn triangle_second_moment() {
+        // a triangle (top width 0): b h^3 / 36
+        let s = Station {
+            from_centre: 0.0,
+            height: 0.3,
+            bottom_width: 0.2,
+            top_width: 0.0,
+        };
+        assert!((s.second_moment() - 0.2 * 0.027 / 36.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,544 @@
+//! The finite-element track (Dong 1994, sections 2.3-2.4).
+//!
+//! The rail is a chain of Thomas-Abbas Timoshenko elements ([`crate::beam`]).
+//! It rests either
+//! - on discrete supports, one per tie: a rail pad (a point spring-damper at
+//!   the tie centre, or spread uniformly over the pad length `L_p` along the
+//!   rail, eqs 2.24-2.32), an optional fastener (vertical and rotational
+//!   springs, section 2.3.5), the tie (rigid body or beam, [`crate::tie`]),
+//!   and the ballast spread over the tie bottom width `L_s` (eq 2.33); or
+//! - on a continuous elastic foundation (beam on elastic foundation: stiffness,
+//!   damping and added track mass per length), the models the thesis compares
+//!   against (Table 4.1).
+//!
+//! A distributed pad adds the energy `1/2 int k_p (u_r(x) - U_T - (x - x_c) theta)^2 dx`
+//! with `k_p = K_p / L_p` over `[x_c - L_p/2, x_c + L_p/2]`, which gives the
+//! blocks K_R, K_RT, K_T of eqs 2.30-2.32; it is integrated exactly (Gauss) over
+//! the part of the pad that lies in each rail element, so the mesh need not
+//! have nodes at the pad edges. Ballast gives `K_bT = K_b` and
+//! `K_btheta = K_b L_s^2 / 12` (eq 2.33, `k_b = K_b / L_s`); damping has the
+//! same form with `C` for `K`.
+//!
+//! At the rail ends: vertical and rotational boundary springs, and extra
+//! viscous damping per length over an end zone that absorbs waves
+//! (section 2.4.2).
+//!
+//! Freedoms are numbered along the track, each tie's freedoms right after
+//! the rail node at (or just past) its centre, so the matrices stay banded.
+//!
+//! A support-height offset (a void or hard spot, section 6.6) raises (`> 0`)
+//! or lowers (`< 0`) the ballast bed under a tie by `d`: the ballast force is
+//! `K_b (U_T - d)`, which enters the linear equations as the load `K_b d`
+//! ([`Track::support_offset_load`]); lift-off (eqs 2.35-2.36) is the time
+//! integrator's business.
+
+use crate::assembly::{
+    Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter,
+};
+use crate::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
+use crate::tie::TieBeam;
+use std::sync::Arc;
+
+/// Standard gravity (m/s^2).
+pub const GRAVITY: f64 = 9.806_65;
+
+/// The rail as a beam.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RailSpec {
+    pub section: Section,
+    pub theory: BeamTheory,
+    /// Axial force, tension positive (N); eq 2.19 gives it from temperature.
+    pub axial_force: f64,
+}
+
+impl RailSpec {
+    /// Axial force of a continuously welded rail at `delta_t` kelvin above
+    /// its neutral temperature (eq 2.19, compression negative here).
+    pub fn thermal_axial_force(section: &Section, expansion_per_k: f64, delta_t: f64) -> f64 {
+        -expansion_per_k * section.young * section.area * delta_t
+    }
+}
+
+/// How a rail pad is represented.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PadModel {
+    /// A point spring-damper at the tie centre.
+    Point,
+    /// Spread uniformly over this length along the rail (m).
+    Distributed { length: f64 },
+}
+
+/// A rail pad.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pad {
+    pub model: PadModel,
+    /// Total stiffness K_p (N/m); zero for a missing pad.
+    pub stiffness: f64,
+    /// Total viscous damping C_p (N s/m).
+    pub damping: f64,
+}
+
+/// An optional fastener between rail and tie (section 2.3.5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fastener {
+    pub vertical_stiffness: f64,
+    pub rotational_stiffness: f64,
+}
+
+/// The tie body.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TieBody {
+    /// Lumped mass with pitch inertia (the share under one rail).
+    Rigid { mass: f64, pitch_inertia: f64 },
+    /// A beam along the tie (half of it under one rail, see [`crate::tie`]).
+    Beam(Arc<TieBeam>),
+}
+
+/// Ballast and subgrade under one tie (the share under one rail).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ballast {
+    pub stiffness: f64,
+    pub damping: f64,
+    /// Tie bottom width along the rail L_s (m), for the pitch terms of eq 2.33.
+    pub bottom_width: f64,
+}
+
+/// Everything at one tie position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TieSupport {
+    /// Tie centre along the track (m).
+    pub x: f64,
+    pub pad: Pad,
+    pub fastener: Option<Fastener>,
+    pub tie: TieBody,
+    pub ballast: Ballast,
+    /// Elevation of the ballast bed relative to nominal (m): < 0 a void.
+    pub height_offset: f64,
+}
+
+/// Support of the rail.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Support {
+    /// Discrete ties, sorted by `x`; the rail runs `overhang` beyond the
+    /// first and last tie; each span is cut into `elements_per_span`.
+    Discrete {
+        ties: Vec<TieSupport>,
+        overhang: f64,
+        elements_per_span: usize,
+    },
+    /// A beam on elastic foundation from 0 to `length`.
+    Continuous {
+        length: f64,
+        element_length: f64,
+        stiffness: f64,
+        damping: f64,
+        added_mass_per_length: f64,
+    },
+}
+
+/// Springs and dampers at the two rail ends (section 2.4.2).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Boundary {
+    pub vertical_stiffness: f64,
+    pub rotational_stiffness: f64,
+    /// Extra viscous damping per length on the end zones (N s/m^2).
+    pub end_damping: f64,
+    /// Length of each end zone (m).
+    pub end_damping_length: f64,
+}
+
+/// A complete track description in SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackSpec {
+    pub rail: RailSpec,
+    pub support: Support,
+    pub boundary: Boundary,
+}
+
+/// The freedoms of one assembled tie.
+#[derive(Clone, Debug)]
+pub struct TieDofs {
+    pub x: f64,
+    /// The tie's vertical freedom under the rail (a rigid tie's bounce or a
+    /// beam tie's rail-seat node).
+    pub seat: usize,
+    /// Pitch, if modelled (distributed pad or a fastener's rotational spring).
+    pub pitch: Option<usize>,
+    /// The half-tie beam, for a beam tie (coordinates from the tie centre).
+    pub beam: Option<BeamMesh>,
+}
+
+/// The assembled track: mesh, numbering, matrices and load vectors.
+#[derive(Clone, Debug)]
+pub struct Track {
+    pub spec: TrackSpec,
+    pub rail: BeamMesh,
+    pub ties: Vec<TieDofs>,
+    pub matrices: SystemMatrices,
+    /// Consistent gravity load (N), positive up.
+    pub gravity: Vec<f64>,
+    /// Load from support-height offsets (N).
+    pub support_offset_load: Vec<f64>,
+}
+
+impl Track {
+    /// Mesh, number and assemble the track once.
+    pub fn build(spec: TrackSpec) -> Self {
+        let mut rail = rail_mesh(&spec);
+        let mut counter = DofCounter::default();
+        let ties = number(&mut rail, spec.support.ties(), &mut counter);
+        let n = counter.count();
+        Track {
+            matrices: assemble(&spec, &rail, &ties, n),
+            gravity: gravity_load(&spec, &rail, &ties, n),
+            support_offset_load: offset_load(&spec, &ties, n),
+            rail,
+            ties,
+            spec,
+        }
+    }
+
+    /// Number of freedoms.
+    pub fn dof(&self) -> usize {
+        self.matrices.dof()
+    }
+
+    /// Rail field at `x` (m along the track), or `None` off the rail.
+    pub fn rail_field(&self, x: f64, u: &[f64]) -> Option<BeamField> {
+        self.rail.field(x, u)
+    }
+
+    /// Axial strain `N / (E A)` of the rail (eq 2.21's second term).
+    pub fn rail_axial_strain(&self) -> f64 {
+        let s = &self.spec.rail.section;
+        self.spec.rail.axial_force / (s.young * s.area)
+    }
+
+    /// Rail bending strain at height `y` above the neutral axis, with the
+    /// axial strain (eq 2.21), tension positive.
+    pub fn rail_normal_strain(&self, x: f64, y: f64, u: &[f64]) -> Option<f64> {
+        Some(self.rail_field(x, u)?.normal_strain(y, self.rail_axial_strain()))
+    }
+
+    /// Rail-web shear strain at the neutral axis (eq 2.22).
+    pub fn rail_shear_strain(&self, x: f64, u: &[f64]) -> Option<f64> {
+        Some(self.rail_field(x, u)?.shear_strain())
+    }
+
+    /// Consistent load vector of a vertical point force on the rail at `x`
+    /// (eq 2.18), positive up.
+    pub fn rail_point_load(&self, x: f64, force: f64) -> Option<Vec<f64>> {
+        let (e, xi) = self.rail.locate(x)?;
+        let mut f = vec![0.0; self.dof()];
+        let local = beam::point_load(force, xi, self.rail.element_length(e));
+        scatter(&mut f, &self.rail.element_links(e), &local);
+        Some(f)
+    }
+
+    /// The first and last rail coordinates.
+    pub fn rail_extent(&self) -> (f64, f64) {
+        (self.rail.nodes[0], self.rail.nodes[self.rail.nodes.len() - 1])
+    }
+}
+
+/// Nodes and element properties of the rail.
+fn rail_mesh(spec: &TrackSpec) -> BeamMesh {
+    let props = |k_f: f64, c_f: f64, added: f64| ElementProperties {
+        section: spec.rail.section,
+        theory: spec.rail.theory,
+        foundation_stiffness: k_f,
+        foundation_damping: c_f,
+        added_mass_per_length: added,
+        axial_force: spec.rail.axial_force,
+    };
+    let (nodes, base) = match &spec.support {
+        Support::Discrete {
+            ties,
+            overhang,
+            elements_per_span,
+        } => (
+            discrete_rail_nodes(ties, *overhang, *elements_per_span),
+            props(0.0, 0.0, 0.0),
+        ),
+        Support::Continuous {
+            length,
+            element_length,
+            stiffness,
+            damping,
+            added_mass_per_length,
+        } => {
+            let n = (length / element_length).round().max(1.0) as usize;
+            let nodes = (0..=n).map(|i| length * i as f64 / n as f64).collect();
+            (nodes, props(*stiffness, *damping, *added_mass_per_length))
+        }
+    };
+    let (first, last) = (nodes[0], nodes[nodes.len() - 1]);
+    let zone = spec.boundary.end_damping_length;
+    let elements = nodes
+        .windows(2)
+        .map(|w: &[f64]| {
+            let mid = (w[0] + w[1]) / 2.0;
+            let mut p = base;
+            if mid - first < zone || last - mid < zone {
+                p.foundation_damping += spec.boundary.end_damping;
+            }
+            p
+        })
+        .collect();
+    BeamMesh::new(nodes, elements)
+}
+
+/// Rail nodes: every tie centre, each span cut into `per_span` equal
+/// elements, the overhangs into elements no longer than the spans'.
+fn discrete_rail_nodes(ties: &[TieSupport], overhang: f64, per_span: usize) -> Vec<f64> {
+    let xs: Vec<f64> = ties.iter().map(|t| t.x).collect();
+    let mut target = f64::INFINITY;
+    for w in xs.windows(2) {
+        target = target.min((w[1] - w[0]) / per_span as f64);
+    }
+    if !target.is_finite() {
+        target = overhang.max(1e-3) / per_span as f64;
+    }
+    let split = |a: f64, b: f64, n: usize| (1..=n).map(move |i| a + (b - a) * i as f64 / n as f64);
+    let over_n = (overhang / target).ceil().max(1.0) as usize;
+    let mut nodes = vec![xs[0] - overhang];
+    nodes.extend(split(xs[0] - overhang, xs[0], over_n));
+    for w in xs.windows(2) {
+        nodes.extend(split(w[0], w[1], per_span));
+    }
+    let end = xs[xs.len() - 1];
+    nodes.extend(split(end, end + overhang, over_n));
+    nodes
+}
+
+impl Support {
+    /// The ties of a discretely supported track (none for a continuous one).
+    pub fn ties(&self) -> &[TieSupport] {
+        match self {
+            Support::Discrete { ties, .. } => ties,
+            Support::Continuous { .. } => &[],
+        }
+    }
+
+    /// Translational track mass per length added to the rail's own.
+    fn added_mass_per_length(&self) -> f64 {
+        match self {
+            Support::Continuous {
+                added_mass_per_length,
+                ..
+            } => *added_mass_per_length,
+            Support::Discrete { .. } => 0.0,
+        }
+    }
+}
+
+/// Number rail nodes in order, each tie's freedoms after the first rail
+/// node at or beyond its centre.
+fn number(rail: &mut BeamMesh, supports: &[TieSupport], counter: &mut DofCounter) -> Vec<TieDofs> {
+    let last = rail.nodes.len() - 1;
+    let mut ties = Vec::with_capacity(supports.len());
+    for i in 0..=last {
+        rail.number_node(i, counter, EndCondition::Natural);
+        while ties.len() < supports.len()
+            && (supports[ties.len()].x <= rail.nodes[i] + 1e-9 || i == last)
+        {
+            ties.push(number_tie(&supports[ties.len()], counter));
+        }
+    }
+    ties
+}
+
+fn assemble(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> SystemMatrices {
+    let mut asm = Assembler::default();
+    rail.assemble_into(&mut asm);
+    for (support, dofs) in spec.support.ties().iter().zip(ties) {
+        assemble_tie(&mut asm, support, dofs);
+        assemble_pad(&mut asm, rail, support, dofs);
+        assemble_fastener(&mut asm, rail, support, dofs);
+    }
+    assemble_boundary(&mut asm, &spec.boundary, rail);
+    asm.finish(dof)
+}
+
+fn assemble_boundary(asm: &mut Assembler, b: &Boundary, rail: &BeamMesh) {
+    for node in [0, rail.nodes.len() - 1] {
+        let l = rail.links[node];
+        if let Some(u) = l[dof::U] {
+            asm.add_diagonal(Target::Stiffness, u, b.vertical_stiffness);
+        }
+        if let Some(phi) = l[dof::PHI] {
+            asm.add_diagonal(Target::Stiffness, phi, b.rotational_stiffness);
+        }
+    }
+}
+
+/// Consistent gravity load of rail (with any added track mass) and ties.
+fn gravity_load(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> Vec<f64> {
+    let mut g = vec![0.0; dof];
+    let rail_weight =
+        -(spec.rail.section.mass_per_length() + spec.support.added_mass_per_length()) * GRAVITY;
+    rail.add_distributed_load(&mut g, |_| rail_weight);
+    for (support, dofs) in spec.support.ties().iter().zip(ties) {
+        add_tie_gravity(&mut g, support, dofs);
+    }
+    g
+}
+
+fn offset_load(spec: &TrackSpec, ties: &[TieDofs], dof: usize) -> Vec<f64> {
+    let mut f = vec![0.0; dof];
+    for (support, dofs) in spec.support.ties().iter().zip(ties) {
+        add_offset_load(&mut f, support, dofs);
+    }
+    f
+}
+
+fn has_pitch(s: &TieSupport) -> bool {
+    matches!(s.pad.model, PadModel::Distributed { .. })
+        || s.fastener.is_some_and(|f| f.rotational_stiffness > 0.0)
+}
+
+fn number_tie(s: &TieSupport, counter: &mut DofCounter) -> TieDofs {
+    let (seat, beam) = match &s.tie {
+        TieBody::Rigid { .. } => (counter.next_dof(), None),
+        TieBody::Beam(tb) => {
+            let k_f = s.ballast.stiffness / (tb.length / 2.0);
+            let c_f = s.ballast.damping / (tb.length / 2.0);
+            let half = tb.half_mesh(k_f, c_f);
+            let mut mesh = BeamMesh::new(half.nodes, half.elements);
+            mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
+            let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
+            (seat, Some(mesh))
+        }
+    };
+    let pitch = has_pitch(s).then(|| counter.next_dof());
+    TieDofs {
+        x: s.x,
+        seat,
+        pitch,
+        beam,
+    }
+}
+
+/// Tie inertia and ballast: rigid bounce and pitch, or the half-tie beam on
+/// its ballast foundation plus rigid pitch.
+fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
+    let pitch_inertia = match &s.tie {
+        TieBody::Rigid {
+            mass,
+            pitch_inertia,
+        } => {
+            asm.add_diagonal(Target::Mass, d.seat, *mass);
+            asm.add_diagonal(Target::Stiffness, d.seat, s.ballast.stiffness);
+            asm.add_diagonal(Target::Damping, d.seat, s.ballast.damping);
+            *pitch_inertia
+        }
+        TieBody::Beam(tb) => {
+            d.beam
+                .as_ref()
+                .expect("beam ties are numbered with a mesh")
+                .assemble_into(asm);
+            tb.half_pitch_inertia()
+        }
+    };
+    if let Some(p) = d.pitch {
+        let l2 = s.ballast.bottom_width.powi(2) / 12.0; // eq 2.33
+        asm.add_diagonal(Target::Mass, p, pitch_inertia);
+        asm.add_diagonal(Target::Stiffness, p, s.ballast.stiffness * l2);
+        asm.add_diagonal(Target::Damping, p, s.ballast.damping * l2);
+    }
+}
+
+/// Local freedoms of a rail-to-tie coupling: the rail element's eight, then
+/// the tie's seat and pitch.
+fn coupling_links(rail: &BeamMesh, e: usize, d: &TieDofs) -> [Link; 10] {
+    let mut l = [None; 10];
+    l[..8].copy_from_slice(&rail.element_links(e));
+    l[8] = Some(d.seat);
+    l[9] = d.pitch;
+    l
+}
+
+/// Relative displacement `u_r(x) - U_T - (x - x_c) theta` as weights on the
+/// coupling's ten local freedoms, at `xi` in rail element `e`.
+fn pad_weights(rail: &BeamMesh, e: usize, xi: f64, x_c: f64) -> [f64; 10] {
+    let h = rail.element_length(e);
+    let alpha = beam::shape_functions(xi, h).alpha;
+    let x = rail.nodes[e] + (xi + 1.0) * h / 2.0;
+    let mut w = [0.0; 10];
+    w[..8].copy_from_slice(&alpha);
+    w[8] = -1.0;
+    w[9] = -(x - x_c);
+    w
+}
+
+/// Pad stiffness and damping, point or distributed (eqs 2.24-2.32).
+fn assemble_pad(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &TieDofs) {
+    match s.pad.model {
+        PadModel::Point => {
+            let (e, xi) = rail.locate(s.x).expect("ties lie on the rail");
+            let links = coupling_links(rail, e, d);
+            let w = pad_weights(rail, e, xi, s.x);
+            asm.add_coupling(Target::Stiffness, &links, &w, s.pad.stiffness);
+            asm.add_coupling(Target::Damping, &links, &w, s.pad.damping);
+        }
+        PadModel::Distributed { length } => {
+            let (k_p, c_p) = (s.pad.stiffness / length, s.pad.damping / length);
+            let (a, b) = (s.x - length / 2.0, s.x + length / 2.0);
+            for e in 0..rail.elements.len() {
+                let (x0, x1) = (rail.nodes[e].max(a), rail.nodes[e + 1].min(b));
+                if x1 <= x0 {
+                    continue;
+                }
+                let links = coupling_links(rail, e, d);
+                let h = rail.element_length(e);
+                let to_xi = |x: f64| (2.0 * (x - rail.nodes[e]) - h) / h;
+                let (xi0, xi1) = (to_xi(x0), to_xi(x1));
+                for &(g, wg) in &GAUSS_4 {
+                    let xi = xi0 + (g + 1.0) * (xi1 - xi0) / 2.0;
+                    let dx = wg * (x1 - x0) / 2.0;
+                    let w = pad_weights(rail, e, xi, s.x);
+                    asm.add_coupling(Target::Stiffness, &links, &w, k_p * dx);
+                    asm.add_coupling(Target::Damping, &links, &w, c_p * dx);
+                }
+            }
+        }
+    }
+}
+
+/// Fastener springs between the rail at the tie centre and the tie.
+fn assemble_fastener(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &TieDofs) {
+    let Some(f) = s.fastener else { return };
+    let (e, xi) = rail.locate(s.x).expect("ties lie on the rail");
+    let links = coupling_links(rail, e, d);
+    let w = pad_weights(rail, e, xi, s.x);
+    asm.add_coupling(Target::Stiffness, &links, &w, f.vertical_stiffness);
+    if d.pitch.is_some() {
+        let mut r = [0.0; 10];
+        r[..8].copy_from_slice(&beam::shape_functions(xi, rail.element_length(e)).beta);
+        r[9] = -1.0;
+        asm.add_coupling(Target::Stiffness, &links, &r, f.rotational_stiffness);
+    }
+}
+
+fn add_tie_gravity(g: &mut [f64], s: &TieSupport, d: &TieDofs) {
+    match (&s.tie, &d.beam) {
+        (TieBody::Rigid { mass, .. }, _) => g[d.seat] -= mass * GRAVITY,
+        (TieBody::Beam(_), Some(mesh)) => mesh.add_distributed_load(g, |e| {
+            -mesh.elements[e].section.mass_per_length() * GRAVITY
+        }),
+        (TieBody::Beam(_), None) => unreachable!("beam ties are numbered with a mesh"),
+    }
+}
+
+fn add_offset_load(f: &mut [f64], s: &TieSupport, d: &TieDofs) {
+    if s.height_offset == 0.0 {
+        return;
+    }
+    match (&s.tie, &d.beam) {
+        (TieBody::Beam(tb), Some(mesh)) => {
+            let q = s.ballast.stiffness / (tb.length / 2.0) * s.height_offset;
+            mesh.add_distributed_load(f, |_| q);
+        }
+        _ => f[d.seat] += s.ballast.stiffness * s.height_offset,
+    }
+}
