@@ -147,7 +147,11 @@ impl BeamMesh {
     /// The beam field at `x` for the global state `u`, or `None` outside.
     pub fn field(&self, x: f64, u: &[f64]) -> Option<BeamField> {
         let (e, xi) = self.locate(x)?;
-        Some(beam::field(&self.element_values(e, u), xi, self.element_length(e)))
+        Some(beam::field(
+            &self.element_values(e, u),
+            xi,
+            self.element_length(e),
+        ))
     }
 
     /// Add every element's mass, damping and stiffness.

@@ -393,7 +393,7 @@ mod tests {
     #[test]
     fn field_recovers_a_cubic_exactly() {
         // u = x^3, phi = x^2 on an element from 0 to h
-        let h = 0.4;
+        let h: f64 = 0.4;
         let eta = [0.0, 0.0, 0.0, 0.0, h.powi(3), h * h, 3.0 * h * h, 2.0 * h];
         let xi = 0.2;
         let x = (xi + 1.0) * h / 2.0;

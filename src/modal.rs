@@ -39,57 +39,99 @@ pub struct Mode {
     pub shape: Vec<f64>,
 }
 
+/// The problem `K x = omega^2 M x` reduced to the standard symmetric form
+/// `B y = mu y` (module doc).
+struct Reduced {
+    sigma: f64,
+    scale: Vec<f64>,
+    l: Mat<f64>,
+    b: Mat<f64>,
+}
+
+impl Reduced {
+    fn new(stiffness: &Mat<f64>, mass: &Mat<f64>) -> Result<Self, ModalError> {
+        let n = stiffness.nrows();
+        let sigma = shift(stiffness, mass);
+        let a = Mat::from_fn(n, n, |i, j| stiffness[(i, j)] + sigma * mass[(i, j)]);
+        let scale: Vec<f64> = (0..n)
+            .map(|i| 1.0 / a[(i, i)].abs().max(f64::MIN_POSITIVE).sqrt())
+            .collect();
+        let a = Mat::from_fn(n, n, |i, j| a[(i, j)] * scale[i] * scale[j]);
+        let mut b = Mat::from_fn(n, n, |i, j| mass[(i, j)] * scale[i] * scale[j]);
+        let l = a
+            .llt(Side::Lower)
+            .map_err(|_| ModalError::NotPositiveDefinite)?
+            .L()
+            .to_owned();
+        // B <- L^-1 B L^-T, using the symmetry of B: L^-1 (L^-1 B)^T
+        solve_lower_triangular_in_place(l.as_ref(), b.as_mut(), Par::Seq);
+        let mut bt = b.transpose().to_owned();
+        solve_lower_triangular_in_place(l.as_ref(), bt.as_mut(), Par::Seq);
+        Ok(Self {
+            sigma,
+            scale,
+            l,
+            b: symmetrise(&bt),
+        })
+    }
+
+    /// Frequency (Hz) of the eigenvalue `mu`, `None` for a massless freedom.
+    fn frequency_hz(&self, mu: f64, mu_max: f64) -> Option<f64> {
+        if mu <= mu_max * 1e-13 {
+            return None;
+        }
+        let omega2 = 1.0 / mu - self.sigma;
+        Some(omega2.abs().sqrt().copysign(omega2) / (2.0 * std::f64::consts::PI))
+    }
+
+    /// The shape `x = D L^-T y` of the eigenvector `y`.
+    fn shape(&self, y: faer::ColRef<'_, f64>) -> Vec<f64> {
+        let mut x = y.to_owned();
+        solve_upper_triangular_in_place(self.l.transpose(), x.as_mat_mut(), Par::Seq);
+        (0..x.nrows()).map(|i| x[i] * self.scale[i]).collect()
+    }
+}
+
 /// Natural modes in increasing frequency, at most `count` of them (rigid-body
 /// modes included, as near-zero frequencies).
-pub fn natural_modes(
+pub fn natural_modes(stiffness: &Mat<f64>, mass: &Mat<f64>, count: usize) -> Result<Vec<Mode>, ModalError> {
+    let r = Reduced::new(stiffness, mass)?;
+    let evd =
+        r.b.self_adjoint_eigen(Side::Lower)
+            .map_err(|_| ModalError::NoConvergence)?;
+    let (mu, y) = (evd.S().column_vector(), evd.U());
+    let n = mu.nrows();
+    let mu_max = mu[n - 1];
+    // eigenvalues ascending: the largest mu are the lowest frequencies
+    Ok((0..n)
+        .rev()
+        .map_while(|k| {
+            r.frequency_hz(mu[k], mu_max).map(|frequency_hz| Mode {
+                frequency_hz,
+                shape: r.shape(y.col(k)),
+            })
+        })
+        .take(count)
+        .collect())
+}
+
+/// The lowest `count` natural frequencies (Hz) alone, without shapes.
+pub fn natural_frequencies(
     stiffness: &Mat<f64>,
     mass: &Mat<f64>,
     count: usize,
-) -> Result<Vec<Mode>, ModalError> {
-    let n = stiffness.nrows();
-    let sigma = shift(stiffness, mass);
-    let mut a = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for i in 0..n {
-            a[(i, j)] = stiffness[(i, j)] + sigma * mass[(i, j)];
-        }
-    }
-    let scale: Vec<f64> = (0..n).map(|i| 1.0 / a[(i, i)].abs().max(f64::MIN_POSITIVE).sqrt()).collect();
-    let mut b = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        for i in 0..n {
-            a[(i, j)] *= scale[i] * scale[j];
-            b[(i, j)] = mass[(i, j)] * scale[i] * scale[j];
-        }
-    }
-    let llt = a.llt(Side::Lower).map_err(|_| ModalError::NotPositiveDefinite)?;
-    let l = llt.L();
-    // B <- L^-1 B L^-T, using the symmetry of B: L^-1 (L^-1 B)^T
-    solve_lower_triangular_in_place(l, b.as_mut(), Par::Seq);
-    let mut bt = b.transpose().to_owned();
-    solve_lower_triangular_in_place(l, bt.as_mut(), Par::Seq);
-    let sym = symmetrise(&bt);
-    let evd = sym
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| ModalError::NoConvergence)?;
-    let (mu, y) = (evd.S().column_vector(), evd.U());
-    let tiny = mu.iter().cloned().fold(0.0_f64, f64::max) * 1e-13;
-    let mut modes = Vec::new();
-    // eigenvalues ascending: the largest mu are the lowest frequencies
-    for k in (0..n).rev() {
-        if modes.len() == count || mu[k] <= tiny {
-            break;
-        }
-        let omega2 = 1.0 / mu[k] - sigma;
-        let mut x = y.col(k).to_owned();
-        solve_upper_triangular_in_place(l.transpose(), x.as_mat_mut(), Par::Seq);
-        let shape = (0..n).map(|i| x[i] * scale[i]).collect();
-        modes.push(Mode {
-            frequency_hz: omega2.max(0.0).sqrt().copysign(omega2) / (2.0 * std::f64::consts::PI),
-            shape,
-        });
-    }
-    Ok(modes)
+) -> Result<Vec<f64>, ModalError> {
+    let r = Reduced::new(stiffness, mass)?;
+    let mut mu =
+        r.b.self_adjoint_eigenvalues(Side::Lower)
+            .map_err(|_| ModalError::NoConvergence)?;
+    mu.reverse();
+    let mu_max = mu.first().copied().unwrap_or(0.0);
+    Ok(mu
+        .iter()
+        .map_while(|&m| r.frequency_hz(m, mu_max))
+        .take(count)
+        .collect())
 }
 
 fn symmetrise(m: &Mat<f64>) -> Mat<f64> {
@@ -169,7 +211,10 @@ impl ModalModel {
         asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
         let mut next_sprung = n_track;
         for w in wheels {
-            let (e, xi) = track.rail.locate(w.x).ok_or(ModalError::WheelOffRail { x: w.x })?;
+            let (e, xi) = track
+                .rail
+                .locate(w.x)
+                .ok_or(ModalError::WheelOffRail { x: w.x })?;
             let alpha = beam::shape_functions(xi, track.rail.element_length(e)).alpha;
             let mut links: [Link; 9] = [None; 9];
             links[..8].copy_from_slice(&track.rail.element_links(e));
@@ -198,6 +243,15 @@ impl ModalModel {
     /// The lowest `count` modes.
     pub fn modes(&self, count: usize) -> Result<Vec<Mode>, ModalError> {
         natural_modes(
+            &self.matrices.stiffness.to_dense(),
+            &self.matrices.mass.to_dense(),
+            count,
+        )
+    }
+
+    /// The lowest `count` frequencies (Hz), without shapes (faster).
+    pub fn frequencies(&self, count: usize) -> Result<Vec<f64>, ModalError> {
+        natural_frequencies(
             &self.matrices.stiffness.to_dense(),
             &self.matrices.mass.to_dense(),
             count,
@@ -234,7 +288,9 @@ pub fn pinned_pinned_hz(track: &Track, modes: &[Mode]) -> Option<f64> {
         (sum / n as f64).sqrt()
     };
     let rail_rms = |shape: &[f64], at: &[f64]| {
-        rms(&mut at.iter().map(|&x| track.rail.field(x, shape).map_or(0.0, |f| f.displacement)))
+        rms(&mut at
+            .iter()
+            .map(|&x| track.rail.field(x, shape).map_or(0.0, |f| f.displacement)))
     };
     modes
         .iter()

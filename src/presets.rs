@@ -12,11 +12,26 @@ use crate::track::{Support, TieBody};
 
 /// Built-in site files: (file name, contents).
 pub const SITES: [(&str, &str); 5] = [
-    ("br-newton-clark.toml", include_str!("../sites/br-newton-clark.toml")),
-    ("cp-mountain-sub.toml", include_str!("../sites/cp-mountain-sub.toml")),
-    ("table-6-1-steady-state.toml", include_str!("../sites/table-6-1-steady-state.toml")),
-    ("table-7-1-corrugation.toml", include_str!("../sites/table-7-1-corrugation.toml")),
-    ("fig-3-9-car-wheel-track.toml", include_str!("../sites/fig-3-9-car-wheel-track.toml")),
+    (
+        "br-newton-clark.toml",
+        include_str!("../sites/br-newton-clark.toml"),
+    ),
+    (
+        "cp-mountain-sub.toml",
+        include_str!("../sites/cp-mountain-sub.toml"),
+    ),
+    (
+        "table-6-1-steady-state.toml",
+        include_str!("../sites/table-6-1-steady-state.toml"),
+    ),
+    (
+        "table-7-1-corrugation.toml",
+        include_str!("../sites/table-7-1-corrugation.toml"),
+    ),
+    (
+        "fig-3-9-car-wheel-track.toml",
+        include_str!("../sites/fig-3-9-car-wheel-track.toml"),
+    ),
 ];
 
 /// A built-in site by file name.
@@ -143,7 +158,7 @@ pub fn fig_3_9_wheels() -> Vec<AttachedWheel> {
         .into_iter()
         .map(|x| AttachedWheel {
             x,
-            mass: 500.0,                   // Fig 3.9, M_w
+            mass: 500.0,                    // Fig 3.9, M_w
             sprung: Some((10000.0, 3.0e6)), // Fig 3.9, M_c and K_1
         })
         .collect()
@@ -183,10 +198,22 @@ pub fn modal_preset(name: &str) -> Result<Option<ModalPreset>, SiteError> {
             "car-wheel-track system, four wheels with sprung masses (Fig 3.9, Table 3.4)",
             track("fig-3-9-car-wheel-track.toml", fig_3_9_wheels())?,
         ),
-        "br-track" => ("British Rail test track (Table 4.1)", track("br-newton-clark.toml", vec![])?),
-        "cp-track" => ("CP Rail detector site track (Table 4.2)", track("cp-mountain-sub.toml", vec![])?),
-        "table-6.1-track" => ("steady-state study track (Table 6.1)", track("table-6-1-steady-state.toml", vec![])?),
-        "table-7.1-track" => ("corrugation study track (Table 7.1)", track("table-7-1-corrugation.toml", vec![])?),
+        "br-track" => (
+            "British Rail test track (Table 4.1)",
+            track("br-newton-clark.toml", vec![])?,
+        ),
+        "cp-track" => (
+            "CP Rail detector site track (Table 4.2)",
+            track("cp-mountain-sub.toml", vec![])?,
+        ),
+        "table-6.1-track" => (
+            "steady-state study track (Table 6.1)",
+            track("table-6-1-steady-state.toml", vec![])?,
+        ),
+        "table-7.1-track" => (
+            "corrugation study track (Table 7.1)",
+            track("table-7-1-corrugation.toml", vec![])?,
+        ),
         _ => return Ok(None),
     };
     Ok(Some(ModalPreset {

@@ -47,18 +47,11 @@ pub const RAIL_THERMAL_EXPANSION_PER_K: f64 = 11.5e-6;
 #[derive(Debug, thiserror::Error)]
 pub enum SiteError {
     #[error("{file}: cannot read the file: {source}")]
-    Read {
-        file: String,
-        source: std::io::Error,
-    },
+    Read { file: String, source: std::io::Error },
     #[error("{file}: {message}")]
     Syntax { file: String, message: String },
     #[error("{file}: key `{key}`: {rule}")]
-    Invalid {
-        file: String,
-        key: String,
-        rule: String,
-    },
+    Invalid { file: String, key: String, rule: String },
 }
 
 /// A validated site.
@@ -91,10 +84,20 @@ impl Site {
     }
 }
 
+/// A length rounded to the nanometre, for messages (0.6, not 0.5999999999999996).
+fn round_nm(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9
+}
+
 /// " (line N)" for an error span, if known.
 fn location(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    span.map(|s| format!(" (line {})", text[..s.start.min(text.len())].lines().count().max(1)))
-        .unwrap_or_default()
+    span.map(|s| {
+        format!(
+            " (line {})",
+            text[..s.start.min(text.len())].lines().count().max(1)
+        )
+    })
+    .unwrap_or_default()
 }
 
 #[derive(Deserialize)]
@@ -289,7 +292,13 @@ impl Validator<'_> {
         Ok(n as usize)
     }
 
-    fn choice<'s>(&self, key: &str, v: Option<&'s str>, default: Option<&'s str>, allowed: &[&str]) -> Result<&'s str> {
+    fn choice<'s>(
+        &self,
+        key: &str,
+        v: Option<&'s str>,
+        default: Option<&'s str>,
+        allowed: &[&str],
+    ) -> Result<&'s str> {
         let s = self.required(key, v.or(default))?;
         if allowed.contains(&s) {
             Ok(s)
@@ -299,10 +308,12 @@ impl Validator<'_> {
     }
 
     fn theory(&self, key: &str, v: Option<&str>) -> Result<BeamTheory> {
-        Ok(match self.choice(key, v, Some("timoshenko"), &["timoshenko", "euler"])? {
-            "euler" => BeamTheory::Euler,
-            _ => BeamTheory::Timoshenko,
-        })
+        Ok(
+            match self.choice(key, v, Some("timoshenko"), &["timoshenko", "euler"])? {
+                "euler" => BeamTheory::Euler,
+                _ => BeamTheory::Timoshenko,
+            },
+        )
     }
 
     fn site(&self, raw: SiteFile) -> Result<Site> {
@@ -351,7 +362,11 @@ impl Validator<'_> {
             second_moment: self.num("rail.second_moment_m4", r.second_moment_m4, Positive)?,
             density: 0.0,
         };
-        let mass = self.num("rail.mass_per_length_kg_per_m", r.mass_per_length_kg_per_m, Positive)?;
+        let mass = self.num(
+            "rail.mass_per_length_kg_per_m",
+            r.mass_per_length_kg_per_m,
+            Positive,
+        )?;
         let section = Section {
             density: mass / section.area,
             ..section
@@ -398,8 +413,18 @@ impl Validator<'_> {
                 0.0,
                 NonNegative,
             )?,
-            end_damping: self.num_or("track.end_damping_n_s_per_m2", t.end_damping_n_s_per_m2, 0.0, NonNegative)?,
-            end_damping_length: self.num_or("track.end_damping_length_m", t.end_damping_length_m, 0.0, NonNegative)?,
+            end_damping: self.num_or(
+                "track.end_damping_n_s_per_m2",
+                t.end_damping_n_s_per_m2,
+                0.0,
+                NonNegative,
+            )?,
+            end_damping_length: self.num_or(
+                "track.end_damping_length_m",
+                t.end_damping_length_m,
+                0.0,
+                NonNegative,
+            )?,
         })
     }
 
@@ -417,7 +442,12 @@ impl Validator<'_> {
             length,
             element_length,
             stiffness: self.num("foundation.stiffness_n_per_m2", f.stiffness_n_per_m2, Positive)?,
-            damping: self.num_or("foundation.damping_n_s_per_m2", f.damping_n_s_per_m2, 0.0, NonNegative)?,
+            damping: self.num_or(
+                "foundation.damping_n_s_per_m2",
+                f.damping_n_s_per_m2,
+                0.0,
+                NonNegative,
+            )?,
             added_mass_per_length: self.num_or(
                 "foundation.added_mass_kg_per_m",
                 f.added_mass_kg_per_m,
@@ -440,10 +470,13 @@ impl Validator<'_> {
             }
             for (i, w) in xs.windows(2).enumerate() {
                 self.check(&format!("track.tie_positions_m[{i}]"), w[0], Rule::Finite)?;
-                if !(w[1] > w[0]) || !w[1].is_finite() {
+                if !w[1].is_finite() || w[1] <= w[0] {
                     return Err(self.invalid(
                         &format!("track.tie_positions_m[{}]", i + 1),
-                        format!("must be finite and greater than the previous tie ({} m), got {}", w[0], w[1]),
+                        format!(
+                            "must be finite and greater than the previous tie ({} m), got {}",
+                            w[0], w[1]
+                        ),
                     ));
                 }
             }
@@ -461,8 +494,17 @@ impl Validator<'_> {
         let pad = self.pad(&parts.pad, min_spacing)?;
         let tie = self.tie(&parts.tie)?;
         let ballast = Ballast {
-            stiffness: self.num("ballast.stiffness_n_per_m", parts.ballast.stiffness_n_per_m, Positive)?,
-            damping: self.num_or("ballast.damping_n_s_per_m", parts.ballast.damping_n_s_per_m, 0.0, NonNegative)?,
+            stiffness: self.num(
+                "ballast.stiffness_n_per_m",
+                parts.ballast.stiffness_n_per_m,
+                Positive,
+            )?,
+            damping: self.num_or(
+                "ballast.damping_n_s_per_m",
+                parts.ballast.damping_n_s_per_m,
+                0.0,
+                NonNegative,
+            )?,
             bottom_width: self.num("ballast.bottom_width_m", parts.ballast.bottom_width_m, Positive)?,
         };
         let fastener = match parts.fastener {
@@ -502,7 +544,10 @@ impl Validator<'_> {
         {
             return Err(self.invalid(
                 "track.overhang_m",
-                format!("must be at least half the pad length ({} m), got {overhang}", length / 2.0),
+                format!(
+                    "must be at least half the pad length ({} m), got {overhang}",
+                    length / 2.0
+                ),
             ));
         }
         Ok(Support::Discrete {
@@ -520,7 +565,10 @@ impl Validator<'_> {
                 if length >= min_spacing {
                     return Err(self.invalid(
                         "pad.length_m",
-                        format!("must be less than the smallest tie spacing ({min_spacing} m), got {length}"),
+                        format!(
+                            "must be less than the smallest tie spacing ({} m), got {length}",
+                            round_nm(min_spacing)
+                        ),
                     ));
                 }
                 PadModel::Distributed { length }
@@ -544,7 +592,12 @@ impl Validator<'_> {
         match self.choice("tie.model", t.model.as_deref(), None, &["rigid", "beam"])? {
             "rigid" => Ok(TieBody::Rigid {
                 mass: self.num("tie.mass_kg", t.mass_kg, Positive)?,
-                pitch_inertia: self.num_or("tie.pitch_inertia_kg_m2", t.pitch_inertia_kg_m2, 0.0, NonNegative)?,
+                pitch_inertia: self.num_or(
+                    "tie.pitch_inertia_kg_m2",
+                    t.pitch_inertia_kg_m2,
+                    0.0,
+                    NonNegative,
+                )?,
             }),
             _ => Ok(TieBody::Beam(Arc::new(self.tie_beam(t)?))),
         }
@@ -557,7 +610,10 @@ impl Validator<'_> {
         if seat >= length / 2.0 {
             return Err(self.invalid(
                 "tie.rail_seat_from_centre_m",
-                format!("must be less than half the tie length ({} m), got {seat}", length / 2.0),
+                format!(
+                    "must be less than half the tie length ({} m), got {seat}",
+                    length / 2.0
+                ),
             ));
         }
         let profile = if t.station.is_empty() {
@@ -599,19 +655,28 @@ impl Validator<'_> {
             {
                 return Err(self.invalid(
                     &key("from_centre_m"),
-                    format!("stations must increase from the centre (previous {} m, got {})", prev.from_centre, st.from_centre),
+                    format!(
+                        "stations must increase from the centre (previous {} m, got {})",
+                        prev.from_centre, st.from_centre
+                    ),
                 ));
             }
             out.push(st);
         }
         let (first, last) = (out[0].from_centre, out[out.len() - 1].from_centre);
         if first != 0.0 {
-            return Err(self.invalid("tie.station[0].from_centre_m", format!("the first station must be at the centre, 0 m (got {first})")));
+            return Err(self.invalid(
+                "tie.station[0].from_centre_m",
+                format!("the first station must be at the centre, 0 m (got {first})"),
+            ));
         }
         if (last - length / 2.0).abs() > 1e-9 {
             return Err(self.invalid(
                 &format!("tie.station[{}].from_centre_m", out.len() - 1),
-                format!("the last station must be at the tie end, tie.length_m / 2 = {} m (got {last})", length / 2.0),
+                format!(
+                    "the last station must be at the tie end, tie.length_m / 2 = {} m (got {last})",
+                    length / 2.0
+                ),
             ));
         }
         Ok(out)
@@ -623,7 +688,10 @@ impl Validator<'_> {
         let n = ties.len() as i64;
         let index = self.required(&key("tie"), o.tie)?;
         if !(0..n).contains(&index) {
-            return Err(self.invalid(&key("tie"), format!("must be a tie index from 0 to {} (got {index})", n - 1)));
+            return Err(self.invalid(
+                &key("tie"),
+                format!("must be a tie index from 0 to {} (got {index})", n - 1),
+            ));
         }
         let t = &mut ties[index as usize];
         if let Some(v) = o.pad_stiffness_n_per_m {
@@ -697,13 +765,19 @@ bottom_width_m = 0.3
     #[test]
     fn negative_stiffness_names_the_key_and_rule() {
         let e = error_of(&MINIMAL.replace("stiffness_n_per_m = 2.8e8", "stiffness_n_per_m = -2.8e8"));
-        assert_eq!(e, "t.toml: key `pad.stiffness_n_per_m`: must be a finite number > 0 (got -280000000)");
+        assert_eq!(
+            e,
+            "t.toml: key `pad.stiffness_n_per_m`: must be a finite number > 0 (got -280000000)"
+        );
     }
 
     #[test]
     fn pad_wider_than_spacing_is_refused() {
         let e = error_of(&MINIMAL.replace("length_m = 0.16", "length_m = 0.65"));
-        assert!(e.starts_with("t.toml: key `pad.length_m`: must be less than the smallest tie spacing"), "{e}");
+        assert!(
+            e.starts_with("t.toml: key `pad.length_m`: must be less than the smallest tie spacing"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -720,13 +794,25 @@ bottom_width_m = 0.3
 
     #[test]
     fn override_out_of_range_is_refused() {
-        let e = error_of(&format!("{MINIMAL}\n[[tie_override]]\ntie = 9\nheight_offset_m = -0.002\n"));
-        assert_eq!(e, "t.toml: key `tie_override[0].tie`: must be a tie index from 0 to 4 (got 9)");
+        let e = error_of(&format!(
+            "{MINIMAL}\n[[tie_override]]\ntie = 9\nheight_offset_m = -0.002\n"
+        ));
+        assert_eq!(
+            e,
+            "t.toml: key `tie_override[0].tie`: must be a tie index from 0 to 4 (got 9)"
+        );
     }
 
     #[test]
     fn temperature_gives_compression() {
-        let s = Site::parse(&MINIMAL.replace("mass_per_length_kg_per_m = 56.0", "mass_per_length_kg_per_m = 56.0\ntemperature_above_neutral_k = 30"), "t.toml").unwrap();
+        let s = Site::parse(
+            &MINIMAL.replace(
+                "mass_per_length_kg_per_m = 56.0",
+                "mass_per_length_kg_per_m = 56.0\ntemperature_above_neutral_k = 30",
+            ),
+            "t.toml",
+        )
+        .unwrap();
         let expected = -11.5e-6 * 2.07e11 * 7.17e-3 * 30.0;
         assert!((s.track.rail.axial_force - expected).abs() < 1e-6 * expected.abs());
     }

@@ -27,7 +27,9 @@ use faer::{Conj, MatMut, Par, Side};
 /// Errors of a factorisation.
 #[derive(Debug, thiserror::Error)]
 pub enum SolverError {
-    #[error("the matrix is not positive definite (pivot {pivot}): the structure is unsupported or a stiffness is negative")]
+    #[error(
+        "the matrix is not positive definite (pivot {pivot}): the structure is unsupported or a stiffness is negative"
+    )]
     NotPositiveDefinite { pivot: usize },
     #[error("the factorisation ran out of memory")]
     OutOfMemory,

@@ -120,9 +120,7 @@ impl TieBeam {
     pub fn section(&self, y: f64) -> Section {
         let (area, second_moment) = match &self.profile {
             Profile::Uniform {
-                area,
-                second_moment,
-                ..
+                area, second_moment, ..
             } => (*area, *second_moment),
             Profile::Trapezoid(_) => {
                 let s = self.station(y);
@@ -195,8 +193,7 @@ impl TieBeam {
     pub fn full_mesh(&self, k_f: f64) -> (Vec<f64>, Vec<ElementProperties>) {
         let half = self.length / 2.0;
         let seat = self.rail_seat_from_centre;
-        let nodes: Vec<f64> = self
-            .nodes_between(-half, half, &[-seat, 0.0, seat]);
+        let nodes: Vec<f64> = self.nodes_between(-half, half, &[-seat, 0.0, seat]);
         let elements = self.elements_on(&nodes, k_f, 0.0);
         (nodes, elements)
     }

@@ -32,9 +32,7 @@
 //! ([`Track::support_offset_load`]); lift-off (eqs 2.35-2.36) is the time
 //! integrator's business.
 
-use crate::assembly::{
-    Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter,
-};
+use crate::assembly::{Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter};
 use crate::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
 use crate::tie::TieBeam;
 use std::sync::Arc;
@@ -339,9 +337,7 @@ fn number(rail: &mut BeamMesh, supports: &[TieSupport], counter: &mut DofCounter
     let mut ties = Vec::with_capacity(supports.len());
     for i in 0..=last {
         rail.number_node(i, counter, EndCondition::Natural);
-        while ties.len() < supports.len()
-            && (supports[ties.len()].x <= rail.nodes[i] + 1e-9 || i == last)
-        {
+        while ties.len() < supports.len() && (supports[ties.len()].x <= rail.nodes[i] + 1e-9 || i == last) {
             ties.push(number_tie(&supports[ties.len()], counter));
         }
     }
@@ -375,8 +371,7 @@ fn assemble_boundary(asm: &mut Assembler, b: &Boundary, rail: &BeamMesh) {
 /// Consistent gravity load of rail (with any added track mass) and ties.
 fn gravity_load(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> Vec<f64> {
     let mut g = vec![0.0; dof];
-    let rail_weight =
-        -(spec.rail.section.mass_per_length() + spec.support.added_mass_per_length()) * GRAVITY;
+    let rail_weight = -(spec.rail.section.mass_per_length() + spec.support.added_mass_per_length()) * GRAVITY;
     rail.add_distributed_load(&mut g, |_| rail_weight);
     for (support, dofs) in spec.support.ties().iter().zip(ties) {
         add_tie_gravity(&mut g, support, dofs);
@@ -423,10 +418,7 @@ fn number_tie(s: &TieSupport, counter: &mut DofCounter) -> TieDofs {
 /// its ballast foundation plus rigid pitch.
 fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
     let pitch_inertia = match &s.tie {
-        TieBody::Rigid {
-            mass,
-            pitch_inertia,
-        } => {
+        TieBody::Rigid { mass, pitch_inertia } => {
             asm.add_diagonal(Target::Mass, d.seat, *mass);
             asm.add_diagonal(Target::Stiffness, d.seat, s.ballast.stiffness);
             asm.add_diagonal(Target::Damping, d.seat, s.ballast.damping);
@@ -523,9 +515,9 @@ fn assemble_fastener(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &T
 fn add_tie_gravity(g: &mut [f64], s: &TieSupport, d: &TieDofs) {
     match (&s.tie, &d.beam) {
         (TieBody::Rigid { mass, .. }, _) => g[d.seat] -= mass * GRAVITY,
-        (TieBody::Beam(_), Some(mesh)) => mesh.add_distributed_load(g, |e| {
-            -mesh.elements[e].section.mass_per_length() * GRAVITY
-        }),
+        (TieBody::Beam(_), Some(mesh)) => {
+            mesh.add_distributed_load(g, |e| -mesh.elements[e].section.mass_per_length() * GRAVITY)
+        }
         (TieBody::Beam(_), None) => unreachable!("beam ties are numbered with a mesh"),
     }
 }

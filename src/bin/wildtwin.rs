@@ -6,13 +6,17 @@ use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wildtwin::modal::{self, Mode, ModalModel};
+use wildtwin::modal::{self, ModalModel, Mode};
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::site::{Site, SiteError};
 use wildtwin::track::{Support, TieBody, Track};
 
 #[derive(Parser)]
-#[command(name = "wildtwin", version, about = "Digital twin of a wayside wheel impact load detector")]
+#[command(
+    name = "wildtwin",
+    version,
+    about = "Digital twin of a wayside wheel impact load detector"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -92,18 +96,31 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
         }
         let beam = match site.track.support.ties().first().map(|t| &t.tie) {
             Some(TieBody::Beam(b)) => (**b).clone(),
-            _ => return Err(input_error(format!("{}: --tie needs a site whose [tie] has model = \"beam\"", path.display()))),
+            _ => {
+                return Err(input_error(format!(
+                    "{}: --tie needs a site whose [tie] has model = \"beam\"",
+                    path.display()
+                )));
+            }
         };
         let foundation = args.tie_foundation_n_per_m2.unwrap_or(0.0);
         if !(foundation.is_finite() && foundation >= 0.0) {
-            return Err(input_error(format!("--tie-foundation-n-per-m2 must be a finite number >= 0 (got {foundation})")));
+            return Err(input_error(format!(
+                "--tie-foundation-n-per-m2 must be a finite number >= 0 (got {foundation})"
+            )));
         }
-        return Ok((format!("tie of {}", site.name), ModalSubject::Beam { beam, foundation }));
+        return Ok((
+            format!("tie of {}", site.name),
+            ModalSubject::Beam { beam, foundation },
+        ));
     }
     let name = args.preset.as_deref().unwrap_or(MODAL_PRESETS[0]);
     match presets::modal_preset(name)? {
         Some(p) => Ok((p.description, p.subject)),
-        None => Err(input_error(format!("unknown preset `{name}`; the presets are: {}", MODAL_PRESETS.join(", ")))),
+        None => Err(input_error(format!(
+            "unknown preset `{name}`; the presets are: {}",
+            MODAL_PRESETS.join(", ")
+        ))),
     }
 }
 
@@ -119,15 +136,20 @@ fn run_modes(args: &ModesArgs) -> Result<()> {
         set_elements_per_span(&mut subject, n)?;
     }
     let (model, track) = build(&subject)?;
-    // Tracks: every mode, to find the pinned-pinned one; output is cut to --count.
-    let wanted = if track.is_some() { model.dof() } else { args.count };
-    let mut modes = model.modes(wanted)?;
-    let pinned = track.as_ref().and_then(|t| modal::pinned_pinned_hz(t, &modes));
-    modes.truncate(args.count);
-    if let Some(path) = &args.shapes {
-        write_shapes(path, &model, &modes)?;
-    }
-    let frequencies: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
+    let mut pinned = None;
+    let frequencies: Vec<f64> = if track.is_some() || args.shapes.is_some() {
+        // a track needs every mode to find the pinned-pinned one; output is cut to --count
+        let wanted = if track.is_some() { model.dof() } else { args.count };
+        let mut modes = model.modes(wanted)?;
+        pinned = track.as_ref().and_then(|t| modal::pinned_pinned_hz(t, &modes));
+        modes.truncate(args.count);
+        if let Some(path) = &args.shapes {
+            write_shapes(path, &model, &modes)?;
+        }
+        modes.iter().map(|m| m.frequency_hz).collect()
+    } else {
+        model.frequencies(args.count)?
+    };
     let model_name = format!("{name}, {}", subject.theory_label());
     if args.json {
         let out = serde_json::json!({
@@ -149,8 +171,12 @@ fn set_elements_per_span(subject: &mut ModalSubject, n: usize) -> Result<()> {
     }
     match subject {
         ModalSubject::Track { site, .. } => match &mut site.track.support {
-            Support::Discrete { elements_per_span, .. } => *elements_per_span = n,
-            Support::Continuous { .. } => bail!(InputError("--elements-per-span applies to a discretely supported track".into())),
+            Support::Discrete {
+                elements_per_span, ..
+            } => *elements_per_span = n,
+            Support::Continuous { .. } => bail!(InputError(
+                "--elements-per-span applies to a discretely supported track".into()
+            )),
         },
         ModalSubject::Beam { beam, .. } => beam.elements = n,
     }
@@ -176,6 +202,11 @@ fn build(subject: &ModalSubject) -> Result<(ModalModel, Option<Track>)> {
     })
 }
 
+/// A frequency for display: rigid-body round-off shown as 0.
+fn tidy(f: f64) -> f64 {
+    if f.abs() < 0.005 { 0.0 } else { f }
+}
+
 fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>) {
     println!("{model}: {dof} degrees of freedom");
     println!("{:>5}  {:>12}", "mode", "frequency_hz");
@@ -185,7 +216,7 @@ fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>
         } else {
             ""
         };
-        println!("{:>5}  {:>12.2}{note}", i + 1, f);
+        println!("{:>5}  {:>12.2}{note}", i + 1, tidy(*f));
     }
     if let Some(p) = pinned {
         println!("pinned-pinned rail mode: {p:.1} Hz");
@@ -198,14 +229,20 @@ fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>
 fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
     let mut text = String::from("x_m");
     for (i, m) in modes.iter().enumerate() {
-        text += &format!(",mode_{}_{:.2}_hz", i + 1, m.frequency_hz);
+        text += &format!(",mode_{}_{:.2}_hz", i + 1, tidy(m.frequency_hz));
     }
     text.push('\n');
     let line = &model.line;
     let deflection = |m: &Mode| -> Vec<f64> {
-        let u: Vec<f64> = line.nodes.iter().map(|&x| line.field(x, &m.shape).map_or(0.0, |f| f.displacement)).collect();
+        let u: Vec<f64> = line
+            .nodes
+            .iter()
+            .map(|&x| line.field(x, &m.shape).map_or(0.0, |f| f.displacement))
+            .collect();
         let peak = u.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        u.iter().map(|v| if peak > 0.0 { v / peak } else { 0.0 }).collect()
+        u.iter()
+            .map(|v| if peak > 0.0 { v / peak } else { 0.0 })
+            .collect()
     };
     let columns: Vec<Vec<f64>> = modes.iter().map(deflection).collect();
     for (i, x) in line.nodes.iter().enumerate() {

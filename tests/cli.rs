@@ -1,0 +1,208 @@
+//! End-to-end tests of the `wildtwin` command line.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn wildtwin(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scratch directory unique to one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wildtwin-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn modes_runs_on_its_default_the_cn_type_a_tie() {
+    let o = wildtwin(&["modes"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("CN Type-A"), "{out}");
+    assert!(out.contains("82.57") && out.contains("1447.44"), "{out}");
+}
+
+#[test]
+fn modes_json_has_the_stable_keys() {
+    let o = wildtwin(&["modes", "--json", "--count", "9"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let f: Vec<f64> = v["frequencies_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(f.len(), 9);
+    assert!(
+        f[0].abs() < 0.5 && f[1].abs() < 0.5,
+        "rigid-body modes first: {f:?}"
+    );
+    assert!((f[2] - 82.6).abs() < 0.826, "{f:?}");
+    assert_eq!(v["dof"].as_u64(), Some(160));
+    assert!(v["model"].as_str().unwrap().contains("Timoshenko"));
+}
+
+#[test]
+fn track_preset_reports_the_pinned_pinned_mode() {
+    let o = wildtwin(&["modes", "--preset", "br-track", "--json", "--count", "5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let pp = v["pinned_pinned_hz"].as_f64().expect("a pinned-pinned frequency");
+    assert!(pp > 500.0 && pp < 742.0, "{pp}");
+}
+
+#[test]
+fn euler_flag_switches_the_beam_theory() {
+    let o = wildtwin(&["modes", "--euler", "--json", "--count", "3"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let f1 = v["frequencies_hz"][2].as_f64().unwrap();
+    assert!((f1 - 83.92).abs() < 0.015 * 83.92, "{f1}");
+    assert!(v["model"].as_str().unwrap().contains("Euler"));
+}
+
+#[test]
+fn site_tie_is_analysed_alone() {
+    let o = wildtwin(&[
+        "modes",
+        "--site",
+        "sites/cp-mountain-sub.toml",
+        "--tie",
+        "--json",
+        "--count",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let f = v["frequencies_hz"][2].as_f64().unwrap();
+    assert!((f - 109.0).abs() < 0.05 * 109.0, "{f}");
+}
+
+#[test]
+fn shapes_are_written_as_csv() {
+    let dir = scratch("shapes");
+    let path = dir.join("shapes.csv");
+    let o = wildtwin(&["modes", "--count", "4", "--shapes", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with("x_m,mode_1_") && header.contains("mode_3_82.57_hz"),
+        "{header}"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 41, "one row per node");
+    // mode 3 is the first bending mode: symmetric, ends at full amplitude
+    let first: Vec<f64> = rows[0].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((first[3].abs() - 1.0).abs() < 1e-6, "{:?}", first);
+}
+
+fn bad_site(name: &str, from: &str, to: &str) -> (PathBuf, Output) {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/sites/table-6-1-steady-state.toml"
+    ))
+    .unwrap();
+    assert!(text.contains(from), "fixture edit `{from}` applies");
+    let path = scratch(name).join("site.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    let o = wildtwin(&["modes", "--site", path.to_str().unwrap()]);
+    (path, o)
+}
+
+fn assert_refused(o: &Output, path: &Path, key: &str, rule: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(path.to_str().unwrap()), "names the file: {err}");
+    assert!(err.contains(key), "names the key `{key}`: {err}");
+    assert!(err.contains(rule), "names the rule `{rule}`: {err}");
+    assert_eq!(err.lines().count(), 1, "one message: {err}");
+    assert!(stdout(o).is_empty());
+}
+
+#[test]
+fn negative_stiffness_is_refused() {
+    let (path, o) = bad_site(
+        "negative",
+        "stiffness_n_per_m = 4.66e7",
+        "stiffness_n_per_m = -4.66e7",
+    );
+    assert_refused(
+        &o,
+        &path,
+        "ballast.stiffness_n_per_m",
+        "must be a finite number > 0 (got -46600000)",
+    );
+}
+
+#[test]
+fn pad_wider_than_the_tie_spacing_is_refused() {
+    let (path, o) = bad_site("wide-pad", "length_m = 0.16", "length_m = 0.75");
+    assert_refused(
+        &o,
+        &path,
+        "pad.length_m",
+        "must be less than the smallest tie spacing (0.6 m)",
+    );
+}
+
+#[test]
+fn missing_key_is_refused() {
+    let (path, o) = bad_site("missing", "mass_kg = 143.0", "");
+    assert_refused(&o, &path, "tie.mass_kg", "missing (required)");
+}
+
+#[test]
+fn misspelt_key_is_refused() {
+    let (path, o) = bad_site("misspelt", "mass_kg = 143.0", "mass_kilograms = 143.0");
+    assert_refused(&o, &path, "mass_kilograms", "unknown field");
+}
+
+#[test]
+fn unknown_preset_and_missing_file_exit_2() {
+    let o = wildtwin(&["modes", "--preset", "no-such-track"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown preset `no-such-track`"),
+        "{}",
+        stderr(&o)
+    );
+    let o = wildtwin(&["modes", "--site", "sites/does-not-exist.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("sites/does-not-exist.toml: cannot read the file"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn every_shipped_site_loads() {
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/sites")).unwrap() {
+        let path = entry.unwrap().path();
+        let o = wildtwin(&[
+            "modes",
+            "--site",
+            path.to_str().unwrap(),
+            "--count",
+            "3",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
+    }
+}
