@@ -305,19 +305,23 @@ pub fn field(eta: &[f64; ELEMENT_DOF], xi: f64, h: f64) -> BeamField {
     }
 }
 
+/// The 56 kg/m rail of Table 4.1, a fixture for unit tests.
+#[cfg(test)]
+pub(crate) const TABLE_4_1_RAIL: Section = Section {
+    young: 2.07e11,
+    shear_modulus: 8.1e10,
+    shear_coefficient: 0.34,
+    area: 7.17e-3,
+    second_moment: 2.35e-5,
+    density: 56.0 / 7.17e-3,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn steel() -> Section {
-        Section {
-            young: 2.07e11,
-            shear_modulus: 8.1e10,
-            shear_coefficient: 0.34,
-            area: 7.17e-3,
-            second_moment: 2.35e-5,
-            density: 56.0 / 7.17e-3,
-        }
+        TABLE_4_1_RAIL
     }
 
     #[test]

@@ -172,7 +172,7 @@ pub struct ModalModel {
 }
 
 impl ModalModel {
-    /// A lone beam (a tie, a wheelset axle) with the given end conditions.
+    /// A lone beam (a tie, an axle) with the given end conditions.
     pub fn beam(
         nodes: Vec<f64>,
         elements: Vec<beam::ElementProperties>,
@@ -303,4 +303,49 @@ pub fn pinned_pinned_hz(track: &Track, modes: &[Mode]) -> Option<f64> {
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, f)| f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::beam::{BeamTheory, ElementProperties, Section};
+
+    /// Guided-guided Euler beam (slope and shear force zero at both ends):
+    /// modes cos(n pi x / L) exactly, with an axial force N (tension
+    /// positive) `omega^2 = (EI k^4 + N k^2) / m`, `k = n pi / L`: the
+    /// geometric stiffness of eq 2.20. The compression used shifts omega^2 of
+    /// mode 1 by 30%; the Euler switch's finite G (2e13 Pa) leaves a shear
+    /// softening of about 1e-4 in f, hence the 5e-4 tolerance.
+    #[test]
+    fn axial_force_shifts_the_frequencies_as_the_closed_form() {
+        let section = Section {
+            density: 7850.0,
+            ..crate::beam::TABLE_4_1_RAIL
+        };
+        let (length, n_el) = (6.0, 60);
+        let m = section.mass_per_length();
+        let ei = section.bending_rigidity();
+        for axial in [0.0, -4.0e5, 1.0e6] {
+            let mut p = ElementProperties::bare(section, BeamTheory::Euler);
+            p.axial_force = axial;
+            let nodes: Vec<f64> = (0..=n_el).map(|i| length * i as f64 / n_el as f64).collect();
+            let model = ModalModel::beam(
+                nodes,
+                vec![p; n_el],
+                EndCondition::Symmetric,
+                EndCondition::Symmetric,
+            );
+            let f = model.frequencies(4).unwrap();
+            assert!(f[0].abs() < 1e-3, "rigid translation first: {f:?}");
+            for n in 1..4 {
+                let k = n as f64 * std::f64::consts::PI / length;
+                let exact = ((ei * k.powi(4) + axial * k * k) / m).sqrt() / (2.0 * std::f64::consts::PI);
+                assert!(
+                    ((f[n] - exact) / exact).abs() < 5e-4,
+                    "N = {axial}, mode {n}: {} vs {exact}",
+                    f[n]
+                );
+            }
+        }
+    }
 }

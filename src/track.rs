@@ -534,3 +534,104 @@ fn add_offset_load(f: &mut [f64], s: &TieSupport, d: &TieDofs) {
         _ => f[d.seat] += s.ballast.stiffness * s.height_offset,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rail() -> RailSpec {
+        RailSpec {
+            section: beam::TABLE_4_1_RAIL,
+            theory: BeamTheory::Timoshenko,
+            axial_force: 0.0,
+        }
+    }
+
+    /// A three-tie track with distributed pads and rigid ties.
+    fn three_ties(pad_length: f64, per_span: usize) -> Track {
+        let tie = |x: f64| TieSupport {
+            x,
+            pad: Pad {
+                model: PadModel::Distributed { length: pad_length },
+                stiffness: 2.8e8,
+                damping: 3.0e4,
+            },
+            fastener: None,
+            tie: TieBody::Rigid {
+                mass: 143.0,
+                pitch_inertia: 1.2,
+            },
+            ballast: Ballast {
+                stiffness: 4.66e7,
+                damping: 4.0e4,
+                bottom_width: 0.3,
+            },
+            height_offset: 0.0,
+        };
+        Track::build(TrackSpec {
+            rail: rail(),
+            support: Support::Discrete {
+                ties: vec![tie(0.0), tie(0.6), tie(1.2)],
+                overhang: 0.3,
+                elements_per_span: per_span,
+            },
+            boundary: Boundary::default(),
+        })
+    }
+
+    fn energy(m: &faer::sparse::SparseColMat<usize, f64>, v: &[f64]) -> f64 {
+        let d = m.to_dense();
+        (0..v.len())
+            .flat_map(|i| (0..v.len()).map(move |j| (i, j)))
+            .map(|(i, j)| v[i] * d[(i, j)] * v[j])
+            .sum()
+    }
+
+    /// A rigid translation of the rail alone: u = 1 at every rail node.
+    fn rail_translation(t: &Track) -> Vec<f64> {
+        let mut v = vec![0.0; t.dof()];
+        for l in &t.rail.links {
+            v[l[dof::U].unwrap()] = 1.0;
+        }
+        v
+    }
+
+    #[test]
+    fn distributed_pads_carry_their_total_stiffness_and_damping() {
+        // eq 2.30 over the pad: sum of k_ij for a rigid rail translation = K_p,
+        // whatever the mesh (the pad edges here fall inside elements).
+        for per_span in [2, 3, 5] {
+            let t = three_ties(0.16, per_span);
+            let v = rail_translation(&t);
+            let k = energy(&t.matrices.stiffness, &v);
+            let c = energy(&t.matrices.damping, &v);
+            assert!((k - 3.0 * 2.8e8).abs() < 1e-6 * k, "{per_span}: {k}");
+            assert!((c - 3.0 * 3.0e4).abs() < 1e-6 * c, "{per_span}: {c}");
+        }
+    }
+
+    #[test]
+    fn tie_pitch_stiffness_is_pad_plus_ballast_eqs_2_32_2_33() {
+        let t = three_ties(0.16, 4);
+        let mut v = vec![0.0; t.dof()];
+        v[t.ties[1].pitch.unwrap()] = 1.0;
+        let k = energy(&t.matrices.stiffness, &v);
+        let expected = 2.8e8 * 0.16f64.powi(2) / 12.0 + 4.66e7 * 0.3f64.powi(2) / 12.0;
+        assert!((k - expected).abs() < 1e-9 * expected, "{k} vs {expected}");
+    }
+
+    #[test]
+    fn freedoms_are_numbered_along_the_track() {
+        // each tie's freedoms follow the rail node at its centre, so every
+        // coupling stays within a narrow band
+        let t = three_ties(0.16, 4);
+        let k = t.matrices.stiffness.to_dense();
+        let band = (0..t.dof())
+            .flat_map(|i| (0..t.dof()).map(move |j| (i, j)))
+            .filter(|&(i, j)| k[(i, j)] != 0.0)
+            .map(|(i, j)| i.abs_diff(j))
+            .max()
+            .unwrap();
+        assert!(band <= 12, "half-bandwidth {band}");
+    }
+}

@@ -206,3 +206,55 @@ fn every_shipped_site_loads() {
         assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
     }
 }
+
+#[test]
+fn a_wheel_attached_to_a_site_track_adds_the_coupled_wheel_track_mode() {
+    // Section 3.3.1: a wheel on the track brings the first coupled
+    // wheel/track frequency below the track's own lowest frequency.
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "modes",
+            "--site",
+            "sites/table-6-1-steady-state.toml",
+            "--json",
+            "--count",
+            "2",
+        ];
+        a.extend_from_slice(extra);
+        let o = wildtwin(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        (
+            v["frequencies_hz"][0].as_f64().unwrap(),
+            v["dof"].as_u64().unwrap(),
+        )
+    };
+    let (bare, dof) = args(&[]);
+    let (wheel, dof_wheel) = args(&["--wheel", "6.3:500"]);
+    let (sprung, dof_sprung) = args(&["--wheel", "6.3:500:1500:1.5e6"]);
+    assert!(wheel < 0.8 * bare, "{wheel} vs track {bare}");
+    assert_eq!((dof_wheel, dof_sprung), (dof, dof + 1));
+    assert!(sprung < 10.0, "the sprung mode comes first: {sprung}");
+    let o = wildtwin(&[
+        "modes",
+        "--site",
+        "sites/table-6-1-steady-state.toml",
+        "--wheel",
+        "6.3:-5",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--wheel 6.3:-5: MASS_KG must be > 0"),
+        "{}",
+        stderr(&o)
+    );
+    let o = wildtwin(&[
+        "modes",
+        "--site",
+        "sites/table-6-1-steady-state.toml",
+        "--wheel",
+        "99:500",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not on the rail"), "{}", stderr(&o));
+}

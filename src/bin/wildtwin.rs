@@ -6,7 +6,7 @@ use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wildtwin::modal::{self, ModalModel, Mode};
+use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::site::{Site, SiteError};
 use wildtwin::track::{Support, TieBody, Track};
@@ -39,6 +39,12 @@ struct ModesArgs {
     /// A site file (sites/*.toml): analyse its track.
     #[arg(long)]
     site: Option<PathBuf>,
+    /// With --site: attach a wheel rigidly to the rail (infinite contact
+    /// stiffness), as X_M:MASS_KG, or with a sprung mass on a spring as
+    /// X_M:MASS_KG:SPRUNG_KG:SPRING_N_PER_M. X is in the site's coordinates
+    /// (tie 0 at 0 m). Repeat for more wheels.
+    #[arg(long, requires = "site", conflicts_with = "tie", value_name = "SPEC")]
+    wheel: Vec<String>,
     /// With --site: analyse the site's tie alone, free-free.
     #[arg(long, requires = "site")]
     tie: bool,
@@ -51,7 +57,8 @@ struct ModesArgs {
     /// How many modes to report, lowest first.
     #[arg(long, default_value_t = 20)]
     count: usize,
-    /// Rail elements per tie span (discrete tracks), overriding the site.
+    /// Rail elements per tie span of a discrete track, or elements over a
+    /// lone beam, overriding the model's own.
     #[arg(long)]
     elements_per_span: Option<usize>,
     /// Print a JSON object instead of a table.
@@ -92,7 +99,8 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
         let site = Site::load(path)?;
         if !args.tie {
             let name = format!("{} ({})", site.name, path.display());
-            return Ok((name, ModalSubject::Track { site, wheels: vec![] }));
+            let wheels = args.wheel.iter().map(|w| parse_wheel(w)).collect::<Result<_>>()?;
+            return Ok((name, ModalSubject::Track { site, wheels }));
         }
         let beam = match site.track.support.ties().first().map(|t| &t.tie) {
             Some(TieBody::Beam(b)) => (**b).clone(),
@@ -121,6 +129,40 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
             "unknown preset `{name}`; the presets are: {}",
             MODAL_PRESETS.join(", ")
         ))),
+    }
+}
+
+/// `X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M]`.
+fn parse_wheel(spec: &str) -> Result<AttachedWheel> {
+    let bad = |why: &str| {
+        input_error(format!(
+            "--wheel {spec}: {why} (expected X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M])"
+        ))
+    };
+    let values = spec
+        .split(':')
+        .map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| bad("every field must be a finite number"))?;
+    let positive = |v: f64, name: &str| {
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(bad(&format!("{name} must be > 0")))
+        }
+    };
+    match values[..] {
+        [x, m] => Ok(AttachedWheel {
+            x,
+            mass: positive(m, "MASS_KG")?,
+            sprung: None,
+        }),
+        [x, m, ms, k] => Ok(AttachedWheel {
+            x,
+            mass: positive(m, "MASS_KG")?,
+            sprung: Some((positive(ms, "SPRUNG_KG")?, positive(k, "SPRING_N_PER_M")?)),
+        }),
+        _ => Err(bad("give 2 or 4 fields")),
     }
 }
 
@@ -195,7 +237,8 @@ fn build(subject: &ModalSubject) -> Result<(ModalModel, Option<Track>)> {
             let model = if wheels.is_empty() {
                 ModalModel::track(&track)
             } else {
-                ModalModel::track_with_wheels(&track, wheels)?
+                ModalModel::track_with_wheels(&track, wheels)
+                    .map_err(|e| input_error(format!("--wheel: {e}")))?
             };
             (model, Some(track))
         }
