@@ -337,13 +337,12 @@ mod tests {
             );
             let f = model.frequencies(4).unwrap();
             assert!(f[0].abs() < 1e-3, "rigid translation first: {f:?}");
-            for n in 1..4 {
+            for (n, fe) in f.iter().enumerate().skip(1) {
                 let k = n as f64 * std::f64::consts::PI / length;
                 let exact = ((ei * k.powi(4) + axial * k * k) / m).sqrt() / (2.0 * std::f64::consts::PI);
                 assert!(
-                    ((f[n] - exact) / exact).abs() < 5e-4,
-                    "N = {axial}, mode {n}: {} vs {exact}",
-                    f[n]
+                    ((fe - exact) / exact).abs() < 5e-4,
+                    "N = {axial}, mode {n}: {fe} vs {exact}"
                 );
             }
         }
