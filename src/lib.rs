@@ -6,9 +6,14 @@
 
 pub mod assembly;
 pub mod beam;
+pub mod contact;
+pub mod irregularity;
 pub mod modal;
 pub mod presets;
+pub mod sim;
 pub mod site;
 pub mod solver;
 pub mod tie;
 pub mod track;
+pub mod truth;
+pub mod vehicle;

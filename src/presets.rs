@@ -222,3 +222,53 @@ pub fn modal_preset(name: &str) -> Result<Option<ModalPreset>, SiteError> {
         subject,
     }))
 }
+
+/// A time-domain case: a track, vehicles on it, rail defects, a speed and
+/// how far the vehicles run.
+#[derive(Clone, Debug)]
+pub struct InteractionCase {
+    pub description: String,
+    pub track: crate::track::TrackSpec,
+    pub riders: Vec<crate::sim::Rider>,
+    pub rail_defects: Vec<crate::irregularity::RailDefect>,
+    pub speed: f64,
+    pub distance: f64,
+}
+
+/// Names of the time-domain presets.
+pub const INTERACTION_PRESETS: [&str; 1] = ["br-haversine"];
+
+/// The British Rail test of Newton and Clark (Table 4.1, section 4.3.1): a
+/// 1-DOF loaded wheel (500 kg, 82 kN) at 117 km/h over a haversine dip
+/// 2.15 mm deep and 150 mm long ground into the rail. The dip's place in the
+/// span is not given (Fig 4.3 is missing): it is centred at the midspan after
+/// tie 10 of the 21-tie track. The wheel radius, not in Table 4.1, is 0.5 m
+/// (Fig 2.8's contact length, README). Pad and ballast damping: the site's.
+pub fn br_haversine() -> Result<InteractionCase, SiteError> {
+    use crate::contact::ContactLaw;
+    use crate::irregularity::RailDefect;
+    use crate::sim::Rider;
+    use crate::vehicle::Vehicle;
+    let site = builtin_site("br-newton-clark.toml")?;
+    let ties = site.track.support.ties();
+    let midspan = (ties[10].x + ties[11].x) / 2.0;
+    let vehicle = Vehicle::loaded_wheel(500.0, 82e3, 0.5).expect("Table 4.1 values are valid");
+    let start = ties[4].x;
+    Ok(InteractionCase {
+        description: "British Rail haversine dip test (Table 4.1), 1-DOF wheel at 117 km/h".into(),
+        rail_defects: vec![RailDefect::HaversineDip {
+            start: midspan - 0.075,
+            length: 0.150,
+            depth: 2.15e-3,
+        }],
+        riders: vec![Rider {
+            vehicle,
+            start,
+            contact: ContactLaw::Hertz { constant: 1.0e11 }, // Table 4.1, C_H
+            defects: vec![vec![]],
+        }],
+        speed: 117.0 / 3.6,
+        distance: ties[15].x - start,
+        track: site.track,
+    })
+}

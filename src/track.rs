@@ -233,6 +233,52 @@ impl Track {
         Some(f)
     }
 
+    /// Pad force at tie `i` for displacements `u` and velocities `v`,
+    /// positive in compression: `-int k_p (u_r - u_t) + c_p (v_r - v_t) dx`
+    /// over the pad (eq 2.27's `F_T` with the sign of a load).
+    pub fn pad_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
+        let (s, d) = (&self.spec.support.ties()[i], &self.ties[i]);
+        let relative = |e: usize, xi: f64, q: &[f64]| {
+            let w = pad_weights(&self.rail, e, xi, s.x);
+            coupling_links(&self.rail, e, d)
+                .iter()
+                .zip(w)
+                .map(|(l, w)| l.map_or(0.0, |g| w * q[g]))
+                .sum::<f64>()
+        };
+        let mut force = 0.0;
+        for_pad_points(&self.rail, s, |e, xi, share| {
+            force -= share * (s.pad.stiffness * relative(e, xi, u) + s.pad.damping * relative(e, xi, v));
+        });
+        force
+    }
+
+    /// Ballast force under tie `i`, positive in compression:
+    /// `-(K_b (U_T - d) + C_b V_T)`, over the half tie for a beam tie.
+    pub fn ballast_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
+        let (s, d) = (&self.spec.support.ties()[i], &self.ties[i]);
+        let (mean_u, mean_v) = match &d.beam {
+            None => (u[d.seat], v[d.seat]),
+            Some(mesh) => {
+                let mean = |q: &[f64]| {
+                    let total: f64 = (0..mesh.elements.len())
+                        .map(|e| {
+                            let w = beam::distributed_load(|_| 1.0, mesh.element_length(e));
+                            mesh.element_values(e, q)
+                                .iter()
+                                .zip(w)
+                                .map(|(a, b)| a * b)
+                                .sum::<f64>()
+                        })
+                        .sum();
+                    total / mesh.length()
+                };
+                (mean(u), mean(v))
+            }
+        };
+        -(s.ballast.stiffness * (mean_u - s.height_offset) + s.ballast.damping * mean_v)
+    }
+
     /// The first and last rail coordinates.
     pub fn rail_extent(&self) -> (f64, f64) {
         (self.rail.nodes[0], self.rail.nodes[self.rail.nodes.len() - 1])
@@ -463,38 +509,45 @@ fn pad_weights(rail: &BeamMesh, e: usize, xi: f64, x_c: f64) -> [f64; 10] {
     w
 }
 
-/// Pad stiffness and damping, point or distributed (eqs 2.24-2.32).
-fn assemble_pad(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &TieDofs) {
+/// Visit the pad's integration points: `(rail element, xi, share)` with
+/// shares summing to 1 (one point for a point pad; 4-point Gauss over the
+/// part of a distributed pad in each element, exact for eqs 2.30-2.32).
+fn for_pad_points(rail: &BeamMesh, s: &TieSupport, mut visit: impl FnMut(usize, f64, f64)) {
     match s.pad.model {
         PadModel::Point => {
             let (e, xi) = rail.locate(s.x).expect("ties lie on the rail");
-            let links = coupling_links(rail, e, d);
-            let w = pad_weights(rail, e, xi, s.x);
-            asm.add_coupling(Target::Stiffness, &links, &w, s.pad.stiffness);
-            asm.add_coupling(Target::Damping, &links, &w, s.pad.damping);
+            visit(e, xi, 1.0);
         }
         PadModel::Distributed { length } => {
-            let (k_p, c_p) = (s.pad.stiffness / length, s.pad.damping / length);
             let (a, b) = (s.x - length / 2.0, s.x + length / 2.0);
             for e in 0..rail.elements.len() {
                 let (x0, x1) = (rail.nodes[e].max(a), rail.nodes[e + 1].min(b));
                 if x1 <= x0 {
                     continue;
                 }
-                let links = coupling_links(rail, e, d);
                 let h = rail.element_length(e);
                 let to_xi = |x: f64| (2.0 * (x - rail.nodes[e]) - h) / h;
                 let (xi0, xi1) = (to_xi(x0), to_xi(x1));
                 for &(g, wg) in &GAUSS_4 {
-                    let xi = xi0 + (g + 1.0) * (xi1 - xi0) / 2.0;
-                    let dx = wg * (x1 - x0) / 2.0;
-                    let w = pad_weights(rail, e, xi, s.x);
-                    asm.add_coupling(Target::Stiffness, &links, &w, k_p * dx);
-                    asm.add_coupling(Target::Damping, &links, &w, c_p * dx);
+                    visit(
+                        e,
+                        xi0 + (g + 1.0) * (xi1 - xi0) / 2.0,
+                        wg * (x1 - x0) / 2.0 / length,
+                    );
                 }
             }
         }
     }
+}
+
+/// Pad stiffness and damping, point or distributed (eqs 2.24-2.32).
+fn assemble_pad(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &TieDofs) {
+    for_pad_points(rail, s, |e, xi, share| {
+        let links = coupling_links(rail, e, d);
+        let w = pad_weights(rail, e, xi, s.x);
+        asm.add_coupling(Target::Stiffness, &links, &w, s.pad.stiffness * share);
+        asm.add_coupling(Target::Damping, &links, &w, s.pad.damping * share);
+    });
 }
 
 /// Fastener springs between the rail at the tie centre and the tie.

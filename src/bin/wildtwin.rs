@@ -6,10 +6,13 @@ use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use wildtwin::contact::ContactLaw;
 use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
+use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
 use wildtwin::track::{Support, TieBody, Track};
+use wildtwin::truth::{self, GroundTruth};
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +30,44 @@ enum Command {
     /// Natural frequencies and mode shapes of a tie, a track, or a
     /// car-wheel-track system (Dong 1994, chapter 3).
     Modes(ModesArgs),
+    /// Run vehicles over the track in the time domain and report the true
+    /// wheel/rail contact forces and track response (Dong 1994, section 2.6).
+    Simulate(SimulateArgs),
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Built-in case (default: br-haversine).
+    #[arg(long)]
+    preset: Option<String>,
+    /// Time step (s).
+    #[arg(long, default_value_t = 2.0e-5)]
+    dt: f64,
+    /// Speed (km/h), overriding the case's.
+    #[arg(long)]
+    speed_km_h: Option<f64>,
+    /// Distance to run (m), overriding the case's.
+    #[arg(long)]
+    distance_m: Option<f64>,
+    /// Rail elements per tie span, overriding the site's.
+    #[arg(long)]
+    elements_per_span: Option<usize>,
+    /// Contact law: hertz (eq 1.1) or linear-hertz (eq 1.2).
+    #[arg(long, default_value = "hertz")]
+    contact: String,
+    /// Record pad and ballast forces at these ties (0-based; repeat).
+    #[arg(long = "tie")]
+    ties: Vec<usize>,
+    /// Record the rail's neutral-axis shear strain at this position along the
+    /// track (m; repeat).
+    #[arg(long = "gauge")]
+    gauges: Vec<f64>,
+    /// Write the ground-truth time histories to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Print a JSON summary instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -78,6 +119,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modes(args) => run_modes(&args),
+        Command::Simulate(args) => run_simulate(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -295,7 +337,205 @@ fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
         }
         text.push('\n');
     }
-    let tmp = path.with_extension("csv.partial");
+    write_atomically(path, &text)
+}
+
+fn run_simulate(args: &SimulateArgs) -> Result<()> {
+    let name = args.preset.as_deref().unwrap_or(presets::INTERACTION_PRESETS[0]);
+    let mut case = match name {
+        "br-haversine" => presets::br_haversine()?,
+        _ => {
+            return Err(input_error(format!(
+                "unknown preset `{name}`; the presets are: {}",
+                presets::INTERACTION_PRESETS.join(", ")
+            )));
+        }
+    };
+    if let Some(v) = args.speed_km_h {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(input_error(format!(
+                "--speed-km-h must be a finite number >= 0 (got {v})"
+            )));
+        }
+        case.speed = v / 3.6;
+    }
+    if let Some(d) = args.distance_m {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(input_error(format!(
+                "--distance-m must be a finite number > 0 (got {d})"
+            )));
+        }
+        case.distance = d;
+    }
+    if let Some(n) = args.elements_per_span {
+        match &mut case.track.support {
+            Support::Discrete {
+                elements_per_span, ..
+            } if n > 0 => *elements_per_span = n,
+            _ => {
+                return Err(input_error(
+                    "--elements-per-span must be at least 1, on a discretely supported track",
+                ));
+            }
+        }
+    }
+    for r in &mut case.riders {
+        r.contact = contact_law(&args.contact, &r.contact, r.vehicle.wheels[0].static_load)?;
+    }
+    let track = Track::build(case.track.clone());
+    if let Some(&bad) = args.ties.iter().find(|&&t| t >= track.ties.len()) {
+        return Err(input_error(format!(
+            "--tie {bad}: the track has ties 0 to {}",
+            track.ties.len() - 1
+        )));
+    }
+    let started = std::time::Instant::now();
+    let mut sim = Simulation::new(
+        track,
+        case.riders.clone(),
+        case.rail_defects.clone(),
+        case.speed,
+        args.dt,
+    )
+    .map_err(|e| match e {
+        SimError::TimeStepTooCoarse { .. } | SimError::BadSpeed(_) | SimError::Solver(_) => {
+            input_error(e.to_string())
+        }
+        e => e.into(),
+    })?;
+    let duration = if case.speed > 0.0 {
+        case.distance / case.speed
+    } else {
+        0.0
+    };
+    let steps = (duration / args.dt).ceil() as usize;
+    let (from, to) = sim.track().rail_extent();
+    if let Some(&bad) = args.gauges.iter().find(|&&x| !(from..=to).contains(&x)) {
+        return Err(input_error(format!(
+            "--gauge {bad}: the rail runs from {from} to {to} m"
+        )));
+    }
+    let mut truth = GroundTruth::new(sim.wheel_count(), args.ties.clone(), args.gauges.clone());
+    truth::run(&mut sim, steps, &mut truth)?;
+    let wall = started.elapsed().as_secs_f64();
+    if let Some(path) = &args.csv {
+        write_atomically(path, &truth_csv(&truth))?;
+    }
+    let wheels: Vec<serde_json::Value> = truth
+        .wheels
+        .iter()
+        .enumerate()
+        .map(|(i, w)| {
+            serde_json::json!({
+                "id": i,
+                "static_load_n": w.static_load,
+                "peak_contact_n": w.peak,
+                "min_contact_n": w.min,
+                "peak_time_s": w.peak_time,
+                "peak_x_m": w.peak_x,
+                "peak_rail_shear": truth.column_peak(&format!("wheel{i}_rail_shear"), true),
+                "peak_bearing_n": truth.column_peak(&format!("wheel{i}_bearing_n"), false),
+            })
+        })
+        .collect();
+    let ties: Vec<serde_json::Value> = args
+        .ties
+        .iter()
+        .map(|t| {
+            serde_json::json!({
+                "tie": t,
+                "peak_pad_n": truth.column_peak(&format!("tie{t}_pad_n"), false),
+                "peak_ballast_n": truth.column_peak(&format!("tie{t}_ballast_n"), false),
+            })
+        })
+        .collect();
+    let gauges: Vec<serde_json::Value> = args
+        .gauges
+        .iter()
+        .enumerate()
+        .map(|(g, x)| serde_json::json!({"x_m": x, "peak_shear": truth.column_peak(&format!("gauge{g}_shear"), true)}))
+        .collect();
+    if args.json {
+        let out = serde_json::json!({
+            "model": case.description,
+            "wheels": wheels,
+            "ties": ties,
+            "gauges": gauges,
+            "run": {"dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall},
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: {} dof, {steps} steps of {:e} s in {wall:.2} s",
+            case.description,
+            sim.dof(),
+            args.dt
+        );
+        println!(
+            "{:>5} {:>12} {:>12} {:>12} {:>10} {:>10}",
+            "wheel", "static_kN", "peak_kN", "min_kN", "peak_t_s", "peak_x_m"
+        );
+        for (i, w) in truth.wheels.iter().enumerate() {
+            println!(
+                "{i:>5} {:>12.1} {:>12.1} {:>12.1} {:>10.5} {:>10.3}",
+                w.static_load / 1e3,
+                w.peak / 1e3,
+                w.min / 1e3,
+                w.peak_time,
+                w.peak_x
+            );
+        }
+        for g in &gauges {
+            println!(
+                "gauge at {} m: peak |shear strain| {:.1} microstrain",
+                g["x_m"],
+                g["peak_shear"].as_f64().unwrap_or(0.0) * 1e6
+            );
+        }
+        for t in &ties {
+            println!(
+                "tie {}: peak pad {:.1} kN, peak ballast {:.1} kN",
+                t["tie"],
+                t["peak_pad_n"].as_f64().unwrap_or(0.0) / 1e3,
+                t["peak_ballast_n"].as_f64().unwrap_or(0.0) / 1e3
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The contact law named on the command line, with the case's Hertz constant.
+fn contact_law(name: &str, current: &ContactLaw, static_load: f64) -> Result<ContactLaw> {
+    let constant = match *current {
+        ContactLaw::Hertz { constant } | ContactLaw::LinearHertz { constant, .. } => constant,
+    };
+    match name {
+        "hertz" => Ok(ContactLaw::Hertz { constant }),
+        "linear-hertz" => Ok(ContactLaw::LinearHertz {
+            constant,
+            static_load,
+        }),
+        _ => Err(input_error(format!(
+            "--contact {name}: must be one of hertz, linear-hertz"
+        ))),
+    }
+}
+
+fn truth_csv(truth: &GroundTruth) -> String {
+    let mut text = truth.columns.join(",");
+    text.push('\n');
+    for row in &truth.rows {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+        text += &cells.join(",");
+        text.push('\n');
+    }
+    text
+}
+
+/// Write `text` to `path` through a temporary file and a rename, so a
+/// failure never leaves half a file.
+fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("partial");
     let write = || -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(text.as_bytes())?;
@@ -304,7 +544,6 @@ fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
     };
     write().map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        input_error(format!("{}: cannot write the mode shapes: {e}", path.display()))
-    })?;
-    Ok(())
+        input_error(format!("{}: cannot write: {e}", path.display()))
+    })
 }

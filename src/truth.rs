@@ -1,0 +1,143 @@
+//! Ground truth of a run: what the simulation knows and a detector does not.
+//!
+//! [`GroundTruth`] observes a [`Simulation`] after every step and keeps, per
+//! wheel, the contact force history with its peak and minimum, and the rail's
+//! displacement, neutral-axis shear strain (eq 2.22) and acceleration under
+//! the wheel; the bearing (primary suspension) force; and the pad and ballast
+//! forces at chosen ties. The engine does not know who listens: anything
+//! implementing [`Observer`] can be driven by [`run`].
+
+use crate::sim::{SimError, Simulation};
+
+/// Something that watches a simulation step by step.
+pub trait Observer {
+    fn observe(&mut self, sim: &Simulation);
+}
+
+/// Advance `sim` by `steps`, calling `observer` after each.
+pub fn run(sim: &mut Simulation, steps: usize, observer: &mut dyn Observer) -> Result<(), SimError> {
+    observer.observe(sim);
+    for _ in 0..steps {
+        sim.step()?;
+        observer.observe(sim);
+    }
+    Ok(())
+}
+
+/// Extremes of one wheel's contact force.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelExtremes {
+    pub static_load: f64,
+    pub peak: f64,
+    pub peak_time: f64,
+    pub peak_x: f64,
+    pub min: f64,
+}
+
+/// The recorded truth.
+#[derive(Clone, Debug, Default)]
+pub struct GroundTruth {
+    /// Ties whose pad and ballast forces are recorded.
+    pub ties: Vec<usize>,
+    /// Fixed positions along the rail (m) whose neutral-axis shear strain is
+    /// recorded, as a shear gauge there would see it.
+    pub gauges: Vec<f64>,
+    /// Column names of [`Self::rows`].
+    pub columns: Vec<String>,
+    /// One row per observed instant.
+    pub rows: Vec<Vec<f64>>,
+    pub wheels: Vec<WheelExtremes>,
+}
+
+impl GroundTruth {
+    /// A recorder for a simulation with `wheels` wheels, recording pad and
+    /// ballast forces at `ties`.
+    pub fn new(wheels: usize, ties: Vec<usize>, gauges: Vec<f64>) -> Self {
+        let mut columns = vec!["t_s".to_string()];
+        for w in 0..wheels {
+            for c in [
+                "x_m",
+                "contact_n",
+                "rail_u_m",
+                "rail_shear",
+                "rail_accel_m_s2",
+                "bearing_n",
+            ] {
+                columns.push(format!("wheel{w}_{c}"));
+            }
+        }
+        for t in &ties {
+            columns.push(format!("tie{t}_pad_n"));
+            columns.push(format!("tie{t}_ballast_n"));
+        }
+        for g in 0..gauges.len() {
+            columns.push(format!("gauge{g}_shear"));
+        }
+        Self {
+            ties,
+            gauges,
+            columns,
+            rows: Vec::new(),
+            wheels: Vec::new(),
+        }
+    }
+}
+
+impl Observer for GroundTruth {
+    fn observe(&mut self, sim: &Simulation) {
+        let (u, v, a) = sim.state();
+        let track = sim.track();
+        let t = sim.time();
+        let mut row = Vec::with_capacity(self.columns.len());
+        row.push(t);
+        for w in 0..sim.wheel_count() {
+            let x = sim.wheel_x(w);
+            let p = sim.contact_forces()[w];
+            let field = track.rail_field(x, u);
+            row.extend([
+                x,
+                p,
+                field.map_or(f64::NAN, |f| f.displacement),
+                field.map_or(f64::NAN, |f| f.shear_strain()),
+                track.rail_field(x, a).map_or(f64::NAN, |f| f.displacement),
+                sim.bearing_force(w),
+            ]);
+            match self.wheels.get_mut(w) {
+                None => self.wheels.push(WheelExtremes {
+                    static_load: p,
+                    peak: p,
+                    peak_time: t,
+                    peak_x: x,
+                    min: p,
+                }),
+                Some(e) => {
+                    if p > e.peak {
+                        (e.peak, e.peak_time, e.peak_x) = (p, t, x);
+                    }
+                    e.min = e.min.min(p);
+                }
+            }
+        }
+        for &i in &self.ties {
+            row.push(track.pad_force(i, u, v));
+            row.push(track.ballast_force(i, u, v));
+        }
+        for &x in &self.gauges {
+            row.push(track.rail_shear_strain(x, u).unwrap_or(f64::NAN));
+        }
+        self.rows.push(row);
+    }
+}
+
+impl GroundTruth {
+    /// Largest value of a column, if it exists.
+    pub fn column_peak(&self, name: &str, magnitude: bool) -> Option<f64> {
+        let c = self.columns.iter().position(|n| n == name)?;
+        Some(
+            self.rows
+                .iter()
+                .map(|r| if magnitude { r[c].abs() } else { r[c] })
+                .fold(f64::MIN, f64::max),
+        )
+    }
+}

@@ -1,0 +1,294 @@
+//! Vehicle models (Dong 1994, section 2.2, eqs 2.1-2.3, Fig 2.1).
+//!
+//! Coordinates are vertical displacements, positive up, and pitch angles,
+//! positive nose up. Each model is a small linear system `M q'' + C q' + K q =
+//! F + contact forces` with a diagonal mass matrix and springs and dampers
+//! written as couplings `k (w . q)^2 / 2`:
+//!
+//! - Model I (eq 2.1): a loaded wheel, `M_w u_w'' = -P_0 + P_c`; `P_0` is the
+//!   whole static wheel load (the wheel's own weight included).
+//! - Model II (eq 2.2): wheel, bogie and body in a column, primary `K_1, C_1`
+//!   and secondary `K_2, C_2`, gravity on each mass.
+//! - Model III (eq 2.3, with the README's slips corrected): two wheels
+//!   `L_a` apart under a bogie (bounce `u_b`, pitch `theta_b`, inertia `J_b`)
+//!   on primary springs at `+-L_a/2`, a body share `M_c` on the secondary
+//!   suspension, and the pitch stiffness `K_theta` between body and bogie.
+//!   The body share is taken from the static wheel load:
+//!   `M_c = 2 P_0 / g - 2 M_w - M_b`.
+
+use crate::track::GRAVITY;
+
+/// A wheel of a vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleWheel {
+    /// Index of its vertical freedom in the vehicle.
+    pub dof: usize,
+    /// Position along the track ahead of the vehicle's reference point (m).
+    pub offset: f64,
+    /// Static wheel/rail load (N).
+    pub static_load: f64,
+    /// Rolling radius (m).
+    pub radius: f64,
+}
+
+/// A linear vehicle model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vehicle {
+    /// Mass or inertia of each freedom.
+    pub mass: Vec<f64>,
+    /// Dense stiffness and damping, `n x n`.
+    pub stiffness: Vec<Vec<f64>>,
+    pub damping: Vec<Vec<f64>>,
+    /// Constant external forces (gravity, the load of Model I), N.
+    pub load: Vec<f64>,
+    pub wheels: Vec<VehicleWheel>,
+}
+
+/// Errors in vehicle parameters.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum VehicleError {
+    #[error("{name} must be a finite number > 0 (got {value})")]
+    NotPositive { name: &'static str, value: f64 },
+    #[error("{name} must be a finite number >= 0 (got {value})")]
+    Negative { name: &'static str, value: f64 },
+    #[error(
+        "the static wheel load {load} N cannot carry the wheels and bogie ({unsprung} N) with a body share left"
+    )]
+    LoadTooSmall { load: f64, unsprung: f64 },
+}
+
+fn positive(name: &'static str, value: f64) -> Result<f64, VehicleError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(VehicleError::NotPositive { name, value })
+    }
+}
+
+fn non_negative(name: &'static str, value: f64) -> Result<f64, VehicleError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(VehicleError::Negative { name, value })
+    }
+}
+
+/// A spring or damper between vehicle freedoms: `value * w w^T`.
+fn couple(m: &mut [Vec<f64>], w: &[f64], value: f64) {
+    for i in 0..w.len() {
+        for j in 0..w.len() {
+            m[i][j] += value * w[i] * w[j];
+        }
+    }
+}
+
+/// Parameters of the 5-DOF bogie side (Model III).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BogieSide {
+    pub wheel_mass: f64,
+    pub bogie_mass: f64,
+    pub bogie_pitch_inertia: f64,
+    pub primary_stiffness: f64,
+    pub primary_damping: f64,
+    pub secondary_stiffness: f64,
+    pub secondary_damping: f64,
+    pub pitch_stiffness: f64,
+    pub axle_spacing: f64,
+    pub static_load: f64,
+    pub wheel_radius: f64,
+}
+
+impl Vehicle {
+    fn zeros(n: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        (vec![vec![0.0; n]; n], vec![vec![0.0; n]; n])
+    }
+
+    /// Model I: a wheel of mass `wheel_mass` pressed on the rail by a
+    /// constant `static_load` (eq 2.1).
+    pub fn loaded_wheel(wheel_mass: f64, static_load: f64, radius: f64) -> Result<Self, VehicleError> {
+        let (stiffness, damping) = Self::zeros(1);
+        Ok(Self {
+            mass: vec![positive("wheel mass", wheel_mass)?],
+            stiffness,
+            damping,
+            load: vec![-positive("static wheel load", static_load)?],
+            wheels: vec![VehicleWheel {
+                dof: 0,
+                offset: 0.0,
+                static_load,
+                radius: positive("wheel radius", radius)?,
+            }],
+        })
+    }
+
+    /// Model II: wheel, bogie, body (eq 2.2); freedoms `[u_w, u_b, u_c]`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn wheel_bogie_body(
+        wheel_mass: f64,
+        bogie_mass: f64,
+        body_mass: f64,
+        primary: (f64, f64),
+        secondary: (f64, f64),
+        radius: f64,
+    ) -> Result<Self, VehicleError> {
+        let masses = [
+            positive("wheel mass", wheel_mass)?,
+            positive("bogie mass", bogie_mass)?,
+            positive("body mass", body_mass)?,
+        ];
+        let (mut k, mut c) = Self::zeros(3);
+        couple(
+            &mut k,
+            &[1.0, -1.0, 0.0],
+            positive("primary stiffness", primary.0)?,
+        );
+        couple(
+            &mut c,
+            &[1.0, -1.0, 0.0],
+            non_negative("primary damping", primary.1)?,
+        );
+        couple(
+            &mut k,
+            &[0.0, 1.0, -1.0],
+            positive("secondary stiffness", secondary.0)?,
+        );
+        couple(
+            &mut c,
+            &[0.0, 1.0, -1.0],
+            non_negative("secondary damping", secondary.1)?,
+        );
+        Ok(Self {
+            mass: masses.to_vec(),
+            stiffness: k,
+            damping: c,
+            load: masses.iter().map(|m| -m * GRAVITY).collect(),
+            wheels: vec![VehicleWheel {
+                dof: 0,
+                offset: 0.0,
+                static_load: masses.iter().sum::<f64>() * GRAVITY,
+                radius: positive("wheel radius", radius)?,
+            }],
+        })
+    }
+
+    /// Model III: a bogie side (eq 2.3); freedoms `[u_w1 (leading), u_w2,
+    /// u_b, theta_b, u_c]`. The reference point is the bogie centre; the
+    /// leading wheel is `L_a/2` ahead of it.
+    pub fn bogie_side(p: &BogieSide) -> Result<Self, VehicleError> {
+        let m_w = positive("wheel mass", p.wheel_mass)?;
+        let m_b = positive("bogie mass", p.bogie_mass)?;
+        let j_b = positive("bogie pitch inertia", p.bogie_pitch_inertia)?;
+        let half = positive("axle spacing", p.axle_spacing)? / 2.0;
+        let load = positive("static wheel load", p.static_load)?;
+        let unsprung = (2.0 * m_w + m_b) * GRAVITY;
+        let m_c = (2.0 * load - unsprung) / GRAVITY;
+        if m_c <= 0.0 {
+            return Err(VehicleError::LoadTooSmall {
+                load,
+                unsprung: unsprung / 2.0,
+            });
+        }
+        let (mut k, mut c) = Self::zeros(5);
+        let (k1, c1) = (
+            positive("primary stiffness", p.primary_stiffness)?,
+            non_negative("primary damping", p.primary_damping)?,
+        );
+        // leading wheel over u_b + half theta, trailing under u_b - half theta
+        for w in [[1.0, 0.0, -1.0, -half, 0.0], [0.0, 1.0, -1.0, half, 0.0]] {
+            couple(&mut k, &w, k1);
+            couple(&mut c, &w, c1);
+        }
+        let secondary = [0.0, 0.0, 1.0, 0.0, -1.0];
+        couple(
+            &mut k,
+            &secondary,
+            positive("secondary stiffness", p.secondary_stiffness)?,
+        );
+        couple(
+            &mut c,
+            &secondary,
+            non_negative("secondary damping", p.secondary_damping)?,
+        );
+        couple(
+            &mut k,
+            &[0.0, 0.0, 0.0, 1.0, 0.0],
+            non_negative("pitch stiffness", p.pitch_stiffness)?,
+        );
+        let mass = vec![m_w, m_w, m_b, j_b, m_c];
+        let radius = positive("wheel radius", p.wheel_radius)?;
+        let wheel = |dof: usize, offset: f64| VehicleWheel {
+            dof,
+            offset,
+            static_load: load,
+            radius,
+        };
+        Ok(Self {
+            load: vec![
+                -m_w * GRAVITY,
+                -m_w * GRAVITY,
+                -m_b * GRAVITY,
+                0.0,
+                -m_c * GRAVITY,
+            ],
+            mass,
+            stiffness: k,
+            damping: c,
+            wheels: vec![wheel(0, half), wheel(1, -half)],
+        })
+    }
+
+    /// Number of freedoms.
+    pub fn dof(&self) -> usize {
+        self.mass.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cp_bogie() -> BogieSide {
+        // Table 4.2, loaded car
+        BogieSide {
+            wheel_mass: 650.0,
+            bogie_mass: 500.0,
+            bogie_pitch_inertia: 176.0,
+            primary_stiffness: 788e6,
+            primary_damping: 3.5e3,
+            secondary_stiffness: 6.11e6,
+            secondary_damping: 158e3,
+            pitch_stiffness: 0.0,
+            axle_spacing: 1.78,
+            static_load: 146.8e3,
+            wheel_radius: 0.4572,
+        }
+    }
+
+    #[test]
+    fn bogie_side_weighs_twice_its_static_wheel_load() {
+        let v = Vehicle::bogie_side(&cp_bogie()).unwrap();
+        let weight: f64 = -v.load.iter().sum::<f64>();
+        assert!((weight - 2.0 * 146.8e3).abs() < 1e-6);
+        assert_eq!(v.wheels[0].offset, 0.89);
+        // stiffness matrix of eq 2.3: bogie pitch term La^2 K1 / 2
+        assert!((v.stiffness[3][3] - 1.78f64.powi(2) * 788e6 / 2.0).abs() < 1.0);
+        assert!((v.stiffness[2][2] - (2.0 * 788e6 + 6.11e6)).abs() < 1e-3);
+        assert_eq!(v.stiffness[0][3], -0.89 * 788e6);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut p = cp_bogie();
+        p.wheel_mass = -1.0;
+        assert_eq!(
+            Vehicle::bogie_side(&p).unwrap_err().to_string(),
+            "wheel mass must be a finite number > 0 (got -1)"
+        );
+        p.wheel_mass = 650.0;
+        p.static_load = 5e3;
+        assert!(matches!(
+            Vehicle::bogie_side(&p),
+            Err(VehicleError::LoadTooSmall { .. })
+        ));
+    }
+}

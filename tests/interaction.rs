@@ -1,0 +1,181 @@
+//! Vehicle-track interaction in the time domain (Dong 1994, chapters 2, 4, 6).
+
+use wildtwin::contact::ContactLaw;
+use wildtwin::irregularity::WheelDefect;
+use wildtwin::presets::{self, InteractionCase};
+use wildtwin::sim::{Rider, SimError, Simulation};
+use wildtwin::track::{Support, Track};
+use wildtwin::truth::{self, GroundTruth};
+use wildtwin::vehicle::{BogieSide, Vehicle};
+
+fn run_case(case: &InteractionCase, dt: f64) -> GroundTruth {
+    let track = Track::build(case.track.clone());
+    let mut sim = Simulation::new(
+        track,
+        case.riders.clone(),
+        case.rail_defects.clone(),
+        case.speed,
+        dt,
+    )
+    .unwrap();
+    let steps = (case.distance / case.speed / dt).ceil() as usize;
+    let mut truth = GroundTruth::new(sim.wheel_count(), vec![], vec![]);
+    truth::run(&mut sim, steps, &mut truth).unwrap();
+    truth
+}
+
+fn refine_rail(case: &mut InteractionCase, factor: usize) {
+    if let Support::Discrete {
+        elements_per_span, ..
+    } = &mut case.track.support
+    {
+        *elements_per_span *= factor;
+    }
+}
+
+#[test]
+fn br_haversine_impact_converges_in_time_step_and_element_length() {
+    // The bound: halving dt, and halving the element length, each
+    // change the peak impact force by under 2% (measured 0.03% and 0.23%).
+    let case = presets::br_haversine().unwrap();
+    let base = run_case(&case, 2e-5).wheels[0].peak;
+    let half_dt = run_case(&case, 1e-5).wheels[0].peak;
+    let mut fine = case.clone();
+    refine_rail(&mut fine, 2);
+    let half_h = run_case(&fine, 2e-5).wheels[0].peak;
+    for (what, p) in [("dt/2", half_dt), ("h/2", half_h)] {
+        assert!(((p - base) / base).abs() < 0.02, "{what}: {p} vs {base}");
+    }
+    // the dip throws the wheel: an impact well above the static load, and a
+    // loss of contact before it (Fig 4.23's sequence)
+    let w = run_case(&case, 2e-5).wheels[0];
+    assert!(w.peak > 2.5 * 82e3 && w.min == 0.0, "{w:?}");
+}
+
+fn table_6_1_wheel(speed_km_h: f64) -> InteractionCase {
+    let site = presets::builtin_site("table-6-1-steady-state.toml").unwrap();
+    let ties = site.track.support.ties();
+    let start = ties[4].x;
+    InteractionCase {
+        description: "perfect 1-DOF wheel on the Table 6.1 track".into(),
+        riders: vec![Rider {
+            vehicle: Vehicle::loaded_wheel(500.0, 85e3, 0.4572).unwrap(),
+            start,
+            contact: ContactLaw::Hertz { constant: 1.0e11 },
+            defects: vec![vec![]],
+        }],
+        rail_defects: vec![],
+        speed: speed_km_h / 3.6,
+        distance: ties[16].x - start,
+        track: site.track,
+    }
+}
+
+#[test]
+fn steady_state_at_20_km_h_stays_within_1_percent_of_the_static_load() {
+    // Section 6.2: with perfect wheel and rail only the tie-passing
+    // variation of the track stiffness excites the wheel; at 20 km/h it stays
+    // within 1% of the static load.
+    let truth = run_case(&table_6_1_wheel(20.0), 5e-5);
+    let w = truth.wheels[0];
+    for p in [w.peak, w.min] {
+        assert!(((p - 85e3) / 85e3).abs() < 0.01, "{w:?}");
+    }
+    // and it does vary, at the tie-passing period
+    assert!(w.peak - w.min > 1.0, "{w:?}");
+}
+
+#[test]
+fn at_rest_the_static_equilibrium_holds() {
+    let mut case = table_6_1_wheel(0.0);
+    case.distance = 1.0;
+    let track = Track::build(case.track.clone());
+    let mut sim = Simulation::new(track, case.riders, vec![], 0.0, 5e-5).unwrap();
+    let start = sim.state().0.to_vec();
+    for _ in 0..2000 {
+        sim.step().unwrap();
+    }
+    let p = sim.contact_forces()[0];
+    assert!(((p - 85e3) / 85e3).abs() < 1e-9, "{p}");
+    // no drift from the settled state (round-off of a 1e-3 m deflection)
+    let drift = sim
+        .state()
+        .0
+        .iter()
+        .zip(&start)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(drift < 1e-12, "drift {drift} m");
+}
+
+#[test]
+fn a_bogie_side_carries_its_static_load_on_each_wheel() {
+    // Model III with Table 7.1's vehicle on its track: at rest each wheel
+    // carries the static load it was built for.
+    let site = presets::builtin_site("table-7-1-corrugation.toml").unwrap();
+    let bogie = BogieSide {
+        wheel_mass: 650.0,
+        bogie_mass: 2400.0,
+        bogie_pitch_inertia: 2000.0,
+        primary_stiffness: 1.5e6,
+        primary_damping: 4.5e3,
+        secondary_stiffness: 0.6e6,
+        secondary_damping: 15e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 2.4,
+        static_load: 85e3,
+        wheel_radius: 0.4572,
+    };
+    let centre = site.track.support.ties()[10].x;
+    let rider = Rider {
+        vehicle: Vehicle::bogie_side(&bogie).unwrap(),
+        start: centre,
+        contact: ContactLaw::Hertz { constant: 1.0e11 },
+        defects: vec![vec![], vec![]],
+    };
+    let mut sim = Simulation::new(Track::build(site.track), vec![rider], vec![], 10.0, 2e-5).unwrap();
+    for p in sim.contact_forces() {
+        assert!(((p - 85e3) / 85e3).abs() < 1e-6, "{p}");
+    }
+    assert!((sim.wheel_x(0) - sim.wheel_x(1) - 2.4).abs() < 1e-12);
+    for _ in 0..500 {
+        sim.step().unwrap();
+    }
+    for p in sim.contact_forces() {
+        assert!(((p - 85e3) / 85e3).abs() < 0.05, "rolling on: {p}");
+    }
+}
+
+#[test]
+fn a_wheel_flat_strikes_once_a_revolution() {
+    let mut case = table_6_1_wheel(60.0);
+    let radius = 0.4572;
+    let length = 0.05;
+    case.riders[0].defects = vec![vec![WheelDefect::Haversine {
+        start: 1.0,
+        length,
+        depth: WheelDefect::haversine_depth(length, radius),
+    }]];
+    let truth = run_case(&case, 2e-5);
+    let w = truth.wheels[0];
+    assert!(w.peak > 1.5 * 85e3, "{w:?}");
+    // the strike comes just after the flat has passed the contact point
+    let travelled = w.peak_x - case.riders[0].start;
+    let circumference = 2.0 * std::f64::consts::PI * radius;
+    let since_flat = (travelled - 1.0).rem_euclid(circumference);
+    assert!(since_flat < 0.15, "peak {since_flat} m after the flat's start");
+}
+
+#[test]
+fn a_too_coarse_time_step_is_refused() {
+    let case = presets::br_haversine().unwrap();
+    let track = Track::build(case.track.clone());
+    match Simulation::new(track, case.riders, vec![], case.speed, 5e-4) {
+        Err(SimError::TimeStepTooCoarse { frequency, limit, .. }) => {
+            assert!(frequency > 500.0 && frequency < 2000.0, "{frequency}");
+            assert!(limit < 2e-4);
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("accepted"),
+    }
+}
