@@ -245,7 +245,7 @@ pub const INTERACTION_PRESETS: [&str; 1] = ["br-haversine"];
 /// tie 10 of the 21-tie track. The wheel radius, not in Table 4.1, is 0.5 m
 /// (Fig 2.8's contact length, README). Pad and ballast damping: the site's.
 pub fn br_haversine() -> Result<InteractionCase, SiteError> {
-    use crate::contact::ContactLaw;
+    use crate::contact::{ContactLaw, ContactModel};
     use crate::irregularity::RailDefect;
     use crate::sim::Rider;
     use crate::vehicle::Vehicle;
@@ -264,7 +264,7 @@ pub fn br_haversine() -> Result<InteractionCase, SiteError> {
         riders: vec![Rider {
             vehicle,
             start,
-            contact: ContactLaw::Hertz { constant: 1.0e11 }, // Table 4.1, C_H
+            contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }), // Table 4.1, C_H
             defects: vec![vec![]],
         }],
         speed: 117.0 / 3.6,

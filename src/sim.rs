@@ -6,13 +6,21 @@
 //! on the rail element under it, so the overlap is `delta_w = -b_w . u - f_w`.
 //!
 //! Newmark average acceleration (`beta = 1/4`, `gamma = 1/2`) gives, per
-//! step, `K_eff u_n+1 = r_n + sum_w P_w b_w` with `K_eff` factorised once.
-//! Writing `u* = K_eff^-1 r_n` and `g_w = K_eff^-1 b_w`, the displacement is
-//! `u* + sum P_w g_w` exactly, and the contact forces solve the small
-//! nonlinear system `P_w = H_w(delta*_w - sum_v (b_w . g_v) P_v)` by Newton's
-//! method to a relative tolerance of 1e-10: the contact is solved within the
-//! step, with no lag. A step costs `1 + n_wheels` sparse solves and two sparse
-//! products, and allocates nothing.
+//! step, `K_eff u_n+1 = r_n + sum_w (P_w b_w + M_w m_w)` with `K_eff`
+//! factorised once. A wheel's contact acts on the rail through its resultant
+//! `P_w` at the point below the axle and, for the models that look along the
+//! patch ([`crate::contact::ContactModel`]), its first moment `M_w` about
+//! that point (`m_w = -alpha'(x_w)` on the rail element): the consistent load
+//! `sum P_i alpha(x_w + s_i)` of eq 2.18, to first order in `s_i / h` (a 20 mm
+//! patch on 150-200 mm elements). Writing `u* = K_eff^-1 r_n`,
+//! `g_w = K_eff^-1 b_w` and `h_w = K_eff^-1 m_w`, the displacement is
+//! `u* + sum (P_w g_w + M_w h_w)` exactly; the overlaps along each patch are
+//! the free ones (the exact field of `u*` at every sample) plus the rail's
+//! resulting rise and tilt, and `(P, M)` solve the small nonlinear system
+//! `(P, M) = patch forces(overlaps(P, M))` by Newton's method to a relative
+//! tolerance of 1e-10: the contact is solved within the step, with no lag.
+//! A step costs `1 + n_wheels` sparse solves (twice that for patch models)
+//! and two sparse products, and allocates nothing.
 //!
 //! The run starts from static equilibrium under gravity and the static wheel
 //! loads: the track carries its weight and the wheel loads, each wheel sits
@@ -21,7 +29,7 @@
 
 use crate::assembly::{Assembler, Link, Target};
 use crate::beam;
-use crate::contact::ContactLaw;
+use crate::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::irregularity::{RailDefect, WheelDefect};
 use crate::solver::{NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness};
 use crate::track::Track;
@@ -58,13 +66,13 @@ pub enum SimError {
 }
 
 /// A vehicle on the track: its model, where its reference point starts,
-/// the contact law of its wheels and each wheel's tread defects.
+/// the contact model of its wheels and each wheel's tread defects.
 #[derive(Clone, Debug)]
 pub struct Rider {
     pub vehicle: Vehicle,
     /// Reference position along the track at t = 0 (m).
     pub start: f64,
-    pub contact: ContactLaw,
+    pub contact: ContactModel,
     /// Tread defects of each of the vehicle's wheels (same order).
     pub defects: Vec<Vec<WheelDefect>>,
 }
@@ -76,7 +84,9 @@ struct ContactWheel {
     start: f64,
     radius: f64,
     static_load: f64,
-    law: ContactLaw,
+    patch: ContactPatch,
+    /// Whether the patch has extent (a moment to carry).
+    extended: bool,
     defects: Vec<WheelDefect>,
 }
 
@@ -97,20 +107,35 @@ pub struct Simulation {
     u: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
-    /// Scratch: right-hand side, u*, and one influence vector per wheel.
+    /// Scratch: right-hand side (then u*), products, influence vectors of
+    /// each wheel's force and moment.
     rhs: Vec<f64>,
     work: Vec<f64>,
     influence: Vec<Vec<f64>>,
+    moment_influence: Vec<Vec<f64>>,
+    /// Each wheel's contact vectors: links, force weights `b_w`, moment
+    /// weights `m_w` (rail entries only).
     links: Vec<[Link; 9]>,
     weights: Vec<[f64; 9]>,
+    moment_weights: Vec<[f64; 8]>,
+    /// Per wheel: resultant force, first moment, longitudinal force, and the
+    /// work the longitudinal force has consumed.
     forces: Vec<f64>,
+    moments: Vec<f64>,
+    longitudinal: Vec<f64>,
+    work_done: Vec<f64>,
+    /// Per wheel and patch sample: gap, free overlap, overlap.
+    gap: Vec<Vec<f64>>,
+    free: Vec<Vec<f64>>,
+    overlap: Vec<Vec<f64>>,
     newton: Newton,
 }
 
-/// Scratch for the contact Newton iteration.
+/// Scratch for the contact Newton iteration over `(P_w, M_w)`.
 struct Newton {
-    free_overlap: Vec<f64>,
-    compliance: Vec<f64>,
+    /// Rise (`[w][v][0..2]`: per unit P_v, per unit M_v) and tilt of the rail
+    /// under wheel `w` relative to the wheel, `n_w x n_w x 4`.
+    compliance: Vec<[f64; 4]>,
     jacobian: Vec<f64>,
     step: Vec<f64>,
 }
@@ -153,12 +178,14 @@ impl Simulation {
             asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
             asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
             for (k, w) in v.wheels.iter().enumerate() {
+                let patch = r.contact.patch(w.radius, w.static_load);
                 wheels.push(ContactWheel {
                     dof: offset + w.dof,
                     start: r.start + w.offset,
                     radius: w.radius,
                     static_load: w.static_load,
-                    law: r.contact,
+                    extended: patch.offsets.len() > 1,
+                    patch,
                     defects: r.defects.get(k).cloned().unwrap_or_default(),
                 });
             }
@@ -184,14 +211,24 @@ impl Simulation {
             rhs: vec![0.0; n],
             work: vec![0.0; n],
             influence: vec![vec![0.0; n]; nw],
+            moment_influence: wheels
+                .iter()
+                .map(|w| vec![0.0; if w.extended { n } else { 0 }])
+                .collect(),
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
+            moment_weights: vec![[0.0; 8]; nw],
             forces: wheels.iter().map(|w| w.static_load).collect(),
+            moments: vec![0.0; nw],
+            longitudinal: vec![0.0; nw],
+            work_done: vec![0.0; nw],
+            gap: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
+            free: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
+            overlap: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
             newton: Newton {
-                free_overlap: vec![0.0; nw],
-                compliance: vec![0.0; nw * nw],
-                jacobian: vec![0.0; nw * nw],
-                step: vec![0.0; nw],
+                compliance: vec![[0.0; 4]; nw * nw],
+                jacobian: vec![0.0; 4 * nw * nw],
+                step: vec![0.0; 2 * nw],
             },
             wheels,
             rail_defects,
@@ -221,9 +258,7 @@ impl Simulation {
             self.u[..n_track].copy_from_slice(&self.work[..n_track]);
             // each wheel at the overlap of its load, the rest on their springs
             for w in 0..self.wheels.len() {
-                let wheel = &self.wheels[w];
-                let (rail, f) = (self.rail_under(w), self.irregularity(w));
-                self.u[wheel.dof] = rail - f - wheel.law.overlap_for(self.forces[w]);
+                self.u[self.wheels[w].dof] = self.rail_under(w) - self.settled_overlap(w, self.forces[w]);
             }
             let mut offset = n_track;
             for r in riders {
@@ -251,17 +286,49 @@ impl Simulation {
         self.wheels[w].start + self.distance
     }
 
-    /// Combined wheel and rail irregularity under wheel `w` now.
-    fn irregularity(&self, w: usize) -> f64 {
+    /// The tread's height above the point below wheel `w`'s axle at offset
+    /// `s` ahead of it: the tread circle's rise and the tread's defects at
+    /// that arc position.
+    fn tread_at(&self, w: usize, s: f64) -> f64 {
         let wheel = &self.wheels[w];
-        let x = self.wheel_x(w);
-        let tread: f64 = wheel
-            .defects
+        let r = wheel.radius;
+        let arc = self.distance + r * (s / r).clamp(-1.0, 1.0).asin();
+        circle_rise(s, r) + wheel.defects.iter().map(|d| d.depth(arc, r)).sum::<f64>()
+    }
+
+    /// Gap between the undeformed tread and rail at offset `s`: the tread's
+    /// height and the rail's defects there.
+    fn gap_at(&self, w: usize, s: f64) -> f64 {
+        let rail: f64 = self
+            .rail_defects
             .iter()
-            .map(|d| d.depth(self.distance, wheel.radius))
+            .map(|d| d.depth(self.wheel_x(w) + s))
             .sum();
-        let rail: f64 = self.rail_defects.iter().map(|d| d.depth(x)).sum();
-        tread + rail
+        self.tread_at(w, s) + rail
+    }
+
+    /// The wheel's settled depth below the rail under it carrying `load`:
+    /// the overlap below the axle that makes the patch carry `load`, found by
+    /// bisection on the (monotone) patch force against a rigid rail.
+    fn settled_overlap(&mut self, w: usize, load: f64) -> f64 {
+        for i in 0..self.gap[w].len() {
+            self.gap[w][i] = self.gap_at(w, self.wheels[w].patch.offsets[i]);
+        }
+        let patch = &self.wheels[w].patch;
+        let gap = &self.gap[w];
+        let delta = &mut self.overlap[w];
+        let mut force_at = |d: f64| {
+            for (o, g) in delta.iter_mut().zip(gap) {
+                *o = d - g;
+            }
+            patch.forces(delta).force
+        };
+        let (mut lo, mut hi) = (-1e-2, 1e-2);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if force_at(mid) < load { lo = mid } else { hi = mid }
+        }
+        0.5 * (lo + hi)
     }
 
     fn rail_under(&self, w: usize) -> f64 {
@@ -286,14 +353,18 @@ impl Simulation {
                 to,
             });
         };
-        let alpha = beam::shape_functions(xi, rail.element_length(e)).alpha;
+        let h = rail.element_length(e);
+        let f = beam::shape_functions(xi, h);
         let links = &mut self.links[w];
         links[..8].copy_from_slice(&rail.element_links(e));
         links[8] = Some(self.wheels[w].dof);
-        for (b, a) in self.weights[w][..8].iter_mut().zip(alpha) {
+        for (b, a) in self.weights[w][..8].iter_mut().zip(f.alpha) {
             *b = -a;
         }
         self.weights[w][8] = 1.0;
+        for (m, d) in self.moment_weights[w].iter_mut().zip(f.d_alpha) {
+            *m = -2.0 / h * d;
+        }
         Ok(())
     }
 
@@ -332,13 +403,28 @@ impl Simulation {
                 }
             }
             self.k_eff.solve_in_place(g);
+            if self.wheels[w].extended {
+                let h = &mut self.moment_influence[w];
+                h.fill(0.0);
+                for (l, m) in self.links[w][..8].iter().zip(&self.moment_weights[w]) {
+                    if let Some(i) = l {
+                        h[*i] += m;
+                    }
+                }
+                self.k_eff.solve_in_place(h);
+            }
         }
         self.solve_contact()?;
-        // u_n+1 = u* + sum P g; then accelerations and velocities
+        // u_n+1 = u* + sum (P g + M h); then accelerations and velocities
         for i in 0..self.u.len() {
             let mut u_new = self.rhs[i];
             for (p, g) in self.forces.iter().zip(&self.influence) {
                 u_new += p * g[i];
+            }
+            for (m, h) in self.moments.iter().zip(&self.moment_influence) {
+                if !h.is_empty() {
+                    u_new += m * h[i];
+                }
             }
             let a_new = a0 * (u_new - self.u[i]) - a2 * self.v[i] - a3 * self.a[i];
             self.v[i] += dt * ((1.0 - NEWMARK_GAMMA) * self.a[i] + NEWMARK_GAMMA * a_new);
@@ -348,42 +434,110 @@ impl Simulation {
         self.check_divergence()
     }
 
-    /// Newton's method on `P_w = H_w(delta*_w + sum_v c_wv P_v)`.
+    /// Newton's method on `(P_w, M_w) = patch forces(overlaps)` (module doc).
     fn solve_contact(&mut self) -> Result<(), SimError> {
         let nw = self.wheels.len();
-        for w in 0..nw {
-            let rail_star: f64 = self.dot_b(w, &self.rhs);
-            self.newton.free_overlap[w] = -rail_star - self.irregularity(w);
-            for v in 0..nw {
-                self.newton.compliance[w * nw + v] = -self.dot_b(w, &self.influence[v]);
-            }
-        }
+        self.prepare_contact();
         let scale = self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
         for _ in 0..60 {
             let mut worst = 0.0_f64;
             for w in 0..nw {
-                let overlap = self.newton.free_overlap[w]
-                    + (0..nw)
-                        .map(|v| self.newton.compliance[w * nw + v] * self.forces[v])
-                        .sum::<f64>();
-                let (h, dh) = self.wheels[w].law.force(overlap);
-                let residual = self.forces[w] - h;
-                worst = worst.max(residual.abs());
-                self.newton.step[w] = -residual;
+                let f = self.patch_forces(w);
+                let (rp, rm) = (self.forces[w] - f.force, self.moments[w] - f.moment);
+                worst = worst.max(rp.abs()).max(rm.abs() / 0.1);
+                self.newton.step[2 * w] = -rp;
+                self.newton.step[2 * w + 1] = -rm;
                 for v in 0..nw {
-                    let identity = if v == w { 1.0 } else { 0.0 };
-                    self.newton.jacobian[w * nw + v] = identity - dh * self.newton.compliance[w * nw + v];
+                    let [a, b, c, d] = self.newton.compliance[w * nw + v];
+                    let row = 2 * nw;
+                    let jac = &mut self.newton.jacobian;
+                    let unit = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+                    jac[(2 * w) * row + 2 * v] = unit(w, v) - (f.dforce.0 * a + f.dforce.1 * c);
+                    jac[(2 * w) * row + 2 * v + 1] = -(f.dforce.0 * b + f.dforce.1 * d);
+                    jac[(2 * w + 1) * row + 2 * v] = -(f.dmoment.0 * a + f.dmoment.1 * c);
+                    jac[(2 * w + 1) * row + 2 * v + 1] = unit(w, v) - (f.dmoment.0 * b + f.dmoment.1 * d);
                 }
             }
             if worst <= 1e-10 * scale {
+                self.finish_contact();
                 return Ok(());
             }
-            solve_dense(&mut self.newton.jacobian, &mut self.newton.step, nw);
-            for (p, d) in self.forces.iter_mut().zip(&self.newton.step) {
-                *p = (*p + d).max(0.0);
+            solve_dense(&mut self.newton.jacobian, &mut self.newton.step, 2 * nw);
+            for w in 0..nw {
+                self.forces[w] = (self.forces[w] + self.newton.step[2 * w]).max(0.0);
+                self.moments[w] += self.newton.step[2 * w + 1];
             }
         }
         Err(SimError::ContactNotConverged { time: self.time })
+    }
+
+    /// Gaps and free overlaps along every patch, and the compliances.
+    fn prepare_contact(&mut self) {
+        let nw = self.wheels.len();
+        for w in 0..nw {
+            let x = self.wheel_x(w);
+            let wheel_u = self.rhs[self.wheels[w].dof];
+            for i in 0..self.gap[w].len() {
+                let s = self.wheels[w].patch.offsets[i];
+                self.gap[w][i] = self.gap_at(w, s);
+                let rail = self
+                    .track
+                    .rail_field(x + s, &self.rhs)
+                    .map_or(f64::NAN, |f| f.displacement);
+                self.free[w][i] = rail - wheel_u - self.gap[w][i];
+            }
+            for v in 0..nw {
+                let (g, h) = (&self.influence[v], &self.moment_influence[v]);
+                let rise = |x: &[f64]| if x.is_empty() { 0.0 } else { -self.dot_b(w, x) };
+                let tilt = |x: &[f64]| {
+                    if x.is_empty() || !self.wheels[w].extended {
+                        0.0
+                    } else {
+                        -self.dot_m(w, x)
+                    }
+                };
+                self.newton.compliance[w * nw + v] = [rise(g), rise(h), tilt(g), tilt(h)];
+            }
+        }
+    }
+
+    /// Patch forces of wheel `w` for the current `(P, M)` of all wheels,
+    /// leaving the overlaps in `self.overlap[w]`.
+    fn patch_forces(&mut self, w: usize) -> crate::contact::PatchForces {
+        let nw = self.wheels.len();
+        let (mut rise, mut tilt) = (0.0, 0.0);
+        for v in 0..nw {
+            let [a, b, c, d] = self.newton.compliance[w * nw + v];
+            rise += a * self.forces[v] + b * self.moments[v];
+            tilt += c * self.forces[v] + d * self.moments[v];
+        }
+        let offsets = &self.wheels[w].patch.offsets;
+        for ((o, f), s) in self.overlap[w].iter_mut().zip(&self.free[w]).zip(offsets) {
+            *o = f + rise + s * tilt;
+        }
+        self.wheels[w].patch.forces(&self.overlap[w])
+    }
+
+    /// Longitudinal forces (eq 2.43) and the work they consume over the step.
+    fn finish_contact(&mut self) {
+        for w in 0..self.wheels.len() {
+            for i in 0..self.gap[w].len() {
+                self.free[w][i] = self.tread_at(w, self.wheels[w].patch.offsets[i]);
+            }
+            let f = self.wheels[w]
+                .patch
+                .longitudinal_force(&self.overlap[w], &self.free[w]);
+            self.longitudinal[w] = f;
+            self.work_done[w] += f * self.speed * self.dt;
+        }
+    }
+
+    fn dot_m(&self, w: usize, x: &[f64]) -> f64 {
+        self.links[w][..8]
+            .iter()
+            .zip(&self.moment_weights[w])
+            .map(|(l, m)| l.map_or(0.0, |g| m * x[g]))
+            .sum()
     }
 
     fn dot_b(&self, w: usize, x: &[f64]) -> f64 {
@@ -418,6 +572,16 @@ impl Simulation {
     /// Contact force of each wheel (N, compression positive).
     pub fn contact_forces(&self) -> &[f64] {
         &self.forces
+    }
+
+    /// Geometric longitudinal force of each wheel (N, resisting positive), eq 2.43.
+    pub fn longitudinal_forces(&self) -> &[f64] {
+        &self.longitudinal
+    }
+
+    /// Work each wheel's geometric longitudinal force has consumed (J).
+    pub fn longitudinal_work(&self) -> &[f64] {
+        &self.work_done
     }
 
     /// Displacements, velocities and accelerations of every freedom.
@@ -466,7 +630,8 @@ fn check_time_step(track: &Track, wheels: &[ContactWheel], dt: f64) -> Result<()
     }
     let rail = &track.spec.rail.section;
     for (i, w) in wheels.iter().enumerate() {
-        let k_h = w.law.force(w.law.overlap_for(w.static_load)).1;
+        let c_h = w.patch.model.hertz_constant();
+        let k_h = 1.5 * c_h * crate::contact::static_overlap(c_h, w.static_load).sqrt(); // eq 1.2
         let m_eq = 3.0 * rail.mass_per_length() * (rail.bending_rigidity() / k_h).cbrt();
         let frequency = (k_h / m_eq).sqrt() / (2.0 * std::f64::consts::PI);
         let limit = 0.1 / frequency;

@@ -24,6 +24,17 @@ pub fn run(sim: &mut Simulation, steps: usize, observer: &mut dyn Observer) -> R
     Ok(())
 }
 
+/// What is recorded of each wheel, in the order of [`GroundTruth::rows`].
+const WHEEL_COLUMNS: [&str; 7] = [
+    "x_m",
+    "contact_n",
+    "longitudinal_n",
+    "rail_u_m",
+    "rail_shear",
+    "rail_accel_m_s2",
+    "bearing_n",
+];
+
 /// Extremes of one wheel's contact force.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WheelExtremes {
@@ -55,14 +66,7 @@ impl GroundTruth {
     pub fn new(wheels: usize, ties: Vec<usize>, gauges: Vec<f64>) -> Self {
         let mut columns = vec!["t_s".to_string()];
         for w in 0..wheels {
-            for c in [
-                "x_m",
-                "contact_n",
-                "rail_u_m",
-                "rail_shear",
-                "rail_accel_m_s2",
-                "bearing_n",
-            ] {
+            for c in WHEEL_COLUMNS {
                 columns.push(format!("wheel{w}_{c}"));
             }
         }
@@ -97,6 +101,7 @@ impl Observer for GroundTruth {
             row.extend([
                 x,
                 p,
+                sim.longitudinal_forces()[w],
                 field.map_or(f64::NAN, |f| f.displacement),
                 field.map_or(f64::NAN, |f| f.shear_strain()),
                 track.rail_field(x, a).map_or(f64::NAN, |f| f.displacement),
@@ -125,6 +130,7 @@ impl Observer for GroundTruth {
         for &x in &self.gauges {
             row.push(track.rail_shear_strain(x, u).unwrap_or(f64::NAN));
         }
+        debug_assert_eq!(row.len(), self.columns.len(), "a value for every column");
         self.rows.push(row);
     }
 }

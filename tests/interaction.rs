@@ -1,6 +1,6 @@
 //! Vehicle-track interaction in the time domain (Dong 1994, chapters 2, 4, 6).
 
-use wildtwin::contact::ContactLaw;
+use wildtwin::contact::{ContactLaw, ContactModel};
 use wildtwin::irregularity::WheelDefect;
 use wildtwin::presets::{self, InteractionCase};
 use wildtwin::sim::{Rider, SimError, Simulation};
@@ -61,7 +61,7 @@ fn table_6_1_wheel(speed_km_h: f64) -> InteractionCase {
         riders: vec![Rider {
             vehicle: Vehicle::loaded_wheel(500.0, 85e3, 0.4572).unwrap(),
             start,
-            contact: ContactLaw::Hertz { constant: 1.0e11 },
+            contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
             defects: vec![vec![]],
         }],
         rail_defects: vec![],
@@ -130,7 +130,7 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
     let rider = Rider {
         vehicle: Vehicle::bogie_side(&bogie).unwrap(),
         start: centre,
-        contact: ContactLaw::Hertz { constant: 1.0e11 },
+        contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
         defects: vec![vec![], vec![]],
     };
     let mut sim = Simulation::new(Track::build(site.track), vec![rider], vec![], 10.0, 2e-5).unwrap();
@@ -177,5 +177,53 @@ fn a_too_coarse_time_step_is_refused() {
         }
         Err(e) => panic!("wrong error {e}"),
         Ok(_) => panic!("accepted"),
+    }
+}
+
+fn with_contact(case: &InteractionCase, model: ContactModel) -> InteractionCase {
+    let mut c = case.clone();
+    for r in &mut c.riders {
+        r.contact = model;
+    }
+    c
+}
+
+#[test]
+fn contact_models_rank_as_in_fig_4_20() {
+    // Section 4.3.1, Fig 4.20: the Hertz point contact gives the lowest first
+    // peak; Tunna's maximum overlap overestimates it against the adaptive
+    // model (measured here: 321, 397 and 383 kN). The dip's concave bottom
+    // (radius 0.53 m) nearly conforms to the 0.5 m wheel, so the patch
+    // models see a wider, stiffer contact than a point law can.
+    let case = presets::br_haversine().unwrap();
+    let peak = |m: ContactModel| run_case(&with_contact(&case, m), 2e-5).wheels[0].peak;
+    let hertz = peak(ContactModel::Point(ContactLaw::Hertz { constant: 1e11 }));
+    let tunna = peak(ContactModel::Tunna { constant: 1e11 });
+    let adaptive = peak(ContactModel::Adaptive {
+        constant: 1e11,
+        springs: 20,
+    });
+    assert!(hertz < adaptive && adaptive < tunna, "{hertz} {adaptive} {tunna}");
+}
+
+#[test]
+fn adaptive_contact_on_a_perfect_wheel_behaves_as_hertz() {
+    // eq 2.42 reproduces eq 2.37, so on a perfect wheel and rail the two
+    // models give the same steady response (within 0.1% of the load).
+    let case = table_6_1_wheel(60.0);
+    let hertz = run_case(&case, 2e-5).wheels[0];
+    let adaptive = run_case(
+        &with_contact(
+            &case,
+            ContactModel::Adaptive {
+                constant: 1e11,
+                springs: 20,
+            },
+        ),
+        2e-5,
+    )
+    .wheels[0];
+    for (a, h) in [(adaptive.peak, hertz.peak), (adaptive.min, hertz.min)] {
+        assert!(((a - h) / 85e3).abs() < 1e-3, "{a} vs {h}");
     }
 }

@@ -6,7 +6,7 @@ use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wildtwin::contact::ContactLaw;
+use wildtwin::contact::{ContactLaw, ContactModel};
 use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::sim::{SimError, Simulation};
@@ -52,9 +52,13 @@ struct SimulateArgs {
     /// Rail elements per tie span, overriding the site's.
     #[arg(long)]
     elements_per_span: Option<usize>,
-    /// Contact law: hertz (eq 1.1) or linear-hertz (eq 1.2).
-    #[arg(long, default_value = "hertz")]
-    contact: String,
+    /// Contact model: hertz (eq 1.1), linear-hertz (eq 1.2), tunna (maximum
+    /// overlap), or adaptive (the multi-point model of section 2.5).
+    #[arg(long)]
+    contact: Option<String>,
+    /// Springs over the static contact length for --contact adaptive.
+    #[arg(long, default_value_t = 20)]
+    springs: usize,
     /// Record pad and ballast forces at these ties (0-based; repeat).
     #[arg(long = "tie")]
     ties: Vec<usize>,
@@ -379,8 +383,10 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
             }
         }
     }
-    for r in &mut case.riders {
-        r.contact = contact_law(&args.contact, &r.contact, r.vehicle.wheels[0].static_load)?;
+    if let Some(name) = &args.contact {
+        for r in &mut case.riders {
+            r.contact = contact_model(name, &r.contact, r.vehicle.wheels[0].static_load, args.springs)?;
+        }
     }
     let track = Track::build(case.track.clone());
     if let Some(&bad) = args.ties.iter().find(|&&t| t >= track.ties.len()) {
@@ -435,6 +441,8 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 "peak_x_m": w.peak_x,
                 "peak_rail_shear": truth.column_peak(&format!("wheel{i}_rail_shear"), true),
                 "peak_bearing_n": truth.column_peak(&format!("wheel{i}_bearing_n"), false),
+                "peak_longitudinal_n": truth.column_peak(&format!("wheel{i}_longitudinal_n"), true),
+                "longitudinal_work_j": sim.longitudinal_work()[i],
             })
         })
         .collect();
@@ -504,19 +512,27 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The contact law named on the command line, with the case's Hertz constant.
-fn contact_law(name: &str, current: &ContactLaw, static_load: f64) -> Result<ContactLaw> {
-    let constant = match *current {
-        ContactLaw::Hertz { constant } | ContactLaw::LinearHertz { constant, .. } => constant,
-    };
+/// The contact model named on the command line, with the case's Hertz constant.
+fn contact_model(
+    name: &str,
+    current: &ContactModel,
+    static_load: f64,
+    springs: usize,
+) -> Result<ContactModel> {
+    let constant = current.hertz_constant();
     match name {
-        "hertz" => Ok(ContactLaw::Hertz { constant }),
-        "linear-hertz" => Ok(ContactLaw::LinearHertz {
+        "hertz" => Ok(ContactModel::Point(ContactLaw::Hertz { constant })),
+        "linear-hertz" => Ok(ContactModel::Point(ContactLaw::LinearHertz {
             constant,
             static_load,
-        }),
+        })),
+        "tunna" => Ok(ContactModel::Tunna { constant }),
+        "adaptive" if springs >= 2 => Ok(ContactModel::Adaptive { constant, springs }),
+        "adaptive" => Err(input_error(format!(
+            "--springs must be at least 2 (got {springs})"
+        ))),
         _ => Err(input_error(format!(
-            "--contact {name}: must be one of hertz, linear-hertz"
+            "--contact {name}: must be one of hertz, linear-hertz, tunna, adaptive"
         ))),
     }
 }
