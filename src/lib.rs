@@ -10,6 +10,7 @@ pub mod contact;
 pub mod irregularity;
 pub mod modal;
 pub mod presets;
+pub mod profile;
 pub mod sim;
 pub mod site;
 pub mod solver;

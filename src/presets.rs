@@ -235,8 +235,168 @@ pub struct InteractionCase {
     pub distance: f64,
 }
 
-/// Names of the time-domain presets.
-pub const INTERACTION_PRESETS: [&str; 1] = ["br-haversine"];
+/// Names of the time-domain presets, the first being the default.
+pub const INTERACTION_PRESETS: [&str; 5] = [
+    "br-haversine",
+    "cp-loaded-flats",
+    "cp-empty-flats",
+    "steady-table-6.1",
+    "corrugation-table-7.1",
+];
+
+/// A time-domain preset by name.
+pub fn interaction_preset(name: &str) -> Result<Option<InteractionCase>, SiteError> {
+    Ok(Some(match name {
+        "br-haversine" => br_haversine()?,
+        "cp-loaded-flats" => cp_flats(146.8e3, "loaded")?,
+        "cp-empty-flats" => cp_flats(31.1e3, "empty")?,
+        "steady-table-6.1" => steady_table_6_1()?,
+        "corrugation-table-7.1" => corrugation_table_7_1()?,
+        _ => return Ok(None),
+    }))
+}
+
+/// The CP Rail test car's bogie side (Table 4.2) on the CP site, 88.5 km/h
+/// (section 4.5), adaptive contact (C_H = 1.15e11). The measured treads L12
+/// and L11 of Fig 4.14 are not in the text: the leading wheel carries a
+/// 63.5 mm (2.5 in) haversine flat and the trailing one a 38 mm (1.5 in)
+/// one, placed to strike near the site's middle ties. `static_load`:
+/// 146.8 kN loaded, 31.1 kN empty.
+pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteError> {
+    use crate::contact::ContactModel;
+    use crate::irregularity::WheelDefect;
+    use crate::sim::Rider;
+    use crate::vehicle::{BogieSide, Vehicle};
+    let site = builtin_site("cp-mountain-sub.toml")?;
+    let ties = site.track.support.ties();
+    let radius = 0.4572;
+    let bogie = BogieSide {
+        wheel_mass: 650.0,
+        bogie_mass: 500.0,
+        bogie_pitch_inertia: 176.0,
+        primary_stiffness: 788e6,
+        primary_damping: 3.5e3,
+        secondary_stiffness: 6.11e6,
+        secondary_damping: 158e3,
+        pitch_stiffness: 0.0, // Table 4.2 gives none
+        axle_spacing: 1.78,
+        static_load,
+        wheel_radius: radius,
+    };
+    let start = ties[3].x;
+    let flat = |length: f64, strike_x: f64, wheel_start: f64| WheelDefect::Haversine {
+        start: strike_x - wheel_start - length / 2.0,
+        length,
+        depth: WheelDefect::haversine_depth(length, radius),
+    };
+    let (lead, trail) = (start + 0.89, start - 0.89);
+    Ok(InteractionCase {
+        description: format!("CP Rail test car, {state}, flats 63.5 and 38 mm, 88.5 km/h (Table 4.2)"),
+        riders: vec![Rider {
+            vehicle: Vehicle::bogie_side(&bogie).expect("Table 4.2 values are valid"),
+            start,
+            contact: ContactModel::Adaptive {
+                constant: 1.15e11,
+                springs: 20,
+            },
+            defects: vec![
+                vec![flat(0.0635, ties[10].x + 0.3, lead)],
+                vec![flat(0.038, ties[10].x + 0.3 - 1.78 + 0.15, trail)],
+            ],
+        }],
+        rail_defects: vec![],
+        speed: 88.5 / 3.6,
+        distance: ties[16].x - start,
+        track: site.track,
+    })
+}
+
+/// Steady-state running (chapter 6, Table 6.1): the Model III bogie side
+/// (3000 kg bogie, 2.6 m axles, 85 kN) on the 0.6 m track at 148 km/h, the
+/// tie-passing resonance of section 6.2 (52 Hz against the first coupled
+/// frequency of 51 Hz). Perfect wheels and rail.
+pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
+    use crate::contact::{ContactLaw, ContactModel};
+    use crate::sim::Rider;
+    use crate::vehicle::{BogieSide, Vehicle};
+    let site = builtin_site("table-6-1-steady-state.toml")?;
+    let ties = site.track.support.ties();
+    let bogie = BogieSide {
+        wheel_mass: 500.0,
+        bogie_mass: 3000.0,
+        bogie_pitch_inertia: 2800.0,
+        primary_stiffness: 1.5e6,
+        primary_damping: 10e3,
+        secondary_stiffness: 0.6e6,
+        secondary_damping: 20e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 2.6,
+        static_load: 85e3,
+        wheel_radius: 0.4572,
+    };
+    let start = ties[4].x + 1.3;
+    Ok(InteractionCase {
+        description: "steady state, Model III on the Table 6.1 track, 148 km/h".into(),
+        riders: vec![Rider {
+            vehicle: Vehicle::bogie_side(&bogie).expect("Table 6.1 values are valid"),
+            start,
+            contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
+            defects: vec![vec![], vec![]],
+        }],
+        rail_defects: vec![],
+        speed: 41.0,
+        distance: ties[14].x - start,
+        track: site.track,
+    })
+}
+
+/// Short-pitch corrugation (chapter 7, Table 7.1): 0.2 mm peak-to-peak,
+/// 60 mm wavelength over the whole track, the Table 7.1 bogie side at
+/// 252 km/h (the pinned-pinned resonance the thesis reports), adaptive contact.
+pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
+    use crate::contact::ContactModel;
+    use crate::irregularity::RailDefect;
+    use crate::sim::Rider;
+    use crate::vehicle::{BogieSide, Vehicle};
+    let site = builtin_site("table-7-1-corrugation.toml")?;
+    let ties = site.track.support.ties();
+    let bogie = BogieSide {
+        wheel_mass: 650.0,
+        bogie_mass: 2400.0,
+        bogie_pitch_inertia: 2000.0,
+        primary_stiffness: 1.5e6,
+        primary_damping: 4.5e3,
+        secondary_stiffness: 0.6e6,
+        secondary_damping: 15e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 2.4,
+        static_load: 85e3,
+        wheel_radius: 0.4572,
+    };
+    let start = ties[4].x + 1.2;
+    let (x0, x1) = (ties[0].x, ties[ties.len() - 1].x);
+    Ok(InteractionCase {
+        description: "corrugation 0.2 mm x 60 mm, Table 7.1 bogie side at 252 km/h".into(),
+        riders: vec![Rider {
+            vehicle: Vehicle::bogie_side(&bogie).expect("Table 7.1 values are valid"),
+            start,
+            contact: ContactModel::Adaptive {
+                constant: 1.0e11,
+                springs: 20,
+            },
+            defects: vec![vec![], vec![]],
+        }],
+        rail_defects: vec![RailDefect::Corrugation {
+            start: x0,
+            length: x1 - x0,
+            wavelength: 0.060,
+            peak_to_peak: 0.2e-3,
+        }],
+        speed: 252.0 / 3.6,
+        distance: ties[15].x - start,
+        track: site.track,
+    })
+}
 
 /// The British Rail test of Newton and Clark (Table 4.1, section 4.3.1): a
 /// 1-DOF loaded wheel (500 kg, 82 kN) at 117 km/h over a haversine dip

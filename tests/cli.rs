@@ -258,3 +258,85 @@ fn a_wheel_attached_to_a_site_track_adds_the_coupled_wheel_track_mode() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not on the rail"), "{}", stderr(&o));
 }
+
+#[test]
+fn simulate_reports_the_ground_truth_as_json() {
+    let dir = scratch("simulate");
+    let csv = dir.join("truth.csv");
+    let o = wildtwin(&[
+        "simulate",
+        "--json",
+        "--tie",
+        "10",
+        "--gauge",
+        "8.2",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let w = &v["wheels"][0];
+    for key in [
+        "id",
+        "static_load_n",
+        "peak_contact_n",
+        "min_contact_n",
+        "peak_time_s",
+        "peak_x_m",
+    ] {
+        assert!(!w[key].is_null(), "wheels[0].{key}");
+    }
+    for key in ["dof", "steps", "dt_s", "wall_s"] {
+        assert!(!v["run"][key].is_null(), "run.{key}");
+    }
+    assert_eq!(w["static_load_n"].as_f64(), Some(82e3));
+    assert!(w["peak_contact_n"].as_f64().unwrap() > 2.5 * 82e3);
+    assert!(v["ties"][0]["peak_pad_n"].as_f64().unwrap() > 82e3 / 2.0);
+    let shear = v["gauges"][0]["peak_shear"].as_f64().unwrap();
+    assert!(shear > 300e-6 && shear < 1500e-6, "{shear}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(header.starts_with("t_s,wheel0_x_m,wheel0_contact_n"), "{header}");
+    assert_eq!(
+        text.lines().count() as u64,
+        v["run"]["steps"].as_u64().unwrap() + 2
+    );
+}
+
+#[test]
+fn simulate_refuses_bad_input_with_status_2() {
+    for (args, message) in [
+        (
+            vec!["simulate", "--dt", "1e-3"],
+            "too coarse for the contact resonance",
+        ),
+        (vec!["simulate", "--preset", "nope"], "unknown preset `nope`"),
+        (
+            vec!["simulate", "--contact", "magic"],
+            "--contact magic: must be one of",
+        ),
+        (
+            vec!["simulate", "--tie", "99"],
+            "--tie 99: the track has ties 0 to 20",
+        ),
+        (
+            vec!["simulate", "--speed-km-h=-5"],
+            "--speed-km-h must be a finite number >= 0",
+        ),
+    ] {
+        let o = wildtwin(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+}
+
+#[test]
+fn every_simulate_preset_runs() {
+    for preset in ["cp-empty-flats", "steady-table-6.1", "corrugation-table-7.1"] {
+        let o = wildtwin(&["simulate", "--preset", preset, "--json", "--distance-m", "1.5"]);
+        assert!(o.status.success(), "{preset}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        assert_eq!(v["wheels"].as_array().unwrap().len(), 2, "{preset}: a bogie side");
+    }
+}

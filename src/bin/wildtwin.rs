@@ -37,7 +37,8 @@ enum Command {
 
 #[derive(clap::Args)]
 struct SimulateArgs {
-    /// Built-in case (default: br-haversine).
+    /// Built-in case (default: br-haversine). One of: br-haversine,
+    /// cp-loaded-flats, cp-empty-flats, steady-table-6.1, corrugation-table-7.1.
     #[arg(long)]
     preset: Option<String>,
     /// Time step (s).
@@ -346,14 +347,11 @@ fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
 
 fn run_simulate(args: &SimulateArgs) -> Result<()> {
     let name = args.preset.as_deref().unwrap_or(presets::INTERACTION_PRESETS[0]);
-    let mut case = match name {
-        "br-haversine" => presets::br_haversine()?,
-        _ => {
-            return Err(input_error(format!(
-                "unknown preset `{name}`; the presets are: {}",
-                presets::INTERACTION_PRESETS.join(", ")
-            )));
-        }
+    let Some(mut case) = presets::interaction_preset(name)? else {
+        return Err(input_error(format!(
+            "unknown preset `{name}`; the presets are: {}",
+            presets::INTERACTION_PRESETS.join(", ")
+        )));
     };
     if let Some(v) = args.speed_km_h {
         if !(v.is_finite() && v >= 0.0) {
