@@ -271,6 +271,16 @@ impl Assembler {
         }
     }
 
+    /// The entries collected so far for one matrix, as `(row, col, value)`.
+    pub fn entries(&self, t: Target) -> Vec<(usize, usize, f64)> {
+        let list = match t {
+            Target::Mass => &self.mass,
+            Target::Damping => &self.damping,
+            Target::Stiffness => &self.stiffness,
+        };
+        list.iter().map(|e| (e.row, e.col, e.val)).collect()
+    }
+
     /// Build the sparse matrices of a system with `dof` freedoms; duplicate
     /// entries are summed.
     pub fn finish(self, dof: usize) -> SystemMatrices {

@@ -61,6 +61,8 @@ pub enum SimError {
     Diverged { time: f64, what: String },
     #[error("the contact forces did not converge at t = {time:.6} s")]
     ContactNotConverged { time: f64 },
+    #[error("the lift-off of pads and ties did not settle within a step at t = {time:.6} s")]
+    LiftOffNotSettled { time: f64 },
     #[error("speed must be a finite number >= 0 m/s (got {0})")]
     BadSpeed(f64),
 }
@@ -100,6 +102,7 @@ pub struct Simulation {
     stiffness: SparseColMat<usize, f64>,
     load: Vec<f64>,
     k_eff: SparseCholesky,
+    supports: Supports,
     dt: f64,
     speed: f64,
     time: f64,
@@ -107,10 +110,12 @@ pub struct Simulation {
     u: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
-    /// Scratch: right-hand side (then u*), products, influence vectors of
-    /// each wheel's force and moment.
+    /// Scratch: right-hand side (then u*), products, the trial u_n+1, a zero
+    /// vector, influence vectors of each wheel's force and moment.
     rhs: Vec<f64>,
     work: Vec<f64>,
+    trial: Vec<f64>,
+    zeros: Vec<f64>,
     influence: Vec<Vec<f64>>,
     moment_influence: Vec<Vec<f64>>,
     /// Each wheel's contact vectors: links, force weights `b_w`, moment
@@ -193,7 +198,9 @@ impl Simulation {
         }
         let matrices = asm.finish(n);
         check_time_step(&track, &wheels, dt)?;
-        let k_eff = SparseCholesky::factorise(&effective_stiffness(&matrices, dt)?)?;
+        let k_eff_matrix = effective_stiffness(&matrices, dt)?;
+        let k_eff = SparseCholesky::factorise(&k_eff_matrix)?;
+        let supports = Supports::new(&track, k_eff_matrix, &matrices.damping, dt);
         let nw = wheels.len();
         let mut sim = Self {
             mass: matrices.mass,
@@ -201,6 +208,7 @@ impl Simulation {
             stiffness: matrices.stiffness,
             load,
             k_eff,
+            supports,
             dt,
             speed,
             time: 0.0,
@@ -210,6 +218,8 @@ impl Simulation {
             a: vec![0.0; n],
             rhs: vec![0.0; n],
             work: vec![0.0; n],
+            trial: vec![0.0; n],
+            zeros: vec![0.0; n],
             influence: vec![vec![0.0; n]; nw],
             moment_influence: wheels
                 .iter()
@@ -238,10 +248,30 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Static equilibrium (module doc).
+    /// Static equilibrium (module doc), with every pad and ballast bed that
+    /// the static loads would put in tension lifted off.
     fn settle(&mut self, riders: &[Rider]) -> Result<(), SimError> {
+        self.supports.passes = 0;
+        for _ in 0..MAX_SUPPORT_PASSES {
+            let stiffness = self.supports.static_track_stiffness(&self.track);
+            self.settle_with(riders, &stiffness)?;
+            self.trial.copy_from_slice(&self.u);
+            if !self.update_support_states_with(false) {
+                self.apply_support_states()?;
+                return Ok(());
+            }
+        }
+        Err(SimError::LiftOffNotSettled { time: 0.0 })
+    }
+
+    /// Static equilibrium for the current support states.
+    fn settle_with(
+        &mut self,
+        riders: &[Rider],
+        track_stiffness: &SparseColMat<usize, f64>,
+    ) -> Result<(), SimError> {
         let n_track = self.track.dof();
-        let mut k_track = SparseCholesky::factorise(&self.track.matrices.stiffness)?;
+        let mut k_track = SparseCholesky::factorise(track_stiffness)?;
         for _ in 0..50 {
             // the track under its weight and the current wheel loads
             self.work.fill(0.0);
@@ -269,8 +299,7 @@ impl Simulation {
             let mut change = 0.0_f64;
             for w in 0..self.wheels.len() {
                 let d = self.wheels[w].dof;
-                let ku: f64 = row_dot(&self.stiffness, d, &self.u);
-                let needed = ku - self.load[d];
+                let needed = row_dot(&self.stiffness, d, &self.u) - self.load[d];
                 change = change.max((needed - self.forces[w]).abs() / self.wheels[w].static_load);
                 self.forces[w] = needed;
             }
@@ -368,28 +397,34 @@ impl Simulation {
         Ok(())
     }
 
-    /// Advance one time step.
+    /// Advance one time step: the contact forces and the state of every
+    /// liftable support are solved within it (module doc).
     pub fn step(&mut self) -> Result<(), SimError> {
-        let dt = self.dt;
-        let (a0, a1) = (
-            1.0 / (NEWMARK_BETA * dt * dt),
-            NEWMARK_GAMMA / (NEWMARK_BETA * dt),
-        );
-        let (a2, a3) = (1.0 / (NEWMARK_BETA * dt), 1.0 / (2.0 * NEWMARK_BETA) - 1.0);
-        let (a4, a5) = (
-            NEWMARK_GAMMA / NEWMARK_BETA - 1.0,
-            dt / 2.0 * (NEWMARK_GAMMA / NEWMARK_BETA - 2.0),
-        );
-        self.time += dt;
-        self.distance += self.speed * dt;
+        let c = Newmark::new(self.dt);
+        self.time += self.dt;
+        self.distance += self.speed * self.dt;
+        self.supports.passes = 0;
+        for _ in 0..MAX_SUPPORT_PASSES {
+            self.trial_step(&c)?;
+            if !self.update_support_states(&c) {
+                self.commit(&c);
+                return self.check_divergence();
+            }
+            self.apply_support_states()?;
+        }
+        Err(SimError::LiftOffNotSettled { time: self.time })
+    }
+
+    /// `u_n+1` into `self.trial` for the current support states.
+    fn trial_step(&mut self, c: &Newmark) -> Result<(), SimError> {
         // r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)
         self.rhs.copy_from_slice(&self.load);
         for (i, w) in self.work.iter_mut().enumerate() {
-            *w = a0 * self.u[i] + a2 * self.v[i] + a3 * self.a[i];
+            *w = c.a0 * self.u[i] + c.a2 * self.v[i] + c.a3 * self.a[i];
         }
         add_product(&mut self.rhs, &self.mass, &self.work);
         for (i, w) in self.work.iter_mut().enumerate() {
-            *w = a1 * self.u[i] + a4 * self.v[i] + a5 * self.a[i];
+            *w = c.a1 * self.u[i] + c.a4 * self.v[i] + c.a5 * self.a[i];
         }
         add_product(&mut self.rhs, &self.damping, &self.work);
         self.k_eff.solve_in_place(&mut self.rhs); // u*
@@ -415,23 +450,108 @@ impl Simulation {
             }
         }
         self.solve_contact()?;
-        // u_n+1 = u* + sum (P g + M h); then accelerations and velocities
+        // u_n+1 = u* + sum (P g + M h)
+        self.trial.copy_from_slice(&self.rhs);
+        for (p, g) in self.forces.iter().zip(&self.influence) {
+            for (t, gi) in self.trial.iter_mut().zip(g) {
+                *t += p * gi;
+            }
+        }
+        for (m, h) in self.moments.iter().zip(&self.moment_influence) {
+            for (t, hi) in self.trial.iter_mut().zip(h) {
+                *t += m * hi;
+            }
+        }
+        Ok(())
+    }
+
+    /// Accept the trial: accelerations, velocities, displacements.
+    fn commit(&mut self, c: &Newmark) {
         for i in 0..self.u.len() {
-            let mut u_new = self.rhs[i];
-            for (p, g) in self.forces.iter().zip(&self.influence) {
-                u_new += p * g[i];
-            }
-            for (m, h) in self.moments.iter().zip(&self.moment_influence) {
-                if !h.is_empty() {
-                    u_new += m * h[i];
-                }
-            }
-            let a_new = a0 * (u_new - self.u[i]) - a2 * self.v[i] - a3 * self.a[i];
-            self.v[i] += dt * ((1.0 - NEWMARK_GAMMA) * self.a[i] + NEWMARK_GAMMA * a_new);
+            let u_new = self.trial[i];
+            let a_new = c.a0 * (u_new - self.u[i]) - c.a2 * self.v[i] - c.a3 * self.a[i];
+            self.v[i] += self.dt * ((1.0 - NEWMARK_GAMMA) * self.a[i] + NEWMARK_GAMMA * a_new);
             self.a[i] = a_new;
             self.u[i] = u_new;
         }
-        self.check_divergence()
+    }
+
+    /// Open the supports the trial puts in tension and close those it would
+    /// compress (eqs 2.35-2.36); whether any changed. A pad or ballast bed is
+    /// a unilateral spring-damper: in contact exactly when its force
+    /// `k delta + c delta'` at the trial's displacements and velocities (zero
+    /// velocities for a static solution) is compressive, which leaves a
+    /// penetrated but fast-separating support open, as it should be.
+    fn update_support_states_with(&mut self, velocity_known: bool) -> bool {
+        // a dead band of 1e-4 static loads (8.5 N for 85 kN) keeps a support
+        // at the edge of contact from flipping to and fro
+        let tolerance = 1e-4 * self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
+        let velocity: &[f64] = if velocity_known { &self.work } else { &self.zeros };
+        let n = self.supports.pad_active.len();
+        // how far each support is from its state's condition (> 0: flip it)
+        let violation = |force: f64, active: bool| {
+            if active {
+                -force - tolerance
+            } else {
+                force - tolerance
+            }
+        };
+        let mut pads = Vec::new();
+        for i in 0..n {
+            if self.track.spec.support.ties()[i].pad.stiffness > 0.0 {
+                let active = self.supports.pad_active[i];
+                let force = self.track.pad_force(i, &self.trial, velocity);
+                pads.push((violation(force, active), i));
+            }
+        }
+        // pads first: a tie freed of its rail bears on the ballast again
+        if flip(
+            &mut pads,
+            &mut self.supports.pad_active,
+            &mut self.supports.passes,
+        ) {
+            return true;
+        }
+        let mut beds = Vec::new();
+        for i in (0..n).filter(|&i| self.supports.ballast[i].is_some()) {
+            let active = self.supports.ballast_active[i];
+            let force = self.track.ballast_force(i, &self.trial, velocity);
+            // at rest a tie freed of its rail lies on its bed: it cannot float
+            let floating = !velocity_known && active && !self.supports.pad_active[i];
+            if !floating {
+                beds.push((violation(force, active), i));
+            }
+        }
+        flip(
+            &mut beds,
+            &mut self.supports.ballast_active,
+            &mut self.supports.passes,
+        )
+    }
+
+    /// [`Self::update_support_states_with`] at the trial's velocities.
+    fn update_support_states(&mut self, c: &Newmark) -> bool {
+        for i in 0..self.u.len() {
+            self.work[i] = c.a1 * (self.trial[i] - self.u[i]) - c.a4 * self.v[i] - c.a5 * self.a[i];
+        }
+        self.update_support_states_with(true)
+    }
+
+    /// Take the open supports out of `K_eff` and `C` and refactorise.
+    fn apply_support_states(&mut self) -> Result<(), SimError> {
+        self.supports.apply(&mut self.damping);
+        self.k_eff.refactorise(&self.supports.k_eff)?;
+        Ok(())
+    }
+
+    /// Whether the pad (rail on tie) at tie `i` is in contact.
+    pub fn pad_in_contact(&self, i: usize) -> bool {
+        self.supports.pad_active[i]
+    }
+
+    /// Whether the ballast under tie `i` is in contact.
+    pub fn ballast_in_contact(&self, i: usize) -> bool {
+        self.supports.ballast_active[i]
     }
 
     /// Newton's method on `(P_w, M_w) = patch forces(overlaps)` (module doc).
@@ -617,6 +737,180 @@ impl Simulation {
     /// Number of freedoms.
     pub fn dof(&self) -> usize {
         self.u.len()
+    }
+}
+
+/// How often a step may be repeated for support lift-off before giving up.
+const MAX_SUPPORT_PASSES: usize = 40;
+
+/// After this many passes in one step, only the worst-violated support is
+/// flipped per pass, which ends the cycles that flipping several at once can
+/// fall into.
+const ONE_AT_A_TIME_AFTER: usize = 8;
+
+/// Flip the supports whose `(violation, index)` is positive: all of them, or
+/// only the worst after [`ONE_AT_A_TIME_AFTER`] passes. Whether any flipped.
+fn flip(candidates: &mut [(f64, usize)], active: &mut [bool], passes: &mut usize) -> bool {
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let violated = candidates.iter().take_while(|c| c.0 > 0.0);
+    let take = if *passes >= ONE_AT_A_TIME_AFTER {
+        1
+    } else {
+        usize::MAX
+    };
+    let mut any = false;
+    for &(_, i) in violated.take(take) {
+        active[i] = !active[i];
+        any = true;
+    }
+    if any {
+        *passes += 1;
+    }
+    any
+}
+
+/// Newmark's integration constants for a step `dt`.
+struct Newmark {
+    a0: f64,
+    a1: f64,
+    a2: f64,
+    a3: f64,
+    a4: f64,
+    a5: f64,
+}
+
+impl Newmark {
+    fn new(dt: f64) -> Self {
+        let (b, g) = (NEWMARK_BETA, NEWMARK_GAMMA);
+        Self {
+            a0: 1.0 / (b * dt * dt),
+            a1: g / (b * dt),
+            a2: 1.0 / (b * dt),
+            a3: 1.0 / (2.0 * b) - 1.0,
+            a4: g / b - 1.0,
+            a5: dt / 2.0 * (g / b - 2.0),
+        }
+    }
+}
+
+/// Where one support's entries sit in the stored values of `K_eff` and `C`.
+#[derive(Default)]
+struct Placed {
+    k_eff: Vec<(usize, f64)>,
+    damping: Vec<(usize, f64)>,
+}
+
+/// The liftable supports: their states and entries, and `K_eff` and `C`
+/// with all of them in contact.
+struct Supports {
+    /// Passes made in the current step (or static solution).
+    passes: usize,
+    pad_active: Vec<bool>,
+    ballast_active: Vec<bool>,
+    pads: Vec<Placed>,
+    ballast: Vec<Option<Placed>>,
+    k_eff_all: Vec<f64>,
+    damping_all: Vec<f64>,
+    k_eff: SparseColMat<usize, f64>,
+}
+
+/// Index of entry `(row, col)` in the stored values of `m`.
+fn value_index(m: &SparseColMat<usize, f64>, row: usize, col: usize) -> Option<usize> {
+    let s = m.symbolic();
+    let (ptr, idx) = (s.col_ptr(), s.row_idx());
+    let range = ptr[col]..ptr[col + 1];
+    idx[range.clone()]
+        .binary_search(&row)
+        .ok()
+        .map(|k| range.start + k)
+}
+
+impl Supports {
+    fn new(
+        track: &Track,
+        k_eff: SparseColMat<usize, f64>,
+        damping: &SparseColMat<usize, f64>,
+        dt: f64,
+    ) -> Self {
+        let a1 = Newmark::new(dt).a1;
+        let place = |b: &crate::track::Block| {
+            let mut p = Placed::default();
+            for &(r, c, v) in &b.stiffness {
+                p.k_eff.extend(value_index(&k_eff, r, c).map(|i| (i, v)));
+            }
+            for &(r, c, v) in &b.damping {
+                p.k_eff.extend(value_index(&k_eff, r, c).map(|i| (i, a1 * v)));
+                p.damping.extend(value_index(damping, r, c).map(|i| (i, v)));
+            }
+            p
+        };
+        let n = track.supports.len();
+        Self {
+            passes: 0,
+            pad_active: vec![true; n],
+            ballast_active: vec![true; n],
+            pads: track.supports.iter().map(|s| place(&s.pad)).collect(),
+            ballast: track
+                .supports
+                .iter()
+                .map(|s| s.ballast.as_ref().map(place))
+                .collect(),
+            k_eff_all: k_eff.val().to_vec(),
+            damping_all: damping.val().to_vec(),
+            k_eff,
+        }
+    }
+
+    /// The track's stiffness with the open supports taken out, for a static
+    /// solution.
+    fn static_track_stiffness(&self, track: &Track) -> SparseColMat<usize, f64> {
+        let mut k = track.matrices.stiffness.clone();
+        let open = track
+            .supports
+            .iter()
+            .enumerate()
+            .flat_map(|(i, s)| {
+                let pad = (!self.pad_active[i]).then_some(&s.pad);
+                let ballast = s.ballast.as_ref().filter(|_| !self.ballast_active[i]);
+                pad.into_iter().chain(ballast)
+            })
+            .collect::<Vec<_>>();
+        for b in open {
+            for &(r, c, v) in &b.stiffness {
+                if let Some(i) = value_index(&k, r, c) {
+                    k.val_mut()[i] -= v;
+                }
+            }
+        }
+        k
+    }
+
+    /// Rebuild `K_eff` and `damping` with the open supports taken out.
+    fn apply(&mut self, damping: &mut SparseColMat<usize, f64>) {
+        let k = self.k_eff.val_mut();
+        k.copy_from_slice(&self.k_eff_all);
+        let c = damping.val_mut();
+        c.copy_from_slice(&self.damping_all);
+        let open = self
+            .pads
+            .iter()
+            .zip(&self.pad_active)
+            .chain(
+                self.ballast
+                    .iter()
+                    .zip(&self.ballast_active)
+                    .filter_map(|(b, a)| b.as_ref().map(|b| (b, a))),
+            )
+            .filter(|(_, active)| !**active)
+            .map(|(p, _)| p);
+        for p in open {
+            for &(i, v) in &p.k_eff {
+                k[i] -= v;
+            }
+            for &(i, v) in &p.damping {
+                c[i] -= v;
+            }
+        }
     }
 }
 

@@ -55,38 +55,43 @@ impl SparseCholesky {
             CholeskySymbolicParams::default(),
         )
         .map_err(|_| SolverError::OutOfMemory)?;
-        let mut values = vec![0.0; symbolic.len_val()];
-        {
-            let mut stack = MemBuffer::try_new(
-                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-            )
-            .map_err(|_| SolverError::OutOfMemory)?;
-            symbolic
-                .factorize_numeric_llt(
-                    &mut values,
-                    a.as_ref(),
-                    Side::Lower,
-                    LltRegularization {
-                        dynamic_regularization_delta: 0.0,
-                        dynamic_regularization_epsilon: 0.0,
-                    },
-                    Par::Seq,
-                    MemStack::new(&mut stack),
-                    Default::default(),
-                )
-                .map_err(|e| match e {
-                    faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
-                        SolverError::NotPositiveDefinite { pivot: index }
-                    }
-                })?;
-        }
         let scratch = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))
             .map_err(|_| SolverError::OutOfMemory)?;
-        Ok(Self {
+        let mut chol = Self {
+            values: vec![0.0; symbolic.len_val()],
             symbolic,
-            values,
             scratch,
-        })
+        };
+        chol.refactorise(a)?;
+        Ok(chol)
+    }
+
+    /// Factorise anew a matrix with the same pattern as the first one,
+    /// reusing the ordering and symbolic analysis.
+    pub fn refactorise(&mut self, a: &SparseColMat<usize, f64>) -> Result<(), SolverError> {
+        let symbolic = &self.symbolic;
+        let mut stack =
+            MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))
+                .map_err(|_| SolverError::OutOfMemory)?;
+        symbolic
+            .factorize_numeric_llt(
+                &mut self.values,
+                a.as_ref(),
+                Side::Lower,
+                LltRegularization {
+                    dynamic_regularization_delta: 0.0,
+                    dynamic_regularization_epsilon: 0.0,
+                },
+                Par::Seq,
+                MemStack::new(&mut stack),
+                Default::default(),
+            )
+            .map_err(|e| match e {
+                faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
+                    SolverError::NotPositiveDefinite { pivot: index }
+                }
+            })?;
+        Ok(())
     }
 
     /// Order of the matrix.

@@ -166,6 +166,33 @@ pub struct TieDofs {
     pub beam: Option<BeamMesh>,
 }
 
+/// The stiffness and damping entries one support element adds to the
+/// global matrices, so that lift-off can take them out again.
+#[derive(Clone, Debug, Default)]
+pub struct Block {
+    pub stiffness: Vec<(usize, usize, f64)>,
+    pub damping: Vec<(usize, usize, f64)>,
+}
+
+impl Block {
+    fn of(asm: &Assembler) -> Self {
+        Self {
+            stiffness: asm.entries(Target::Stiffness),
+            damping: asm.entries(Target::Damping),
+        }
+    }
+}
+
+/// The support elements at one tie that can lift off (eqs 2.35-2.36).
+#[derive(Clone, Debug)]
+pub struct SupportBlocks {
+    /// The rail pad (rail from tie, eq 2.35).
+    pub pad: Block,
+    /// The ballast under a rigid tie (tie from ballast, eq 2.36); `None` for
+    /// a beam tie, whose ballast is a foundation along its length.
+    pub ballast: Option<Block>,
+}
+
 /// The assembled track: mesh, numbering, matrices and load vectors.
 #[derive(Clone, Debug)]
 pub struct Track {
@@ -177,6 +204,8 @@ pub struct Track {
     pub gravity: Vec<f64>,
     /// Load from support-height offsets (N).
     pub support_offset_load: Vec<f64>,
+    /// Per tie, the entries of its pad and ballast.
+    pub supports: Vec<SupportBlocks>,
 }
 
 impl Track {
@@ -188,6 +217,7 @@ impl Track {
         let n = counter.count();
         Track {
             matrices: assemble(&spec, &rail, &ties, n),
+            supports: support_blocks(&spec, &rail, &ties),
             gravity: gravity_load(&spec, &rail, &ties, n),
             support_offset_load: offset_load(&spec, &ties, n),
             rail,
@@ -402,6 +432,27 @@ fn assemble(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> 
     asm.finish(dof)
 }
 
+fn support_blocks(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<SupportBlocks> {
+    spec.support
+        .ties()
+        .iter()
+        .zip(ties)
+        .map(|(s, d)| {
+            let mut pad = Assembler::default();
+            assemble_pad(&mut pad, rail, s, d);
+            let ballast = matches!(s.tie, TieBody::Rigid { .. }).then(|| {
+                let mut b = Assembler::default();
+                assemble_rigid_ballast(&mut b, s, d);
+                Block::of(&b)
+            });
+            SupportBlocks {
+                pad: Block::of(&pad),
+                ballast,
+            }
+        })
+        .collect()
+}
+
 fn assemble_boundary(asm: &mut Assembler, b: &Boundary, rail: &BeamMesh) {
     for node in [0, rail.nodes.len() - 1] {
         let l = rail.links[node];
@@ -466,8 +517,7 @@ fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
     let pitch_inertia = match &s.tie {
         TieBody::Rigid { mass, pitch_inertia } => {
             asm.add_diagonal(Target::Mass, d.seat, *mass);
-            asm.add_diagonal(Target::Stiffness, d.seat, s.ballast.stiffness);
-            asm.add_diagonal(Target::Damping, d.seat, s.ballast.damping);
+            assemble_rigid_ballast(asm, s, d);
             *pitch_inertia
         }
         TieBody::Beam(tb) => {
@@ -475,15 +525,31 @@ fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
                 .as_ref()
                 .expect("beam ties are numbered with a mesh")
                 .assemble_into(asm);
+            if let Some(p) = d.pitch {
+                add_ballast_pitch(asm, s, p);
+            }
             tb.half_pitch_inertia()
         }
     };
     if let Some(p) = d.pitch {
-        let l2 = s.ballast.bottom_width.powi(2) / 12.0; // eq 2.33
         asm.add_diagonal(Target::Mass, p, pitch_inertia);
-        asm.add_diagonal(Target::Stiffness, p, s.ballast.stiffness * l2);
-        asm.add_diagonal(Target::Damping, p, s.ballast.damping * l2);
     }
+}
+
+/// Ballast under a rigid tie: bounce and pitch terms of eq 2.33.
+fn assemble_rigid_ballast(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
+    asm.add_diagonal(Target::Stiffness, d.seat, s.ballast.stiffness);
+    asm.add_diagonal(Target::Damping, d.seat, s.ballast.damping);
+    if let Some(p) = d.pitch {
+        add_ballast_pitch(asm, s, p);
+    }
+}
+
+/// `K_btheta = K_b L_s^2 / 12`, and the same for damping (eq 2.33).
+fn add_ballast_pitch(asm: &mut Assembler, s: &TieSupport, pitch: usize) {
+    let l2 = s.ballast.bottom_width.powi(2) / 12.0;
+    asm.add_diagonal(Target::Stiffness, pitch, s.ballast.stiffness * l2);
+    asm.add_diagonal(Target::Damping, pitch, s.ballast.damping * l2);
 }
 
 /// Local freedoms of a rail-to-tie coupling: the rail element's eight, then

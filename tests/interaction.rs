@@ -227,3 +227,43 @@ fn adaptive_contact_on_a_perfect_wheel_behaves_as_hertz() {
         assert!(((a - h) / 85e3).abs() < 1e-3, "{a} vs {h}");
     }
 }
+
+#[test]
+fn a_void_under_a_tie_opens_its_pad_until_a_wheel_presses_the_rail_down() {
+    // Section 6.6, eqs 2.35-2.36: the bed under tie 10 lies 1 mm low; the tie
+    // settles into it and the rail spans the gap above, until the wheel's
+    // deflection closes it.
+    // (the wheel starts 4.8 m away, beyond the uplift of its deflection bowl,
+    // which on this track lifts the rail off the pads 1.7-4 m from a wheel)
+    let mut case = case_without_void();
+    if let Support::Discrete { ties, .. } = &mut case.track.support {
+        ties[10].height_offset = -1.0e-3;
+    }
+    let track = Track::build(case.track.clone());
+    let mut sim = Simulation::new(track, case.riders.clone(), vec![], case.speed, 5e-5).unwrap();
+    assert!(
+        !sim.pad_in_contact(10) && sim.ballast_in_contact(10),
+        "the rail spans the void"
+    );
+    assert!(sim.pad_in_contact(11) && sim.pad_in_contact(12));
+    let (mut closed, mut peak) = (false, 0.0_f64);
+    let steps = (case.distance / case.speed / 5e-5) as usize;
+    for _ in 0..steps {
+        sim.step().unwrap();
+        closed |= sim.pad_in_contact(10);
+        peak = peak.max(sim.contact_forces()[0]);
+    }
+    assert!(closed, "the wheel pressed the rail onto the tie");
+    // running over the void costs some dynamic load, even at 20 km/h
+    let intact = run_case(&case_without_void(), 5e-5).wheels[0].peak;
+    assert!(peak > intact, "{peak} vs {intact}");
+}
+
+fn case_without_void() -> InteractionCase {
+    let mut case = table_6_1_wheel(20.0);
+    let ties = case.track.support.ties();
+    let start = ties[2].x;
+    case.distance += case.riders[0].start - start;
+    case.riders[0].start = start;
+    case
+}
