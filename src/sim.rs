@@ -32,7 +32,7 @@ use crate::beam;
 use crate::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::irregularity::{RailDefect, WheelDefect};
 use crate::solver::{NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness};
-use crate::track::Track;
+use crate::track::{Line, Track};
 use crate::vehicle::Vehicle;
 use faer::sparse::SparseColMat;
 
@@ -103,6 +103,14 @@ pub struct Simulation {
     load: Vec<f64>,
     k_eff: SparseCholesky,
     supports: Supports,
+    /// The moving window, for a run on a [`Line`].
+    window: Option<Window>,
+    /// The vehicles, for reassembly when the window moves.
+    riders: Vec<Rider>,
+    /// Freedoms of all vehicles together (after the track's).
+    vehicle_dof: usize,
+    /// Whether pads and ballast may lift off (eqs 2.35-2.36).
+    lift_off: bool,
     dt: f64,
     speed: f64,
     time: f64,
@@ -136,6 +144,60 @@ pub struct Simulation {
     newton: Newton,
 }
 
+/// The FE window on a line.
+struct Window {
+    line: Line,
+    first: i64,
+    count: usize,
+    shifts: usize,
+}
+
+/// Copy a state from the old window to the new: freedoms present in both by
+/// identity ([`DofKey`]); the new rail span ahead from the rail one spacing
+/// behind it, the new tie from the tie before it (the track ahead of the
+/// vehicles is nearly at rest and, a tie spacing apart, alike) if
+/// `copy_new`, else zero (velocities and accelerations: a merged span starts
+/// at rest); vehicles as they are.
+#[allow(clippy::too_many_arguments)]
+fn carry_state(
+    old: &Track,
+    old_first: i64,
+    new: &Track,
+    new_first: i64,
+    from: &[f64],
+    to: &mut [f64],
+    vehicle_dof: usize,
+    copy_new: bool,
+) {
+    use crate::track::DofKey;
+    use std::collections::HashMap;
+    let old_keys: HashMap<DofKey, usize> = old
+        .dof_keys(old_first)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(g, k)| k.map(|k| (k, g)))
+        .collect();
+    let ties = new.spec.support.ties();
+    let spacing = ties[ties.len() - 1].x - ties[ties.len() - 2].x;
+    let spacing_nm = (spacing * 1e9).round() as i64;
+    for (g, key) in new.dof_keys(new_first).into_iter().enumerate() {
+        let Some(key) = key else { continue };
+        let behind = match key {
+            DofKey::Rail { x_nm, local } => DofKey::Rail {
+                x_nm: x_nm - spacing_nm,
+                local,
+            },
+            DofKey::Tie { tie, local } => DofKey::Tie { tie: tie - 1, local },
+        };
+        let source = old_keys
+            .get(&key)
+            .or_else(|| if copy_new { old_keys.get(&behind) } else { None });
+        to[g] = source.map_or(0.0, |&i| from[i]);
+    }
+    let (old_n, new_n) = (from.len() - vehicle_dof, to.len() - vehicle_dof);
+    to[new_n..].copy_from_slice(&from[old_n..]);
+}
+
 /// Scratch for the contact Newton iteration over `(P_w, M_w)`.
 struct Newton {
     /// Rise (`[w][v][0..2]`: per unit P_v, per unit M_v) and tilt of the rail
@@ -158,34 +220,13 @@ impl Simulation {
         if !(speed.is_finite() && speed >= 0.0) {
             return Err(SimError::BadSpeed(speed));
         }
-        let n_track = track.dof();
-        let n = n_track + riders.iter().map(|r| r.vehicle.dof()).sum::<usize>();
-        let mut asm = Assembler::default();
-        asm.add_matrix(Target::Mass, &track.matrices.mass);
-        asm.add_matrix(Target::Damping, &track.matrices.damping);
-        asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
-        let mut load = vec![0.0; n];
-        for (l, (g, o)) in load
-            .iter_mut()
-            .zip(track.gravity.iter().zip(&track.support_offset_load))
-        {
-            *l = g + o;
-        }
         let mut wheels = Vec::new();
-        let mut offset = n_track;
+        let mut offset = 0;
         for r in &riders {
-            let v = &r.vehicle;
-            let links: Vec<Link> = (0..v.dof()).map(|i| Some(offset + i)).collect();
-            for i in 0..v.dof() {
-                asm.add_diagonal(Target::Mass, offset + i, v.mass[i]);
-                load[offset + i] += v.load[i];
-            }
-            asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
-            asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
-            for (k, w) in v.wheels.iter().enumerate() {
+            for (k, w) in r.vehicle.wheels.iter().enumerate() {
                 let patch = r.contact.patch(w.radius, w.static_load);
                 wheels.push(ContactWheel {
-                    dof: offset + w.dof,
+                    dof: offset + w.dof, // within the vehicles' block
                     start: r.start + w.offset,
                     radius: w.radius,
                     static_load: w.static_load,
@@ -194,37 +235,35 @@ impl Simulation {
                     defects: r.defects.get(k).cloned().unwrap_or_default(),
                 });
             }
-            offset += v.dof();
+            offset += r.vehicle.dof();
         }
-        let matrices = asm.finish(n);
         check_time_step(&track, &wheels, dt)?;
-        let k_eff_matrix = effective_stiffness(&matrices, dt)?;
-        let k_eff = SparseCholesky::factorise(&k_eff_matrix)?;
-        let supports = Supports::new(&track, k_eff_matrix, &matrices.damping, dt);
         let nw = wheels.len();
+        let empty = || SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
         let mut sim = Self {
-            mass: matrices.mass,
-            damping: matrices.damping,
-            stiffness: matrices.stiffness,
-            load,
-            k_eff,
-            supports,
+            mass: empty(),
+            damping: empty(),
+            stiffness: empty(),
+            load: Vec::new(),
+            k_eff: SparseCholesky::factorise(&empty())?,
+            supports: Supports::empty(),
+            window: None,
+            riders,
+            vehicle_dof: offset,
+            lift_off: true,
             dt,
             speed,
             time: 0.0,
             distance: 0.0,
-            u: vec![0.0; n],
-            v: vec![0.0; n],
-            a: vec![0.0; n],
-            rhs: vec![0.0; n],
-            work: vec![0.0; n],
-            trial: vec![0.0; n],
-            zeros: vec![0.0; n],
-            influence: vec![vec![0.0; n]; nw],
-            moment_influence: wheels
-                .iter()
-                .map(|w| vec![0.0; if w.extended { n } else { 0 }])
-                .collect(),
+            u: Vec::new(),
+            v: Vec::new(),
+            a: Vec::new(),
+            rhs: Vec::new(),
+            work: Vec::new(),
+            trial: Vec::new(),
+            zeros: Vec::new(),
+            influence: vec![Vec::new(); nw],
+            moment_influence: vec![Vec::new(); nw],
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
             moment_weights: vec![[0.0; 8]; nw],
@@ -244,8 +283,174 @@ impl Simulation {
             rail_defects,
             track,
         };
+        sim.install_track(None)?;
+        let riders = std::mem::take(&mut sim.riders);
         sim.settle(&riders)?;
+        sim.riders = riders;
         Ok(sim)
+    }
+
+    /// A run on a [`Line`] whose FE window of `window_ties` ties moves with
+    /// the vehicles (section 2.4.2): whenever their mean position passes the
+    /// window's middle tie by half a spacing, the rearmost tie and span are
+    /// cut off and a new one is merged ahead, keeping the vehicles central.
+    pub fn on_line(
+        line: Line,
+        window_ties: usize,
+        riders: Vec<Rider>,
+        rail_defects: Vec<RailDefect>,
+        speed: f64,
+        dt: f64,
+    ) -> Result<Self, SimError> {
+        let starts: Vec<f64> = riders
+            .iter()
+            .flat_map(|r| r.vehicle.wheels.iter().map(move |w| r.start + w.offset))
+            .collect();
+        let centre = starts.iter().sum::<f64>() / starts.len().max(1) as f64;
+        let first = line.tie_near(centre) - (window_ties / 2) as i64;
+        let track = Track::build(line.window(first, window_ties));
+        let mut sim = Self::new(track, riders, rail_defects, speed, dt)?;
+        sim.window = Some(Window {
+            line,
+            first,
+            count: window_ties,
+            shifts: 0,
+        });
+        Ok(sim)
+    }
+
+    /// Assemble the coupled system on `self.track`, factorise `K_eff`, size
+    /// the buffers; with `previous` (the old window's track and first tie),
+    /// carry the state across by freedom identity (module doc of the window).
+    fn install_track(&mut self, previous: Option<(&Track, i64, i64)>) -> Result<(), SimError> {
+        let track = &self.track;
+        let n_track = track.dof();
+        let n = n_track + self.vehicle_dof;
+        let mut asm = Assembler::default();
+        asm.add_matrix(Target::Mass, &track.matrices.mass);
+        asm.add_matrix(Target::Damping, &track.matrices.damping);
+        asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
+        let mut load = vec![0.0; n];
+        for (l, (g, o)) in load
+            .iter_mut()
+            .zip(track.gravity.iter().zip(&track.support_offset_load))
+        {
+            *l = g + o;
+        }
+        let mut offset = n_track;
+        for r in &self.riders {
+            let v = &r.vehicle;
+            let links: Vec<Link> = (0..v.dof()).map(|i| Some(offset + i)).collect();
+            for i in 0..v.dof() {
+                asm.add_diagonal(Target::Mass, offset + i, v.mass[i]);
+                load[offset + i] += v.load[i];
+            }
+            asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
+            asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
+            offset += v.dof();
+        }
+        let old_track_dof = self.u.len().saturating_sub(self.vehicle_dof);
+        for w in &mut self.wheels {
+            w.dof = w.dof - old_track_dof.min(w.dof) + n_track;
+        }
+        let matrices = asm.finish(n);
+        let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
+        self.k_eff = SparseCholesky::factorise(&k_eff_matrix)?;
+        let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
+        let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        if let Some((old, old_first, new_first)) = previous {
+            carry_state(
+                old,
+                old_first,
+                track,
+                new_first,
+                &self.u,
+                &mut u,
+                self.vehicle_dof,
+                true,
+            );
+            carry_state(
+                old,
+                old_first,
+                track,
+                new_first,
+                &self.v,
+                &mut v,
+                self.vehicle_dof,
+                false,
+            );
+            carry_state(
+                old,
+                old_first,
+                track,
+                new_first,
+                &self.a,
+                &mut a,
+                self.vehicle_dof,
+                false,
+            );
+            // support states travel with their ties; a merged tie takes the
+            // state of the tie behind it, as its displacements do
+            let shift = (new_first - old_first) as usize;
+            let old_n = self.supports.pad_active.len();
+            for i in 0..supports.pad_active.len() {
+                let j = (i + shift).min(old_n - 1);
+                supports.pad_active[i] = self.supports.pad_active[j];
+                supports.ballast_active[i] = self.supports.ballast_active[j];
+            }
+        }
+        self.mass = matrices.mass;
+        self.damping = matrices.damping;
+        self.stiffness = matrices.stiffness;
+        self.load = load;
+        self.supports = supports;
+        (self.u, self.v, self.a) = (u, v, a);
+        for buffer in [&mut self.rhs, &mut self.work, &mut self.trial, &mut self.zeros] {
+            buffer.clear();
+            buffer.resize(n, 0.0);
+        }
+        for (w, wheel) in self.wheels.iter().enumerate() {
+            self.influence[w].resize(n, 0.0);
+            self.moment_influence[w].resize(if wheel.extended { n } else { 0 }, 0.0);
+        }
+        self.apply_support_states()
+    }
+
+    /// Move the window forward if the vehicles have passed its middle.
+    fn follow_vehicles(&mut self) -> Result<(), SimError> {
+        let Some(window) = &self.window else { return Ok(()) };
+        let nw = self.wheels.len().max(1);
+        let mean = (0..self.wheels.len()).map(|w| self.wheel_x(w)).sum::<f64>() / nw as f64;
+        let target = window.line.tie_near(mean) - (window.count / 2) as i64;
+        if target <= window.first {
+            return Ok(());
+        }
+        let (old_first, count) = (window.first, window.count);
+        let spec = window.line.window(target, count);
+        let old = std::mem::replace(&mut self.track, Track::build(spec));
+        self.install_track(Some((&old, old_first, target)))?;
+        let window = self.window.as_mut().expect("checked above");
+        window.first = target;
+        window.shifts += 1;
+        Ok(())
+    }
+
+    /// Keep every pad and ballast bed bonded (no lift-off), re-settling the
+    /// static state accordingly.
+    pub fn without_lift_off(mut self) -> Result<Self, SimError> {
+        self.lift_off = false;
+        self.supports.pad_active.fill(true);
+        self.supports.ballast_active.fill(true);
+        self.apply_support_states()?;
+        let riders = std::mem::take(&mut self.riders);
+        self.settle(&riders)?;
+        self.riders = riders;
+        Ok(self)
+    }
+
+    /// How many times the window has moved.
+    pub fn window_shifts(&self) -> usize {
+        self.window.as_ref().map_or(0, |w| w.shifts)
     }
 
     /// Static equilibrium (module doc), with every pad and ballast bed that
@@ -403,6 +608,7 @@ impl Simulation {
         let c = Newmark::new(self.dt);
         self.time += self.dt;
         self.distance += self.speed * self.dt;
+        self.follow_vehicles()?;
         self.supports.passes = 0;
         for _ in 0..MAX_SUPPORT_PASSES {
             self.trial_step(&c)?;
@@ -483,6 +689,9 @@ impl Simulation {
     /// velocities for a static solution) is compressive, which leaves a
     /// penetrated but fast-separating support open, as it should be.
     fn update_support_states_with(&mut self, velocity_known: bool) -> bool {
+        if !self.lift_off {
+            return false;
+        }
         // a dead band of 1e-4 static loads (8.5 N for 85 kN) keeps a support
         // at the edge of contact from flipping to and fro
         let tolerance = 1e-4 * self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
@@ -826,6 +1035,20 @@ fn value_index(m: &SparseColMat<usize, f64>, row: usize, col: usize) -> Option<u
 }
 
 impl Supports {
+    fn empty() -> Self {
+        let empty = SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
+        Self {
+            passes: 0,
+            pad_active: Vec::new(),
+            ballast_active: Vec::new(),
+            pads: Vec::new(),
+            ballast: Vec::new(),
+            k_eff_all: Vec::new(),
+            damping_all: Vec::new(),
+            k_eff: empty,
+        }
+    }
+
     fn new(
         track: &Track,
         k_eff: SparseColMat<usize, f64>,

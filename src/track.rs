@@ -374,7 +374,7 @@ fn discrete_rail_nodes(ties: &[TieSupport], overhang: f64, per_span: usize) -> V
         target = overhang.max(1e-3) / per_span as f64;
     }
     let split = |a: f64, b: f64, n: usize| (1..=n).map(move |i| a + (b - a) * i as f64 / n as f64);
-    let over_n = (overhang / target).ceil().max(1.0) as usize;
+    let over_n = (overhang / target - 1e-9).ceil().max(1.0) as usize;
     let mut nodes = vec![xs[0] - overhang];
     nodes.extend(split(xs[0] - overhang, xs[0], over_n));
     for w in xs.windows(2) {
@@ -465,7 +465,10 @@ fn assemble_boundary(asm: &mut Assembler, b: &Boundary, rail: &BeamMesh) {
     }
 }
 
-/// Consistent gravity load of rail (with any added track mass) and ties.
+/// Consistent gravity load of rail (with any added track mass) and ties,
+/// and the preload of the boundary springs: they stand for the track beyond
+/// the ends, which sags under its own weight, so they are neutral at that
+/// far-field deflection ([`far_field_deflection`]) rather than at zero.
 fn gravity_load(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> Vec<f64> {
     let mut g = vec![0.0; dof];
     let rail_weight = -(spec.rail.section.mass_per_length() + spec.support.added_mass_per_length()) * GRAVITY;
@@ -473,7 +476,40 @@ fn gravity_load(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize)
     for (support, dofs) in spec.support.ties().iter().zip(ties) {
         add_tie_gravity(&mut g, support, dofs);
     }
+    let ends = [0, rail.nodes.len() - 1];
+    let supports = spec.support.ties();
+    for (end, tie) in ends.into_iter().zip([supports.first(), supports.last()]) {
+        if let Some(u) = rail.links[end][dof::U] {
+            g[u] += spec.boundary.vertical_stiffness * far_field_deflection(spec, tie);
+        }
+    }
     g
+}
+
+/// Static deflection under gravity of the rail far from any load: for
+/// discrete supports like `tie`, the pad carries a span of rail and the
+/// ballast that and the tie, `-(W_r / K_p + (W_r + W_t) / K_b)`; on a
+/// continuous foundation, `-m g / k_f`.
+pub fn far_field_deflection(spec: &TrackSpec, tie: Option<&TieSupport>) -> f64 {
+    let rail_mass = spec.rail.section.mass_per_length() + spec.support.added_mass_per_length();
+    match (&spec.support, tie) {
+        (Support::Continuous { stiffness, .. }, _) => -rail_mass * GRAVITY / stiffness,
+        (Support::Discrete { ties, .. }, Some(t)) if ties.len() >= 2 => {
+            let spacing = (ties[ties.len() - 1].x - ties[0].x) / (ties.len() - 1) as f64;
+            let w_rail = rail_mass * GRAVITY * spacing;
+            let w_tie = match &t.tie {
+                TieBody::Rigid { mass, .. } => mass * GRAVITY,
+                TieBody::Beam(b) => b.mass() / 2.0 * GRAVITY,
+            };
+            let pad = if t.pad.stiffness > 0.0 {
+                w_rail / t.pad.stiffness
+            } else {
+                0.0
+            };
+            -(pad + (w_rail + w_tie) / t.ballast.stiffness)
+        }
+        _ => 0.0,
+    }
 }
 
 fn offset_load(spec: &TrackSpec, ties: &[TieDofs], dof: usize) -> Vec<f64> {
@@ -752,5 +788,167 @@ mod tests {
             .max()
             .unwrap();
         assert!(band <= 12, "half-bandwidth {band}");
+    }
+}
+
+/// End damping a moving window gets when its site specifies none: Table
+/// 6.1's extra viscous damping on the end elements (N s/m^2).
+pub const WINDOW_END_DAMPING: f64 = 20.0e3;
+
+/// A track as long as a run needs (section 2.4.2): the site's ties where it
+/// has them, and beyond its ends its first and last tie repeated at the end
+/// spacings, so that features of the site stand at fixed places while a
+/// window of ties moves along.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Line {
+    pub site: TrackSpec,
+}
+
+impl Line {
+    /// The line of a discretely supported site.
+    pub fn new(site: TrackSpec) -> Option<Self> {
+        (site.support.ties().len() >= 2).then_some(Self { site })
+    }
+
+    /// Tie `i` of the line (0 is the site's first), at its position.
+    pub fn tie(&self, i: i64) -> TieSupport {
+        let ties = self.site.support.ties();
+        let n = ties.len() as i64;
+        if (0..n).contains(&i) {
+            return ties[i as usize].clone();
+        }
+        let (template, anchor, spacing, steps) = if i < 0 {
+            (&ties[0], ties[0].x, ties[1].x - ties[0].x, i)
+        } else {
+            let last = &ties[n as usize - 1];
+            (last, last.x, last.x - ties[n as usize - 2].x, i - (n - 1))
+        };
+        TieSupport {
+            x: anchor + steps as f64 * spacing,
+            ..template.clone()
+        }
+    }
+
+    /// The window of `count` ties from tie `first`, with the site's rail,
+    /// mesh and boundary springs, and end damping to absorb the waves that
+    /// reach the window's ends and the disturbance of each cut and merge
+    /// (section 2.4.2): the site's, or if it has none Table 6.1's
+    /// [`WINDOW_END_DAMPING`] over one span at each end.
+    pub fn window(&self, first: i64, count: usize) -> TrackSpec {
+        let Support::Discrete {
+            overhang,
+            elements_per_span,
+            ..
+        } = &self.site.support
+        else {
+            unreachable!("a line is discretely supported")
+        };
+        TrackSpec {
+            rail: self.site.rail.clone(),
+            support: Support::Discrete {
+                ties: (0..count as i64).map(|k| self.tie(first + k)).collect(),
+                overhang: *overhang,
+                elements_per_span: *elements_per_span,
+            },
+            boundary: self.window_boundary(),
+        }
+    }
+
+    /// The site's boundary, completed for a window: end damping (the site's,
+    /// or [`WINDOW_END_DAMPING`] over one span), and boundary springs (the
+    /// site's, or those of the semi-infinite Euler beam on the equivalent
+    /// foundation that the cut-off track is, `K_v = 4 E I beta^3` and
+    /// `K_r = 2 E I beta`, `beta = (k_f / 4 E I)^(1/4)`, `k_f = K_s / L_t` by
+    /// eqs 3.11-3.12; the thesis's Fig 3.9 values, 33.4 MN/m and
+    /// 11.69 MN m/rad, are exactly these for its 40 MN/m^2 foundation).
+    fn window_boundary(&self) -> Boundary {
+        let mut b = self.site.boundary;
+        let ties = self.site.support.ties();
+        if b.end_damping == 0.0 {
+            b.end_damping = WINDOW_END_DAMPING;
+            b.end_damping_length = ties[1].x - ties[0].x;
+        }
+        if b.vertical_stiffness == 0.0 && b.rotational_stiffness == 0.0 {
+            let t = &ties[0];
+            let (kp, kb) = (t.pad.stiffness, t.ballast.stiffness);
+            let k_s = kp * kb / (kp + kb); // eq 3.12
+            let k_f = k_s / (ties[1].x - ties[0].x); // eq 3.11
+            let ei = self.site.rail.section.bending_rigidity();
+            let beta = (k_f / (4.0 * ei)).powf(0.25);
+            b.vertical_stiffness = 4.0 * ei * beta.powi(3);
+            b.rotational_stiffness = 2.0 * ei * beta;
+        }
+        b
+    }
+
+    /// Index of the line's tie nearest `x`.
+    pub fn tie_near(&self, x: f64) -> i64 {
+        let ties = self.site.support.ties();
+        let (x0, s0) = (ties[0].x, ties[1].x - ties[0].x);
+        let n = ties.len();
+        let (xl, sl) = (ties[n - 1].x, ties[n - 1].x - ties[n - 2].x);
+        if x < x0 {
+            ((x - x0) / s0).round() as i64
+        } else if x > xl {
+            (n - 1) as i64 + ((x - xl) / sl).round() as i64
+        } else {
+            ties.iter()
+                .enumerate()
+                .min_by(|a, b| (a.1.x - x).abs().total_cmp(&(b.1.x - x).abs()))
+                .map_or(0, |(i, _)| i as i64)
+        }
+    }
+}
+
+/// What a global freedom of a track window is, so that a state can be
+/// carried from one window to the next: a rail freedom at a node position
+/// (nanometres) or a freedom of a tie of the line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DofKey {
+    Rail { x_nm: i64, local: usize },
+    Tie { tie: i64, local: usize },
+}
+
+impl Track {
+    /// The key of every freedom, for a window whose first tie is line tie
+    /// `first`.
+    pub fn dof_keys(&self, first: i64) -> Vec<Option<DofKey>> {
+        let mut keys = vec![None; self.dof()];
+        let mut set = |g: usize, k: DofKey| {
+            if keys[g].is_none() {
+                keys[g] = Some(k);
+            }
+        };
+        for (node, links) in self.rail.links.iter().enumerate() {
+            let x_nm = (self.rail.nodes[node] * 1e9).round() as i64;
+            for (local, l) in links.iter().enumerate() {
+                if let Some(g) = l {
+                    set(*g, DofKey::Rail { x_nm, local });
+                }
+            }
+        }
+        for (t, d) in self.ties.iter().enumerate() {
+            let tie = first + t as i64;
+            set(d.seat, DofKey::Tie { tie, local: 0 });
+            if let Some(p) = d.pitch {
+                set(p, DofKey::Tie { tie, local: 1 });
+            }
+            if let Some(mesh) = &d.beam {
+                for (j, links) in mesh.links.iter().enumerate() {
+                    for (k, l) in links.iter().enumerate() {
+                        if let Some(g) = l {
+                            set(
+                                *g,
+                                DofKey::Tie {
+                                    tie,
+                                    local: 2 + 4 * j + k,
+                                },
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        keys
     }
 }

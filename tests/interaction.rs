@@ -267,3 +267,83 @@ fn case_without_void() -> InteractionCase {
     case.riders[0].start = start;
     case
 }
+
+/// The BR wheel and dip, the dip 100 spans in, on a line of `ties` site
+/// ties (extended beyond by the line).
+fn long_br(ties: usize) -> (InteractionCase, f64) {
+    let mut case = presets::br_haversine().unwrap();
+    let Support::Discrete { ties: t, .. } = &mut case.track.support else {
+        panic!()
+    };
+    let template = t[0].clone();
+    *t = (0..ties)
+        .map(|i| wildtwin::track::TieSupport {
+            x: i as f64 * 0.79,
+            ..template.clone()
+        })
+        .collect();
+    let dip = 100.0 * 0.79 + 0.395;
+    case.rail_defects = vec![wildtwin::irregularity::RailDefect::HaversineDip {
+        start: dip - 0.075,
+        length: 0.15,
+        depth: 2.15e-3,
+    }];
+    case.riders[0].start = 10.0 * 0.79;
+    case.distance = 190.0 * 0.79 - case.riders[0].start;
+    (case, dip)
+}
+
+fn run_recorded(mut sim: Simulation, case: &InteractionCase, dt: f64) -> (GroundTruth, usize) {
+    let steps = (case.distance / case.speed / dt).ceil() as usize;
+    let mut truth = GroundTruth::new(sim.wheel_count(), vec![], vec![]);
+    truth::run(&mut sim, steps, &mut truth).unwrap();
+    (truth, sim.window_shifts())
+}
+
+#[test]
+fn a_moving_window_matches_a_long_fixed_track() {
+    // Section 2.4.2: a 21-tie window cut and merged along 180 spans against
+    // the same run on a fixed 200-tie track, lift-off on. The peak at the
+    // dip agrees within 1% (measured 0.001%), and the shifts do not disturb
+    // the contact force on the perfect track before the dip: within 0.5% of
+    // the static load of the fixed track's at the same positions (measured
+    // 228 N, 0.28%; without lift-off 15 N).
+    let dt = 2e-5;
+    let (case, dip) = long_br(200);
+    let fixed = Simulation::new(
+        Track::build(case.track.clone()),
+        case.riders.clone(),
+        case.rail_defects.clone(),
+        case.speed,
+        dt,
+    )
+    .unwrap();
+    let (fixed, _) = run_recorded(fixed, &case, dt);
+    let line = wildtwin::track::Line::new(long_br(21).0.track).unwrap();
+    let moving = Simulation::on_line(
+        line,
+        21,
+        case.riders.clone(),
+        case.rail_defects.clone(),
+        case.speed,
+        dt,
+    )
+    .unwrap();
+    let (moving, shifts) = run_recorded(moving, &case, dt);
+    assert!(shifts >= 170, "the window moved {shifts} times");
+    let (pf, pm) = (fixed.wheels[0].peak, moving.wheels[0].peak);
+    assert!(
+        ((pm - pf) / pf).abs() < 0.01,
+        "peak {pm} on the window vs {pf} fixed"
+    );
+    assert!((fixed.wheels[0].peak_x - dip).abs() < 0.3);
+    // before the dip (and past the start-up transient): same force throughout
+    let worst = fixed
+        .rows
+        .iter()
+        .zip(&moving.rows)
+        .filter(|(f, _)| f[1] > 20.0 && f[1] < dip - 2.0)
+        .map(|(f, m)| (f[2] - m[2]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.005 * 82e3, "largest difference {worst} N");
+}
