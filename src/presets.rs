@@ -256,6 +256,96 @@ pub fn interaction_preset(name: &str) -> Result<Option<InteractionCase>, SiteErr
     }))
 }
 
+/// The CP Rail test car's bogie side (Table 4.2): 146.8 kN loaded, 31.1 kN
+/// empty per wheel; Table 4.2 gives no pitch stiffness.
+pub fn cp_bogie(static_load: f64) -> crate::vehicle::BogieSide {
+    crate::vehicle::BogieSide {
+        wheel_mass: 650.0,
+        bogie_mass: 500.0,
+        bogie_pitch_inertia: 176.0,
+        primary_stiffness: 788e6,
+        primary_damping: 3.5e3,
+        secondary_stiffness: 6.11e6,
+        secondary_damping: 158e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 1.78,
+        static_load,
+        wheel_radius: 0.4572,
+    }
+}
+
+/// Table 6.1's Model III bogie side (3000 kg bogie, axles 2.6 m apart, 85 kN).
+pub fn table_6_1_bogie() -> crate::vehicle::BogieSide {
+    crate::vehicle::BogieSide {
+        wheel_mass: 500.0,
+        bogie_mass: 3000.0,
+        bogie_pitch_inertia: 2800.0,
+        primary_stiffness: 1.5e6,
+        primary_damping: 10e3,
+        secondary_stiffness: 0.6e6,
+        secondary_damping: 20e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 2.6,
+        static_load: 85e3,
+        wheel_radius: 0.4572,
+    }
+}
+
+/// Table 7.1's bogie side (85 kN, axles 2.4 m apart).
+pub fn table_7_1_bogie() -> crate::vehicle::BogieSide {
+    crate::vehicle::BogieSide {
+        wheel_mass: 650.0,
+        bogie_mass: 2400.0,
+        bogie_pitch_inertia: 2000.0,
+        primary_stiffness: 1.5e6,
+        primary_damping: 4.5e3,
+        secondary_stiffness: 0.6e6,
+        secondary_damping: 15e3,
+        pitch_stiffness: 0.0,
+        axle_spacing: 2.4,
+        static_load: 85e3,
+        wheel_radius: 0.4572,
+    }
+}
+
+/// Names of the built-in vehicles for `simulate --vehicle`.
+pub const VEHICLES: [&str; 5] = ["br-wheel", "cp-loaded", "cp-empty", "table-6.1", "table-7.1"];
+
+/// A built-in vehicle and the contact model it runs with.
+pub fn vehicle(name: &str) -> Option<(crate::vehicle::Vehicle, crate::contact::ContactModel)> {
+    use crate::contact::{ContactLaw, ContactModel};
+    use crate::vehicle::Vehicle;
+    let adaptive = |constant| ContactModel::Adaptive {
+        constant,
+        springs: 20,
+    };
+    let hertz = |constant| ContactModel::Point(ContactLaw::Hertz { constant });
+    let valid = "the built-in parameters are valid";
+    Some(match name {
+        "br-wheel" => (
+            Vehicle::loaded_wheel(500.0, 82e3, 0.5).expect(valid),
+            hertz(1.0e11),
+        ),
+        "cp-loaded" => (
+            Vehicle::bogie_side(&cp_bogie(146.8e3)).expect(valid),
+            adaptive(1.15e11),
+        ),
+        "cp-empty" => (
+            Vehicle::bogie_side(&cp_bogie(31.1e3)).expect(valid),
+            adaptive(1.15e11),
+        ),
+        "table-6.1" => (
+            Vehicle::bogie_side(&table_6_1_bogie()).expect(valid),
+            hertz(1.0e11),
+        ),
+        "table-7.1" => (
+            Vehicle::bogie_side(&table_7_1_bogie()).expect(valid),
+            adaptive(1.0e11),
+        ),
+        _ => return None,
+    })
+}
+
 /// The CP Rail test car's bogie side (Table 4.2) on the CP site, 88.5 km/h
 /// (section 4.5), adaptive contact (C_H = 1.15e11). The measured treads L12
 /// and L11 of Fig 4.14 are not in the text: the leading wheel carries a
@@ -266,23 +356,11 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
     use crate::contact::ContactModel;
     use crate::irregularity::WheelDefect;
     use crate::sim::Rider;
-    use crate::vehicle::{BogieSide, Vehicle};
+    use crate::vehicle::Vehicle;
     let site = builtin_site("cp-mountain-sub.toml")?;
     let ties = site.track.support.ties();
     let radius = 0.4572;
-    let bogie = BogieSide {
-        wheel_mass: 650.0,
-        bogie_mass: 500.0,
-        bogie_pitch_inertia: 176.0,
-        primary_stiffness: 788e6,
-        primary_damping: 3.5e3,
-        secondary_stiffness: 6.11e6,
-        secondary_damping: 158e3,
-        pitch_stiffness: 0.0, // Table 4.2 gives none
-        axle_spacing: 1.78,
-        static_load,
-        wheel_radius: radius,
-    };
+    let bogie = cp_bogie(static_load);
     let start = ties[3].x;
     let flat = |length: f64, strike_x: f64, wheel_start: f64| WheelDefect::Haversine {
         start: strike_x - wheel_start - length / 2.0,
@@ -318,22 +396,10 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
 pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
     use crate::contact::{ContactLaw, ContactModel};
     use crate::sim::Rider;
-    use crate::vehicle::{BogieSide, Vehicle};
+    use crate::vehicle::Vehicle;
     let site = builtin_site("table-6-1-steady-state.toml")?;
     let ties = site.track.support.ties();
-    let bogie = BogieSide {
-        wheel_mass: 500.0,
-        bogie_mass: 3000.0,
-        bogie_pitch_inertia: 2800.0,
-        primary_stiffness: 1.5e6,
-        primary_damping: 10e3,
-        secondary_stiffness: 0.6e6,
-        secondary_damping: 20e3,
-        pitch_stiffness: 0.0,
-        axle_spacing: 2.6,
-        static_load: 85e3,
-        wheel_radius: 0.4572,
-    };
+    let bogie = table_6_1_bogie();
     let start = ties[4].x + 1.3;
     Ok(InteractionCase {
         description: "steady state, Model III on the Table 6.1 track, 148 km/h".into(),
@@ -357,22 +423,10 @@ pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
     use crate::contact::ContactModel;
     use crate::irregularity::RailDefect;
     use crate::sim::Rider;
-    use crate::vehicle::{BogieSide, Vehicle};
+    use crate::vehicle::Vehicle;
     let site = builtin_site("table-7-1-corrugation.toml")?;
     let ties = site.track.support.ties();
-    let bogie = BogieSide {
-        wheel_mass: 650.0,
-        bogie_mass: 2400.0,
-        bogie_pitch_inertia: 2000.0,
-        primary_stiffness: 1.5e6,
-        primary_damping: 4.5e3,
-        secondary_stiffness: 0.6e6,
-        secondary_damping: 15e3,
-        pitch_stiffness: 0.0,
-        axle_spacing: 2.4,
-        static_load: 85e3,
-        wheel_radius: 0.4572,
-    };
+    let bogie = table_7_1_bogie();
     let start = ties[4].x + 1.2;
     let (x0, x1) = (ties[0].x, ties[ties.len() - 1].x);
     Ok(InteractionCase {

@@ -63,6 +63,8 @@ pub enum SimError {
     ContactNotConverged { time: f64 },
     #[error("the lift-off of pads and ties did not settle within a step at t = {time:.6} s")]
     LiftOffNotSettled { time: f64 },
+    #[error("a speed profile needs points of increasing time with finite speeds >= 0")]
+    BadSpeedProfile,
     #[error("speed must be a finite number >= 0 m/s (got {0})")]
     BadSpeed(f64),
 }
@@ -111,6 +113,8 @@ pub struct Simulation {
     vehicle_dof: usize,
     /// Whether pads and ballast may lift off (eqs 2.35-2.36).
     lift_off: bool,
+    /// Speed against time, if it varies (see [`Simulation::set_speed_profile`]).
+    speed_profile: Vec<(f64, f64)>,
     dt: f64,
     speed: f64,
     time: f64,
@@ -251,6 +255,7 @@ impl Simulation {
             riders,
             vehicle_dof: offset,
             lift_off: true,
+            speed_profile: Vec::new(),
             dt,
             speed,
             time: 0.0,
@@ -448,6 +453,43 @@ impl Simulation {
         Ok(self)
     }
 
+    /// Let the speed vary in time: `(t_s, v_m_s)` points, piecewise linear,
+    /// held constant beyond the last (the distance is integrated exactly).
+    pub fn set_speed_profile(&mut self, points: Vec<(f64, f64)>) -> Result<(), SimError> {
+        let ordered = points.windows(2).all(|w| w[1].0 > w[0].0);
+        let valid = points
+            .iter()
+            .all(|&(t, v)| t.is_finite() && v.is_finite() && v >= 0.0);
+        if points.is_empty() || !ordered || !valid {
+            return Err(SimError::BadSpeedProfile);
+        }
+        self.speed_profile = points;
+        self.speed = self.speed_at(self.time);
+        Ok(())
+    }
+
+    /// Speed at time `t` (m/s).
+    pub fn speed_at(&self, t: f64) -> f64 {
+        let p = &self.speed_profile;
+        if p.is_empty() {
+            return self.speed;
+        }
+        let k = p.partition_point(|&(ti, _)| ti <= t);
+        match k {
+            0 => p[0].1,
+            k if k == p.len() => p[k - 1].1,
+            k => {
+                let ((t0, v0), (t1, v1)) = (p[k - 1], p[k]);
+                v0 + (v1 - v0) * (t - t0) / (t1 - t0)
+            }
+        }
+    }
+
+    /// Distance the vehicles have run (m).
+    pub fn distance(&self) -> f64 {
+        self.distance
+    }
+
     /// How many times the window has moved.
     pub fn window_shifts(&self) -> usize {
         self.window.as_ref().map_or(0, |w| w.shifts)
@@ -606,8 +648,10 @@ impl Simulation {
     /// liftable support are solved within it (module doc).
     pub fn step(&mut self) -> Result<(), SimError> {
         let c = Newmark::new(self.dt);
+        let v0 = self.speed_at(self.time);
         self.time += self.dt;
-        self.distance += self.speed * self.dt;
+        self.speed = self.speed_at(self.time);
+        self.distance += 0.5 * (v0 + self.speed) * self.dt;
         self.follow_vehicles()?;
         self.supports.passes = 0;
         for _ in 0..MAX_SUPPORT_PASSES {

@@ -340,3 +340,76 @@ fn every_simulate_preset_runs() {
         assert_eq!(v["wheels"].as_array().unwrap().len(), 2, "{preset}: a bogie side");
     }
 }
+
+#[test]
+fn simulate_runs_named_vehicles_over_a_site_on_a_moving_window() {
+    let dir = scratch("tread");
+    let profile = dir.join("flat.csv");
+    let text = wildtwin::profile::write(1.0, "synthetic 40 mm haversine flat", 0.5, |a| {
+        let s = a * 0.5; // arc on a 0.5 m radius
+        if s < 0.04 {
+            wildtwin::irregularity::WheelDefect::haversine_depth(0.04, 0.5)
+                * 0.5
+                * (1.0 - (2.0 * std::f64::consts::PI * s / 0.04).cos())
+        } else {
+            0.0
+        }
+    });
+    std::fs::write(&profile, text).unwrap();
+    let tread = format!("0:{}:1.0", profile.display());
+    let o = wildtwin(&[
+        "simulate",
+        "--site",
+        "sites/br-newton-clark.toml",
+        "--vehicle",
+        "br-wheel",
+        "--tread",
+        &tread,
+        "--window",
+        "15",
+        "--distance-m",
+        "25",
+        "--speed-km-h",
+        "60",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["run"]["window_shifts"].as_u64().unwrap() >= 25, "{}", v["run"]);
+    let w = &v["wheels"][0];
+    assert!(
+        w["peak_contact_n"].as_f64().unwrap() > 1.3 * 82e3,
+        "the profile's flat strikes: {w}"
+    );
+    assert!(
+        w["peak_x_m"].as_f64().unwrap() > 16.0,
+        "beyond the 21-tie site: {w}"
+    );
+    // bad treads and vehicles are named
+    for (args, message) in [
+        (
+            vec!["--tread", "5:haversine:50"],
+            "--tread 5:haversine:50: there are wheels 0 to 0",
+        ),
+        (
+            vec!["--tread", "0:haversine:x"],
+            "LENGTH_MM `x` is not a finite number",
+        ),
+        (vec!["--vehicle", "tram"], "--vehicle tram: the vehicles are"),
+    ] {
+        let mut a = vec![
+            "simulate",
+            "--site",
+            "sites/br-newton-clark.toml",
+            "--distance-m",
+            "1",
+        ];
+        if args[0] != "--vehicle" {
+            a.extend(["--vehicle", "br-wheel"]);
+        }
+        a.extend(args.iter().copied());
+        let o = wildtwin(&a);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{a:?}: {}", stderr(&o));
+    }
+}

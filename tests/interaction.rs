@@ -347,3 +347,25 @@ fn a_moving_window_matches_a_long_fixed_track() {
         .fold(0.0, f64::max);
     assert!(worst < 0.005 * 82e3, "largest difference {worst} N");
 }
+
+#[test]
+fn speed_may_vary_in_time() {
+    // braking from 80 to 40 km/h over 0.2 s, then steady: distance is the
+    // integral of the profile
+    let case = table_6_1_wheel(80.0);
+    let track = Track::build(case.track.clone());
+    let mut sim = Simulation::new(track, case.riders, vec![], case.speed, 5e-5).unwrap();
+    let (v0, v1) = (80.0 / 3.6, 40.0 / 3.6);
+    sim.set_speed_profile(vec![(0.0, v0), (0.2, v1)]).unwrap();
+    for _ in 0..6000 {
+        sim.step().unwrap();
+    }
+    let expected = 0.5 * (v0 + v1) * 0.2 + v1 * 0.1;
+    assert!(
+        (sim.distance() - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        sim.distance()
+    );
+    assert!((sim.speed_at(0.3) - v1).abs() < 1e-12);
+    assert!(sim.set_speed_profile(vec![(0.1, 5.0), (0.0, 5.0)]).is_err());
+}

@@ -7,11 +7,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wildtwin::contact::{ContactLaw, ContactModel};
+use wildtwin::irregularity::WheelDefect;
 use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
+use wildtwin::presets::InteractionCase;
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
+use wildtwin::sim::Rider;
 use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
-use wildtwin::track::{Support, TieBody, Track};
+use wildtwin::track::{Line, Support, TieBody, Track};
 use wildtwin::truth::{self, GroundTruth};
 
 #[derive(Parser)]
@@ -39,14 +42,39 @@ enum Command {
 struct SimulateArgs {
     /// Built-in case (default: br-haversine). One of: br-haversine,
     /// cp-loaded-flats, cp-empty-flats, steady-table-6.1, corrugation-table-7.1.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "site")]
     preset: Option<String>,
+    /// A site file (sites/*.toml) to run vehicles over, instead of a preset.
+    #[arg(long, requires = "vehicle")]
+    site: Option<PathBuf>,
+    /// With --site: a built-in vehicle (repeat for several): br-wheel,
+    /// cp-loaded, cp-empty, table-6.1, table-7.1.
+    #[arg(long)]
+    vehicle: Vec<String>,
+    /// With --site: where each vehicle's reference point starts (m along the
+    /// track, tie 0 at 0; repeat in the order of --vehicle). Default: tie 4.
+    #[arg(long = "at")]
+    at: Vec<f64>,
+    /// A tread defect, WHEEL:haversine:LENGTH_MM[:START_M],
+    /// WHEEL:chord:LENGTH_MM[:START_M] or WHEEL:FILE.csv[:START_M] (a profile
+    /// in the format of consists/wheels); WHEEL counts all wheels from 0,
+    /// START_M is the arc position of the defect at t = 0 (repeat).
+    #[arg(long)]
+    tread: Vec<String>,
+    /// Run on a moving FE window of this many ties (section 2.4.2), the site
+    /// extended beyond its ends, for any --distance-m.
+    #[arg(long)]
+    window: Option<usize>,
     /// Time step (s).
     #[arg(long, default_value_t = 2.0e-5)]
     dt: f64,
     /// Speed (km/h), overriding the case's.
     #[arg(long)]
     speed_km_h: Option<f64>,
+    /// Speed against time, T_S:KM_H,T_S:KM_H,... (piecewise linear, constant
+    /// after the last point), instead of a constant speed.
+    #[arg(long)]
+    speed_profile: Option<String>,
     /// Distance to run (m), overriding the case's.
     #[arg(long)]
     distance_m: Option<f64>,
@@ -345,14 +373,119 @@ fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
     write_atomically(path, &text)
 }
 
-fn run_simulate(args: &SimulateArgs) -> Result<()> {
-    let name = args.preset.as_deref().unwrap_or(presets::INTERACTION_PRESETS[0]);
-    let Some(mut case) = presets::interaction_preset(name)? else {
-        return Err(input_error(format!(
-            "unknown preset `{name}`; the presets are: {}",
-            presets::INTERACTION_PRESETS.join(", ")
-        )));
+/// The case the arguments ask for: a preset, or vehicles on a site.
+fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
+    let Some(path) = &args.site else {
+        let name = args.preset.as_deref().unwrap_or(presets::INTERACTION_PRESETS[0]);
+        return presets::interaction_preset(name)?.ok_or_else(|| {
+            input_error(format!(
+                "unknown preset `{name}`; the presets are: {}",
+                presets::INTERACTION_PRESETS.join(", ")
+            ))
+        });
     };
+    let site = Site::load(path)?;
+    let ties = site.track.support.ties();
+    let default_start = ties.get(4.min(ties.len().saturating_sub(1))).map_or(0.0, |t| t.x);
+    if args.at.len() > args.vehicle.len() {
+        return Err(input_error("more --at than --vehicle"));
+    }
+    let mut riders = Vec::new();
+    for (i, name) in args.vehicle.iter().enumerate() {
+        let (vehicle, contact) = presets::vehicle(name).ok_or_else(|| {
+            input_error(format!(
+                "--vehicle {name}: the vehicles are: {}",
+                presets::VEHICLES.join(", ")
+            ))
+        })?;
+        let defects = vec![Vec::new(); vehicle.wheels.len()];
+        let start = args.at.get(i).copied().unwrap_or(default_start);
+        riders.push(Rider {
+            vehicle,
+            start,
+            contact,
+            defects,
+        });
+    }
+    let end = ties.len().saturating_sub(5);
+    let distance = ties.get(end).map_or(1.0, |t| t.x) - default_start;
+    Ok(InteractionCase {
+        description: format!("{} on {}", args.vehicle.join(", "), site.name),
+        track: site.track,
+        riders,
+        rail_defects: vec![],
+        speed: 80.0 / 3.6,
+        distance: distance.max(1.0),
+    })
+}
+
+/// `WHEEL:haversine:LENGTH_MM[:START_M]`, `WHEEL:chord:...` or `WHEEL:FILE[:START_M]`.
+fn apply_tread(spec: &str, case: &mut InteractionCase) -> Result<()> {
+    let bad = |why: String| input_error(format!("--tread {spec}: {why}"));
+    let parts: Vec<&str> = spec.split(':').collect();
+    let number = |s: &str, what: &str| -> Result<f64> {
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| bad(format!("{what} `{s}` is not a finite number")))
+    };
+    let wheel: usize = parts[0]
+        .parse()
+        .map_err(|_| bad("WHEEL must be a wheel number from 0".into()))?;
+    let count = case.riders.iter().map(|r| r.vehicle.wheels.len()).sum::<usize>();
+    let mut slots = case.riders.iter_mut().flat_map(|r| {
+        let radii: Vec<f64> = r.vehicle.wheels.iter().map(|w| w.radius).collect();
+        r.defects.iter_mut().zip(radii)
+    });
+    let (defects, radius) = slots
+        .nth(wheel)
+        .ok_or_else(|| bad(format!("there are wheels 0 to {}", count - 1)))?;
+    let defect = match parts.get(1).copied() {
+        Some(kind @ ("haversine" | "chord")) => {
+            let length = number(parts.get(2).copied().unwrap_or(""), "LENGTH_MM")? / 1000.0;
+            if !(length > 0.0 && length < radius) {
+                return Err(bad(format!(
+                    "LENGTH_MM must be > 0 and below the wheel radius ({radius} m)"
+                )));
+            }
+            let start = parts
+                .get(3)
+                .map(|s| number(s, "START_M"))
+                .transpose()?
+                .unwrap_or(0.0);
+            if kind == "haversine" {
+                WheelDefect::Haversine {
+                    start,
+                    length,
+                    depth: WheelDefect::haversine_depth(length, radius),
+                }
+            } else {
+                WheelDefect::Chord { start, length }
+            }
+        }
+        Some(file) => {
+            let profile = wildtwin::profile::load(Path::new(file)).map_err(|e| input_error(e.to_string()))?;
+            let start = parts
+                .get(2)
+                .map(|s| number(s, "START_M"))
+                .transpose()?
+                .unwrap_or(0.0);
+            WheelDefect::Measured {
+                start,
+                profile: std::sync::Arc::new(profile.profile),
+            }
+        }
+        None => return Err(bad("expected WHEEL:KIND...".into())),
+    };
+    defects.push(defect);
+    Ok(())
+}
+
+fn run_simulate(args: &SimulateArgs) -> Result<()> {
+    let mut case = interaction_case(args)?;
+    for t in &args.tread {
+        apply_tread(t, &mut case)?;
+    }
     if let Some(v) = args.speed_km_h {
         if !(v.is_finite() && v >= 0.0) {
             return Err(input_error(format!(
@@ -394,24 +527,62 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         )));
     }
     let started = std::time::Instant::now();
-    let mut sim = Simulation::new(
-        track,
-        case.riders.clone(),
-        case.rail_defects.clone(),
-        case.speed,
-        args.dt,
-    )
-    .map_err(|e| match e {
+    let built = match args.window {
+        None => Simulation::new(
+            track,
+            case.riders.clone(),
+            case.rail_defects.clone(),
+            case.speed,
+            args.dt,
+        ),
+        Some(n) => {
+            let line = Line::new(case.track.clone()).filter(|_| n >= 4).ok_or_else(|| {
+                input_error("--window needs a discretely supported site and at least 4 ties")
+            })?;
+            Simulation::on_line(
+                line,
+                n,
+                case.riders.clone(),
+                case.rail_defects.clone(),
+                case.speed,
+                args.dt,
+            )
+        }
+    };
+    let mut sim = built.map_err(|e| match e {
         SimError::TimeStepTooCoarse { .. } | SimError::BadSpeed(_) | SimError::Solver(_) => {
             input_error(e.to_string())
         }
         e => e.into(),
     })?;
-    let duration = if case.speed > 0.0 {
+    if let Some(text) = &args.speed_profile {
+        let bad = || {
+            input_error(format!(
+                "--speed-profile {text}: expected T_S:KM_H,... with increasing times and speeds >= 0"
+            ))
+        };
+        let points = text
+            .split(',')
+            .map(|p| {
+                let (t, v) = p.split_once(':')?;
+                Some((t.trim().parse::<f64>().ok()?, v.trim().parse::<f64>().ok()? / 3.6))
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(bad)?;
+        sim.set_speed_profile(points).map_err(|_| bad())?;
+    }
+    let duration = if args.speed_profile.is_some() {
+        time_to_run(&sim, case.distance)
+    } else if case.speed > 0.0 {
         case.distance / case.speed
     } else {
         0.0
     };
+    if !duration.is_finite() {
+        return Err(input_error(
+            "the speed profile stops the vehicles before they run the distance",
+        ));
+    }
     let steps = (duration / args.dt).ceil() as usize;
     let (from, to) = sim.track().rail_extent();
     if let Some(&bad) = args.gauges.iter().find(|&&x| !(from..=to).contains(&x)) {
@@ -467,7 +638,7 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
             "wheels": wheels,
             "ties": ties,
             "gauges": gauges,
-            "run": {"dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall},
+            "run": {"dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall, "window_shifts": sim.window_shifts()},
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -508,6 +679,21 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Time for the vehicles of `sim` to run `distance` under its speed profile
+/// (infinite if they stop short of it).
+fn time_to_run(sim: &Simulation, distance: f64) -> f64 {
+    let (mut t, mut d, dt) = (0.0, 0.0, 1e-4);
+    while d < distance {
+        let (v0, v1) = (sim.speed_at(t), sim.speed_at(t + dt));
+        if v0 == 0.0 && v1 == 0.0 && sim.speed_at(f64::MAX) == 0.0 {
+            return f64::INFINITY;
+        }
+        d += 0.5 * (v0 + v1) * dt;
+        t += dt;
+    }
+    t
 }
 
 /// The contact model named on the command line, with the case's Hertz constant.
