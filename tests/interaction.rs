@@ -369,3 +369,97 @@ fn speed_may_vary_in_time() {
     assert!((sim.speed_at(0.3) - v1).abs() < 1e-12);
     assert!(sim.set_speed_profile(vec![(0.1, 5.0), (0.0, 5.0)]).is_err());
 }
+
+/// Table 7.1's bogie side on the Table 6.1 track at 80 km/h with 100 mm,
+/// 1 mm deep haversine flats (section 4.6) on the wheels flagged.
+fn two_wheel_case(lead: bool, trail: bool) -> InteractionCase {
+    let site = presets::builtin_site("table-6-1-steady-state.toml").unwrap();
+    let (vehicle, _) = presets::vehicle("table-7.1").unwrap();
+    let ties = site.track.support.ties();
+    let start = ties[5].x + 1.2;
+    let flat = |strike_after: f64| WheelDefect::Haversine {
+        start: strike_after - 0.05,
+        length: 0.1,
+        depth: 1e-3,
+    };
+    InteractionCase {
+        description: "two-wheel interaction".into(),
+        riders: vec![Rider {
+            vehicle,
+            start,
+            contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
+            defects: vec![
+                if lead { vec![flat(1.0)] } else { vec![] },
+                if trail { vec![flat(1.25)] } else { vec![] },
+            ],
+        }],
+        rail_defects: vec![],
+        speed: 80.0 / 3.6,
+        distance: 2.2,
+        track: site.track,
+    }
+}
+
+#[test]
+fn dynamic_forces_of_two_flatted_wheels_superpose() {
+    // Section 4.6, Fig 4.37: the dynamic force of each wheel with flats on
+    // both equals, nearly, the sum of those of the runs with one flat each,
+    // the nonlinear contact notwithstanding; and the impact reaches the other
+    // wheel through the rail, delayed by the wave travel over the 2.4 m axle
+    // spacing (the thesis: about 1.3 ms, 1850 m/s; measured 1.18 ms,
+    // 2030 m/s).
+    let dt = 2e-5;
+    let both = run_case(&two_wheel_case(true, true), dt);
+    let lead = run_case(&two_wheel_case(true, false), dt);
+    let trail = run_case(&two_wheel_case(false, true), dt);
+    let col = |w: usize| 1 + 7 * w + 1; // contact force of wheel w
+    let p0 = 85e3;
+    for w in 0..2 {
+        let c = col(w);
+        let superposed: Vec<f64> = lead
+            .rows
+            .iter()
+            .zip(&trail.rows)
+            .map(|(l, t)| l[c] + t[c] - p0)
+            .collect();
+        let direct: Vec<f64> = both.rows.iter().map(|r| r[c]).collect();
+        let peak = |v: &[f64]| v.iter().copied().fold(f64::MIN, f64::max);
+        let (dp, sp) = (peak(&direct), peak(&superposed));
+        assert!(dp > 1.3 * p0, "wheel {w}: an impact ({dp} N)");
+        // the dynamic peaks agree within 5% (measured: 0.1% leading, 3.1%
+        // trailing); pointwise the loss of contact, which a sum of runs
+        // cannot clip, leaves a few per cent
+        assert!(
+            ((sp - dp) / (dp - p0)).abs() < 0.05,
+            "wheel {w}: peak {dp} direct vs {sp} superposed"
+        );
+        let rms = (direct
+            .iter()
+            .zip(&superposed)
+            .map(|(d, s)| (d - s).powi(2))
+            .sum::<f64>()
+            / direct.len() as f64)
+            .sqrt();
+        assert!(rms < 0.05 * (dp - p0), "wheel {w}: RMS difference {rms} N");
+    }
+    // across-wheel force: against a run without flats, the lead-only run's
+    // disturbance reaches the trailing wheel one rail-wave transit after it
+    // starts at the leading wheel
+    let base = run_case(&two_wheel_case(false, false), dt);
+    let onset = |c: usize, fraction: f64| {
+        let d: Vec<f64> = lead
+            .rows
+            .iter()
+            .zip(&base.rows)
+            .map(|(l, b)| (l[c] - b[c]).abs())
+            .collect();
+        let max = d.iter().copied().fold(0.0, f64::max);
+        lead.rows[d.iter().position(|&x| x > fraction * max).expect("a disturbance")][0]
+    };
+    let arrival = onset(col(1), 0.02) - onset(col(0), 0.02);
+    let speed = 2.4 / arrival;
+    assert!(
+        (500.0..4000.0).contains(&speed),
+        "across-wheel delay {arrival} s: {speed} m/s"
+    );
+}
