@@ -115,6 +115,7 @@ pub struct Simulation {
     lift_off: bool,
     /// Speed against time, if it varies (see [`Simulation::set_speed_profile`]).
     speed_profile: Vec<(f64, f64)>,
+    steps_since_energy_check: usize,
     dt: f64,
     speed: f64,
     time: f64,
@@ -256,6 +257,7 @@ impl Simulation {
             vehicle_dof: offset,
             lift_off: true,
             speed_profile: Vec::new(),
+            steps_since_energy_check: 0,
             dt,
             speed,
             time: 0.0,
@@ -921,7 +923,7 @@ impl Simulation {
             .sum()
     }
 
-    fn check_divergence(&self) -> Result<(), SimError> {
+    fn check_divergence(&mut self) -> Result<(), SimError> {
         let limit = 1.0; // a metre of displacement is no railway
         if let Some((i, u)) = self
             .u
@@ -934,7 +936,38 @@ impl Simulation {
                 what: format!("displacement of freedom {i} is {u:e} m"),
             });
         }
+        self.steps_since_energy_check += 1;
+        if self.steps_since_energy_check >= ENERGY_CHECK_INTERVAL {
+            self.steps_since_energy_check = 0;
+            let kinetic = self.kinetic_energy();
+            let bound = self.forward_kinetic_energy() + ENERGY_MARGIN_J;
+            if !(kinetic <= bound) {
+                return Err(SimError::Diverged {
+                    time: self.time,
+                    what: format!(
+                        "vertical kinetic energy {kinetic:e} J exceeds the vehicles' forward kinetic energy {bound:e} J, its only source"
+                    ),
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// Kinetic energy of the vertical motion, `v^T M v / 2` (J).
+    pub fn kinetic_energy(&mut self) -> f64 {
+        self.work.fill(0.0);
+        add_product(&mut self.work, &self.mass, &self.v);
+        0.5 * self.work.iter().zip(&self.v).map(|(a, b)| a * b).sum::<f64>()
+    }
+
+    /// Kinetic energy of the vehicles' forward motion (J).
+    fn forward_kinetic_energy(&self) -> f64 {
+        let mass: f64 = self
+            .riders
+            .iter()
+            .map(|r| r.vehicle.mass.iter().sum::<f64>())
+            .sum();
+        0.5 * mass * self.speed * self.speed
     }
 
     /// Time since the start (s).
@@ -992,6 +1025,12 @@ impl Simulation {
         self.u.len()
     }
 }
+
+/// Steps between checks of the energy bound.
+const ENERGY_CHECK_INTERVAL: usize = 100;
+
+/// Slack on the energy bound (J), for a vehicle at rest.
+const ENERGY_MARGIN_J: f64 = 1.0e3;
 
 /// How often a step may be repeated for support lift-off before giving up.
 const MAX_SUPPORT_PASSES: usize = 40;
