@@ -941,7 +941,7 @@ impl Simulation {
             self.steps_since_energy_check = 0;
             let kinetic = self.kinetic_energy();
             let bound = self.forward_kinetic_energy() + ENERGY_MARGIN_J;
-            if !(kinetic <= bound) {
+            if kinetic.is_nan() || kinetic > bound {
                 return Err(SimError::Diverged {
                     time: self.time,
                     what: format!(
