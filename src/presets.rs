@@ -270,6 +270,7 @@ pub fn cp_bogie(static_load: f64) -> crate::vehicle::BogieSide {
         pitch_stiffness: 0.0,
         axle_spacing: 1.78,
         static_load,
+        load_imbalance: 0.0,
         wheel_radius: 0.4572,
     }
 }
@@ -287,6 +288,7 @@ pub fn table_6_1_bogie() -> crate::vehicle::BogieSide {
         pitch_stiffness: 0.0,
         axle_spacing: 2.6,
         static_load: 85e3,
+        load_imbalance: 0.0,
         wheel_radius: 0.4572,
     }
 }
@@ -304,6 +306,7 @@ pub fn table_7_1_bogie() -> crate::vehicle::BogieSide {
         pitch_stiffness: 0.0,
         axle_spacing: 2.4,
         static_load: 85e3,
+        load_imbalance: 0.0,
         wheel_radius: 0.4572,
     }
 }

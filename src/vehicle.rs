@@ -55,6 +55,8 @@ pub enum VehicleError {
         "the static wheel load {load} N cannot carry the wheels and bogie ({unsprung} N) with a body share left"
     )]
     LoadTooSmall { load: f64, unsprung: f64 },
+    #[error("a load imbalance of {imbalance} N would lift a wheel carrying {load} N on average")]
+    Imbalance { imbalance: f64, load: f64 },
 }
 
 fn positive(name: &'static str, value: f64) -> Result<f64, VehicleError> {
@@ -94,7 +96,11 @@ pub struct BogieSide {
     pub secondary_damping: f64,
     pub pitch_stiffness: f64,
     pub axle_spacing: f64,
+    /// Mean static wheel load (N).
     pub static_load: f64,
+    /// Leading less trailing static wheel load (N): an end-to-end imbalance,
+    /// carried by a constant pitch moment `imbalance L_a / 2` on the bogie.
+    pub load_imbalance: f64,
     pub wheel_radius: f64,
 }
 
@@ -216,24 +222,33 @@ impl Vehicle {
         );
         let mass = vec![m_w, m_w, m_b, j_b, m_c];
         let radius = positive("wheel radius", p.wheel_radius)?;
-        let wheel = |dof: usize, offset: f64| VehicleWheel {
+        let imbalance = p.load_imbalance;
+        if !(imbalance.is_finite() && imbalance.abs() < 2.0 * (load - m_w * GRAVITY)) {
+            return Err(VehicleError::Imbalance { imbalance, load });
+        }
+        let wheel = |dof: usize, offset: f64, static_load: f64| VehicleWheel {
             dof,
             offset,
-            static_load: load,
+            static_load,
             radius,
         };
+        // a nose-down moment presses the leading primary spring harder
+        let moment = -imbalance * half;
         Ok(Self {
             load: vec![
                 -m_w * GRAVITY,
                 -m_w * GRAVITY,
                 -m_b * GRAVITY,
-                0.0,
+                moment,
                 -m_c * GRAVITY,
             ],
             mass,
             stiffness: k,
             damping: c,
-            wheels: vec![wheel(0, half), wheel(1, -half)],
+            wheels: vec![
+                wheel(0, half, load + imbalance / 2.0),
+                wheel(1, -half, load - imbalance / 2.0),
+            ],
         })
     }
 
@@ -260,6 +275,7 @@ mod tests {
             pitch_stiffness: 0.0,
             axle_spacing: 1.78,
             static_load: 146.8e3,
+            load_imbalance: 0.0,
             wheel_radius: 0.4572,
         }
     }

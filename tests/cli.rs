@@ -413,3 +413,39 @@ fn simulate_runs_named_vehicles_over_a_site_on_a_moving_window() {
         assert!(stderr(&o).contains(message), "{a:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn simulate_takes_rail_defects_and_a_duration() {
+    let run = |rail: &[&str]| {
+        let mut a = vec![
+            "simulate",
+            "--site",
+            "sites/table-6-1-steady-state.toml",
+            "--vehicle",
+            "table-7.1",
+        ];
+        a.extend(["--speed-km-h", "100", "--duration-s", "0.16", "--json"]);
+        a.extend(rail.iter().copied());
+        let o = wildtwin(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        (
+            v["wheels"][0]["peak_contact_n"].as_f64().unwrap(),
+            v["run"]["steps"].as_u64().unwrap(),
+        )
+    };
+    let (smooth, steps) = run(&[]);
+    let (joint, _) = run(&["--rail", "joint:7.5:5:3.4:1:0.04:8"]);
+    assert_eq!(steps, 8000);
+    assert!(
+        joint > 1.5 * smooth,
+        "a dipped joint strikes: {joint} vs {smooth}"
+    );
+    let o = wildtwin(&["simulate", "--rail", "dip:1:-150:2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--rail dip:1:-150:2: wrong number of fields, or a length"),
+        "{}",
+        stderr(&o)
+    );
+}

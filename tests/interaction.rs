@@ -124,6 +124,7 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
         pitch_stiffness: 0.0,
         axle_spacing: 2.4,
         static_load: 85e3,
+        load_imbalance: 0.0,
         wheel_radius: 0.4572,
     };
     let centre = site.track.support.ties()[10].x;
@@ -133,11 +134,27 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
         contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
         defects: vec![vec![], vec![]],
     };
-    let mut sim = Simulation::new(Track::build(site.track), vec![rider], vec![], 10.0, 2e-5).unwrap();
+    let mut sim = Simulation::new(Track::build(site.track.clone()), vec![rider], vec![], 10.0, 2e-5).unwrap();
     for p in sim.contact_forces() {
         assert!(((p - 85e3) / 85e3).abs() < 1e-6, "{p}");
     }
     assert!((sim.wheel_x(0) - sim.wheel_x(1) - 2.4).abs() < 1e-12);
+    // an end-to-end imbalance of 10 kN: 90 and 80 kN at rest
+    let mut uneven = bogie;
+    uneven.load_imbalance = 10e3;
+    let site = presets::builtin_site("table-7-1-corrugation.toml").unwrap();
+    let rider2 = Rider {
+        vehicle: Vehicle::bogie_side(&uneven).unwrap(),
+        start: centre,
+        contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
+        defects: vec![vec![], vec![]],
+    };
+    let sim2 = Simulation::new(Track::build(site.track), vec![rider2], vec![], 10.0, 2e-5).unwrap();
+    let p = sim2.contact_forces();
+    assert!(
+        (p[0] - 90e3).abs() < 1e-6 * 90e3 && (p[1] - 80e3).abs() < 1e-6 * 80e3,
+        "{p:?}"
+    );
     for _ in 0..500 {
         sim.step().unwrap();
     }

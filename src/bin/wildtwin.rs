@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wildtwin::contact::{ContactLaw, ContactModel};
-use wildtwin::irregularity::WheelDefect;
+use wildtwin::irregularity::{RailDefect, Roughness, WheelDefect};
 use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
 use wildtwin::presets::InteractionCase;
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
@@ -61,6 +61,15 @@ struct SimulateArgs {
     /// START_M is the arc position of the defect at t = 0 (repeat).
     #[arg(long)]
     tread: Vec<String>,
+    /// A rail defect (repeat): dip:START_M:LENGTH_MM:DEPTH_MM (haversine),
+    /// joint:X_M:D1_MM:L1_M:D2_MM:L2_MM:GAP_MM (dipped joint, eq 5.4),
+    /// corrugation:START_M:LENGTH_M:WAVELENGTH_MM:PEAK_TO_PEAK_MM, or
+    /// roughness:FRA_CLASS:START_M:LENGTH_M:SEED (FRA PSD, 1-30 m wavelengths).
+    #[arg(long = "rail")]
+    rail: Vec<String>,
+    /// Time to run (s), instead of --distance-m.
+    #[arg(long, conflicts_with = "distance_m")]
+    duration_s: Option<f64>,
     /// Run on a moving FE window of this many ties (section 2.4.2), the site
     /// extended beyond its ends, for any --distance-m.
     #[arg(long)]
@@ -481,10 +490,68 @@ fn apply_tread(spec: &str, case: &mut InteractionCase) -> Result<()> {
     Ok(())
 }
 
+/// A `--rail` defect.
+fn rail_defect(spec: &str) -> Result<RailDefect> {
+    let bad = |why: &str| input_error(format!("--rail {spec}: {why}"));
+    let mut parts = spec.split(':');
+    let kind = parts.next().unwrap_or("");
+    let v: Vec<f64> = parts
+        .map(|p| p.parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| bad("every field after the kind must be a finite number"))?;
+    let positive = |i: usize| v[i] > 0.0;
+    let defect = match (kind, v.len()) {
+        ("dip", 3) if positive(1) && positive(2) => RailDefect::HaversineDip {
+            start: v[0],
+            length: v[1] / 1e3,
+            depth: v[2] / 1e3,
+        },
+        ("joint", 6) if positive(2) && v[1] >= 0.0 && v[3] >= 0.0 && v[4] >= 0.0 && v[5] >= 0.0 => {
+            RailDefect::DippedJoint {
+                joint: v[0],
+                d1: v[1] / 1e3,
+                l1: v[2],
+                d2: v[3] / 1e3,
+                l2: v[4],
+                gap: v[5] / 1e3,
+            }
+        }
+        ("corrugation", 4) if positive(1) && positive(2) && positive(3) => RailDefect::Corrugation {
+            start: v[0],
+            length: v[1],
+            wavelength: v[2] / 1e3,
+            peak_to_peak: v[3] / 1e3,
+        },
+        ("roughness", 4)
+            if (1.0..=6.0).contains(&v[0]) && v[0].fract() == 0.0 && positive(2) && v[3] >= 0.0 =>
+        {
+            let r = Roughness::fra(v[0] as usize, v[1], v[2], 1.0, 30.0, 300, v[3] as u64);
+            RailDefect::Random(std::sync::Arc::new(r))
+        }
+        ("dip" | "joint" | "corrugation" | "roughness", _) => {
+            return Err(bad(
+                "wrong number of fields, or a length, depth or class out of range",
+            ));
+        }
+        _ => return Err(bad("the kind must be dip, joint, corrugation or roughness")),
+    };
+    Ok(defect)
+}
+
 fn run_simulate(args: &SimulateArgs) -> Result<()> {
     let mut case = interaction_case(args)?;
     for t in &args.tread {
         apply_tread(t, &mut case)?;
+    }
+    for r in &args.rail {
+        case.rail_defects.push(rail_defect(r)?);
+    }
+    if let Some(t) = args.duration_s {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(input_error(format!(
+                "--duration-s must be a finite number > 0 (got {t})"
+            )));
+        }
     }
     if let Some(v) = args.speed_km_h {
         if !(v.is_finite() && v >= 0.0) {
@@ -571,7 +638,9 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
             .ok_or_else(bad)?;
         sim.set_speed_profile(points).map_err(|_| bad())?;
     }
-    let duration = if args.speed_profile.is_some() {
+    let duration = if let Some(t) = args.duration_s {
+        t
+    } else if args.speed_profile.is_some() {
         time_to_run(&sim, case.distance)
     } else if case.speed > 0.0 {
         case.distance / case.speed
