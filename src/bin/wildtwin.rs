@@ -35,7 +35,7 @@ enum Command {
     Modes(ModesArgs),
     /// Run vehicles over the track in the time domain and report the true
     /// wheel/rail contact forces and track response (Dong 1994, section 2.6).
-    Simulate(SimulateArgs),
+    Simulate(Box<SimulateArgs>),
 }
 
 #[derive(clap::Args)]
