@@ -263,21 +263,7 @@ mod tests {
     use super::*;
 
     fn cp_bogie() -> BogieSide {
-        // Table 4.2, loaded car
-        BogieSide {
-            wheel_mass: 650.0,
-            bogie_mass: 500.0,
-            bogie_pitch_inertia: 176.0,
-            primary_stiffness: 788e6,
-            primary_damping: 3.5e3,
-            secondary_stiffness: 6.11e6,
-            secondary_damping: 158e3,
-            pitch_stiffness: 0.0,
-            axle_spacing: 1.78,
-            static_load: 146.8e3,
-            load_imbalance: 0.0,
-            wheel_radius: 0.4572,
-        }
+        crate::presets::cp_bogie(146.8e3) // Table 4.2, loaded car
     }
 
     #[test]

@@ -6,7 +6,7 @@ use wildtwin::presets::{self, InteractionCase};
 use wildtwin::sim::{Rider, SimError, Simulation};
 use wildtwin::track::{Support, Track};
 use wildtwin::truth::{self, GroundTruth};
-use wildtwin::vehicle::{BogieSide, Vehicle};
+use wildtwin::vehicle::Vehicle;
 
 fn run_case(case: &InteractionCase, dt: f64) -> GroundTruth {
     let track = Track::build(case.track.clone());
@@ -113,20 +113,7 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
     // Model III with Table 7.1's vehicle on its track: at rest each wheel
     // carries the static load it was built for.
     let site = presets::builtin_site("table-7-1-corrugation.toml").unwrap();
-    let bogie = BogieSide {
-        wheel_mass: 650.0,
-        bogie_mass: 2400.0,
-        bogie_pitch_inertia: 2000.0,
-        primary_stiffness: 1.5e6,
-        primary_damping: 4.5e3,
-        secondary_stiffness: 0.6e6,
-        secondary_damping: 15e3,
-        pitch_stiffness: 0.0,
-        axle_spacing: 2.4,
-        static_load: 85e3,
-        load_imbalance: 0.0,
-        wheel_radius: 0.4572,
-    };
+    let bogie = presets::table_7_1_bogie();
     let centre = site.track.support.ties()[10].x;
     let rider = Rider {
         vehicle: Vehicle::bogie_side(&bogie).unwrap(),
