@@ -118,6 +118,20 @@ fn euler_beam_on_continuous_foundation_is_exact() {
     let exact_1m = exact * (-bx).exp() * (bx.cos() + bx.sin());
     let w1 = -track.rail_field(16.0, &u).unwrap().displacement;
     assert!(((w1 - exact_1m) / exact).abs() < 1e-3, "{w1} vs {exact_1m}");
+    // eq 2.21: under the load the beam sags with M0 = P / (4 beta), so the
+    // rail foot 80 mm below the neutral axis is in tension, M0 y / EI; the
+    // moment's cusp under the load is rounded over an element, which costs
+    // 0.5% with these 50 mm elements
+    let foot = track.rail_normal_strain(15.0, -0.08, &u).unwrap();
+    let expected = p / (4.0 * beta) * 0.08 / ei;
+    assert!(
+        ((foot - expected) / expected).abs() < 1e-2,
+        "{foot} vs {expected}"
+    );
+    assert!(
+        track.rail_normal_strain(15.0, 0.08, &u).unwrap() < 0.0,
+        "the head is compressed"
+    );
 }
 
 #[test]
