@@ -24,8 +24,26 @@
 //!
 //! The run starts from static equilibrium under gravity and the static wheel
 //! loads: the track carries its weight and the wheel loads, each wheel sits
-//! at the Hertz overlap of its load, and each vehicle's other freedoms settle
-//! on their springs.
+//! at the overlap that carries its load, and each vehicle's other freedoms
+//! settle on their springs.
+//!
+//! Lift-off (eqs 2.35-2.36): every rail pad, and the ballast under every
+//! rigid tie, is a unilateral spring-damper, in contact exactly while its
+//! force `k delta + c delta'` is compressive. A step whose trial solution
+//! breaks that for some support flips its state, takes its entries out of
+//! (or back into) `K_eff` and `C`, refactorises on the same pattern, and is
+//! solved again, until every state is consistent; the static equilibrium
+//! obeys the same rule (with a tie whose pad is open resting on its bed).
+//!
+//! The infinite track (section 2.4.2): on a [`Line`] the FE window moves
+//! with the vehicles by whole ties; each shift builds and factorises the new
+//! window and carries displacements, velocities, accelerations and support
+//! states across by freedom identity (rail node position, tie of the line).
+//!
+//! Speed may follow a profile in time. A run is stopped as diverged when a
+//! displacement is not finite or exceeds a metre, or when the vertical
+//! kinetic energy exceeds the vehicles' forward kinetic energy, its only
+//! source.
 
 use crate::assembly::{Assembler, Link, Target};
 use crate::beam;
