@@ -769,37 +769,40 @@ impl Simulation {
                 force - tolerance
             }
         };
-        let mut pads = Vec::new();
+        let mut candidates = std::mem::take(&mut self.supports.candidates);
+        candidates.clear();
         for i in 0..n {
             if self.track.spec.support.ties()[i].pad.stiffness > 0.0 {
                 let active = self.supports.pad_active[i];
                 let force = self.track.pad_force(i, &self.trial, velocity);
-                pads.push((violation(force, active), i));
+                candidates.push((violation(force, active), i));
             }
         }
         // pads first: a tie freed of its rail bears on the ballast again
-        if flip(
-            &mut pads,
+        let mut changed = flip(
+            &mut candidates,
             &mut self.supports.pad_active,
             &mut self.supports.passes,
-        ) {
-            return true;
-        }
-        let mut beds = Vec::new();
-        for i in (0..n).filter(|&i| self.supports.ballast[i].is_some()) {
-            let active = self.supports.ballast_active[i];
-            let force = self.track.ballast_force(i, &self.trial, velocity);
-            // at rest a tie freed of its rail lies on its bed: it cannot float
-            let floating = !velocity_known && active && !self.supports.pad_active[i];
-            if !floating {
-                beds.push((violation(force, active), i));
+        );
+        if !changed {
+            candidates.clear();
+            for i in (0..n).filter(|&i| self.supports.ballast[i].is_some()) {
+                let active = self.supports.ballast_active[i];
+                let force = self.track.ballast_force(i, &self.trial, velocity);
+                // at rest a tie freed of its rail lies on its bed: it cannot float
+                let floating = !velocity_known && active && !self.supports.pad_active[i];
+                if !floating {
+                    candidates.push((violation(force, active), i));
+                }
             }
+            changed = flip(
+                &mut candidates,
+                &mut self.supports.ballast_active,
+                &mut self.supports.passes,
+            );
         }
-        flip(
-            &mut beds,
-            &mut self.supports.ballast_active,
-            &mut self.supports.passes,
-        )
+        self.supports.candidates = candidates;
+        changed
     }
 
     /// [`Self::update_support_states_with`] at the trial's velocities.
@@ -1061,7 +1064,7 @@ const ONE_AT_A_TIME_AFTER: usize = 8;
 /// Flip the supports whose `(violation, index)` is positive: all of them, or
 /// only the worst after [`ONE_AT_A_TIME_AFTER`] passes. Whether any flipped.
 fn flip(candidates: &mut [(f64, usize)], active: &mut [bool], passes: &mut usize) -> bool {
-    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    candidates.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
     let violated = candidates.iter().take_while(|c| c.0 > 0.0);
     let take = if *passes >= ONE_AT_A_TIME_AFTER {
         1
@@ -1115,6 +1118,8 @@ struct Placed {
 struct Supports {
     /// Passes made in the current step (or static solution).
     passes: usize,
+    /// Scratch: `(violation, tie)` of the supports being judged.
+    candidates: Vec<(f64, usize)>,
     pad_active: Vec<bool>,
     ballast_active: Vec<bool>,
     pads: Vec<Placed>,
@@ -1140,6 +1145,7 @@ impl Supports {
         let empty = SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
         Self {
             passes: 0,
+            candidates: Vec::new(),
             pad_active: Vec::new(),
             ballast_active: Vec::new(),
             pads: Vec::new(),
@@ -1171,6 +1177,7 @@ impl Supports {
         let n = track.supports.len();
         Self {
             passes: 0,
+            candidates: Vec::with_capacity(n),
             pad_active: vec![true; n],
             ballast_active: vec![true; n],
             pads: track.supports.iter().map(|s| place(&s.pad)).collect(),

@@ -42,6 +42,7 @@ pub struct SparseCholesky {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
     scratch: MemBuffer,
+    factor_scratch: MemBuffer,
 }
 
 impl SparseCholesky {
@@ -57,22 +58,24 @@ impl SparseCholesky {
         .map_err(|_| SolverError::OutOfMemory)?;
         let scratch = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))
             .map_err(|_| SolverError::OutOfMemory)?;
+        let factor_scratch =
+            MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))
+                .map_err(|_| SolverError::OutOfMemory)?;
         let mut chol = Self {
             values: vec![0.0; symbolic.len_val()],
             symbolic,
             scratch,
+            factor_scratch,
         };
         chol.refactorise(a)?;
         Ok(chol)
     }
 
     /// Factorise anew a matrix with the same pattern as the first one,
-    /// reusing the ordering and symbolic analysis.
+    /// reusing the ordering, the symbolic analysis and the scratch memory:
+    /// allocates nothing.
     pub fn refactorise(&mut self, a: &SparseColMat<usize, f64>) -> Result<(), SolverError> {
         let symbolic = &self.symbolic;
-        let mut stack =
-            MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))
-                .map_err(|_| SolverError::OutOfMemory)?;
         symbolic
             .factorize_numeric_llt(
                 &mut self.values,
@@ -83,7 +86,7 @@ impl SparseCholesky {
                     dynamic_regularization_epsilon: 0.0,
                 },
                 Par::Seq,
-                MemStack::new(&mut stack),
+                MemStack::new(&mut self.factor_scratch),
                 Default::default(),
             )
             .map_err(|e| match e {
