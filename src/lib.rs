@@ -16,5 +16,6 @@ pub mod site;
 pub mod solver;
 pub mod tie;
 pub mod track;
+pub mod treads;
 pub mod truth;
 pub mod vehicle;

@@ -169,7 +169,8 @@ pub fn write(diameter: f64, source: &str, step_deg: f64, depth_m: impl Fn(f64) -
     let n = (360.0 / step_deg).round() as usize;
     for i in 0..n {
         let a = i as f64 * 360.0 / n as f64;
-        out += &format!("{a:.4},{:.6}\n", -depth_m(a * PI / 180.0) * 1000.0);
+        let deviation = -depth_m(a * PI / 180.0) * 1000.0 + 0.0; // + 0.0: no "-0"
+        out += &format!("{a:.4},{deviation:.6}\n");
     }
     out
 }

@@ -15,6 +15,7 @@ use wildtwin::sim::Rider;
 use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
 use wildtwin::track::{Line, Support, TieBody, Track};
+use wildtwin::treads::Tread;
 use wildtwin::truth::{self, GroundTruth};
 
 #[derive(Parser)]
@@ -36,6 +37,44 @@ enum Command {
     /// Run vehicles over the track in the time domain and report the true
     /// wheel/rail contact forces and track response (Dong 1994, section 2.6).
     Simulate(Box<SimulateArgs>),
+    /// Write a synthetic wheel tread profile (the CSV format of
+    /// consists/wheels): flats, shells, spalls, out-of-round, built-up tread.
+    WheelProfile(WheelProfileArgs),
+}
+
+#[derive(clap::Args)]
+struct WheelProfileArgs {
+    /// haversine-flat, fresh-flat, shelled, spalled, out-of-round or built-up.
+    kind: String,
+    /// Wheel diameter (m); 0.9144 is the 36 in freight wheel.
+    #[arg(long, default_value_t = 0.9144)]
+    diameter_m: f64,
+    /// Length of the flat, pit, spall or build-up (mm); defaults by kind:
+    /// flats 50, shell pits 30, spall 60, build-up 40.
+    #[arg(long)]
+    length_mm: Option<f64>,
+    /// Depth of shell pits or spall, or height of build-up (mm); defaults
+    /// 0.5, 1.0 and 0.3.
+    #[arg(long)]
+    depth_mm: Option<f64>,
+    /// Number of shell pits.
+    #[arg(long, default_value_t = 4)]
+    pits: usize,
+    /// Harmonic orders of an out-of-round wheel, comma-separated.
+    #[arg(long, default_value = "3")]
+    orders: String,
+    /// Radius amplitude of each order (mm), comma-separated.
+    #[arg(long, default_value = "0.1")]
+    amplitudes_mm: String,
+    /// Seed of the random parts (pit positions, spall texture, phases).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Angle between samples (degrees).
+    #[arg(long, default_value_t = 0.1)]
+    step_deg: f64,
+    /// Output file (default: standard output).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -162,6 +201,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modes(args) => run_modes(&args),
         Command::Simulate(args) => run_simulate(&args),
+        Command::WheelProfile(args) => run_wheel_profile(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -815,4 +855,96 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
         let _ = std::fs::remove_file(&tmp);
         input_error(format!("{}: cannot write: {e}", path.display()))
     })
+}
+
+fn run_wheel_profile(args: &WheelProfileArgs) -> Result<()> {
+    let positive = |v: f64, what: &str| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(input_error(format!(
+                "{what} must be a finite number > 0 (got {v})"
+            )))
+        }
+    };
+    let diameter = positive(args.diameter_m, "--diameter-m")?;
+    let step = positive(args.step_deg, "--step-deg")?;
+    if step > wildtwin::profile::MAX_ANGLE_GAP_DEG {
+        return Err(input_error(format!(
+            "--step-deg must not exceed {} degrees",
+            wildtwin::profile::MAX_ANGLE_GAP_DEG
+        )));
+    }
+    let length =
+        |default_mm: f64| positive(args.length_mm.unwrap_or(default_mm), "--length-mm").map(|v| v / 1e3);
+    let depth =
+        |default_mm: f64| positive(args.depth_mm.unwrap_or(default_mm), "--depth-mm").map(|v| v / 1e3);
+    let list = |text: &str, what: &str| -> Result<Vec<f64>> {
+        text.split(',')
+            .map(|v| {
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x >= 0.0)
+            })
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| input_error(format!("{what} `{text}`: expected comma-separated numbers >= 0")))
+    };
+    let tread = match args.kind.as_str() {
+        "haversine-flat" => Tread::HaversineFlat {
+            length: length(50.0)?,
+        },
+        "fresh-flat" => Tread::FreshFlat {
+            length: length(50.0)?,
+        },
+        "shelled" if args.pits > 0 => Tread::Shelled {
+            pits: args.pits,
+            length: length(30.0)?,
+            depth: depth(0.5)?,
+            seed: args.seed,
+        },
+        "shelled" => return Err(input_error("--pits must be at least 1")),
+        "spalled" => Tread::Spalled {
+            length: length(60.0)?,
+            depth: depth(1.0)?,
+            seed: args.seed,
+        },
+        "out-of-round" => {
+            let orders = list(&args.orders, "--orders")?;
+            let amplitudes = list(&args.amplitudes_mm, "--amplitudes-mm")?;
+            if orders.len() != amplitudes.len() || orders.iter().any(|k| k.fract() != 0.0 || *k < 1.0) {
+                return Err(input_error(
+                    "--orders must be whole numbers >= 1, as many as --amplitudes-mm",
+                ));
+            }
+            Tread::OutOfRound {
+                orders: orders.iter().map(|k| *k as u32).collect(),
+                amplitudes: amplitudes.iter().map(|a| a / 1e3).collect(),
+                seed: args.seed,
+            }
+        }
+        "built-up" => Tread::BuiltUp {
+            length: length(40.0)?,
+            height: depth(0.3)?,
+        },
+        other => {
+            return Err(input_error(format!(
+                "unknown kind `{other}`; the kinds are haversine-flat, fresh-flat, shelled, spalled, out-of-round, built-up"
+            )));
+        }
+    };
+    if let Tread::HaversineFlat { length } | Tread::FreshFlat { length } = tread {
+        if length >= diameter / 2.0 {
+            return Err(input_error("--length-mm must be shorter than the wheel radius"));
+        }
+    }
+    let radius = diameter / 2.0;
+    let text = wildtwin::profile::write(diameter, &tread.describe(), step, |a| tread.depth(a, radius));
+    match &args.out {
+        Some(path) => write_atomically(path, &text),
+        None => match std::io::stdout().lock().write_all(text.as_bytes()) {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+            _ => Ok(()),
+        },
+    }
 }
