@@ -212,10 +212,11 @@ impl Roughness {
 
 /// A small deterministic generator (SplitMix64), so a seed means the same
 /// profile on every machine.
-struct SplitMix64(u64);
+pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {
-    fn unit(&mut self) -> f64 {
+    /// The next number, uniform in [0, 1).
+    pub(crate) fn unit(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -224,7 +225,8 @@ impl SplitMix64 {
     }
 }
 
-fn haversine(depth: f64, a: f64, length: f64) -> f64 {
+/// A haversine of `depth` over `length` at `a` from its start.
+pub(crate) fn haversine(depth: f64, a: f64, length: f64) -> f64 {
     0.5 * depth * (1.0 - (2.0 * PI * a / length).cos())
 }
 

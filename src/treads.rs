@@ -16,7 +16,7 @@
 //! - Built-up tread: material welded on by sliding, a haversine bump of a
 //!   given height and length standing proud of the tread.
 
-use crate::irregularity::WheelDefect;
+use crate::irregularity::{SplitMix64, WheelDefect, haversine};
 use std::f64::consts::PI;
 
 /// A synthetic tread shape on a wheel of radius `radius` (m).
@@ -50,25 +50,12 @@ pub enum Tread {
     },
 }
 
-/// A deterministic generator (SplitMix64) for seeded shapes.
-struct Seeded(u64);
-
-impl Seeded {
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// Haversine bump of `depth` over `length` starting at arc `start`, on a
 /// circumference `c`, at arc `s`.
 fn haversine_at(s: f64, start: f64, length: f64, depth: f64, c: f64) -> f64 {
     let a = (s - start).rem_euclid(c);
     if a < length {
-        0.5 * depth * (1.0 - (2.0 * PI * a / length).cos())
+        haversine(depth, a, length)
     } else {
         0.0
     }
@@ -149,7 +136,7 @@ impl Tread {
                 depth,
                 seed,
             } => {
-                let mut rng = Seeded(*seed);
+                let mut rng = SplitMix64(*seed);
                 // pits spread round the tread, each jittered within its sector
                 (0..*pits)
                     .map(|i| {
@@ -168,7 +155,7 @@ impl Tread {
                 // steep-edged envelope (haversine to the power 1/4) times a
                 // seeded roughness of 8 random-phase components
                 let envelope = (0.5 * (1.0 - (2.0 * PI * a / length).cos())).powf(0.25);
-                let mut rng = Seeded(*seed);
+                let mut rng = SplitMix64(*seed);
                 let texture: f64 = (1..=8)
                     .map(|k| {
                         let phase = 2.0 * PI * rng.unit();
@@ -182,7 +169,7 @@ impl Tread {
                 amplitudes,
                 seed,
             } => {
-                let mut rng = Seeded(*seed);
+                let mut rng = SplitMix64(*seed);
                 orders
                     .iter()
                     .zip(amplitudes)
