@@ -36,7 +36,7 @@ fn refine_rail(case: &mut InteractionCase, factor: usize) {
 #[test]
 fn br_haversine_impact_converges_in_time_step_and_element_length() {
     // The bound: halving dt, and halving the element length, each
-    // change the peak impact force by under 2% (measured 0.03% and 0.23%).
+    // change the peak impact force by under 2% (measured 0.08% and 0.26%).
     let case = presets::br_haversine().unwrap();
     let base = run_case(&case, 2e-5).wheels[0].peak;
     let half_dt = run_case(&case, 1e-5).wheels[0].peak;
@@ -196,7 +196,7 @@ fn with_contact(case: &InteractionCase, model: ContactModel) -> InteractionCase 
 fn contact_models_rank_as_in_fig_4_20() {
     // Section 4.3.1, Fig 4.20: the Hertz point contact gives the lowest first
     // peak; Tunna's maximum overlap overestimates it against the adaptive
-    // model (measured here: 321, 397 and 383 kN). The dip's concave bottom
+    // model (measured here: 332, 379 and 369 kN). The dip's concave bottom
     // (radius 0.53 m) nearly conforms to the 0.5 m wheel, so the patch
     // models see a wider, stiffer contact than a point law can.
     let case = presets::br_haversine().unwrap();
