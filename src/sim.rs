@@ -102,7 +102,10 @@ pub struct Rider {
 /// One wheel in contact, in global terms.
 #[derive(Clone, Debug)]
 struct ContactWheel {
+    /// Global index of the wheel's freedom: the track's freedoms, then
+    /// `local` within the vehicles' block.
     dof: usize,
+    local: usize,
     start: f64,
     radius: f64,
     static_load: f64,
@@ -160,7 +163,8 @@ pub struct Simulation {
     moments: Vec<f64>,
     longitudinal: Vec<f64>,
     work_done: Vec<f64>,
-    /// Per wheel and patch sample: gap, free overlap, overlap.
+    /// Per wheel and patch sample: tread height, gap, free overlap, overlap.
+    tread: Vec<Vec<f64>>,
     gap: Vec<Vec<f64>>,
     free: Vec<Vec<f64>>,
     overlap: Vec<Vec<f64>>,
@@ -249,7 +253,8 @@ impl Simulation {
             for (k, w) in r.vehicle.wheels.iter().enumerate() {
                 let patch = r.contact.patch(w.radius, w.static_load);
                 wheels.push(ContactWheel {
-                    dof: offset + w.dof, // within the vehicles' block
+                    dof: offset + w.dof,
+                    local: offset + w.dof,
                     start: r.start + w.offset,
                     radius: w.radius,
                     static_load: w.static_load,
@@ -296,6 +301,7 @@ impl Simulation {
             moments: vec![0.0; nw],
             longitudinal: vec![0.0; nw],
             work_done: vec![0.0; nw],
+            tread: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
             gap: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
             free: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
             overlap: wheels.iter().map(|w| vec![0.0; w.patch.offsets.len()]).collect(),
@@ -374,9 +380,8 @@ impl Simulation {
             asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
             offset += v.dof();
         }
-        let old_track_dof = self.u.len().saturating_sub(self.vehicle_dof);
         for w in &mut self.wheels {
-            w.dof = w.dof - old_track_dof.min(w.dof) + n_track;
+            w.dof = n_track + w.local;
         }
         let matrices = asm.finish(n);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
@@ -595,12 +600,13 @@ impl Simulation {
     /// Gap between the undeformed tread and rail at offset `s`: the tread's
     /// height and the rail's defects there.
     fn gap_at(&self, w: usize, s: f64) -> f64 {
-        let rail: f64 = self
-            .rail_defects
-            .iter()
-            .map(|d| d.depth(self.wheel_x(w) + s))
-            .sum();
-        self.tread_at(w, s) + rail
+        self.tread_at(w, s) + self.rail_depth_at(w, s)
+    }
+
+    /// Depth of the rail's defects at offset `s` ahead of wheel `w`.
+    fn rail_depth_at(&self, w: usize, s: f64) -> f64 {
+        let x = self.wheel_x(w) + s;
+        self.rail_defects.iter().map(|d| d.depth(x)).sum()
     }
 
     /// The wheel's settled depth below the rail under it carrying `load`:
@@ -875,7 +881,8 @@ impl Simulation {
             let wheel_u = self.rhs[self.wheels[w].dof];
             for i in 0..self.gap[w].len() {
                 let s = self.wheels[w].patch.offsets[i];
-                self.gap[w][i] = self.gap_at(w, s);
+                self.tread[w][i] = self.tread_at(w, s);
+                self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
                 let rail = self
                     .track
                     .rail_field(x + s, &self.rhs)
@@ -917,12 +924,9 @@ impl Simulation {
     /// Longitudinal forces (eq 2.43) and the work they consume over the step.
     fn finish_contact(&mut self) {
         for w in 0..self.wheels.len() {
-            for i in 0..self.gap[w].len() {
-                self.free[w][i] = self.tread_at(w, self.wheels[w].patch.offsets[i]);
-            }
             let f = self.wheels[w]
                 .patch
-                .longitudinal_force(&self.overlap[w], &self.free[w]);
+                .longitudinal_force(&self.overlap[w], &self.tread[w]);
             self.longitudinal[w] = f;
             self.work_done[w] += f * self.speed * self.dt;
         }
