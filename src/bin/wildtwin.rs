@@ -1,7 +1,7 @@
 //! The `wildtwin` command line: parse arguments, load files, call the
 //! library, print. Bad input exits with status 2.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -340,9 +340,11 @@ fn set_elements_per_span(subject: &mut ModalSubject, n: usize) -> Result<()> {
             Support::Discrete {
                 elements_per_span, ..
             } => *elements_per_span = n,
-            Support::Continuous { .. } => bail!(InputError(
-                "--elements-per-span applies to a discretely supported track".into()
-            )),
+            Support::Continuous { .. } => {
+                return Err(input_error(
+                    "--elements-per-span applies to a discretely supported track",
+                ));
+            }
         },
         ModalSubject::Beam { beam, .. } => beam.elements = n,
     }
