@@ -16,7 +16,7 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use wildtwin::site::Site;
 use wildtwin::track::Line;
-use wildtwin::train::{Pass, run_rails};
+use wildtwin::train::{Pass, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn main() {
@@ -35,6 +35,7 @@ fn main() {
             let steps = (stretch / speed / dt).ceil() as usize;
             let mut obs = vec![Extremes::default(); 2];
             let start = Instant::now();
+            observe_rails(&rails, &mut obs);
             run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
             let wall = start.elapsed().as_secs_f64();
             let simulated = steps as f64 * dt;

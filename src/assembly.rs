@@ -17,6 +17,17 @@ use faer::sparse::{SparseColMat, Triplet};
 /// Where a local freedom sits in the global vector (`None`: held at zero).
 pub type Link = Option<usize>;
 
+/// Index of entry `(row, col)` in the stored values of `m`.
+pub fn value_index(m: &SparseColMat<usize, f64>, row: usize, col: usize) -> Option<usize> {
+    let s = m.symbolic();
+    let (ptr, idx) = (s.col_ptr(), s.row_idx());
+    let range = ptr[col]..ptr[col + 1];
+    idx[range.clone()]
+        .binary_search(&row)
+        .ok()
+        .map(|k| range.start + k)
+}
+
 /// Hands out consecutive global indices.
 #[derive(Debug, Default)]
 pub struct DofCounter(usize);

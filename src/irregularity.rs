@@ -212,6 +212,7 @@ impl Roughness {
 
 /// A small deterministic generator (SplitMix64), so a seed means the same
 /// profile on every machine.
+#[derive(Clone, Debug)]
 pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {

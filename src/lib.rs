@@ -6,12 +6,15 @@
 
 pub mod assembly;
 pub mod beam;
+pub mod calibration;
 pub mod consist;
 pub mod contact;
+pub mod instrument;
 pub mod irregularity;
 pub mod modal;
 pub mod presets;
 pub mod profile;
+pub mod record;
 pub mod sim;
 pub mod site;
 pub mod solver;

@@ -34,6 +34,20 @@ pub const SITES: [(&str, &str); 5] = [
     ),
 ];
 
+/// The default train of `wildtwin simulate`: (file name, contents).
+pub const DEFAULT_CONSIST: (&str, &str) = (
+    "cp-test-car-loaded.toml",
+    include_str!("../consists/cp-test-car-loaded.toml"),
+);
+
+/// The default site of `wildtwin simulate` and `wildtwin calibrate`.
+pub const DEFAULT_SITE: &str = "cp-mountain-sub.toml";
+
+/// A built-in site's file contents by file name.
+pub fn builtin_site_text(file: &str) -> Option<&'static str> {
+    SITES.iter().find(|(n, _)| *n == file).map(|(_, t)| *t)
+}
+
 /// A built-in site by file name.
 pub fn builtin_site(file: &str) -> Result<Site, SiteError> {
     let (name, text) = SITES
@@ -49,7 +63,10 @@ pub enum ModalSubject {
     /// A lone free-free beam, on an elastic foundation `k_f` (N/m^2) if > 0.
     Beam { beam: TieBeam, foundation: f64 },
     /// A track, with wheels rigidly attached.
-    Track { site: Site, wheels: Vec<AttachedWheel> },
+    Track {
+        site: Box<Site>,
+        wheels: Vec<AttachedWheel>,
+    },
 }
 
 impl ModalSubject {
@@ -168,7 +185,7 @@ pub fn fig_3_9_wheels() -> Vec<AttachedWheel> {
 pub fn modal_preset(name: &str) -> Result<Option<ModalPreset>, SiteError> {
     let track = |file: &str, wheels: Vec<AttachedWheel>| -> Result<ModalSubject, SiteError> {
         Ok(ModalSubject::Track {
-            site: builtin_site(file)?,
+            site: Box::new(builtin_site(file)?),
             wheels,
         })
     };

@@ -62,7 +62,7 @@
 //! kinetic energy exceeds the vehicles' forward kinetic energy, its only
 //! source.
 
-use crate::assembly::{Assembler, Link, Target};
+use crate::assembly::{Assembler, Link, Target, value_index};
 use crate::beam;
 use crate::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::irregularity::{RailDefect, WheelDefect};
@@ -637,7 +637,9 @@ impl Simulation {
     fn settle(&mut self, riders: &[Rider]) -> Result<(), SimError> {
         self.supports.passes = 0;
         for _ in 0..MAX_SUPPORT_PASSES {
-            let stiffness = self.supports.static_track_stiffness(&self.track);
+            let stiffness = self
+                .track
+                .static_stiffness(&self.supports.pad_active, &self.supports.ballast_active);
             self.settle_with(riders, &stiffness)?;
             self.trial.copy_from_slice(&self.u);
             if !self.update_support_states_with(false) {
@@ -1271,17 +1273,6 @@ struct Supports {
     k_eff: SparseColMat<usize, f64>,
 }
 
-/// Index of entry `(row, col)` in the stored values of `m`.
-fn value_index(m: &SparseColMat<usize, f64>, row: usize, col: usize) -> Option<usize> {
-    let s = m.symbolic();
-    let (ptr, idx) = (s.col_ptr(), s.row_idx());
-    let range = ptr[col]..ptr[col + 1];
-    idx[range.clone()]
-        .binary_search(&row)
-        .ok()
-        .map(|k| range.start + k)
-}
-
 impl Supports {
     fn empty() -> Self {
         let empty = SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
@@ -1332,30 +1323,6 @@ impl Supports {
             damping_all: damping.val().to_vec(),
             k_eff,
         }
-    }
-
-    /// The track's stiffness with the open supports taken out, for a static
-    /// solution.
-    fn static_track_stiffness(&self, track: &Track) -> SparseColMat<usize, f64> {
-        let mut k = track.matrices.stiffness.clone();
-        let open = track
-            .supports
-            .iter()
-            .enumerate()
-            .flat_map(|(i, s)| {
-                let pad = (!self.pad_active[i]).then_some(&s.pad);
-                let ballast = s.ballast.as_ref().filter(|_| !self.ballast_active[i]);
-                pad.into_iter().chain(ballast)
-            })
-            .collect::<Vec<_>>();
-        for b in open {
-            for &(r, c, v) in &b.stiffness {
-                if let Some(i) = value_index(&k, r, c) {
-                    k.val_mut()[i] -= v;
-                }
-            }
-        }
-        k
     }
 
     /// Rebuild `K_eff` and `damping` with the open supports taken out.

@@ -32,9 +32,12 @@
 //! ([`Track::support_offset_load`]); lift-off (eqs 2.35-2.36) is the time
 //! integrator's business.
 
-use crate::assembly::{Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter};
+use crate::assembly::{
+    Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter, value_index,
+};
 use crate::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
 use crate::tie::TieBeam;
+use faer::sparse::SparseColMat;
 use std::sync::Arc;
 
 /// Standard gravity (m/s^2).
@@ -112,6 +115,10 @@ pub struct TieSupport {
     pub ballast: Ballast,
     /// Elevation of the ballast bed relative to nominal (m): < 0 a void.
     pub height_offset: f64,
+    /// Rail elements in the span from this tie to the next, where it is
+    /// meshed finer than the track's `elements_per_span` (an instrumented
+    /// crib, whose gauges read the shear field between the elements' nodes).
+    pub span_elements: Option<usize>,
 }
 
 /// Support of the rail.
@@ -309,6 +316,26 @@ impl Track {
         -(s.ballast.stiffness * (mean_u - s.height_offset) + s.ballast.damping * mean_v)
     }
 
+    /// The stiffness with the open supports taken out (a pad where
+    /// `pad_active[i]` is false, the ballast of a rigid tie where
+    /// `ballast_active[i]` is), for a static solution with lift-off.
+    pub fn static_stiffness(&self, pad_active: &[bool], ballast_active: &[bool]) -> SparseColMat<usize, f64> {
+        let mut k = self.matrices.stiffness.clone();
+        let open = self.supports.iter().enumerate().flat_map(|(i, s)| {
+            let pad = (!pad_active[i]).then_some(&s.pad);
+            let ballast = s.ballast.as_ref().filter(|_| !ballast_active[i]);
+            pad.into_iter().chain(ballast)
+        });
+        for b in open {
+            for &(r, c, v) in &b.stiffness {
+                if let Some(i) = value_index(&k, r, c) {
+                    k.val_mut()[i] -= v;
+                }
+            }
+        }
+        k
+    }
+
     /// The first and last rail coordinates.
     pub fn rail_extent(&self) -> (f64, f64) {
         (self.rail.nodes[0], self.rail.nodes[self.rail.nodes.len() - 1])
@@ -363,7 +390,8 @@ fn rail_mesh(spec: &TrackSpec) -> BeamMesh {
 }
 
 /// Rail nodes: every tie centre, each span cut into `per_span` equal
-/// elements, the overhangs into elements no longer than the spans'.
+/// elements (or the tie's own `span_elements`), the overhangs into elements
+/// no longer than the spans'.
 fn discrete_rail_nodes(ties: &[TieSupport], overhang: f64, per_span: usize) -> Vec<f64> {
     let xs: Vec<f64> = ties.iter().map(|t| t.x).collect();
     let mut target = f64::INFINITY;
@@ -377,8 +405,8 @@ fn discrete_rail_nodes(ties: &[TieSupport], overhang: f64, per_span: usize) -> V
     let over_n = (overhang / target - 1e-9).ceil().max(1.0) as usize;
     let mut nodes = vec![xs[0] - overhang];
     nodes.extend(split(xs[0] - overhang, xs[0], over_n));
-    for w in xs.windows(2) {
-        nodes.extend(split(w[0], w[1], per_span));
+    for (t, w) in ties.iter().zip(xs.windows(2)) {
+        nodes.extend(split(w[0], w[1], t.span_elements.unwrap_or(per_span)));
     }
     let end = xs[xs.len() - 1];
     nodes.extend(split(end, end + overhang, over_n));
@@ -722,6 +750,7 @@ mod tests {
                 bottom_width: 0.3,
             },
             height_offset: 0.0,
+            span_elements: None,
         };
         Track::build(TrackSpec {
             rail: rail(),
@@ -825,6 +854,7 @@ impl Line {
         };
         TieSupport {
             x: anchor + steps as f64 * spacing,
+            span_elements: None,
             ..template.clone()
         }
     }

@@ -485,6 +485,14 @@ pub struct RailRun {
     pub wheels: Vec<PlacedWheel>,
 }
 
+/// Let each rail's observer see its simulation's present state (the
+/// settled start, before [`run_rails`]).
+pub fn observe_rails<O: Observer>(rails: &[RailRun], observers: &mut [O]) {
+    for (rail, observer) in rails.iter().zip(observers) {
+        observer.observe(&rail.sim);
+    }
+}
+
 /// Advance every rail's simulation by `steps`, each on its own thread
 /// (the rails are independent, so the result does not depend on the
 /// threads), calling its observer after each step; `progress` counts the
@@ -504,7 +512,6 @@ pub fn run_rails<O: Observer + Send>(
             .map(|(rail, observer)| {
                 let failed = &failed;
                 scope.spawn(move || {
-                    observer.observe(&rail.sim);
                     for _ in 0..steps {
                         if failed.load(Ordering::Relaxed) {
                             break;

@@ -171,3 +171,93 @@ impl GroundTruth {
         )
     }
 }
+
+/// One stretch of a [`Trace`]: per simulation step its time and, per
+/// wheel (rows of `wheels` values), the contact force (N), contact
+/// position (m), rail displacement under the wheel and the wheel's own
+/// displacement (m, up positive); and the rail's shape at the trace's
+/// stations every `shape_every` steps.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TraceBlock {
+    pub wheels: usize,
+    pub times: Vec<f64>,
+    pub contact: Vec<f64>,
+    pub x: Vec<f64>,
+    pub rail_u: Vec<f64>,
+    pub wheel_u: Vec<f64>,
+    /// `(time, rail displacement at each station)`.
+    pub shapes: Vec<(f64, Vec<f64>)>,
+}
+
+/// The full ground truth of a long run, streamed: every wheel at every
+/// step, drained block by block ([`Trace::take`]) so memory stays bounded,
+/// with each wheel's extremes kept for the whole run.
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    /// Stations along the rail (m) whose displacement makes the shape.
+    pub stations: Vec<f64>,
+    pub shape_every: usize,
+    steps: usize,
+    pub block: TraceBlock,
+    pub extremes: Vec<WheelExtremes>,
+}
+
+impl Trace {
+    /// A trace that samples the rail's shape at `stations` every
+    /// `shape_every` steps (0: never).
+    pub fn new(stations: Vec<f64>, shape_every: usize) -> Self {
+        Self {
+            stations,
+            shape_every,
+            ..Self::default()
+        }
+    }
+
+    /// The block recorded since the last call.
+    pub fn take(&mut self) -> TraceBlock {
+        let wheels = self.block.wheels;
+        std::mem::replace(
+            &mut self.block,
+            TraceBlock {
+                wheels,
+                ..TraceBlock::default()
+            },
+        )
+    }
+}
+
+impl Observer for Trace {
+    fn observe(&mut self, sim: &Simulation) {
+        let (u, _, _) = sim.state();
+        let track = sim.track();
+        let b = &mut self.block;
+        b.wheels = sim.wheel_count();
+        b.times.push(sim.time());
+        for w in 0..sim.wheel_count() {
+            let x = sim.wheel_x(w);
+            b.contact.push(sim.contact_forces()[w]);
+            b.x.push(x);
+            b.rail_u
+                .push(track.rail_field(x, u).map_or(f64::NAN, |f| f.displacement));
+            b.wheel_u.push(u[sim.wheel_dof(w)]);
+        }
+        if self.shape_every > 0 && self.steps % self.shape_every == 0 {
+            let shape = self
+                .stations
+                .iter()
+                .map(|&x| track.rail_field(x, u).map_or(0.0, |f| f.displacement))
+                .collect();
+            b.shapes.push((sim.time(), shape));
+        }
+        self.steps += 1;
+        record_extremes(&mut self.extremes, sim);
+    }
+}
+
+/// Two observers watching the same run.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe(&mut self, sim: &Simulation) {
+        self.0.observe(sim);
+        self.1.observe(sim);
+    }
+}

@@ -265,6 +265,8 @@ fn simulate_reports_the_ground_truth_as_json() {
     let csv = dir.join("truth.csv");
     let o = wildtwin(&[
         "simulate",
+        "--preset",
+        "br-haversine",
         "--json",
         "--tie",
         "10",
@@ -307,20 +309,20 @@ fn simulate_reports_the_ground_truth_as_json() {
 fn simulate_refuses_bad_input_with_status_2() {
     for (args, message) in [
         (
-            vec!["simulate", "--dt", "1e-3"],
+            vec!["simulate", "--preset", "br-haversine", "--dt", "1e-3"],
             "too coarse for the contact resonance",
         ),
         (vec!["simulate", "--preset", "nope"], "unknown preset `nope`"),
         (
-            vec!["simulate", "--contact", "magic"],
+            vec!["simulate", "--preset", "br-haversine", "--contact", "magic"],
             "--contact magic: must be one of",
         ),
         (
-            vec!["simulate", "--tie", "99"],
+            vec!["simulate", "--preset", "br-haversine", "--tie", "99"],
             "--tie 99: the track has ties 0 to 20",
         ),
         (
-            vec!["simulate", "--speed-km-h=-5"],
+            vec!["simulate", "--preset", "br-haversine", "--speed-km-h=-5"],
             "--speed-km-h must be a finite number >= 0",
         ),
     ] {
@@ -441,7 +443,7 @@ fn simulate_takes_rail_defects_and_a_duration() {
         joint > 1.5 * smooth,
         "a dipped joint strikes: {joint} vs {smooth}"
     );
-    let o = wildtwin(&["simulate", "--rail", "dip:1:-150:2"]);
+    let o = wildtwin(&["simulate", "--preset", "br-haversine", "--rail", "dip:1:-150:2"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("--rail dip:1:-150:2: wrong number of fields, or a length"),
@@ -469,6 +471,7 @@ fn simulate_runs_a_consist_on_both_rails_with_wheel_identities() {
         "0.2",
         "--dt",
         "5e-5",
+        "--no-recording",
         "--json",
         "--progress",
         "always",

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use wildtwin::site::Site;
 use wildtwin::track::Line;
-use wildtwin::train::{Pass, RailRun, Side, run_rails};
+use wildtwin::train::{Pass, RailRun, Side, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn line(site: &str) -> Line {
@@ -23,6 +23,7 @@ fn run(consist: &str, site: &str, distance: f64, dt: f64) -> (Vec<RailRun>, Vec<
     let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
     let mut observers = vec![Extremes::default(); 2];
     let steps = (distance / speed / dt).ceil() as usize;
+    observe_rails(&rails, &mut observers);
     run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
     (rails, observers)
 }
@@ -60,7 +61,7 @@ fn every_example_consist_loads_and_runs() {
             }
         }
     }
-    assert_eq!(seen, 6, "the six example consists");
+    assert_eq!(seen, 7, "the seven example consists");
 }
 
 #[test]

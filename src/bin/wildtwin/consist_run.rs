@@ -1,17 +1,24 @@
-//! `wildtwin simulate --site SITE --consist CONSIST`: a whole train on both
-//! rails over a site, with a progress bar and the per-wheel table.
+//! `wildtwin simulate [--site SITE] [--consist CONSIST]`: a whole train on
+//! both rails over an instrumented site, recorded to MCAP (detector
+//! channels, ground truth, scene), with a progress bar and the per-wheel
+//! table. Without arguments: the default train over the default site.
 
 use super::{SimulateArgs, contact_model, input_error, rail_defect};
 use anyhow::Result;
 use std::io::{IsTerminal, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
+use wildtwin::calibration::{self, CircuitCalibration};
+use wildtwin::presets;
+use wildtwin::record::pass::{self as pass_run, PassError, tread_label};
+use wildtwin::record::{InputFile, Recorder};
 use wildtwin::sim::SimError;
 use wildtwin::site::Site;
 use wildtwin::track::Line;
-use wildtwin::train::{self, Pass, RailRun, TrainError};
-use wildtwin::truth::Extremes;
+use wildtwin::train::{self, Pass, RailRun, Train, TrainError};
+use wildtwin::truth::WheelExtremes;
 
 /// The speed of a consist run unless given: 88.5 km/h (55 mph), the CP
 /// tests' (section 4.5).
@@ -20,9 +27,77 @@ const DEFAULT_SPEED_KM_H: f64 = 88.5;
 /// Runs expected to take longer than this show a progress bar.
 const PROGRESS_AFTER: Duration = Duration::from_secs(2);
 
-pub fn run(args: &SimulateArgs, site_path: &Path, consist_path: &Path) -> Result<()> {
-    let site = Site::load(site_path)?;
-    let mut train = wildtwin::consist::load(consist_path)?;
+/// An input file: its name for messages, its text, and the directory its
+/// relative paths start from.
+pub struct Input {
+    name: String,
+    stem: String,
+    text: String,
+    dir: PathBuf,
+}
+
+impl Input {
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| wildtwin::site::FileError::Read {
+            file: path.display().to_string(),
+            source,
+        })?;
+        Ok(Self {
+            name: path.display().to_string(),
+            stem: stem(path),
+            text,
+            dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        })
+    }
+
+    /// The file as a recording's attachment `KIND/STEM.toml`.
+    fn attachment(&self, kind: &str) -> InputFile {
+        InputFile {
+            name: format!("{kind}/{}.toml", self.stem),
+            data: self.text.clone().into_bytes(),
+        }
+    }
+
+    fn built_in(folder: &str, (file, text): (&str, &str)) -> Self {
+        Self {
+            name: format!("{folder}/{file} (built in)"),
+            stem: stem(Path::new(file)),
+            text: text.to_string(),
+            dir: PathBuf::from(folder),
+        }
+    }
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or("run".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// The site to run on: the file given, or the default.
+pub fn site_input(path: Option<&Path>) -> Result<(Input, Site)> {
+    let input = match path {
+        Some(p) => Input::file(p)?,
+        None => {
+            let text =
+                presets::builtin_site_text(presets::DEFAULT_SITE).expect("the default site is built in");
+            Input::built_in("sites", (presets::DEFAULT_SITE, text))
+        }
+    };
+    let site = Site::parse(&input.text, &input.name)?;
+    Ok((input, site))
+}
+
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let (site_in, site) = site_input(args.site.as_deref())?;
+    let consist_in = match &args.consist {
+        Some(p) => Input::file(p)?,
+        None => Input::built_in("consists", presets::DEFAULT_CONSIST),
+    };
+    let mut train = wildtwin::consist::parse(&consist_in.text, &consist_in.name, &consist_in.dir)?;
     if let Some(name) = &args.contact {
         train.contact = contact_model(name, &train.contact, 0.0, args.springs)?;
     }
@@ -33,7 +108,7 @@ pub fn run(args: &SimulateArgs, site_path: &Path, consist_path: &Path) -> Result
     let line = Line::new(track).ok_or_else(|| {
         input_error(format!(
             "{}: a consist runs on discrete ties; this site is continuously supported",
-            site_path.display()
+            site_in.name
         ))
     })?;
     let speed = args.speed_km_h.unwrap_or(DEFAULT_SPEED_KM_H);
@@ -64,13 +139,20 @@ pub fn run(args: &SimulateArgs, site_path: &Path, consist_path: &Path) -> Result
         (None, None) => None,
     };
     let pass = Pass::over_site(&train, &line, args.at.first().copied(), distance, args.window)
-        .map_err(|e| input_error(format!("{}: {e}", consist_path.display())))?;
+        .map_err(|e| input_error(format!("{}: {e}", consist_in.name)))?;
     let rail_defects = args
         .rail
         .iter()
         .map(|r| rail_defect(r))
         .collect::<Result<Vec<_>>>()?;
+    let steps = (pass.distance / speed / args.dt).ceil() as usize;
+    let out = recording_path(args, &consist_in, &site_in)?;
     let started = Instant::now();
+    let calibration = calibration::calibrate(&line, &site.instruments)?;
+    let mut observers = pass_run::observers(&site, &line, args.dt).map_err(|e| match e {
+        PassError::Rate(e) => input_error(format!("{}: key `chain.sample_rate_hz`: {e}", site_in.name)),
+        e => e.into(),
+    })?;
     let mut rails = pass
         .build(&train, &line, &rail_defects, speed, args.dt)
         .map_err(|e| match e {
@@ -78,32 +160,118 @@ pub fn run(args: &SimulateArgs, site_path: &Path, consist_path: &Path) -> Result
                 source: SimError::TimeStepTooCoarse { .. } | SimError::Solver(_),
                 ..
             }
-            | TrainError::Vehicle { .. } => input_error(format!("{}: {e}", consist_path.display())),
+            | TrainError::Vehicle { .. } => input_error(format!("{}: {e}", consist_in.name)),
             e => e.into(),
         })?;
-    let steps = (pass.distance / speed / args.dt).ceil() as usize;
-    let mut observers = vec![Extremes::default(); rails.len()];
+    let mut recorder = match &out {
+        Some(path) => {
+            let scenario = [
+                ("site_file", site_in.name.clone()),
+                ("consist_file", consist_in.name.clone()),
+                ("speed_m_s", speed.to_string()),
+                ("dt_s", args.dt.to_string()),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+            let inputs = vec![site_in.attachment("site"), consist_in.attachment("consist")];
+            let setup = pass_run::setup(&site, &line, &train, &rails, &calibration, scenario, inputs);
+            Some(Recorder::create(path, setup).map_err(|e| input_error(e.to_string()))?)
+        }
+        None => None,
+    };
+    let interrupt = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&interrupt))?;
+    let rate = site.instruments.chain.sample_rate;
     let done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
-    let total = steps * rails.len();
-    let show = match args.progress.as_str() {
-        "always" => true,
-        "never" => false,
-        _ => std::io::stderr().is_terminal(),
-    };
     let result = std::thread::scope(|scope| {
-        if show {
+        if let Some(always) = show_progress(args) {
             let (done, finished) = (&done, &finished);
-            let always = args.progress == "always";
+            let total = steps * rails.len();
             scope.spawn(move || progress_bar(done, finished, total, pass.distance, args.dt, steps, always));
         }
-        let r = train::run_rails(&mut rails, &mut observers, steps, &done);
+        let r = pass_run::run(
+            &mut rails,
+            &mut observers,
+            steps,
+            args.dt,
+            &mut recorder,
+            &interrupt,
+            &done,
+        );
         finished.store(true, Ordering::Relaxed);
         r
     });
-    result?;
+    let done_steps = match result {
+        Ok(n) => n,
+        Err(e) => {
+            if let Some(r) = recorder {
+                r.abandon();
+            }
+            return Err(e.into());
+        }
+    };
+    let interrupted = done_steps < steps;
+    let extremes: Vec<Vec<WheelExtremes>> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
+    let end = done_steps as f64 * args.dt;
+    let written = match recorder {
+        Some(r) => Some(r.finish(&extremes, end, rate, interrupted)?),
+        None => None,
+    };
     let wall = started.elapsed().as_secs_f64();
-    report(args, &site.name, &train, &pass, &rails, &observers, steps, wall)
+    let run = RunFacts {
+        site: &site.name,
+        pass: &pass,
+        steps: done_steps,
+        wall,
+        recording: written.as_deref(),
+        calibration: &calibration,
+    };
+    report(args, &train, &rails, &extremes, &run)?;
+    if interrupted {
+        return Err(Interrupted(end).into());
+    }
+    Ok(())
+}
+
+/// A run stopped by Ctrl-C: exit status 130, after the report.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted after {0:.3} s simulated; the recording holds what was simulated")]
+pub struct Interrupted(f64);
+
+/// Where the recording goes: `--out`, or `recordings/CONSIST-on-SITE.mcap`
+/// (the folder made if missing); none with `--no-recording`.
+fn recording_path(args: &SimulateArgs, consist: &Input, site: &Input) -> Result<Option<PathBuf>> {
+    if args.no_recording {
+        return Ok(None);
+    }
+    let path = match &args.out {
+        Some(p) => p.clone(),
+        None => {
+            let dir = PathBuf::from("recordings");
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| input_error(format!("{}: cannot make the folder: {e}", dir.display())))?;
+            dir.join(format!("{}-on-{}.mcap", consist.stem, site.stem))
+        }
+    };
+    if path.is_dir() {
+        return Err(input_error(format!(
+            "--out {}: is a folder; give a file name",
+            path.display()
+        )));
+    }
+    Ok(Some(path))
+}
+
+/// Whether to draw the progress bar, and whether at once (`always`) or
+/// after [`PROGRESS_AFTER`].
+fn show_progress(args: &SimulateArgs) -> Option<bool> {
+    match args.progress.as_str() {
+        "always" => Some(true),
+        "never" => None,
+        _ => std::io::stderr().is_terminal().then_some(false),
+    }
 }
 
 /// Redraw a progress line on stderr about four times a second: simulated
@@ -166,42 +334,44 @@ fn clock(seconds: f64) -> String {
     format!("{}m{:02}s", s / 60, s % 60)
 }
 
-/// The per-wheel table, or the JSON summary.
-#[allow(clippy::too_many_arguments)]
-fn report(
-    args: &SimulateArgs,
-    site: &str,
-    train: &wildtwin::train::Train,
-    pass: &Pass,
-    rails: &[RailRun],
-    observers: &[Extremes],
+/// What the run did, for the report.
+struct RunFacts<'a> {
+    site: &'a str,
+    pass: &'a Pass,
     steps: usize,
     wall: f64,
+    recording: Option<&'a Path>,
+    calibration: &'a [CircuitCalibration],
+}
+
+/// The per-wheel table, or the JSON summary.
+fn report(
+    args: &SimulateArgs,
+    train: &Train,
+    rails: &[RailRun],
+    extremes: &[Vec<WheelExtremes>],
+    run: &RunFacts,
 ) -> Result<()> {
     let mut rows = Vec::new();
-    for (rail, obs) in rails.iter().zip(observers) {
-        for (w, (placed, e)) in rail.wheels.iter().zip(&obs.wheels).enumerate() {
+    for (rail, ext) in rails.iter().zip(extremes) {
+        for (w, (placed, e)) in rail.wheels.iter().zip(ext).enumerate() {
             rows.push((placed, e, rail.sim.longitudinal_work()[w]));
         }
     }
     rows.sort_by_key(|(p, _, _)| p.id);
-    let simulated = steps as f64 * args.dt;
+    let tread = |id: &train::WheelId| tread_label(train, id);
+    let simulated = run.steps as f64 * args.dt;
+    let site = run.site;
     if args.json {
         let wheels: Vec<serde_json::Value> = rows
             .iter()
             .map(|(p, e, work)| {
-                let tread = train.treads.get(&p.id).map(|t| {
-                    t.iter()
-                        .map(|d| d.description.clone())
-                        .collect::<Vec<_>>()
-                        .join("; ")
-                });
                 serde_json::json!({
                     "car": p.id.car,
                     "truck": p.id.truck,
                     "axle": p.id.axle,
                     "side": p.id.side.name(),
-                    "tread": tread.unwrap_or_else(|| "perfect".into()),
+                    "tread": tread(&p.id),
                     "static_load_n": e.static_load,
                     "peak_contact_n": e.peak,
                     "min_contact_n": e.min,
@@ -219,15 +389,16 @@ fn report(
             "axles": train.axles(),
             "speed_m_s": rails[0].sim.speed_at(0.0),
             "wheels": wheels,
+            "recording": run.recording.map(|p| p.display().to_string()),
             "run": {
                 "dof_per_rail": rails[0].sim.dof(),
-                "window_ties": pass.window_ties,
-                "steps": steps,
+                "window_ties": run.pass.window_ties,
+                "steps": run.steps,
                 "dt_s": args.dt,
-                "distance_m": pass.distance,
+                "distance_m": run.pass.distance,
                 "simulated_s": simulated,
-                "wall_s": wall,
-                "wall_per_simulated": wall / simulated.max(1e-12),
+                "wall_s": run.wall,
+                "wall_per_simulated": run.wall / simulated.max(1e-12),
                 "window_shifts": rails[0].sim.window_shifts(),
             },
         });
@@ -241,28 +412,24 @@ fn report(
         train.axles(),
         rails[0].sim.speed_at(0.0) * 3.6,
         rails[0].sim.dof(),
-        pass.window_ties
+        run.pass.window_ties
     );
     println!(
-        "{steps} steps of {:e} s ({:.3} s, {:.1} m) in {wall:.1} s wall: {:.1}x real time",
+        "{} steps of {:e} s ({:.3} s, {:.1} m) in {:.1} s wall: {:.1}x real time",
+        run.steps,
         args.dt,
         simulated,
-        pass.distance,
-        wall / simulated.max(1e-12)
+        run.pass.distance,
+        run.wall,
+        run.wall / simulated.max(1e-12)
     );
     println!(
         "{:>4} {:>5} {:>4} {:>5} {:>10} {:>10} {:>10} {:>8} {:>10}  tread",
         "car", "truck", "axle", "side", "static_kN", "peak_kN", "min_kN", "ratio", "peak_x_m"
     );
     for (p, e, _) in &rows {
-        let tread = train.treads.get(&p.id).map_or("perfect".to_string(), |t| {
-            t.iter()
-                .map(|d| d.description.clone())
-                .collect::<Vec<_>>()
-                .join("; ")
-        });
         println!(
-            "{:>4} {:>5} {:>4} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>8.2} {:>10.3}  {tread}",
+            "{:>4} {:>5} {:>4} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>8.2} {:>10.3}  {}",
             p.id.car,
             p.id.truck,
             p.id.axle,
@@ -271,8 +438,25 @@ fn report(
             e.peak / 1e3,
             e.min / 1e3,
             e.peak / e.static_load,
-            e.peak_x
+            e.peak_x,
+            tread(&p.id)
         );
+    }
+    if let Some(c) = run.calibration.first() {
+        println!(
+            "{} load circuits calibrated: constant {:.4e} N/strain, detecting window {:.0} mm (circuit {} {})",
+            run.calibration.len(),
+            c.constant,
+            c.window * 1e3,
+            c.side.name(),
+            c.name
+        );
+    }
+    if let Some(path) = run.recording {
+        println!("recording: {}", path.display());
+        println!("  Foxglove: open https://app.foxglove.dev, then \"Open local file\" and choose it");
+        println!("  Rerun:    rerun {}   (pip install rerun-sdk)", path.display());
+        println!("  summary:  wildtwin inspect {}", path.display());
     }
     Ok(())
 }

@@ -18,7 +18,9 @@ use wildtwin::track::{Line, Support, TieBody, Track};
 use wildtwin::treads::Tread;
 use wildtwin::truth::{self, GroundTruth};
 
+mod calibrate;
 mod consist_run;
+mod inspect;
 
 #[derive(Parser)]
 #[command(
@@ -36,9 +38,18 @@ enum Command {
     /// Natural frequencies and mode shapes of a tie, a track, or a
     /// car-wheel-track system (Dong 1994, chapter 3).
     Modes(ModesArgs),
-    /// Run vehicles over the track in the time domain and report the true
-    /// wheel/rail contact forces and track response (Dong 1994, section 2.6).
+    /// Run a train over an instrumented site in the time domain (Dong 1994,
+    /// section 2.6) and record the detector's channels beside the true
+    /// wheel/rail contact forces to MCAP. Without arguments: the default
+    /// train (consists/cp-test-car-loaded.toml) over the default site
+    /// (sites/cp-mountain-sub.toml), recorded in recordings/.
     Simulate(Box<SimulateArgs>),
+    /// Calibrate a site's load circuits statically, as a detector is before
+    /// service: constant, linearity and detecting window per circuit.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Summarise a recording: topics, message counts, time span, rates, the
+    /// scenario, and every wheel's true contact force.
+    Inspect(inspect::InspectArgs),
     /// Write a synthetic wheel tread profile (the CSV format of
     /// consists/wheels): flats, shells, spalls, out-of-round, built-up tread.
     WheelProfile(WheelProfileArgs),
@@ -81,26 +92,34 @@ struct WheelProfileArgs {
 
 #[derive(clap::Args)]
 struct SimulateArgs {
-    /// Built-in case (default: br-haversine). One of: br-haversine,
-    /// cp-loaded-flats, cp-empty-flats, steady-table-6.1, corrugation-table-7.1.
-    #[arg(long, conflicts_with = "site")]
+    /// A built-in single-vehicle case instead of a train, with no recording:
+    /// br-haversine, cp-loaded-flats, cp-empty-flats, steady-table-6.1,
+    /// corrugation-table-7.1.
+    #[arg(long, conflicts_with_all = ["site", "consist"])]
     preset: Option<String>,
-    /// A site file (sites/*.toml) to run vehicles (--vehicle) or a train
-    /// (--consist) over, instead of a preset.
+    /// A site file (sites/*.toml) to run the train (or --vehicle) over
+    /// (default: the built-in sites/cp-mountain-sub.toml).
     #[arg(long)]
     site: Option<PathBuf>,
-    /// With --site: a consist file (consists/*.toml) to run on both rails,
-    /// from a settled state, over the site's ties (88.5 km/h unless
-    /// --speed-km-h; --at is the leading axle's start).
-    #[arg(long, requires = "site", conflicts_with_all = ["vehicle", "tread", "csv", "ties", "gauges", "speed_profile"])]
+    /// A consist file (consists/*.toml) to run on both rails, from a settled
+    /// state, over the site's ties (88.5 km/h unless --speed-km-h; --at is
+    /// the leading axle's start). Default: the built-in
+    /// consists/cp-test-car-loaded.toml.
+    #[arg(long, conflicts_with_all = ["vehicle", "tread", "csv", "ties", "gauges", "speed_profile"])]
     consist: Option<PathBuf>,
+    /// The recording to write (default: recordings/CONSIST-on-SITE.mcap).
+    #[arg(long, conflicts_with = "no_recording")]
+    out: Option<PathBuf>,
+    /// Run the train without writing a recording.
+    #[arg(long)]
+    no_recording: bool,
     /// Progress bar on stderr for runs longer than a few seconds: auto (when
     /// stderr is a terminal), always or never.
     #[arg(long, default_value = "auto", value_parser = ["auto", "always", "never"])]
     progress: String,
     /// With --site: a built-in vehicle (repeat for several): br-wheel,
     /// cp-loaded, cp-empty, table-6.1, table-7.1.
-    #[arg(long)]
+    #[arg(long, requires = "site")]
     vehicle: Vec<String>,
     /// With --site: where each vehicle's reference point starts (m along the
     /// track, tie 0 at 0; repeat in the order of --vehicle). Default: tie 4.
@@ -213,10 +232,16 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modes(args) => run_modes(&args),
         Command::Simulate(args) => run_simulate(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
+        Command::Inspect(args) => inspect::run(&args),
         Command::WheelProfile(args) => run_wheel_profile(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<consist_run::Interrupted>().is_some() => {
+            eprintln!("{e}");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             let input = e.downcast_ref::<SiteError>().is_some() || e.downcast_ref::<InputError>().is_some();
@@ -236,7 +261,13 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
         if !args.tie {
             let name = format!("{} ({})", site.name, path.display());
             let wheels = args.wheel.iter().map(|w| parse_wheel(w)).collect::<Result<_>>()?;
-            return Ok((name, ModalSubject::Track { site, wheels }));
+            return Ok((
+                name,
+                ModalSubject::Track {
+                    site: Box::new(site),
+                    wheels,
+                },
+            ));
         }
         let beam = match site.track.support.ties().first().map(|t| &t.tie) {
             Some(TieBody::Beam(b)) => (**b).clone(),
@@ -584,11 +615,26 @@ fn rail_defect(spec: &str) -> Result<RailDefect> {
 }
 
 fn run_simulate(args: &SimulateArgs) -> Result<()> {
-    if let (Some(site), Some(consist)) = (&args.site, &args.consist) {
-        return consist_run::run(args, site, consist);
+    let single = args.preset.is_some() || !args.vehicle.is_empty();
+    if !single {
+        let only_single = [
+            ("--tread", !args.tread.is_empty()),
+            ("--tie", !args.ties.is_empty()),
+            ("--gauge", !args.gauges.is_empty()),
+            ("--csv", args.csv.is_some()),
+            ("--speed-profile", args.speed_profile.is_some()),
+        ];
+        if let Some((flag, _)) = only_single.iter().find(|(_, given)| *given) {
+            return Err(input_error(format!(
+                "{flag} applies to a single-vehicle run: give --preset, or --site with --vehicle"
+            )));
+        }
+        return consist_run::run(args);
     }
-    if args.site.is_some() && args.vehicle.is_empty() {
-        return Err(input_error("--site needs --vehicle or --consist"));
+    if args.out.is_some() || args.no_recording {
+        return Err(input_error(
+            "--out and --no-recording apply to train runs; a --preset or --vehicle run writes no recording",
+        ));
     }
     let mut case = interaction_case(args)?;
     for t in &args.tread {

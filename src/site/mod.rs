@@ -26,11 +26,17 @@
 //! [ballast]    stiffness_n_per_m, damping_n_s_per_m, bottom_width_m
 //! [fastener]   vertical_stiffness_n_per_m, rotational_stiffness_n_m_per_rad   (optional)
 //! [foundation] stiffness_n_per_m2, damping_n_s_per_m2, added_mass_kg_per_m   (continuous)
-//! [[tie_override]] tie (0-based index), pad_stiffness_n_per_m, pad_damping_n_s_per_m,
+//! [[tie_override]] tie (0-based index), last_tie (to apply it to a range), pad_length_m,
+//!              pad_stiffness_n_per_m, pad_damping_n_s_per_m,
 //!              ballast_stiffness_n_per_m, ballast_damping_n_s_per_m, height_offset_m
 //! ```
 
+mod instruments;
+
+pub use instruments::{DEFAULT_SAMPLE_RATE_HZ, INSTRUMENTED_ELEMENTS_PER_SPAN};
+
 use crate::beam::{BeamTheory, Section};
+use crate::instrument::Instrumentation;
 use crate::tie::{Profile, Station, TieBeam};
 use crate::track::{
     Ballast, Boundary, Fastener, Pad, PadModel, RailSpec, Support, TieBody, TieSupport, TrackSpec,
@@ -63,6 +69,9 @@ pub struct Site {
     pub name: String,
     pub source: String,
     pub track: TrackSpec,
+    /// The detector's sensors and measurement chain (none on a site
+    /// without instrumentation).
+    pub instruments: Instrumentation,
 }
 
 impl Site {
@@ -116,6 +125,16 @@ struct SiteFile {
     foundation: Option<FoundationFile>,
     #[serde(default)]
     tie_override: Vec<OverrideFile>,
+    instrumentation: Option<instruments::InstrumentationFile>,
+    #[serde(default)]
+    bar: Vec<instruments::BarFile>,
+    #[serde(default)]
+    circuit: Vec<instruments::CircuitFile>,
+    #[serde(default)]
+    accelerometer: Vec<instruments::PointSensorFile>,
+    #[serde(default)]
+    foot_gauge: Vec<instruments::PointSensorFile>,
+    chain: Option<instruments::ChainFile>,
 }
 
 #[derive(Deserialize)]
@@ -224,6 +243,8 @@ struct FoundationFile {
 #[serde(deny_unknown_fields)]
 struct OverrideFile {
     tie: Option<i64>,
+    last_tie: Option<i64>,
+    pad_length_m: Option<f64>,
     pad_stiffness_n_per_m: Option<f64>,
     pad_damping_n_s_per_m: Option<f64>,
     ballast_stiffness_n_per_m: Option<f64>,
@@ -327,22 +348,49 @@ impl Validator<'_> {
         let rail = self.rail(self.required("rail", raw.rail)?)?;
         let track = self.required("track", raw.track)?;
         let boundary = self.boundary(&track)?;
-        let support = match self.choice(
+        let parts = instruments::Parts {
+            instrumentation: raw.instrumentation,
+            bars: raw.bar,
+            circuits: raw.circuit,
+            accelerometers: raw.accelerometer,
+            foot_gauges: raw.foot_gauge,
+            chain: raw.chain,
+        };
+        let (support, instruments) = match self.choice(
             "track.support",
             track.support.as_deref(),
             None,
             &["discrete", "continuous"],
         )? {
-            "continuous" => self.continuous(&track, self.required("foundation", raw.foundation)?)?,
+            "continuous" => {
+                if !(parts.bars.is_empty()
+                    && parts.circuits.is_empty()
+                    && parts.accelerometers.is_empty()
+                    && parts.foot_gauges.is_empty())
+                {
+                    return Err(self.invalid(
+                        "track.support",
+                        "sensors are placed in the cribs of discrete ties; this track is continuous",
+                    ));
+                }
+                let support = self.continuous(&track, self.required("foundation", raw.foundation)?)?;
+                let mut no_ties = [];
+                (support, self.instruments(parts, &mut no_ties)?)
+            }
             _ => {
-                let parts = DiscreteParts {
+                let discrete = DiscreteParts {
                     pad: self.required("pad", raw.pad)?,
                     tie: self.required("tie", raw.tie)?,
                     ballast: self.required("ballast", raw.ballast)?,
                     fastener: raw.fastener,
                     overrides: raw.tie_override,
                 };
-                self.discrete(&track, parts)?
+                let mut support = self.discrete(&track, discrete)?;
+                let Support::Discrete { ties, .. } = &mut support else {
+                    unreachable!("discrete parts make a discrete support")
+                };
+                let instruments = self.instruments(parts, ties)?;
+                (support, instruments)
             }
         };
         Ok(Site {
@@ -353,6 +401,7 @@ impl Validator<'_> {
                 support,
                 boundary,
             },
+            instruments,
         })
     }
 
@@ -536,6 +585,7 @@ impl Validator<'_> {
                 tie: tie.clone(),
                 ballast,
                 height_offset: 0.0,
+                span_elements: None,
             })
             .collect();
         for (i, o) in parts.overrides.iter().enumerate() {
@@ -690,28 +740,53 @@ impl Validator<'_> {
         use Rule::*;
         let key = |k: &str| format!("tie_override[{i}].{k}");
         let n = ties.len() as i64;
-        let index = self.required(&key("tie"), o.tie)?;
-        if !(0..n).contains(&index) {
+        let index = |k: &str, v: i64| {
+            if (0..n).contains(&v) {
+                Ok(v as usize)
+            } else {
+                Err(self.invalid(
+                    &key(k),
+                    format!("must be a tie index from 0 to {} (got {v})", n - 1),
+                ))
+            }
+        };
+        let first = index("tie", self.required(&key("tie"), o.tie)?)?;
+        let last = match o.last_tie {
+            None => first,
+            Some(v) => index("last_tie", v)?,
+        };
+        if last < first {
             return Err(self.invalid(
-                &key("tie"),
-                format!("must be a tie index from 0 to {} (got {index})", n - 1),
+                &key("last_tie"),
+                format!("must not be before tie {first} (got {last})"),
             ));
         }
-        let t = &mut ties[index as usize];
-        if let Some(v) = o.pad_stiffness_n_per_m {
-            t.pad.stiffness = self.check(&key("pad_stiffness_n_per_m"), v, NonNegative)?;
-        }
-        if let Some(v) = o.pad_damping_n_s_per_m {
-            t.pad.damping = self.check(&key("pad_damping_n_s_per_m"), v, NonNegative)?;
-        }
-        if let Some(v) = o.ballast_stiffness_n_per_m {
-            t.ballast.stiffness = self.check(&key("ballast_stiffness_n_per_m"), v, Positive)?;
-        }
-        if let Some(v) = o.ballast_damping_n_s_per_m {
-            t.ballast.damping = self.check(&key("ballast_damping_n_s_per_m"), v, NonNegative)?;
-        }
-        if let Some(v) = o.height_offset_m {
-            t.height_offset = self.check(&key("height_offset_m"), v, Finite)?;
+        for t in &mut ties[first..=last] {
+            if let Some(v) = o.pad_length_m {
+                let v = self.check(&key("pad_length_m"), v, Positive)?;
+                let PadModel::Distributed { length } = &mut t.pad.model else {
+                    return Err(self.invalid(
+                        &key("pad_length_m"),
+                        "applies only to pad.model = \"distributed\"",
+                    ));
+                };
+                *length = v;
+            }
+            if let Some(v) = o.pad_stiffness_n_per_m {
+                t.pad.stiffness = self.check(&key("pad_stiffness_n_per_m"), v, NonNegative)?;
+            }
+            if let Some(v) = o.pad_damping_n_s_per_m {
+                t.pad.damping = self.check(&key("pad_damping_n_s_per_m"), v, NonNegative)?;
+            }
+            if let Some(v) = o.ballast_stiffness_n_per_m {
+                t.ballast.stiffness = self.check(&key("ballast_stiffness_n_per_m"), v, Positive)?;
+            }
+            if let Some(v) = o.ballast_damping_n_s_per_m {
+                t.ballast.damping = self.check(&key("ballast_damping_n_s_per_m"), v, NonNegative)?;
+            }
+            if let Some(v) = o.height_offset_m {
+                t.height_offset = self.check(&key("height_offset_m"), v, Finite)?;
+            }
         }
         Ok(())
     }

@@ -1,0 +1,122 @@
+//! Benchmark: the cost and size of a recording. The default train (one
+//! loaded CP test car) over the CP site at 88.5 km/h, dt 2e-5 s, over a
+//! stretch of its pass, three ways:
+//!
+//! - the simulation alone (extremes only);
+//! - with the instruments (both rails' DAQ through the site's chain, and
+//!   the truth trace of every wheel and the rail's shape);
+//! - with the MCAP recording written as well.
+//!
+//! Reports wall time per step, the overhead of instruments and recording
+//! as a share of the simulation's, and the recording's size: bytes per
+//! simulated second and per channel-second (a channel: one DAQ sensor, or
+//! one wheel's contact force, position or rail displacement). Run with
+//! `cargo bench --bench recording`; nothing is asserted.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::time::Instant;
+use wildtwin::calibration;
+use wildtwin::record::Recorder;
+use wildtwin::record::pass;
+use wildtwin::site::Site;
+use wildtwin::track::Line;
+use wildtwin::train::{Pass, observe_rails, run_rails};
+use wildtwin::truth::Extremes;
+
+fn main() {
+    let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
+    let line = Line::new(site.track.clone()).expect("discrete");
+    let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).expect("consist");
+    let (speed, dt, stretch) = (88.5 / 3.6, 2e-5, 6.0);
+    let pass = Pass::over_site(&train, &line, Some(2.0), Some(stretch), None).expect("pass");
+    let steps = (stretch / speed / dt).ceil() as usize;
+    let simulated = steps as f64 * dt;
+    let build = || pass.build(&train, &line, &[], speed, dt).expect("build");
+
+    let mut rails = build();
+    let mut obs = vec![Extremes::default(); 2];
+    let start = Instant::now();
+    observe_rails(&rails, &mut obs);
+    run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
+    let bare = start.elapsed().as_secs_f64();
+
+    let calibration = calibration::calibrate(&line, &site.instruments).expect("calibration");
+    let timed = |record: bool| {
+        let mut rails = build();
+        let mut observers = pass::observers(&site, &line, dt).expect("observers");
+        let path = std::env::temp_dir().join("wildtwin-bench.mcap");
+        let mut recorder = record.then(|| {
+            let setup = pass::setup(
+                &site,
+                &line,
+                &train,
+                &rails,
+                &calibration,
+                Default::default(),
+                vec![],
+            );
+            Recorder::create(&path, setup).expect("recorder")
+        });
+        let start = Instant::now();
+        let stop = AtomicBool::new(false);
+        let done = pass::run(
+            &mut rails,
+            &mut observers,
+            steps,
+            dt,
+            &mut recorder,
+            &stop,
+            &AtomicUsize::new(0),
+        )
+        .expect("run");
+        let extremes: Vec<_> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
+        let bytes = recorder.map(|r| {
+            let p = r
+                .finish(
+                    &extremes,
+                    done as f64 * dt,
+                    site.instruments.chain.sample_rate,
+                    false,
+                )
+                .expect("finish");
+            std::fs::metadata(p).expect("file").len()
+        });
+        (start.elapsed().as_secs_f64(), bytes)
+    };
+    let (instrumented, _) = timed(false);
+    let (recorded, bytes) = timed(true);
+    let bytes = bytes.expect("a recording") as f64;
+    let sensors = site.instruments.sensors.len();
+    let wheel_channels = 3 * 2 * rails[0].wheels.len();
+    let channels = sensors + wheel_channels;
+    let per_step = |t: f64| t / steps as f64 * 1e3;
+    println!(
+        "{} steps ({simulated:.3} s simulated, {} dof a rail), both rails on two threads:",
+        steps,
+        rails[0].sim.dof()
+    );
+    println!(
+        "  simulation alone        {:.3} ms/step ({:.1}x real time)",
+        per_step(bare),
+        bare / simulated
+    );
+    println!(
+        "  + instruments and truth {:.3} ms/step ({:+.1}% of the simulation)",
+        per_step(instrumented),
+        (instrumented / bare - 1.0) * 100.0
+    );
+    println!(
+        "  + MCAP recording        {:.3} ms/step ({:+.1}% of the simulation)",
+        per_step(recorded),
+        (recorded / bare - 1.0) * 100.0
+    );
+    println!(
+        "  recording: {:.2} MB, {:.2} MB per simulated second; {channels} channels ({sensors} DAQ at {} Hz, {wheel_channels} truth at {:.0} Hz): {:.0} bytes per channel-second",
+        bytes / 1e6,
+        bytes / simulated / 1e6,
+        site.instruments.chain.sample_rate,
+        1.0 / dt,
+        bytes / simulated / channels as f64
+    );
+}

@@ -1,0 +1,87 @@
+//! `wildtwin calibrate [SITE]`: the static calibration of a site's load
+//! circuits ([`wildtwin::calibration`]).
+
+use super::consist_run::site_input;
+use anyhow::Result;
+use std::path::PathBuf;
+use wildtwin::calibration;
+use wildtwin::track::Line;
+
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    /// The site file (default: the built-in sites/cp-mountain-sub.toml).
+    site: Option<PathBuf>,
+    /// Print a JSON object with `circuits` instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &CalibrateArgs) -> Result<()> {
+    let (input, site) = site_input(args.site.as_deref())?;
+    let line = Line::new(site.track.clone()).ok_or_else(|| {
+        super::input_error(format!(
+            "{}: a site's circuits sit in the cribs of discrete ties; this track is continuous",
+            input.name()
+        ))
+    })?;
+    let circuits = calibration::calibrate(&line, &site.instruments)?;
+    let rail = site.track.rail.section;
+    let kga = rail.shear_coefficient * rail.shear_modulus * rail.area;
+    let load = site.instruments.calibration.load;
+    let tolerance = site.instruments.calibration.tolerance;
+    if args.json {
+        let list: Vec<serde_json::Value> = circuits
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "rail": c.side.name(),
+                    "crib": c.name,
+                    "crib_centre_m": c.crib_centre,
+                    "constant_n_per_strain": c.constant,
+                    "linearity_error": c.linearity_error,
+                    "window_m": c.window,
+                    "window_from_m": c.window_from,
+                    "window_to_m": c.window_to,
+                    "zero_strain": c.zero,
+                })
+            })
+            .collect();
+        let out = serde_json::json!({
+            "site": site.name,
+            "calibration_load_n": load,
+            "window_tolerance": tolerance,
+            "rail_kappa_g_a_n": kga,
+            "circuits": list,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "{}: static calibration with {:.1} kN at each crib centre; window within {}% of the load",
+        site.name,
+        load / 1e3,
+        tolerance * 100.0
+    );
+    println!("rail kappa G A = {kga:.5e} N (the constant of a rail with no support between its gauges)");
+    println!(
+        "{:>5} {:>6} {:>11} {:>16} {:>8} {:>12} {:>10} {:>10}",
+        "rail", "crib", "centre_m", "constant_N", "vs_kGA", "linearity", "window_mm", "from_m"
+    );
+    for c in &circuits {
+        println!(
+            "{:>5} {:>6} {:>11.4} {:>16.6e} {:>+7.3}% {:>12.2e} {:>10.1} {:>10.4}",
+            c.side.name(),
+            c.name,
+            c.crib_centre,
+            c.constant,
+            (c.constant / kga - 1.0) * 100.0,
+            c.linearity_error,
+            c.window * 1e3,
+            c.window_from
+        );
+    }
+    if circuits.is_empty() {
+        println!("(the site has no load circuits)");
+    }
+    Ok(())
+}

@@ -1,0 +1,248 @@
+//! `wildtwin inspect RECORDING`: what a recording holds: its topics with
+//! message counts, time spans and rates, the scenario, the calibration, and
+//! every wheel's true contact force decoded from the truth topics.
+
+use anyhow::Result;
+use prost::Message as _;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    /// The MCAP recording.
+    recording: PathBuf,
+    /// Print a JSON object instead of tables.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A topic's messages.
+struct TopicFacts {
+    topic: String,
+    schema: String,
+    count: u64,
+    first: u64,
+    last: u64,
+}
+
+/// A wheel's contact force over the recording.
+struct WheelTruth {
+    first: f64,
+    peak: f64,
+    peak_time: f64,
+    min: f64,
+}
+
+pub fn run(args: &InspectArgs) -> Result<()> {
+    let name = args.recording.display().to_string();
+    let bad = |why: String| super::input_error(format!("{name}: {why}"));
+    let bytes = std::fs::read(&args.recording).map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    let summary = mcap::read::Summary::read(&bytes)
+        .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?
+        .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
+    let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
+    let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
+    let mut fields: BTreeMap<u16, Vec<String>> = BTreeMap::new();
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
+    for message in stream {
+        let m = message.map_err(|e| bad(format!("a damaged record: {e}")))?;
+        let id = m.channel.id;
+        let facts = topics.entry(id).or_insert_with(|| TopicFacts {
+            topic: m.channel.topic.clone(),
+            schema: m
+                .channel
+                .schema
+                .as_ref()
+                .map_or(String::new(), |s| s.name.clone()),
+            count: 0,
+            first: m.log_time,
+            last: m.log_time,
+        });
+        facts.count += 1;
+        facts.first = facts.first.min(m.log_time);
+        facts.last = facts.last.max(m.log_time);
+        if let Some(side) = m
+            .channel
+            .topic
+            .strip_prefix("/truth/")
+            .and_then(|t| t.strip_suffix("/contact_force"))
+        {
+            let names = fields.entry(id).or_insert_with(|| {
+                m.channel
+                    .schema
+                    .as_ref()
+                    .map(|s| field_names(&s.data))
+                    .unwrap_or_default()
+            });
+            let t = m.log_time as f64 * 1e-9;
+            for (number, value) in doubles(&m.data) {
+                let Some(field) = names.get(number as usize) else {
+                    continue;
+                };
+                if number == 1 {
+                    continue; // time_s
+                }
+                let w = truth.entry(format!("{side}/{field}")).or_insert(WheelTruth {
+                    first: value,
+                    peak: value,
+                    peak_time: t,
+                    min: value,
+                });
+                if value > w.peak {
+                    (w.peak, w.peak_time) = (value, t);
+                }
+                w.min = w.min.min(value);
+            }
+        }
+    }
+    let mut metadata = BTreeMap::new();
+    for index in &summary.metadata_indexes {
+        let m = mcap::read::metadata(&bytes, index).map_err(|e| bad(format!("damaged metadata: {e}")))?;
+        metadata.insert(m.name, m.metadata);
+    }
+    let attachments: Vec<String> = summary
+        .attachment_indexes
+        .iter()
+        .map(|a| a.name.clone())
+        .collect();
+    let span = |f: &TopicFacts| (f.last - f.first) as f64 * 1e-9;
+    let rate = |f: &TopicFacts| {
+        if f.count > 1 && f.last > f.first {
+            (f.count - 1) as f64 / span(f)
+        } else {
+            0.0
+        }
+    };
+    let stats = summary.stats.as_ref();
+    let (start, end) = stats.map_or((0, 0), |s| (s.message_start_time, s.message_end_time));
+    if args.json {
+        let topic_list: Vec<serde_json::Value> = topics
+            .values()
+            .map(|f| {
+                serde_json::json!({
+                    "topic": f.topic, "schema": f.schema, "messages": f.count,
+                    "start_s": f.first as f64 * 1e-9, "end_s": f.last as f64 * 1e-9, "rate_hz": rate(f),
+                })
+            })
+            .collect();
+        let wheels: Vec<serde_json::Value> = truth
+            .iter()
+            .map(|(k, w)| {
+                serde_json::json!({
+                    "wheel": k, "static_load_n": w.first, "peak_contact_n": w.peak,
+                    "peak_time_s": w.peak_time, "min_contact_n": w.min,
+                })
+            })
+            .collect();
+        let out = serde_json::json!({
+            "recording": name,
+            "bytes": bytes.len(),
+            "messages": stats.map_or(0, |s| s.message_count),
+            "start_s": start as f64 * 1e-9,
+            "end_s": end as f64 * 1e-9,
+            "topics": topic_list,
+            "metadata": metadata,
+            "attachments": attachments,
+            "wheels": wheels,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "{name}: {} bytes, {} messages on {} topics, {:.4} s to {:.4} s",
+        bytes.len(),
+        stats.map_or(0, |s| s.message_count),
+        topics.len(),
+        start as f64 * 1e-9,
+        end as f64 * 1e-9
+    );
+    if let Some(s) = metadata.get("scenario") {
+        for (k, v) in s {
+            println!("  {k}: {v}");
+        }
+    }
+    if let Some(r) = metadata.get("run") {
+        for (k, v) in r {
+            println!("  {k}: {v}");
+        }
+    }
+    println!("  attachments: {}", attachments.join(", "));
+    println!(
+        "{:<34} {:<28} {:>9} {:>10} {:>11}",
+        "topic", "schema", "messages", "span_s", "rate_hz"
+    );
+    for f in topics.values() {
+        println!(
+            "{:<34} {:<28} {:>9} {:>10.4} {:>11.1}",
+            f.topic,
+            f.schema,
+            f.count,
+            span(f),
+            rate(f)
+        );
+    }
+    if let Some(c) = metadata.get("calibration") {
+        println!("calibration: {} circuits", c.len());
+    }
+    println!("true contact force per wheel (from the truth topics):");
+    println!(
+        "{:<20} {:>10} {:>10} {:>10} {:>10}",
+        "wheel", "static_kN", "peak_kN", "peak_t_s", "min_kN"
+    );
+    for (k, w) in &truth {
+        println!(
+            "{:<20} {:>10.1} {:>10.1} {:>10.4} {:>10.1}",
+            k,
+            w.first / 1e3,
+            w.peak / 1e3,
+            w.peak_time,
+            w.min / 1e3
+        );
+    }
+    Ok(())
+}
+
+/// Field names by number of the first message of a protobuf schema.
+fn field_names(descriptor: &[u8]) -> Vec<String> {
+    let Ok(set) = prost_types::FileDescriptorSet::decode(descriptor) else {
+        return Vec::new();
+    };
+    let mut names = Vec::new();
+    if let Some(message) = set.file.first().and_then(|f| f.message_type.first()) {
+        for f in &message.field {
+            let n = f.number() as usize;
+            if names.len() <= n {
+                names.resize(n + 1, String::new());
+            }
+            names[n] = f.name().to_string();
+        }
+    }
+    names
+}
+
+/// The `double` fields of a protobuf message: `(number, value)`; the scan
+/// stops at the first field of another wire type.
+fn doubles(data: &[u8]) -> Vec<(u32, f64)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < data.len() {
+        let (mut key, mut shift) = (0u64, 0);
+        while i < data.len() {
+            let b = data[i];
+            i += 1;
+            key |= u64::from(b & 0x7f) << shift;
+            shift += 7;
+            if b < 0x80 {
+                break;
+            }
+        }
+        if key & 7 != 1 || i + 8 > data.len() {
+            break;
+        }
+        let value = f64::from_le_bytes(data[i..i + 8].try_into().expect("eight bytes"));
+        out.push(((key >> 3) as u32, value));
+        i += 8;
+    }
+    out
+}

@@ -1,0 +1,902 @@
+//! MCAP recordings of a train pass: the detector's channels, the ground
+//! truth beside them, a 3-D scene, metadata and the input files.
+//!
+//! Every channel is protobuf with a `FileDescriptorSet` schema, which both
+//! Foxglove and Rerun decode. Topics:
+//!
+//! | topic | schema | rate |
+//! | --- | --- | --- |
+//! | `/daq/{left,right}` | `wildtwin.{Left,Right}RailDaq`: `time_s` and one double per sensor | DAQ |
+//! | `/daq/{left,right}/block` | `wildtwin.DaqBlock`: start time, rate, channel names, samples (channel-major), lossless | 10 per s |
+//! | `/truth/{left,right}/contact_force` | `wildtwin.WheelValues`: `time_s` and one double per wheel `c{car}_t{truck}_a{axle}` (N) | simulation |
+//! | `/truth/{left,right}/wheel_x` | the same, contact position along the track (m) | simulation |
+//! | `/truth/{left,right}/rail_displacement` | the same, rail displacement under the wheel (m, up) | simulation |
+//! | `/scene/transforms` | `foxglove.FrameTransforms`: a frame per car and per wheel | scene |
+//! | `/scene/entities` | `foxglove.SceneUpdate`: track, sensors, car bodies and wheels as boxes | once |
+//! | `/scene/{left,right}/rail` | `foxglove.PointCloud`: the rail near the site, deflection exaggerated | scene |
+//! | `/log` | `foxglove.Log`: the run's start, end and each wheel's truth | events |
+//!
+//! Metadata records: `scenario` (inputs, software, seed), `calibration`
+//! (one JSON object per circuit), `channels` (per rail, the DAQ channels'
+//! kind, positions, unit and scale to the physical signal), `wheels` (per
+//! wheel its identity, static load and truth extremes). Attachments: the
+//! site and consist files.
+//!
+//! The file is written to `NAME.partial` and renamed when finished, so a
+//! recording is either complete or absent; chunks are zstd-compressed in
+//! one thread, with CRCs, message and chunk indexes and a summary, and the
+//! bytes depend only on the inputs.
+
+pub mod pass;
+
+use crate::calibration::CircuitCalibration;
+use crate::instrument::{Chain, DaqSamples, Sensor};
+use crate::train::{Side, WheelId};
+use crate::truth::{TraceBlock, WheelExtremes};
+use foxglove::Encode;
+use foxglove::messages as fg;
+use prost::Message as _;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// How much the rail's deflection is magnified in the scene.
+pub const DEFLECTION_EXAGGERATION: f64 = 200.0;
+
+/// DAQ samples per block message (0.1 s at 10 kHz).
+const BLOCK_SAMPLES: usize = 1000;
+
+/// Half the distance between the rails' centres (m): 1435 mm gauge and a
+/// 136 RE head (the CP site's tie rail seats, 1.505 m apart).
+const HALF_RAIL_CENTRES: f64 = 0.7525;
+
+/// Errors of writing a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{path}: cannot write the recording: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path}: {source}")]
+    Mcap { path: String, source: mcap::McapError },
+}
+
+/// A wheel as the recording names it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedWheel {
+    pub id: WheelId,
+    pub radius: f64,
+    pub tread: String,
+}
+
+/// One rail's sensors and wheels, in the order of its DAQ rows and trace.
+#[derive(Clone, Debug)]
+pub struct RailSetup {
+    pub side: Side,
+    pub sensors: Vec<Sensor>,
+    pub wheels: Vec<RecordedWheel>,
+}
+
+/// A car of the scene: its length and the wheels (indices into each rail's
+/// wheels) that carry it.
+#[derive(Clone, Debug)]
+pub struct SceneCar {
+    pub length: f64,
+    pub wheels: Vec<usize>,
+}
+
+/// An input file kept in the recording.
+#[derive(Clone, Debug)]
+pub struct InputFile {
+    pub name: String,
+    pub data: Vec<u8>,
+}
+
+/// Everything a recording holds besides the streams.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub scenario: BTreeMap<String, String>,
+    pub chain: Chain,
+    pub calibration: Vec<CircuitCalibration>,
+    pub rails: Vec<RailSetup>,
+    pub cars: Vec<SceneCar>,
+    /// Tie centres near the site, for the scene (m).
+    pub ties: Vec<f64>,
+    /// Rail stations of the trace's shapes (m).
+    pub stations: Vec<f64>,
+    pub inputs: Vec<InputFile>,
+}
+
+/// The channel ids of one rail.
+struct RailTopics {
+    daq: u16,
+    block: u16,
+    contact: u16,
+    wheel_x: u16,
+    rail_u: u16,
+    shape: u16,
+    /// DAQ samples not yet written as a block: the index of the first, and
+    /// the rows.
+    pending: (u64, Vec<f64>),
+}
+
+/// An MCAP recording being written.
+pub struct Recorder {
+    writer: mcap::Writer<BufWriter<File>>,
+    partial: PathBuf,
+    path: PathBuf,
+    rails: Vec<RailTopics>,
+    transforms: u16,
+    log: u16,
+    sequence: u32,
+    setup: Setup,
+}
+
+/// Nanoseconds of a time in seconds, as MCAP stamps messages.
+fn nanos(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+fn timestamp(t: f64) -> fg::Timestamp {
+    let ns = nanos(t);
+    fg::Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+/// A field descriptor of `name`, number `number`.
+fn field(name: &str, number: i32, kind: Type, label: Label) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        name: Some(name.to_string()),
+        number: Some(number),
+        label: Some(label as i32),
+        r#type: Some(kind as i32),
+        json_name: Some(name.to_string()),
+        ..Default::default()
+    }
+}
+
+/// A `FileDescriptorSet` holding the one message `wildtwin.NAME`.
+fn schema(message: &str, fields: Vec<FieldDescriptorProto>) -> Vec<u8> {
+    let file = FileDescriptorProto {
+        name: Some(format!("wildtwin/{message}.proto")),
+        package: Some("wildtwin".into()),
+        message_type: vec![DescriptorProto {
+            name: Some(message.to_string()),
+            field: fields,
+            ..Default::default()
+        }],
+        syntax: Some("proto3".into()),
+        ..Default::default()
+    };
+    FileDescriptorSet { file: vec![file] }.encode_to_vec()
+}
+
+/// A message of `time_s` (field 1) and one double per name (fields 2...).
+fn scalars_schema(message: &str, names: &[String]) -> Vec<u8> {
+    let mut fields = vec![field("time_s", 1, Type::Double, Label::Optional)];
+    fields.extend(
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| field(n, i as i32 + 2, Type::Double, Label::Optional)),
+    );
+    schema(message, fields)
+}
+
+fn block_schema() -> Vec<u8> {
+    schema(
+        "DaqBlock",
+        vec![
+            field("start_time_s", 1, Type::Double, Label::Optional),
+            field("sample_rate_hz", 2, Type::Double, Label::Optional),
+            field("channels", 3, Type::String, Label::Repeated),
+            field("samples_per_channel", 4, Type::Uint32, Label::Optional),
+            field("samples", 5, Type::Double, Label::Repeated),
+        ],
+    )
+}
+
+/// Protobuf wire encoding of the fields our schemas use.
+struct Wire(Vec<u8>);
+
+impl Wire {
+    fn varint(&mut self, mut v: u64) {
+        while v >= 0x80 {
+            self.0.push((v as u8) | 0x80);
+            v >>= 7;
+        }
+        self.0.push(v as u8);
+    }
+
+    fn double(&mut self, number: u32, v: f64) {
+        self.varint(u64::from(number) << 3 | 1);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+
+    fn uint32(&mut self, number: u32, v: u32) {
+        self.varint(u64::from(number) << 3);
+        self.varint(u64::from(v));
+    }
+
+    fn bytes(&mut self, number: u32, b: &[u8]) {
+        self.varint(u64::from(number) << 3 | 2);
+        self.varint(b.len() as u64);
+        self.0.extend_from_slice(b);
+    }
+
+    fn packed_doubles(&mut self, number: u32, vs: impl ExactSizeIterator<Item = f64>) {
+        self.varint(u64::from(number) << 3 | 2);
+        self.varint(8 * vs.len() as u64);
+        for v in vs {
+            self.0.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    /// `time_s` and the values as fields 2...
+    fn scalars(&mut self, t: f64, values: &[f64]) {
+        self.0.clear();
+        self.double(1, t);
+        for (i, &v) in values.iter().enumerate() {
+            self.double(i as u32 + 2, v);
+        }
+    }
+}
+
+/// The field name of a wheel on its rail's truth topics.
+pub fn wheel_field(id: &WheelId) -> String {
+    format!("c{}_t{}_a{}", id.car, id.truck, id.axle)
+}
+
+/// The scene frame of a wheel.
+fn wheel_frame(id: &WheelId) -> String {
+    format!("wheel_{}_{}", wheel_field(id), id.side.name())
+}
+
+fn rail_y(side: Side) -> f64 {
+    match side {
+        Side::Left => HALF_RAIL_CENTRES,
+        Side::Right => -HALF_RAIL_CENTRES,
+    }
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Option<fg::Color> {
+    Some(fg::Color { r, g, b, a })
+}
+
+fn unrotated() -> Option<fg::Quaternion> {
+    Some(fg::Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    })
+}
+
+fn pose_at(x: f64, y: f64, z: f64) -> Option<fg::Pose> {
+    Some(fg::Pose {
+        position: Some(fg::Vector3 { x, y, z }),
+        orientation: unrotated(),
+    })
+}
+
+fn cube(x: f64, y: f64, z: f64, size: [f64; 3], c: Option<fg::Color>) -> fg::CubePrimitive {
+    fg::CubePrimitive {
+        pose: pose_at(x, y, z),
+        size: Some(fg::Vector3 {
+            x: size[0],
+            y: size[1],
+            z: size[2],
+        }),
+        color: c,
+    }
+}
+
+fn entity(id: &str, frame: &str, cubes: Vec<fg::CubePrimitive>) -> fg::SceneEntity {
+    fg::SceneEntity {
+        timestamp: Some(timestamp(0.0)),
+        frame_id: frame.to_string(),
+        id: id.to_string(),
+        frame_locked: true,
+        cubes,
+        ..Default::default()
+    }
+}
+
+impl Recorder {
+    /// Start a recording at `path` (written as `path.partial` until
+    /// finished): schemas, channels, metadata, attachments and the scene.
+    pub fn create(path: &Path, setup: Setup) -> Result<Self, RecordError> {
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial).map_err(|source| RecordError::Io {
+            path: partial.display().to_string(),
+            source,
+        })?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("")
+            .calculate_chunk_crcs(true)
+            .calculate_data_section_crc(true)
+            .calculate_summary_section_crc(true)
+            .calculate_attachment_crcs(true);
+        let writer = options.create(BufWriter::new(file));
+        let mut r = Self {
+            writer: match writer {
+                Ok(w) => w,
+                Err(source) => {
+                    let _ = std::fs::remove_file(&partial);
+                    return Err(RecordError::Mcap {
+                        path: partial.display().to_string(),
+                        source,
+                    });
+                }
+            },
+            partial,
+            path: path.to_path_buf(),
+            rails: Vec::new(),
+            transforms: 0,
+            log: 0,
+            sequence: 0,
+            setup,
+        };
+        if let Err(e) = r.start() {
+            r.abandon();
+            return Err(e);
+        }
+        Ok(r)
+    }
+
+    fn mcap_error(&self, source: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.partial.display().to_string(),
+            source,
+        }
+    }
+
+    fn channel(
+        &mut self,
+        schema: u16,
+        topic: &str,
+        meta: BTreeMap<String, String>,
+    ) -> Result<u16, RecordError> {
+        self.writer
+            .add_channel(schema, topic, "protobuf", &meta)
+            .map_err(|e| self.mcap_error(e))
+    }
+
+    fn foxglove_schema<T: Encode>(&mut self) -> Result<u16, RecordError> {
+        let s = T::get_schema().expect("foxglove types have schemas");
+        self.writer
+            .add_schema(&s.name, &s.encoding, &s.data)
+            .map_err(|e| self.mcap_error(e))
+    }
+
+    fn start(&mut self) -> Result<(), RecordError> {
+        let block_schema = self
+            .writer
+            .add_schema("wildtwin.DaqBlock", "protobuf", &block_schema())
+            .map_err(|e| self.mcap_error(e))?;
+        let rails = self.setup.rails.clone();
+        let wheel_names: Vec<String> = rails
+            .first()
+            .map(|r| r.wheels.iter().map(|w| wheel_field(&w.id)).collect())
+            .unwrap_or_default();
+        let wheel_schema = self
+            .writer
+            .add_schema(
+                "wildtwin.WheelValues",
+                "protobuf",
+                &scalars_schema("WheelValues", &wheel_names),
+            )
+            .map_err(|e| self.mcap_error(e))?;
+        let cloud_schema = self.foxglove_schema::<fg::PointCloud>()?;
+        for rail in &rails {
+            let side = rail.side.name();
+            let message = format!(
+                "{}RailDaq",
+                if rail.side == Side::Left { "Left" } else { "Right" }
+            );
+            let names: Vec<String> = rail.sensors.iter().map(|s| s.name.clone()).collect();
+            let daq_schema = self
+                .writer
+                .add_schema(
+                    &format!("wildtwin.{message}"),
+                    "protobuf",
+                    &scalars_schema(&message, &names),
+                )
+                .map_err(|e| self.mcap_error(e))?;
+            let rate = BTreeMap::from([("sample_rate_hz".into(), self.setup.chain.sample_rate.to_string())]);
+            let units = BTreeMap::from([("unit".to_string(), "N".to_string())]);
+            let topics = RailTopics {
+                daq: self.channel(daq_schema, &format!("/daq/{side}"), rate.clone())?,
+                block: self.channel(block_schema, &format!("/daq/{side}/block"), rate)?,
+                contact: self.channel(wheel_schema, &format!("/truth/{side}/contact_force"), units)?,
+                wheel_x: self.channel(
+                    wheel_schema,
+                    &format!("/truth/{side}/wheel_x"),
+                    BTreeMap::from([("unit".into(), "m".into())]),
+                )?,
+                rail_u: self.channel(
+                    wheel_schema,
+                    &format!("/truth/{side}/rail_displacement"),
+                    BTreeMap::from([("unit".into(), "m".into())]),
+                )?,
+                shape: self.channel(
+                    cloud_schema,
+                    &format!("/scene/{side}/rail"),
+                    BTreeMap::from([("exaggeration".into(), DEFLECTION_EXAGGERATION.to_string())]),
+                )?,
+                pending: (0, Vec::new()),
+            };
+            self.rails.push(topics);
+        }
+        let tf_schema = self.foxglove_schema::<fg::FrameTransforms>()?;
+        self.transforms = self.channel(tf_schema, "/scene/transforms", BTreeMap::new())?;
+        let scene_schema = self.foxglove_schema::<fg::SceneUpdate>()?;
+        let scene = self.channel(scene_schema, "/scene/entities", BTreeMap::new())?;
+        let log_schema = self.foxglove_schema::<fg::Log>()?;
+        self.log = self.channel(log_schema, "/log", BTreeMap::new())?;
+        self.write_metadata()?;
+        for input in self.setup.inputs.clone() {
+            self.writer
+                .attach(&mcap::Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: input.name.clone(),
+                    media_type: "application/toml".into(),
+                    data: std::borrow::Cow::Owned(input.data),
+                })
+                .map_err(|e| self.mcap_error(e))?;
+        }
+        let update = self.scene_entities();
+        self.encode_foxglove(scene, 0.0, &update)?;
+        let start = format!(
+            "{}: recording starts",
+            self.setup.scenario.get("scenario").cloned().unwrap_or_default()
+        );
+        self.log_line(0.0, fg::log::Level::Info, &start)
+    }
+
+    fn write_metadata(&mut self) -> Result<(), RecordError> {
+        let scenario = mcap::records::Metadata {
+            name: "scenario".into(),
+            metadata: self.setup.scenario.clone(),
+        };
+        let calibration = mcap::records::Metadata {
+            name: "calibration".into(),
+            metadata: self
+                .setup
+                .calibration
+                .iter()
+                .map(|c| {
+                    let value = serde_json::json!({
+                        "rail": c.side.name(),
+                        "crib_centre_m": c.crib_centre,
+                        "constant_n_per_strain": c.constant,
+                        "linearity_error": c.linearity_error,
+                        "window_m": c.window,
+                        "window_from_m": c.window_from,
+                        "window_to_m": c.window_to,
+                        "zero_strain": c.zero,
+                    });
+                    (format!("{}/{}", c.side.name(), c.name), value.to_string())
+                })
+                .collect(),
+        };
+        let chain = &self.setup.chain;
+        let channels = mcap::records::Metadata {
+            name: "channels".into(),
+            metadata: self
+                .setup
+                .rails
+                .iter()
+                .map(|r| {
+                    let list: Vec<serde_json::Value> = r
+                        .sensors
+                        .iter()
+                        .map(|s| {
+                            let stages = chain.stages(s.kind());
+                            let mut v = serde_json::json!({
+                                "name": s.name,
+                                "kind": s.kind().name(),
+                                "positions_m": s.positions(),
+                                "physical_unit": s.kind().unit(),
+                                "unit": if stages.in_volts() { "V" } else { s.kind().unit() },
+                                "scale_per_physical_unit": stages.scale(),
+                                "offset_physical": stages.offset,
+                            });
+                            if let crate::instrument::Measurand::BendingStrain { height, .. } = s.measurand {
+                                v["height_m"] = height.into();
+                            }
+                            v
+                        })
+                        .collect();
+                    (
+                        r.side.name().to_string(),
+                        serde_json::Value::from(list).to_string(),
+                    )
+                })
+                .chain([
+                    ("sample_rate_hz".to_string(), chain.sample_rate.to_string()),
+                    (
+                        "anti_alias".to_string(),
+                        chain.anti_alias.map_or("off".into(), |f| {
+                            format!("butterworth order {} cutoff {} Hz", f.order, f.cutoff)
+                        }),
+                    ),
+                ])
+                .collect(),
+        };
+        for m in [scenario, calibration, channels] {
+            self.writer.write_metadata(&m).map_err(|e| self.mcap_error(e))?;
+        }
+        Ok(())
+    }
+
+    /// The static scene: the track near the site, its sensors, and each car
+    /// body and wheel as a box on its own frame.
+    fn scene_entities(&self) -> fg::SceneUpdate {
+        let ties = &self.setup.ties;
+        let (a, z) = (ties[0], ties[ties.len() - 1]);
+        let mut track = vec![];
+        for side in Side::BOTH {
+            track.push(cube(
+                (a + z) / 2.0,
+                rail_y(side),
+                -0.09,
+                [z - a, 0.07, 0.18],
+                color(0.55, 0.55, 0.6, 1.0),
+            ));
+        }
+        for &x in ties {
+            track.push(cube(x, 0.0, -0.29, [0.25, 2.6, 0.2], color(0.7, 0.68, 0.62, 1.0)));
+        }
+        let mut sensors = vec![];
+        for rail in &self.setup.rails {
+            for s in &rail.sensors {
+                for x in s.positions() {
+                    let c = match s.kind() {
+                        crate::instrument::SensorKind::Circuit => color(0.1, 0.8, 0.2, 1.0),
+                        crate::instrument::SensorKind::Accelerometer => color(0.9, 0.5, 0.1, 1.0),
+                        crate::instrument::SensorKind::FootGauge => color(0.2, 0.4, 0.9, 1.0),
+                    };
+                    sensors.push(cube(x, rail_y(rail.side) * 1.06, -0.09, [0.03, 0.03, 0.06], c));
+                }
+            }
+        }
+        let mut entities = vec![
+            entity("track", "world", track),
+            entity("sensors", "world", sensors),
+        ];
+        for (i, car) in self.setup.cars.iter().enumerate() {
+            let body = cube(
+                0.0,
+                0.0,
+                1.9,
+                [car.length - 1.0, 3.1, 2.6],
+                color(0.35, 0.2, 0.15, 0.6),
+            );
+            entities.push(entity(
+                &format!("car{}", i + 1),
+                &format!("car{}", i + 1),
+                vec![body],
+            ));
+        }
+        for rail in &self.setup.rails {
+            for w in &rail.wheels {
+                let d = 2.0 * w.radius;
+                let c = if w.tread == "perfect" {
+                    color(0.2, 0.2, 0.2, 1.0)
+                } else {
+                    color(0.85, 0.1, 0.1, 1.0)
+                };
+                let frame = wheel_frame(&w.id);
+                entities.push(entity(&frame, &frame, vec![cube(0.0, 0.0, 0.0, [d, 0.14, d], c)]));
+            }
+        }
+        fg::SceneUpdate {
+            deletions: vec![],
+            entities,
+        }
+    }
+
+    fn encode_foxglove<T: Encode>(&mut self, channel: u16, t: f64, message: &T) -> Result<(), RecordError> {
+        let mut buf = Vec::with_capacity(message.encoded_len().unwrap_or(256));
+        message.encode(&mut buf).expect("a Vec grows to fit");
+        self.raw(channel, t, &buf)
+    }
+
+    fn raw(&mut self, channel: u16, t: f64, data: &[u8]) -> Result<(), RecordError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: nanos(t),
+            publish_time: nanos(t),
+        };
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|e| self.mcap_error(e))
+    }
+
+    fn log_line(&mut self, t: f64, level: fg::log::Level, message: &str) -> Result<(), RecordError> {
+        let log = fg::Log {
+            timestamp: Some(timestamp(t)),
+            level: level as i32,
+            message: message.to_string(),
+            name: "wildtwin".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.encode_foxglove(self.log, t, &log)
+    }
+
+    /// Write one stretch of the run: per rail (in the order of the setup)
+    /// its DAQ samples (at `rate`) and truth, and a scene frame at each of
+    /// the trace's shapes.
+    pub fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError> {
+        let mut wire = Wire(Vec::new());
+        let mut next_shape = 0;
+        let steps = rails.first().map_or(0, |(_, t)| t.times.len());
+        let mut next_sample = vec![0usize; rails.len()];
+        for k in 0..steps {
+            let t = rails[0].1.times[k];
+            for (r, (daq, trace)) in rails.iter().enumerate() {
+                // DAQ samples up to this step
+                while next_sample[r] < daq.len() {
+                    let index = daq.first + next_sample[r] as u64;
+                    let ts = index as f64 / rate;
+                    if ts > t + 1e-12 {
+                        break;
+                    }
+                    let row = daq.row(next_sample[r]);
+                    wire.scalars(ts, row);
+                    self.raw(self.rails[r].daq, ts, &wire.0)?;
+                    self.push_block_row(r, index, row, rate)?;
+                    next_sample[r] += 1;
+                }
+                let n = trace.wheels;
+                let span = k * n..(k + 1) * n;
+                for (channel, values) in [
+                    (self.rails[r].contact, &trace.contact),
+                    (self.rails[r].wheel_x, &trace.x),
+                    (self.rails[r].rail_u, &trace.rail_u),
+                ] {
+                    wire.scalars(t, &values[span.clone()]);
+                    self.raw(channel, t, &wire.0)?;
+                }
+            }
+            let shapes = &rails[0].1.shapes;
+            if shapes.get(next_shape).is_some_and(|(ts, _)| *ts == t) {
+                self.scene_frame(rails, k, next_shape, t)?;
+                next_shape += 1;
+            }
+        }
+        for (r, (daq, _)) in rails.iter().enumerate() {
+            while next_sample[r] < daq.len() {
+                let index = daq.first + next_sample[r] as u64;
+                let ts = index as f64 / rate;
+                let row = daq.row(next_sample[r]);
+                wire.scalars(ts, row);
+                self.raw(self.rails[r].daq, ts, &wire.0)?;
+                self.push_block_row(r, index, row, rate)?;
+                next_sample[r] += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// The frames of the cars and wheels at step `k`, and each rail's
+    /// shape `shape` of its trace.
+    fn scene_frame(
+        &mut self,
+        rails: &[(DaqSamples, TraceBlock)],
+        k: usize,
+        shape: usize,
+        t: f64,
+    ) -> Result<(), RecordError> {
+        let mut transforms = Vec::new();
+        let transform = |child: String, x: f64, y: f64, z: f64| fg::FrameTransform {
+            timestamp: Some(timestamp(t)),
+            parent_frame_id: "world".into(),
+            child_frame_id: child,
+            translation: Some(fg::Vector3 { x, y, z }),
+            rotation: unrotated(),
+        };
+        for (r, (_, trace)) in rails.iter().enumerate() {
+            let n = trace.wheels;
+            let side = self.setup.rails[r].side;
+            for (w, wheel) in self.setup.rails[r].wheels.iter().enumerate() {
+                let x = trace.x[k * n + w];
+                let z = wheel.radius + trace.wheel_u[k * n + w] * DEFLECTION_EXAGGERATION;
+                transforms.push(transform(wheel_frame(&wheel.id), x, rail_y(side), z));
+            }
+        }
+        let (_, first) = &rails[0];
+        let n = first.wheels;
+        for (i, car) in self.setup.cars.iter().enumerate() {
+            let count = car.wheels.len().max(1) as f64;
+            let x = car.wheels.iter().map(|&w| first.x[k * n + w]).sum::<f64>() / count;
+            let r = car
+                .wheels
+                .first()
+                .map_or(0.45, |&w| self.setup.rails[0].wheels[w].radius);
+            transforms.push(transform(format!("car{}", i + 1), x, 0.0, r));
+        }
+        self.encode_foxglove(self.transforms, t, &fg::FrameTransforms { transforms })?;
+        for (r, (_, trace)) in rails.iter().enumerate() {
+            let Some((_, shape)) = trace.shapes.get(shape) else {
+                continue;
+            };
+            let y = rail_y(self.setup.rails[r].side) as f32;
+            let mut data = Vec::with_capacity(16 * shape.len());
+            for (x, u) in self.setup.stations.iter().zip(shape) {
+                for v in [
+                    *x as f32,
+                    y,
+                    (u * DEFLECTION_EXAGGERATION) as f32,
+                    (u * 1e3) as f32,
+                ] {
+                    data.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            let field = |name: &str, offset: u32| fg::PackedElementField {
+                name: name.into(),
+                offset,
+                r#type: fg::packed_element_field::NumericType::Float32 as i32,
+            };
+            let cloud = fg::PointCloud {
+                timestamp: Some(timestamp(t)),
+                frame_id: "world".into(),
+                pose: pose_at(0.0, 0.0, 0.0),
+                point_stride: 16,
+                fields: vec![
+                    field("x", 0),
+                    field("y", 4),
+                    field("z", 8),
+                    field("deflection_mm", 12),
+                ],
+                data: data.into(),
+            };
+            self.encode_foxglove(self.rails[r].shape, t, &cloud)?;
+        }
+        Ok(())
+    }
+
+    /// Add a DAQ row to rail `r`'s pending block, writing the block when
+    /// full.
+    fn push_block_row(&mut self, r: usize, index: u64, row: &[f64], rate: f64) -> Result<(), RecordError> {
+        let pending = &mut self.rails[r].pending;
+        if pending.1.is_empty() {
+            pending.0 = index;
+        }
+        pending.1.extend_from_slice(row);
+        if pending.1.len() / row.len().max(1) >= BLOCK_SAMPLES {
+            self.flush_block(r, rate)?;
+        }
+        Ok(())
+    }
+
+    fn flush_block(&mut self, r: usize, rate: f64) -> Result<(), RecordError> {
+        let (first, rows) = std::mem::take(&mut self.rails[r].pending);
+        let channels = self.setup.rails[r].sensors.len();
+        if rows.is_empty() || channels == 0 {
+            return Ok(());
+        }
+        let n = rows.len() / channels;
+        let start = first as f64 / rate;
+        let mut wire = Wire(Vec::with_capacity(8 * rows.len() + 256));
+        wire.double(1, start);
+        wire.double(2, rate);
+        for s in &self.setup.rails[r].sensors {
+            wire.bytes(3, s.name.as_bytes());
+        }
+        wire.uint32(4, n as u32);
+        let channel_major = (0..channels).flat_map(|c| (0..n).map(move |k| (c, k)));
+        let values: Vec<f64> = channel_major.map(|(c, k)| rows[k * channels + c]).collect();
+        wire.packed_doubles(5, values.into_iter());
+        self.raw(self.rails[r].block, start, &wire.0)
+    }
+
+    /// Finish the recording: the last blocks, the wheels' truth summary (as
+    /// metadata and log lines), the summary section; then rename it into
+    /// place. `end` is the simulated time reached; `interrupted` marks a
+    /// run stopped early.
+    pub fn finish(
+        mut self,
+        extremes: &[Vec<WheelExtremes>],
+        end: f64,
+        rate: f64,
+        interrupted: bool,
+    ) -> Result<PathBuf, RecordError> {
+        let result = self.close(extremes, end, rate, interrupted);
+        match result {
+            Ok(()) => match std::fs::rename(&self.partial, &self.path) {
+                Ok(()) => Ok(self.path.clone()),
+                Err(source) => {
+                    let _ = std::fs::remove_file(&self.partial);
+                    Err(RecordError::Io {
+                        path: self.path.display().to_string(),
+                        source,
+                    })
+                }
+            },
+            Err(e) => {
+                self.abandon();
+                Err(e)
+            }
+        }
+    }
+
+    fn close(
+        &mut self,
+        extremes: &[Vec<WheelExtremes>],
+        end: f64,
+        rate: f64,
+        interrupted: bool,
+    ) -> Result<(), RecordError> {
+        for r in 0..self.rails.len() {
+            self.flush_block(r, rate)?;
+        }
+        let mut wheels = BTreeMap::new();
+        let mut lines = Vec::new();
+        for (rail, ext) in self.setup.rails.iter().zip(extremes) {
+            for (w, e) in rail.wheels.iter().zip(ext) {
+                let key = format!("{}/{}", rail.side.name(), wheel_field(&w.id));
+                let value = serde_json::json!({
+                    "car": w.id.car, "truck": w.id.truck, "axle": w.id.axle, "side": rail.side.name(),
+                    "wheel_radius_m": w.radius, "tread": w.tread,
+                    "static_load_n": e.static_load, "peak_contact_n": e.peak, "peak_time_s": e.peak_time,
+                    "peak_x_m": e.peak_x, "min_contact_n": e.min,
+                });
+                wheels.insert(key.clone(), value.to_string());
+                lines.push(format!(
+                    "{key}: static {:.1} kN, peak {:.1} kN at {:.3} m, min {:.1} kN ({})",
+                    e.static_load / 1e3,
+                    e.peak / 1e3,
+                    e.peak_x,
+                    e.min / 1e3,
+                    w.tread
+                ));
+            }
+        }
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "wheels".into(),
+                metadata: wheels,
+            })
+            .map_err(|e| self.mcap_error(e))?;
+        for l in lines {
+            self.log_line(end, fg::log::Level::Info, &l)?;
+        }
+        let status = if interrupted {
+            (
+                fg::log::Level::Warning,
+                format!("interrupted at {end:.4} s: the recording holds what was simulated"),
+            )
+        } else {
+            (fg::log::Level::Info, format!("recording complete at {end:.4} s"))
+        };
+        self.log_line(end, status.0, &status.1)?;
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "run".into(),
+                metadata: BTreeMap::from([
+                    ("simulated_s".to_string(), end.to_string()),
+                    ("interrupted".to_string(), interrupted.to_string()),
+                ]),
+            })
+            .map_err(|e| self.mcap_error(e))?;
+        self.writer.finish().map_err(|e| self.mcap_error(e))?;
+        Ok(())
+    }
+
+    /// Drop the partial file (an error, or the run failed).
+    pub fn abandon(self) {
+        let partial = self.partial.clone();
+        drop(self);
+        let _ = std::fs::remove_file(partial);
+    }
+}

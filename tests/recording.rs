@@ -1,0 +1,337 @@
+//! Recordings: the default job, real readers (the Python `mcap` package
+//! with CRC validation and protobuf decoding; `rerun mcap check`),
+//! deterministic bytes, `inspect`, an interrupted run, and bad input.
+//!
+//! The reader checks need `python3` with the packages `mcap` and
+//! `mcap-protobuf-support`, and `rerun` (pip package `rerun-sdk`); `.ci/run`
+//! installs them.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
+
+fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn wildtwin(args: &[&str]) -> Output {
+    wildtwin_in(Path::new(MANIFEST), args)
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wildtwin-rec-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn site(file: &str) -> String {
+    format!("{MANIFEST}/sites/{file}")
+}
+
+/// The Python reader's JSON summary of a recording.
+fn python_check(path: &Path) -> serde_json::Value {
+    let o = Command::new("python3")
+        .arg(format!("{MANIFEST}/tests/python/check_recording.py"))
+        .arg(path)
+        .output()
+        .expect("python3 runs (the recording checks need it)");
+    assert!(
+        o.status.success(),
+        "the Python mcap reader refused {}: {}\n(install: pip install mcap mcap-protobuf-support)",
+        path.display(),
+        text(&o.stderr)
+    );
+    serde_json::from_str(&text(&o.stdout)).expect("the checker prints JSON")
+}
+
+/// The `rerun` command: on the PATH or where `pip install --user` puts it.
+fn rerun() -> PathBuf {
+    let user = std::env::var("HOME").map(|h| PathBuf::from(h).join(".local/bin/rerun"));
+    match user {
+        Ok(p) if p.exists() => p,
+        _ => PathBuf::from("rerun"),
+    }
+}
+
+fn no_partials(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".partial"), "a partial file was left: {name}");
+    }
+}
+
+#[test]
+fn the_default_job_writes_a_recording_that_real_readers_accept() {
+    let dir = scratch("default");
+    let o = wildtwin_in(&dir, &["simulate"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    let rel = "recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap";
+    assert!(out.contains(&format!("recording: {rel}")), "{out}");
+    assert!(out.contains("Foxglove") && out.contains("rerun "), "{out}");
+    let path = dir.join(rel);
+    no_partials(&dir.join("recordings"));
+
+    let v = python_check(&path);
+    let topics = &v["topics"];
+    for topic in [
+        "/daq/left",
+        "/daq/right",
+        "/daq/left/block",
+        "/truth/left/contact_force",
+        "/truth/right/wheel_x",
+        "/truth/left/rail_displacement",
+        "/scene/transforms",
+        "/scene/entities",
+        "/scene/left/rail",
+        "/log",
+    ] {
+        assert!(topics[topic].as_u64().unwrap_or(0) > 0, "{topic}: {topics}");
+    }
+    // one DAQ message per 10 kHz sample, one truth message per 2e-5 s step
+    let daq = topics["/daq/left"].as_u64().unwrap();
+    let truth = topics["/truth/left/contact_force"].as_u64().unwrap();
+    assert_eq!((truth - 1) / (daq - 1), 5, "{daq} DAQ and {truth} truth messages");
+    // the DAQ fields are the site's sensors (time_s is 0 in the first message)
+    let fields: Vec<&str> = v["fields"]["/daq/left"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    for name in ["A1", "A4", "B1", "B4", "acc1", "foot1", "foot2"] {
+        assert!(fields.contains(&name), "{fields:?}");
+    }
+    let meta = &v["metadata"];
+    assert_eq!(meta["calibration"].as_object().unwrap().len(), 16);
+    assert_eq!(meta["run"]["interrupted"], "false");
+    assert!(
+        meta["scenario"]["software"]
+            .as_str()
+            .unwrap()
+            .starts_with("wildtwin ")
+    );
+    assert_eq!(meta["wheels"].as_object().unwrap().len(), 8);
+    assert!(v["attachments"]["site/cp-mountain-sub.toml"].as_u64().unwrap() > 0);
+    assert!(
+        v["attachments"]["consist/cp-test-car-loaded.toml"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+
+    let check = Command::new(rerun())
+        .args(["mcap", "check"])
+        .arg(&path)
+        .output()
+        .expect("`rerun` runs (pip install rerun-sdk)");
+    assert!(
+        check.status.success(),
+        "rerun mcap check: {}{}",
+        text(&check.stdout),
+        text(&check.stderr)
+    );
+    assert!(!text(&check.stdout).contains("error"), "{}", text(&check.stdout));
+
+    let o = wildtwin(&["inspect", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let i: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(i["wheels"].as_array().unwrap().len(), 8);
+    let daq_topic = i["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["topic"] == "/daq/left")
+        .unwrap();
+    assert!(
+        (daq_topic["rate_hz"].as_f64().unwrap() - 10_000.0).abs() < 1.0,
+        "{daq_topic}"
+    );
+    let flat = i["wheels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["wheel"] == "left/c1_t1_a1")
+        .unwrap();
+    assert!(
+        flat["peak_contact_n"].as_f64().unwrap() > 1.3 * flat["static_load_n"].as_f64().unwrap(),
+        "the 63.5 mm flat's impact: {flat}"
+    );
+}
+
+#[test]
+fn the_same_inputs_give_the_same_bytes() {
+    let dir = scratch("determinism");
+    let run = |name: &str| {
+        let path = dir.join(name);
+        let o = wildtwin(&[
+            "simulate",
+            "--distance-m",
+            "0.5",
+            "--out",
+            path.to_str().unwrap(),
+            "--progress",
+            "never",
+        ]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        std::fs::read(path).unwrap()
+    };
+    let (a, b) = (run("a.mcap"), run("b.mcap"));
+    assert!(a.len() > 100_000, "{} bytes", a.len());
+    assert!(a == b, "two runs of the same inputs differ");
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_finished_readable_recording() {
+    let dir = scratch("interrupt");
+    let path = dir.join("cut.mcap");
+    let child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(["simulate", "--distance-m", "40", "--progress", "never", "--out"])
+        .arg(&path)
+        .current_dir(MANIFEST)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until the run is recording
+    let partial = dir.join("cut.mcap.partial");
+    let start = Instant::now();
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 1_000_000 {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run never started recording"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("interrupted"), "{}", text(&o.stderr));
+    no_partials(&dir);
+    let v = python_check(&path);
+    assert_eq!(v["metadata"]["run"]["interrupted"], "true");
+    let simulated: f64 = v["metadata"]["run"]["simulated_s"]
+        .as_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(simulated > 0.0 && simulated < 40.0 / 24.58, "{simulated}");
+}
+
+/// A copy of the CP site with `edit` applied, in a scratch folder.
+fn edited_site(name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(site("cp-mountain-sub.toml")).unwrap();
+    let path = scratch(name).join("site.toml");
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+#[test]
+fn bad_instrumentation_and_outputs_are_refused_leaving_no_file() {
+    type Edit = Box<dyn Fn(String) -> String>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        (
+            "gauge-outside",
+            Box::new(|t| t + "\n[[circuit]]\nname = \"X1\"\ngauges_m = [11.0, 12.5]\n"),
+            "key `circuit[0].gauges_m`: 12.5 m lies outside the site's track",
+        ),
+        (
+            "same-name",
+            Box::new(|t| t + "\n[[circuit]]\nname = \"A2\"\ngauges_m = [1.0, 1.3]\n"),
+            "key `circuit[0].name`: two sensors on the left rail are named \"A2\"",
+        ),
+        (
+            "crib-outside",
+            Box::new(|t| t.replace("first_crib = 10", "first_crib = 18")),
+            "key `bar[1].cribs`: cribs 18 to 21 run past the site's last crib (19)",
+        ),
+        (
+            "rate",
+            Box::new(|t| t.replace("sample_rate_hz = 10000", "sample_rate_hz = 100000")),
+            "key `chain.sample_rate_hz`: the DAQ rate 100000 Hz is above the simulation rate 50000 Hz",
+        ),
+    ];
+    for (name, edit, expected) in cases {
+        let path = edited_site(name, edit);
+        let out = path.parent().unwrap().join("x.mcap");
+        let o = wildtwin(&[
+            "simulate",
+            "--site",
+            path.to_str().unwrap(),
+            "--distance-m",
+            "0.1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o.stderr));
+        let err = text(&o.stderr);
+        assert!(
+            err.contains(&path.display().to_string()) && err.contains(expected),
+            "{name}: {err}"
+        );
+        assert!(!out.exists(), "{name}: a recording was written");
+        no_partials(path.parent().unwrap());
+    }
+    let o = wildtwin(&[
+        "simulate",
+        "--distance-m",
+        "0.1",
+        "--out",
+        "/nonexistent-folder/x.mcap",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("/nonexistent-folder/x.mcap.partial: cannot write the recording"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = wildtwin(&["inspect", "Cargo.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("Cargo.toml: not a readable MCAP file"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn calibrate_reports_every_circuit_in_json() {
+    let o = wildtwin(&["calibrate", "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let circuits = v["circuits"].as_array().unwrap();
+    assert_eq!(circuits.len(), 16);
+    for c in circuits {
+        for key in [
+            "rail",
+            "crib",
+            "constant_n_per_strain",
+            "linearity_error",
+            "window_m",
+        ] {
+            assert!(!c[key].is_null(), "{key}: {c}");
+        }
+    }
+    for file in ["sbb-checkpoint.toml", "cp-12-crib.toml"] {
+        let o = wildtwin(&["calibrate", &site(file), "--json"]);
+        assert!(o.status.success(), "{file}: {}", text(&o.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+        let n = v["circuits"].as_array().unwrap().len();
+        assert_eq!(n, if file == "cp-12-crib.toml" { 24 } else { 12 }, "{file}");
+    }
+}
