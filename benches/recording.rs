@@ -111,12 +111,21 @@ fn main() {
         per_step(recorded),
         (recorded / bare - 1.0) * 100.0
     );
+    // values written per simulated second: each DAQ sample twice (its
+    // message and its block), each truth value once
+    let rate = site.instruments.chain.sample_rate;
+    let values = 2.0 * sensors as f64 * rate + wheel_channels as f64 / dt;
+    let per_value = bytes / simulated / values;
     println!(
-        "  recording: {:.2} MB, {:.2} MB per simulated second; {channels} channels ({sensors} DAQ at {} Hz, {wheel_channels} truth at {:.0} Hz): {:.0} bytes per channel-second",
+        "  recording: {:.2} MB, {:.2} MB per simulated second, {per_value:.1} bytes per value written;",
         bytes / 1e6,
         bytes / simulated / 1e6,
-        site.instruments.chain.sample_rate,
+    );
+    println!(
+        "    a DAQ channel at {rate} Hz: {:.0} kB per channel-second ({sensors} of them); a truth channel at {:.0} Hz: {:.0} kB ({wheel_channels}); all {channels}: {:.0} kB on average",
+        2.0 * rate * per_value / 1e3,
         1.0 / dt,
-        bytes / simulated / channels as f64
+        per_value / dt / 1e3,
+        bytes / simulated / channels as f64 / 1e3
     );
 }

@@ -126,15 +126,15 @@ impl Adc {
 }
 
 /// The chain stages of one kind of sensor. The defaults are all off: no
-/// offset, unit transducer and gain, no noise, no ADC.
+/// offset, no transducer (the signal stays in its physical unit), unit
+/// gain, no noise, no ADC.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stages {
     /// Added to the physical signal (apparent strain of a temperature
     /// change, in the signal's unit).
     pub offset: f64,
-    /// Transducer output per unit of the signal (V/strain, V per m/s^2);
-    /// 1 when off.
-    pub transducer: f64,
+    /// Transducer output per unit of the signal (V/strain, V per m/s^2).
+    pub transducer: Option<f64>,
     /// Amplifier gain.
     pub gain: f64,
     /// RMS of the additive Gaussian noise at the ADC input (output units).
@@ -146,7 +146,7 @@ impl Default for Stages {
     fn default() -> Self {
         Self {
             offset: 0.0,
-            transducer: 1.0,
+            transducer: None,
             gain: 1.0,
             noise_rms: 0.0,
             adc: None,
@@ -157,12 +157,12 @@ impl Default for Stages {
 impl Stages {
     /// Output units per unit of the physical signal.
     pub fn scale(&self) -> f64 {
-        self.transducer * self.gain
+        self.transducer.unwrap_or(1.0) * self.gain
     }
 
     /// Whether the channel comes out in volts (a transducer is set).
     pub fn in_volts(&self) -> bool {
-        self.transducer != 1.0
+        self.transducer.is_some()
     }
 }
 

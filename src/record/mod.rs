@@ -28,6 +28,9 @@
 //! bytes depend only on the inputs.
 
 pub mod pass;
+pub mod read;
+#[cfg(feature = "rerun")]
+pub mod rrd;
 
 use crate::calibration::CircuitCalibration;
 use crate::instrument::{Chain, DaqSamples, Sensor};
@@ -240,6 +243,22 @@ impl Wire {
             self.double(i as u32 + 2, v);
         }
     }
+}
+
+/// A circuit's calibration as the recording (and `wildtwin calibrate
+/// --json`) gives it.
+pub fn calibration_json(c: &CircuitCalibration) -> serde_json::Value {
+    serde_json::json!({
+        "rail": c.side.name(),
+        "crib": c.name,
+        "crib_centre_m": c.crib_centre,
+        "constant_n_per_strain": c.constant,
+        "linearity_error": c.linearity_error,
+        "window_m": c.window,
+        "window_from_m": c.window_from,
+        "window_to_m": c.window_to,
+        "zero_strain": c.zero,
+    })
 }
 
 /// The field name of a wheel on its rail's truth topics.
@@ -471,16 +490,7 @@ impl Recorder {
                 .calibration
                 .iter()
                 .map(|c| {
-                    let value = serde_json::json!({
-                        "rail": c.side.name(),
-                        "crib_centre_m": c.crib_centre,
-                        "constant_n_per_strain": c.constant,
-                        "linearity_error": c.linearity_error,
-                        "window_m": c.window,
-                        "window_from_m": c.window_from,
-                        "window_to_m": c.window_to,
-                        "zero_strain": c.zero,
-                    });
+                    let value = calibration_json(c);
                     (format!("{}/{}", c.side.name(), c.name), value.to_string())
                 })
                 .collect(),
@@ -644,19 +654,7 @@ impl Recorder {
         for k in 0..steps {
             let t = rails[0].1.times[k];
             for (r, (daq, trace)) in rails.iter().enumerate() {
-                // DAQ samples up to this step
-                while next_sample[r] < daq.len() {
-                    let index = daq.first + next_sample[r] as u64;
-                    let ts = index as f64 / rate;
-                    if ts > t + 1e-12 {
-                        break;
-                    }
-                    let row = daq.row(next_sample[r]);
-                    wire.scalars(ts, row);
-                    self.raw(self.rails[r].daq, ts, &wire.0)?;
-                    self.push_block_row(r, index, row, rate)?;
-                    next_sample[r] += 1;
-                }
+                self.write_daq(r, daq, &mut next_sample[r], t + 1e-12, rate, &mut wire)?;
                 let n = trace.wheels;
                 let span = k * n..(k + 1) * n;
                 for (channel, values) in [
@@ -675,15 +673,33 @@ impl Recorder {
             }
         }
         for (r, (daq, _)) in rails.iter().enumerate() {
-            while next_sample[r] < daq.len() {
-                let index = daq.first + next_sample[r] as u64;
-                let ts = index as f64 / rate;
-                let row = daq.row(next_sample[r]);
-                wire.scalars(ts, row);
-                self.raw(self.rails[r].daq, ts, &wire.0)?;
-                self.push_block_row(r, index, row, rate)?;
-                next_sample[r] += 1;
+            self.write_daq(r, daq, &mut next_sample[r], f64::INFINITY, rate, &mut wire)?;
+        }
+        Ok(())
+    }
+
+    /// Write rail `r`'s DAQ samples from `next` up to time `until`, each as
+    /// a message and into the pending block.
+    fn write_daq(
+        &mut self,
+        r: usize,
+        daq: &DaqSamples,
+        next: &mut usize,
+        until: f64,
+        rate: f64,
+        wire: &mut Wire,
+    ) -> Result<(), RecordError> {
+        while *next < daq.len() {
+            let index = daq.first + *next as u64;
+            let ts = index as f64 / rate;
+            if ts > until {
+                break;
             }
+            let row = daq.row(*next);
+            wire.scalars(ts, row);
+            self.raw(self.rails[r].daq, ts, &wire.0)?;
+            self.push_block_row(r, index, row, rate)?;
+            *next += 1;
         }
         Ok(())
     }
@@ -898,5 +914,30 @@ impl Recorder {
         let partial = self.partial.clone();
         drop(self);
         let _ = std::fs::remove_file(partial);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_messages_read_back_by_their_schema() {
+        let names = vec!["A1".to_string(), "acc1".to_string()];
+        let fields = read::field_names(&scalars_schema("LeftRailDaq", &names));
+        assert_eq!(fields[1..], ["time_s", "A1", "acc1"]);
+        let mut wire = Wire(Vec::new());
+        wire.scalars(0.25, &[-1.5e-4, 3.0]);
+        assert_eq!(read::doubles(&wire.0), vec![(1, 0.25), (2, -1.5e-4), (3, 3.0)]);
+    }
+
+    #[test]
+    fn varints_take_seven_bits_a_byte() {
+        let mut wire = Wire(Vec::new());
+        wire.varint(300);
+        assert_eq!(wire.0, [0xac, 0x02]);
+        wire.0.clear();
+        wire.uint32(4, 1000);
+        assert_eq!(wire.0, [4 << 3, 0xe8, 0x07]);
     }
 }

@@ -399,12 +399,12 @@ impl Validator<'_> {
             ));
         }
         let transducer = match (s.excitation_v, s.gauge_factor, s.bridge_factor) {
-            (None, None, None) => 1.0,
-            (e, g, b) => {
+            (None, None, None) => None,
+            (e, g, b) => Some(
                 self.num(&key("excitation_v"), e, Positive)?
                     * self.num(&key("gauge_factor"), g, Positive)?
-                    * self.num(&key("bridge_factor"), b, Positive)?
-            }
+                    * self.num(&key("bridge_factor"), b, Positive)?,
+            ),
         };
         let offset = self.num_or(&key("temperature_change_k"), s.temperature_change_k, 0.0, Finite)?
             * self.num_or(
@@ -429,16 +429,21 @@ impl Validator<'_> {
                 return Err(self.invalid(&format!("{section}.{k}"), "applies only to strain channels"));
             }
         }
-        let transducer = self.num_or(
-            "chain.accelerometer.sensitivity_v_per_m_s2",
-            s.sensitivity_v_per_m_s2,
-            1.0,
-            Rule::Positive,
-        )?;
+        let key = "chain.accelerometer.sensitivity_v_per_m_s2";
+        let transducer = match s.sensitivity_v_per_m_s2 {
+            None => None,
+            Some(v) => Some(self.check(key, v, Rule::Positive)?),
+        };
         self.common_stages(section, &s, transducer, 0.0)
     }
 
-    fn common_stages(&self, section: &str, s: &StagesFile, transducer: f64, offset: f64) -> Result<Stages> {
+    fn common_stages(
+        &self,
+        section: &str,
+        s: &StagesFile,
+        transducer: Option<f64>,
+        offset: f64,
+    ) -> Result<Stages> {
         use Rule::*;
         let key = |k: &str| format!("{section}.{k}");
         let adc = match (s.adc_range_v, s.adc_bits) {

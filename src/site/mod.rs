@@ -30,6 +30,10 @@
 //!              pad_stiffness_n_per_m, pad_damping_n_s_per_m,
 //!              ballast_stiffness_n_per_m, ballast_damping_n_s_per_m, height_offset_m
 //! ```
+//!
+//! The detector's instruments (`[instrumentation]`, `[[bar]]`,
+//! `[[circuit]]`, `[[accelerometer]]`, `[[foot_gauge]]`, `[chain]`) are
+//! documented in [`instruments`].
 
 mod instruments;
 
@@ -803,6 +807,7 @@ struct DiscreteParts {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::Side;
 
     const MINIMAL: &str = r#"
 [site]
@@ -894,5 +899,65 @@ bottom_width_m = 0.3
         .unwrap();
         let expected = -11.5e-6 * 2.07e11 * 7.17e-3 * 30.0;
         assert!((s.track.rail.axial_force - expected).abs() < 1e-6 * expected.abs());
+    }
+
+    #[test]
+    fn a_bar_expands_to_named_circuits_in_refined_cribs() {
+        let text = format!(
+            "{MINIMAL}[[bar]]\nname = \"A\"\nrails = [\"left\"]\nfirst_crib = 1\ncribs = 2\ngauge_from_tie_m = 0.16\n\
+             [[accelerometer]]\nname = \"acc\"\nx_m = 0.3\n"
+        );
+        let s = Site::parse(&text, "t.toml").unwrap();
+        let names: Vec<(&str, Side)> = s
+            .instruments
+            .sensors
+            .iter()
+            .map(|x| (x.name.as_str(), x.side))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("A1", Side::Left),
+                ("A2", Side::Left),
+                ("acc", Side::Left),
+                ("acc", Side::Right)
+            ]
+        );
+        let crate::instrument::Measurand::ShearDifference { gauges } = s.instruments.sensors[1].measurand
+        else {
+            panic!("a circuit")
+        };
+        assert!(
+            (gauges[0] - 1.36).abs() < 1e-12 && (gauges[1] - 1.64).abs() < 1e-12,
+            "{gauges:?}"
+        );
+        let refined: Vec<Option<usize>> = s.track.support.ties().iter().map(|t| t.span_elements).collect();
+        assert_eq!(refined, [Some(32), Some(32), Some(32), None, None]);
+        // no chain keys: every stage off, 10 kHz with the default filter
+        let chain = &s.instruments.chain;
+        assert_eq!(chain.circuit, crate::instrument::Stages::default());
+        assert_eq!(chain.sample_rate, DEFAULT_SAMPLE_RATE_HZ);
+    }
+
+    #[test]
+    fn an_override_applies_to_a_range_of_ties() {
+        let text = format!("{MINIMAL}[[tie_override]]\ntie = 1\nlast_tie = 3\npad_length_m = 0.12\n");
+        let s = Site::parse(&text, "t.toml").unwrap();
+        let lengths: Vec<f64> = s
+            .track
+            .support
+            .ties()
+            .iter()
+            .map(|t| match t.pad.model {
+                PadModel::Distributed { length } => length,
+                PadModel::Point => 0.0,
+            })
+            .collect();
+        assert_eq!(lengths, [0.16, 0.12, 0.12, 0.12, 0.16]);
+        let e = error_of(&format!("{MINIMAL}[[tie_override]]\ntie = 3\nlast_tie = 1\n"));
+        assert!(
+            e.contains("key `tie_override[0].last_tie`: must not be before tie 3"),
+            "{e}"
+        );
     }
 }

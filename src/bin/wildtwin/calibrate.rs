@@ -30,22 +30,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     let load = site.instruments.calibration.load;
     let tolerance = site.instruments.calibration.tolerance;
     if args.json {
-        let list: Vec<serde_json::Value> = circuits
-            .iter()
-            .map(|c| {
-                serde_json::json!({
-                    "rail": c.side.name(),
-                    "crib": c.name,
-                    "crib_centre_m": c.crib_centre,
-                    "constant_n_per_strain": c.constant,
-                    "linearity_error": c.linearity_error,
-                    "window_m": c.window,
-                    "window_from_m": c.window_from,
-                    "window_to_m": c.window_to,
-                    "zero_strain": c.zero,
-                })
-            })
-            .collect();
+        let list: Vec<serde_json::Value> = circuits.iter().map(wildtwin::record::calibration_json).collect();
         let out = serde_json::json!({
             "site": site.name,
             "calibration_load_n": load,

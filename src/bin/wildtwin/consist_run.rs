@@ -92,6 +92,9 @@ pub fn site_input(path: Option<&Path>) -> Result<(Input, Site)> {
 }
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    if let Some(rrd) = &args.rerun {
+        super::export::check_available(rrd)?;
+    }
     let (site_in, site) = site_input(args.site.as_deref())?;
     let consist_in = match &args.consist {
         Some(p) => Input::file(p)?,
@@ -219,6 +222,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         Some(r) => Some(r.finish(&extremes, end, rate, interrupted)?),
         None => None,
     };
+    if let (Some(rrd), Some(mcap)) = (&args.rerun, &written) {
+        super::export::export_file(mcap, rrd)?;
+    }
     let wall = started.elapsed().as_secs_f64();
     let run = RunFacts {
         site: &site.name,
@@ -454,6 +460,9 @@ fn report(
     }
     if let Some(path) = run.recording {
         println!("recording: {}", path.display());
+        if let Some(rrd) = &args.rerun {
+            println!("  Rerun .rrd with a blueprint: {}", rrd.display());
+        }
         println!("  Foxglove: open https://app.foxglove.dev, then \"Open local file\" and choose it");
         println!("  Rerun:    rerun {}   (pip install rerun-sdk)", path.display());
         println!("  summary:  wildtwin inspect {}", path.display());

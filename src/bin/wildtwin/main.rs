@@ -20,6 +20,7 @@ use wildtwin::truth::{self, GroundTruth};
 
 mod calibrate;
 mod consist_run;
+mod export;
 mod inspect;
 
 #[derive(Parser)]
@@ -50,6 +51,9 @@ enum Command {
     /// Summarise a recording: topics, message counts, time span, rates, the
     /// scenario, and every wheel's true contact force.
     Inspect(inspect::InspectArgs),
+    /// Rewrite a recording as a Rerun .rrd, logged natively with a
+    /// blueprint (needs the `rerun` cargo feature).
+    ExportRrd(export::ExportArgs),
     /// Write a synthetic wheel tread profile (the CSV format of
     /// consists/wheels): flats, shells, spalls, out-of-round, built-up tread.
     WheelProfile(WheelProfileArgs),
@@ -113,6 +117,10 @@ struct SimulateArgs {
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
+    /// Also write the recording as a Rerun .rrd with a blueprint (needs the
+    /// `rerun` cargo feature).
+    #[arg(long, conflicts_with = "no_recording")]
+    rerun: Option<PathBuf>,
     /// Progress bar on stderr for runs longer than a few seconds: auto (when
     /// stderr is a terminal), always or never.
     #[arg(long, default_value = "auto", value_parser = ["auto", "always", "never"])]
@@ -234,6 +242,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => run_simulate(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Inspect(args) => inspect::run(&args),
+        Command::ExportRrd(args) => export::run(&args),
         Command::WheelProfile(args) => run_wheel_profile(&args),
     };
     match result {
@@ -631,9 +640,9 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         }
         return consist_run::run(args);
     }
-    if args.out.is_some() || args.no_recording {
+    if args.out.is_some() || args.no_recording || args.rerun.is_some() {
         return Err(input_error(
-            "--out and --no-recording apply to train runs; a --preset or --vehicle run writes no recording",
+            "--out, --rerun and --no-recording apply to train runs; a --preset or --vehicle run writes no recording",
         ));
     }
     let mut case = interaction_case(args)?;

@@ -1,0 +1,76 @@
+//! `wildtwin export-rrd RECORDING [--out FILE.rrd]`: a recording rewritten
+//! as Rerun's native `.rrd` with a blueprint ([`wildtwin::record::rrd`],
+//! cargo feature `rerun`).
+
+use anyhow::Result;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// The MCAP recording.
+    recording: PathBuf,
+    /// The .rrd to write (default: the recording's name with .rrd).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn run(args: &ExportArgs) -> Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.recording.with_extension("rrd"));
+    check_available(&out)?;
+    export_file(&args.recording, &out)?;
+    println!("wrote {}: open it with `rerun {}`", out.display(), out.display());
+    Ok(())
+}
+
+/// Export `recording` to `out`, written as `out.partial` and renamed when
+/// complete.
+#[cfg(feature = "rerun")]
+pub fn export_file(recording: &Path, out: &Path) -> Result<()> {
+    let name = recording.display().to_string();
+    let bytes = std::fs::read(recording)
+        .map_err(|e| super::input_error(format!("{name}: cannot read the file: {e}")))?;
+    let mut partial = out.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
+        return Err(super::input_error(format!(
+            "{}: cannot write the export: no folder {}",
+            out.display(),
+            dir.display()
+        )));
+    }
+    match wildtwin::record::rrd::export(&bytes, &name, &partial) {
+        Ok(_) => {
+            std::fs::rename(&partial, out)?;
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(match e {
+                wildtwin::record::rrd::ExportError::Mcap { .. } => super::input_error(e.to_string()),
+                e => e.into(),
+            })
+        }
+    }
+}
+
+/// Without the `rerun` feature there is no exporter.
+#[cfg(not(feature = "rerun"))]
+pub fn export_file(_recording: &Path, out: &Path) -> Result<()> {
+    check_available(out)
+}
+
+/// Refuse an export this build cannot make, before any work is done.
+pub fn check_available(out: &Path) -> Result<()> {
+    if cfg!(feature = "rerun") {
+        return Ok(());
+    }
+    Err(super::input_error(format!(
+        "{}: this wildtwin was built without the `rerun` feature; build it with \
+         `cargo build --release --features rerun` (or open the .mcap in Rerun directly: `rerun FILE.mcap`)",
+        out.display()
+    )))
+}
