@@ -20,13 +20,12 @@ use wildtwin::calibration;
 use wildtwin::record::Recorder;
 use wildtwin::record::pass;
 use wildtwin::site::Site;
-use wildtwin::track::Line;
 use wildtwin::train::{Pass, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn main() {
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
-    let line = Line::new(site.track.clone()).expect("discrete");
+    let line = site.line().expect("discrete");
     let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).expect("consist");
     let (speed, dt, stretch) = (88.5 / 3.6, 2e-5, 6.0);
     let pass = Pass::over_site(&train, &line, Some(2.0), Some(stretch), None).expect("pass");

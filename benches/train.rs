@@ -6,28 +6,36 @@
 //! - the same cars repeated to 20 (80 axles);
 //!
 //! each over a stretch of its pass (several window shifts), at the
-//! command line's default step 2e-5 s and at 5e-5 s. The whole pass of the
-//! issue (the train over 20 m of track) takes the train's length plus 20 m
-//! of running; the ratio is the same per metre, so the stretch measures it.
+//! command line's default step 2e-5 s and at 5e-5 s, with the site's beam
+//! ties repeated along the approaches and with rigid approach ties. The
+//! whole pass of the issue (the train over 20 m of track) takes the train's
+//! length plus 20 m of running; the ratio is the same per metre, so the
+//! stretch measures it.
 //! Run with `cargo bench --bench train`; nothing is asserted.
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use wildtwin::site::Site;
-use wildtwin::track::Line;
+use wildtwin::track::Approach;
 use wildtwin::train::{Pass, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn main() {
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
-    let line = Line::new(site.track).expect("discrete");
+    let site_line = site.line().expect("discrete");
     let five = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).expect("consist");
     let mut twenty = five.clone();
     twenty.cars = (0..4).flat_map(|_| five.cars.clone()).collect();
     let speed = 88.5 / 3.6;
     for (label, train, stretch) in [("5 cars", &five, 2.0), ("20 cars", &twenty, 1.0)] {
-        for dt in [2e-5, 5e-5] {
+        for (dt, approach) in [
+            (2e-5, Approach::AsSite),
+            (5e-5, Approach::AsSite),
+            (2e-5, Approach::Rigid),
+            (5e-5, Approach::Rigid),
+        ] {
+            let line = site_line.clone().with_approach(approach);
             let pass = Pass::over_site(train, &line, None, Some(stretch), None).expect("pass");
             let start = Instant::now();
             let mut rails = pass.build(train, &line, &[], speed, dt).expect("build");
@@ -41,7 +49,7 @@ fn main() {
             let simulated = steps as f64 * dt;
             let pass_s = (train.wheel_span() + 20.0) / speed;
             println!(
-                "{label:<8} dt {dt:e} s: {} dof/rail, {} influence solves/step, setup {setup:.2} s, {:.2} ms/step/rail, {:.1}x real time; whole pass over 20 m ({pass_s:.2} s real) about {:.0} s",
+                "{label:<8} {approach:?} approach, dt {dt:e} s: {} dof/rail, {} influence solves/step, setup {setup:.2} s, {:.2} ms/step/rail, {:.1}x real time; whole pass over 20 m ({pass_s:.2} s real) about {:.0} s",
                 rails[0].sim.dof(),
                 rails[0].sim.influence_solves(),
                 wall / steps as f64 * 1e3,

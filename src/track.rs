@@ -824,19 +824,41 @@ mod tests {
 /// 6.1's extra viscous damping on the end elements (N s/m^2).
 pub const WINDOW_END_DAMPING: f64 = 20.0e3;
 
+/// The ties a [`Line`] lays beyond its site's ends.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Approach {
+    /// The site's first and last tie repeated, as they are.
+    #[default]
+    AsSite,
+    /// Those ties, but a beam tie as the rigid body of its half tie's mass
+    /// and pitch inertia (the thesis's rigid-tie model, sections 2.3.3 and
+    /// 6.5): the approach track then costs 2 freedoms a tie instead of a
+    /// beam's 97, and the site keeps its beam ties.
+    Rigid,
+}
+
 /// A track as long as a run needs (section 2.4.2): the site's ties where it
 /// has them, and beyond its ends its first and last tie repeated at the end
-/// spacings, so that features of the site stand at fixed places while a
-/// window of ties moves along.
+/// spacings (as [`Approach`] says), so that features of the site stand at
+/// fixed places while a window of ties moves along.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Line {
     pub site: TrackSpec,
+    pub approach: Approach,
 }
 
 impl Line {
     /// The line of a discretely supported site.
     pub fn new(site: TrackSpec) -> Option<Self> {
-        (site.support.ties().len() >= 2).then_some(Self { site })
+        (site.support.ties().len() >= 2).then_some(Self {
+            site,
+            approach: Approach::AsSite,
+        })
+    }
+
+    /// The line with approach ties of model `approach`.
+    pub fn with_approach(self, approach: Approach) -> Self {
+        Self { approach, ..self }
     }
 
     /// Tie `i` of the line (0 is the site's first), at its position.
@@ -852,9 +874,17 @@ impl Line {
             let last = &ties[n as usize - 1];
             (last, last.x, last.x - ties[n as usize - 2].x, i - (n - 1))
         };
+        let tie = match (&template.tie, self.approach) {
+            (TieBody::Beam(b), Approach::Rigid) => TieBody::Rigid {
+                mass: b.mass() / 2.0,
+                pitch_inertia: b.half_pitch_inertia(),
+            },
+            (t, _) => t.clone(),
+        };
         TieSupport {
             x: anchor + steps as f64 * spacing,
             span_elements: None,
+            tie,
             ..template.clone()
         }
     }

@@ -8,7 +8,6 @@ use wildtwin::calibration::{self, StaticTrack};
 use wildtwin::instrument::{Chain, Daq, Sensor};
 use wildtwin::sim::Simulation;
 use wildtwin::site::Site;
-use wildtwin::track::Line;
 use wildtwin::train::{Pass, RailRun, Side, observe_rails, run_rails};
 use wildtwin::truth::Observer;
 
@@ -47,7 +46,7 @@ type = "w{i}"
 #[test]
 fn cp_site_calibration_is_kappa_g_a_with_the_thesis_detecting_window() {
     let s = site("cp-mountain-sub.toml");
-    let line = Line::new(s.track.clone()).unwrap();
+    let line = s.line().unwrap();
     let circuits = calibration::calibrate(&line, &s.instruments).unwrap();
     assert_eq!(circuits.len(), 16, "two bars of four cribs on each rail");
     let r = s.track.rail.section;
@@ -100,7 +99,7 @@ impl Observer for Physical {
 #[test]
 fn with_every_stage_off_a_channel_is_the_physical_signal() {
     let s = site("cp-mountain-sub.toml");
-    let line = Line::new(s.track.clone()).unwrap();
+    let line = s.line().unwrap();
     let train = test_wheels(&[146.8]);
     let dt = 2e-5;
     let pass = Pass::over_site(&train, &line, Some(3.5), Some(1.0), Some(40)).unwrap();
@@ -157,7 +156,7 @@ fn a_quasi_static_pass_reads_each_static_load_within_2_percent_in_the_windows() 
     // two test wheels at 5 km/h over the CP site, through the site's whole
     // chain (bridge, gain, filter, 10 kHz, noise, 16-bit ADC)
     let s = site("cp-mountain-sub.toml");
-    let line = Line::new(s.track.clone()).unwrap();
+    let line = s.line().unwrap();
     let loads = [146.8e3, 100.0e3];
     let train = test_wheels(&[146.8, 100.0]);
     let (dt, speed) = (5e-5, 5.0 / 3.6);

@@ -11,7 +11,7 @@ use wildtwin::train::{Pass, RailRun, Side, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn line(site: &str) -> Line {
-    Line::new(Site::load(Path::new(site)).unwrap().track).unwrap()
+    Site::load(Path::new(site)).unwrap().line().unwrap()
 }
 
 /// Run a consist `distance` metres at 88.5 km/h from the start of a pass.
@@ -153,4 +153,70 @@ fn shared_influence_solves_match_one_solve_per_wheel() {
     // measured: 2.4e-9 of the static load (0.35 mN) over 0.74 m (600
     // steps): the contact Newton's 1e-10 tolerance, not the classes
     assert!(worst < 1e-8, "worst difference {worst:e} of the static load");
+}
+
+/// Rigid approach ties (`track.approach_ties = "rigid"`) leave what happens
+/// on the site as it was with the site's beam ties repeated. The default
+/// car over the CP site: on the right rail (perfect wheels) the contact
+/// forces while the wheels are on the site's ties agree within 2% of the
+/// static load (measured 1.1%: the wheels feel the change of track
+/// stiffness where the beam ties begin); on the left, whose flat and shell also strike on the
+/// approach (and so excite their neighbours differently), each wheel's
+/// largest force on the site agrees within 3%.
+#[test]
+fn rigid_approach_ties_leave_the_site_as_it_was() {
+    use wildtwin::track::Approach;
+    use wildtwin::truth::Trace;
+    let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).unwrap();
+    let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).unwrap();
+    let (speed, dt, distance) = (88.5 / 3.6, 5e-5, 16.0);
+    let forces = |approach: Approach| {
+        let line = site.line().unwrap().with_approach(approach);
+        let pass = Pass::over_site(&train, &line, None, Some(distance), None).unwrap();
+        let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
+        let mut observers = vec![Trace::default(), Trace::default()];
+        observe_rails(&rails, &mut observers);
+        let steps = (distance / speed / dt).ceil() as usize;
+        run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
+        (rails[0].sim.dof(), observers.into_iter().map(|mut o| o.take()).collect::<Vec<_>>())
+    };
+    let (beam_dof, beam) = forces(Approach::AsSite);
+    let (rigid_dof, rigid) = forces(Approach::Rigid);
+    assert!(3 * rigid_dof < 2 * beam_dof, "{rigid_dof} vs {beam_dof} freedoms");
+    let site_x = 0.0..=site.track.support.ties().last().unwrap().x;
+    let on_site = |t: &wildtwin::truth::TraceBlock| {
+        (0..t.contact.len()).filter(|&i| site_x.contains(&t.x[i])).collect::<Vec<_>>()
+    };
+    // the right rail, value by value
+    let (a, b) = (&beam[1], &rigid[1]);
+    let indices = on_site(a);
+    assert!(indices.len() > 10_000, "{} values on the site", indices.len());
+    let worst = indices
+        .iter()
+        .map(|&i| (a.contact[i] - b.contact[i]).abs() / 146.8e3)
+        .fold(0.0, f64::max);
+    assert!(worst < 0.02, "right rail: largest difference {:.3}% of the static load", worst * 100.0);
+    // the left rail, each wheel's largest force on the site
+    let (a, b) = (&beam[0], &rigid[0]);
+    let peak = |t: &wildtwin::truth::TraceBlock, w: usize| {
+        on_site(t)
+            .into_iter()
+            .filter(|i| i % t.wheels == w)
+            .map(|i| t.contact[i])
+            .fold(0.0, f64::max)
+    };
+    let mut worst_peak = 0.0_f64;
+    for w in 0..a.wheels {
+        let (pa, pb) = (peak(a, w), peak(b, w));
+        if pa == 0.0 {
+            continue; // not on the site yet
+        }
+        assert!((pa - pb).abs() < 0.03 * pa, "left wheel {w}: peak on the site {pa:.0} N vs {pb:.0} N");
+        worst_peak = worst_peak.max((pa - pb).abs() / pa);
+    }
+    eprintln!(
+        "rigid vs beam approach ties: right rail {:.3}% of static, left peaks {:.2}%",
+        worst * 100.0,
+        worst_peak * 100.0
+    );
 }

@@ -16,7 +16,9 @@
 //!                        elements_per_span, overhang_m
 //!              continuous: length_m, element_length_m
 //!              boundary_vertical_stiffness_n_per_m, boundary_rotational_stiffness_n_m_per_rad,
-//!              end_damping_n_s_per_m2, end_damping_length_m
+//!              end_damping_n_s_per_m2, end_damping_length_m,
+//!              approach_ties = "as-site" | "rigid" (the ties a run lays beyond the site:
+//!              its end ties repeated, or those with a beam tie as its rigid half tie)
 //! [pad]        model = "point" | "distributed", length_m, stiffness_n_per_m, damping_n_s_per_m
 //! [tie]        model = "rigid": mass_kg, pitch_inertia_kg_m2
 //!              model = "beam": length_m, young_pa, shear_pa, shear_coefficient, density_kg_per_m3,
@@ -43,7 +45,7 @@ use crate::beam::{BeamTheory, Section};
 use crate::instrument::Instrumentation;
 use crate::tie::{Profile, Station, TieBeam};
 use crate::track::{
-    Ballast, Boundary, Fastener, Pad, PadModel, RailSpec, Support, TieBody, TieSupport, TrackSpec,
+    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Support, TieBody, TieSupport, TrackSpec,
 };
 use serde::Deserialize;
 use std::path::Path;
@@ -76,9 +78,17 @@ pub struct Site {
     /// The detector's sensors and measurement chain (none on a site
     /// without instrumentation).
     pub instruments: Instrumentation,
+    /// The model of the ties a run lays beyond the site's ends.
+    pub approach: Approach,
 }
 
 impl Site {
+    /// The line a train runs on: this site's track with its approaches, or
+    /// `None` for a continuously supported track.
+    pub fn line(&self) -> Option<Line> {
+        Line::new(self.track.clone()).map(|l| l.with_approach(self.approach))
+    }
+
     /// Read and validate a site file.
     pub fn load(path: &Path) -> Result<Self, SiteError> {
         let file = path.display().to_string();
@@ -178,6 +188,7 @@ struct TrackFile {
     boundary_rotational_stiffness_n_m_per_rad: Option<f64>,
     end_damping_n_s_per_m2: Option<f64>,
     end_damping_length_m: Option<f64>,
+    approach_ties: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -397,6 +408,15 @@ impl Validator<'_> {
                 (support, instruments)
             }
         };
+        let approach = match self.choice(
+            "track.approach_ties",
+            track.approach_ties.as_deref(),
+            Some("as-site"),
+            &["as-site", "rigid"],
+        )? {
+            "rigid" => Approach::Rigid,
+            _ => Approach::AsSite,
+        };
         Ok(Site {
             name,
             source,
@@ -406,6 +426,7 @@ impl Validator<'_> {
                 boundary,
             },
             instruments,
+            approach,
         })
     }
 

@@ -5,7 +5,6 @@ use super::consist_run::site_input;
 use anyhow::Result;
 use std::path::PathBuf;
 use wildtwin::calibration;
-use wildtwin::track::Line;
 
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
@@ -18,7 +17,7 @@ pub struct CalibrateArgs {
 
 pub fn run(args: &CalibrateArgs) -> Result<()> {
     let (input, site) = site_input(args.site.as_deref())?;
-    let line = Line::new(site.track.clone()).ok_or_else(|| {
+    let line = site.line().ok_or_else(|| {
         super::input_error(format!(
             "{}: a site's circuits sit in the cribs of discrete ties; this track is continuous",
             input.name()

@@ -16,7 +16,7 @@ use wildtwin::record::pass::{self as pass_run, PassError, tread_label};
 use wildtwin::record::{InputFile, Recorder};
 use wildtwin::sim::SimError;
 use wildtwin::site::Site;
-use wildtwin::track::Line;
+use wildtwin::track::{Approach, Line};
 use wildtwin::train::{self, Pass, RailRun, Train, TrainError};
 use wildtwin::truth::WheelExtremes;
 
@@ -108,12 +108,19 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(n) = args.elements_per_span {
         super::set_elements_per_span(&mut track, n)?;
     }
-    let line = Line::new(track).ok_or_else(|| {
-        input_error(format!(
-            "{}: a consist runs on discrete ties; this site is continuously supported",
-            site_in.name
-        ))
-    })?;
+    let approach = match args.approach_ties.as_deref() {
+        Some("rigid") => Approach::Rigid,
+        Some(_) => Approach::AsSite,
+        None => site.approach,
+    };
+    let line = Line::new(track)
+        .ok_or_else(|| {
+            input_error(format!(
+                "{}: a consist runs on discrete ties; this site is continuously supported",
+                site_in.name
+            ))
+        })?
+        .with_approach(approach);
     let speed = args.speed_km_h.unwrap_or(DEFAULT_SPEED_KM_H);
     if !(speed.is_finite() && speed > 0.0) {
         return Err(input_error(format!(

@@ -114,6 +114,11 @@ struct SimulateArgs {
     /// The recording to write (default: recordings/CONSIST-on-SITE.mcap).
     #[arg(long, conflicts_with = "no_recording")]
     out: Option<PathBuf>,
+    /// The ties laid beyond the site's ends: as-site (its end ties
+    /// repeated) or rigid (a beam tie as its rigid half tie); default: the
+    /// site file's `track.approach_ties`.
+    #[arg(long, value_parser = ["as-site", "rigid"])]
+    approach_ties: Option<String>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
