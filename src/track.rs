@@ -650,7 +650,13 @@ fn for_pad_points(rail: &BeamMesh, s: &TieSupport, mut visit: impl FnMut(usize, 
         }
         PadModel::Distributed { length } => {
             let (a, b) = (s.x - length / 2.0, s.x + length / 2.0);
-            for e in 0..rail.elements.len() {
+            // the elements the pad overlaps: from the one ending past `a`
+            // to the one starting before `b`
+            let first = rail.nodes[1..].partition_point(|&x| x <= a);
+            for e in first..rail.elements.len() {
+                if rail.nodes[e] >= b {
+                    break;
+                }
                 let (x0, x1) = (rail.nodes[e].max(a), rail.nodes[e + 1].min(b));
                 if x1 <= x0 {
                     continue;

@@ -178,14 +178,19 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         observe_rails(&rails, &mut observers);
         let steps = (distance / speed / dt).ceil() as usize;
         run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
-        (rails[0].sim.dof(), observers.into_iter().map(|mut o| o.take()).collect::<Vec<_>>())
+        (
+            rails[0].sim.dof(),
+            observers.into_iter().map(|mut o| o.take()).collect::<Vec<_>>(),
+        )
     };
     let (beam_dof, beam) = forces(Approach::AsSite);
     let (rigid_dof, rigid) = forces(Approach::Rigid);
     assert!(3 * rigid_dof < 2 * beam_dof, "{rigid_dof} vs {beam_dof} freedoms");
     let site_x = 0.0..=site.track.support.ties().last().unwrap().x;
     let on_site = |t: &wildtwin::truth::TraceBlock| {
-        (0..t.contact.len()).filter(|&i| site_x.contains(&t.x[i])).collect::<Vec<_>>()
+        (0..t.contact.len())
+            .filter(|&i| site_x.contains(&t.x[i]))
+            .collect::<Vec<_>>()
     };
     // the right rail, value by value
     let (a, b) = (&beam[1], &rigid[1]);
@@ -195,7 +200,11 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         .iter()
         .map(|&i| (a.contact[i] - b.contact[i]).abs() / 146.8e3)
         .fold(0.0, f64::max);
-    assert!(worst < 0.02, "right rail: largest difference {:.3}% of the static load", worst * 100.0);
+    assert!(
+        worst < 0.02,
+        "right rail: largest difference {:.3}% of the static load",
+        worst * 100.0
+    );
     // the left rail, each wheel's largest force on the site
     let (a, b) = (&beam[0], &rigid[0]);
     let peak = |t: &wildtwin::truth::TraceBlock, w: usize| {
@@ -211,7 +220,10 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         if pa == 0.0 {
             continue; // not on the site yet
         }
-        assert!((pa - pb).abs() < 0.03 * pa, "left wheel {w}: peak on the site {pa:.0} N vs {pb:.0} N");
+        assert!(
+            (pa - pb).abs() < 0.03 * pa,
+            "left wheel {w}: peak on the site {pa:.0} N vs {pb:.0} N"
+        );
         worst_peak = worst_peak.max((pa - pb).abs() / pa);
     }
     eprintln!(

@@ -45,7 +45,8 @@ use crate::beam::{BeamTheory, Section};
 use crate::instrument::Instrumentation;
 use crate::tie::{Profile, Station, TieBeam};
 use crate::track::{
-    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Support, TieBody, TieSupport, TrackSpec,
+    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Support, TieBody, TieSupport,
+    TrackSpec,
 };
 use serde::Deserialize;
 use std::path::Path;
