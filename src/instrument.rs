@@ -391,6 +391,7 @@ impl Daq {
         dt: f64,
         rail: u64,
     ) -> Result<Self, RateTooHigh> {
+        assert_eq!(sensors.len(), baselines.len(), "a baseline for every sensor");
         let sim_rate = 1.0 / dt;
         if chain.sample_rate > sim_rate * (1.0 + 1e-9) {
             return Err(RateTooHigh {

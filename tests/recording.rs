@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::{rerun, text};
+
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
 fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
@@ -22,10 +25,6 @@ fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
 
 fn wildtwin(args: &[&str]) -> Output {
     wildtwin_in(Path::new(MANIFEST), args)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -53,15 +52,6 @@ fn python_check(path: &Path) -> serde_json::Value {
         text(&o.stderr)
     );
     serde_json::from_str(&text(&o.stdout)).expect("the checker prints JSON")
-}
-
-/// The `rerun` command: on the PATH or where `pip install --user` puts it.
-fn rerun() -> PathBuf {
-    let user = std::env::var("HOME").map(|h| PathBuf::from(h).join(".local/bin/rerun"));
-    match user {
-        Ok(p) if p.exists() => p,
-        _ => PathBuf::from("rerun"),
-    }
 }
 
 fn no_partials(dir: &Path) {

@@ -3,8 +3,11 @@
 //! accepts, and `simulate --rerun` writes one beside the recording.
 #![cfg(feature = "rerun")]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+mod common;
+use common::{rerun, text};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -14,18 +17,6 @@ fn wildtwin(args: &[&str]) -> Output {
         .current_dir(MANIFEST)
         .output()
         .expect("the binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn rerun() -> PathBuf {
-    let user = std::env::var("HOME").map(|h| PathBuf::from(h).join(".local/bin/rerun"));
-    match user {
-        Ok(p) if p.exists() => p,
-        _ => PathBuf::from("rerun"),
-    }
 }
 
 fn verify(rrd: &Path) {

@@ -157,6 +157,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     let steps = (pass.distance / speed / args.dt).ceil() as usize;
     let out = recording_path(args, &consist_in, &site_in)?;
+    // from here Ctrl-C asks the run to stop at its next stretch and finish
+    // the recording, never leaving a partial file
+    let interrupt = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&interrupt))?;
     let started = Instant::now();
     let calibration = calibration::calibrate(&line, &site.instruments)?;
     let mut observers = pass_run::observers(&site, &line, args.dt).map_err(|e| match e {
@@ -190,8 +194,6 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
         None => None,
     };
-    let interrupt = Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&interrupt))?;
     let rate = site.instruments.chain.sample_rate;
     let done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
