@@ -40,10 +40,11 @@ fn main() {
     run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
     let bare = start.elapsed().as_secs_f64();
 
-    let calibration = calibration::calibrate(&line, &site.instruments).expect("calibration");
-    let timed = |record: bool| {
+    let mut statics = calibration::StaticTrack::for_instruments(&line, &site.instruments).expect("statics");
+    let calibration = calibration::calibrate(&mut statics, &site.instruments).expect("calibration");
+    let mut timed = |record: bool| {
         let mut rails = build();
-        let mut observers = pass::observers(&site, &line, dt).expect("observers");
+        let mut observers = pass::observers(&site, &line, &mut statics, dt).expect("observers");
         let path = std::env::temp_dir().join("wildtwin-bench.mcap");
         let mut recorder = record.then(|| {
             let setup = pass::setup(

@@ -103,6 +103,13 @@ impl StaticTrack {
         })
     }
 
+    /// The site of `line` for `instruments`: supports flip when their force
+    /// is past 1e-4 of the calibration load (the time integration's dead
+    /// band).
+    pub fn for_instruments(line: &Line, instruments: &Instrumentation) -> Result<Self, CalibrationError> {
+        Self::of_site(line, 1e-4 * instruments.calibration.load)
+    }
+
     /// Displacements under the dead load and a downward force `load` at `x`
     /// (none if `load` is 0).
     pub fn solve(&mut self, x: f64, load: f64) -> Result<Vec<f64>, CalibrationError> {
@@ -169,17 +176,16 @@ pub fn baselines(statics: &mut StaticTrack, sensors: &[Sensor]) -> Result<Vec<f6
         .collect())
 }
 
-/// Calibrate every circuit of `instruments` on the site of `line`.
+/// Calibrate every circuit of `instruments` on `statics` (the site's
+/// track, [`StaticTrack::for_instruments`]).
 pub fn calibrate(
-    line: &Line,
+    statics: &mut StaticTrack,
     instruments: &Instrumentation,
 ) -> Result<Vec<CircuitCalibration>, CalibrationError> {
-    let p = instruments.calibration.load;
-    let mut statics = StaticTrack::of_site(line, 1e-4 * p)?;
     let mut out = Vec::new();
     for s in &instruments.sensors {
         if let Measurand::ShearDifference { gauges } = s.measurand {
-            out.push(calibrate_circuit(&mut statics, s, gauges, instruments)?);
+            out.push(calibrate_circuit(statics, s, gauges, instruments)?);
         }
     }
     Ok(out)

@@ -47,7 +47,8 @@ type = "w{i}"
 fn cp_site_calibration_is_kappa_g_a_with_the_thesis_detecting_window() {
     let s = site("cp-mountain-sub.toml");
     let line = s.line().unwrap();
-    let circuits = calibration::calibrate(&line, &s.instruments).unwrap();
+    let mut statics = StaticTrack::for_instruments(&line, &s.instruments).unwrap();
+    let circuits = calibration::calibrate(&mut statics, &s.instruments).unwrap();
     assert_eq!(circuits.len(), 16, "two bars of four cribs on each rail");
     let r = s.track.rail.section;
     let kga = r.shear_coefficient * r.shear_modulus * r.area;
@@ -165,9 +166,9 @@ fn a_quasi_static_pass_reads_each_static_load_within_2_percent_in_the_windows() 
     let pass = Pass::over_site(&train, &line, Some(lead), Some(distance), None).unwrap();
     let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
     rails.truncate(1);
-    let circuits = calibration::calibrate(&line, &s.instruments).unwrap();
+    let mut statics = StaticTrack::for_instruments(&line, &s.instruments).unwrap();
+    let circuits = calibration::calibrate(&mut statics, &s.instruments).unwrap();
     let sensors = s.instruments.on(Side::Left);
-    let mut statics = StaticTrack::of_site(&line, 10.0).unwrap();
     let zero = calibration::baselines(&mut statics, &sensors).unwrap();
     let chain = &s.instruments.chain;
     let daq = Daq::new(sensors.clone(), &zero, chain, dt, 0).unwrap();

@@ -55,16 +55,20 @@ pub fn shape_stations(line: &Line) -> Vec<f64> {
 }
 
 /// Each rail's observers for a run of step `dt` on the site of `line`:
-/// the DAQ of the rail's sensors, zeroed on the unloaded track, and the
-/// truth trace with scene shapes at [`SCENE_RATE_HZ`].
-pub fn observers(site: &Site, line: &Line, dt: f64) -> Result<Vec<RailObserver>, PassError> {
-    let mut statics = StaticTrack::of_site(line, 1e-4 * site.instruments.calibration.load)?;
+/// the DAQ of the rail's sensors, zeroed on the unloaded track `statics`,
+/// and the truth trace with scene shapes at [`SCENE_RATE_HZ`].
+pub fn observers(
+    site: &Site,
+    line: &Line,
+    statics: &mut StaticTrack,
+    dt: f64,
+) -> Result<Vec<RailObserver>, PassError> {
     let stations = shape_stations(line);
     let shape_every = ((1.0 / SCENE_RATE_HZ) / dt).round().max(1.0) as usize;
     let mut out = Vec::new();
     for (k, side) in Side::BOTH.into_iter().enumerate() {
         let sensors = site.instruments.on(side);
-        let zero = calibration::baselines(&mut statics, &sensors)?;
+        let zero = calibration::baselines(statics, &sensors)?;
         let daq = Daq::new(sensors, &zero, &site.instruments.chain, dt, k as u64)?;
         out.push((daq, Trace::new(stations.clone(), shape_every)));
     }

@@ -23,7 +23,8 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             input.name()
         ))
     })?;
-    let circuits = calibration::calibrate(&line, &site.instruments)?;
+    let mut statics = calibration::StaticTrack::for_instruments(&line, &site.instruments)?;
+    let circuits = calibration::calibrate(&mut statics, &site.instruments)?;
     let rail = site.track.rail.section;
     let kga = rail.shear_coefficient * rail.shear_modulus * rail.area;
     let load = site.instruments.calibration.load;

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use wildtwin::calibration::{self, CircuitCalibration};
+use wildtwin::calibration::{self, CircuitCalibration, StaticTrack};
 use wildtwin::presets;
 use wildtwin::record::pass::{self as pass_run, PassError, tread_label};
 use wildtwin::record::{InputFile, Recorder};
@@ -162,8 +162,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let interrupt = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&interrupt))?;
     let started = Instant::now();
-    let calibration = calibration::calibrate(&line, &site.instruments)?;
-    let mut observers = pass_run::observers(&site, &line, args.dt).map_err(|e| match e {
+    let mut statics = StaticTrack::for_instruments(&line, &site.instruments)?;
+    let calibration = calibration::calibrate(&mut statics, &site.instruments)?;
+    let mut observers = pass_run::observers(&site, &line, &mut statics, args.dt).map_err(|e| match e {
         PassError::Rate(e) => input_error(format!("{}: key `chain.sample_rate_hz`: {e}", site_in.name)),
         e => e.into(),
     })?;
