@@ -11,7 +11,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{rerun, text};
+use common::{python_check, rerun, text};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -36,22 +36,6 @@ fn scratch(name: &str) -> PathBuf {
 
 fn site(file: &str) -> String {
     format!("{MANIFEST}/sites/{file}")
-}
-
-/// The Python reader's JSON summary of a recording.
-fn python_check(path: &Path) -> serde_json::Value {
-    let o = Command::new("python3")
-        .arg(format!("{MANIFEST}/tests/python/check_recording.py"))
-        .arg(path)
-        .output()
-        .expect("python3 runs (the recording checks need it)");
-    assert!(
-        o.status.success(),
-        "the Python mcap reader refused {}: {}\n(install: pip install mcap mcap-protobuf-support)",
-        path.display(),
-        text(&o.stderr)
-    );
-    serde_json::from_str(&text(&o.stdout)).expect("the checker prints JSON")
 }
 
 fn no_partials(dir: &Path) {
@@ -158,6 +142,31 @@ fn the_default_job_writes_a_recording_that_real_readers_accept() {
         flat["peak_contact_n"].as_f64().unwrap() > 1.3 * flat["static_load_n"].as_f64().unwrap(),
         "the 63.5 mm flat's impact: {flat}"
     );
+
+    // the detector on the channels alone, scored against the truth: the
+    // flat strikes in crib A3's window, so the detector's maximum is the
+    // true peak there (measured -1.1%; tolerance 5%); the perfect right
+    // wheels read within 3% of their windows' true peaks (measured 1.1%)
+    let o = wildtwin(&["evaluate", path.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let e: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(e["aggregate"]["ids_correct"], 8, "{}", e["aggregate"]);
+    for w in e["wheels"].as_array().unwrap() {
+        let err = w["maximum_error"].as_f64().unwrap();
+        if w["truth_wheel"] == "c1_t1_a1" && w["side"] == "left" {
+            assert!(
+                err.abs() < 0.05,
+                "the flat's maximum against its windows' true peak: {w}"
+            );
+            assert!(
+                w["maximum_n"].as_f64().unwrap() > 1.4 * w["static_load_n"].as_f64().unwrap(),
+                "{w}"
+            );
+        }
+        if w["side"] == "right" {
+            assert!(err.abs() < 0.03, "{w}");
+        }
+    }
 }
 
 #[test]

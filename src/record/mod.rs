@@ -27,6 +27,8 @@
 //! one thread, with CRCs, message and chunk indexes and a summary, and the
 //! bytes depend only on the inputs.
 
+pub mod append;
+pub mod memory;
 pub mod pass;
 pub mod read;
 #[cfg(feature = "rerun")]
@@ -134,6 +136,44 @@ pub struct Recorder {
     log: u16,
     sequence: u32,
     setup: Setup,
+}
+
+/// Where a file is written until it is complete: `NAME.partial`.
+fn partial_path(path: &Path) -> PathBuf {
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(".partial");
+    PathBuf::from(partial)
+}
+
+/// How recordings are written: zstd in one thread (deterministic bytes),
+/// every CRC, indexes and a summary.
+fn write_options() -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .profile("")
+        .calculate_chunk_crcs(true)
+        .calculate_data_section_crc(true)
+        .calculate_summary_section_crc(true)
+        .calculate_attachment_crcs(true)
+}
+
+/// Write `bytes` to `path` through `path.partial`, so that the file is
+/// whole or absent.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
+    let partial = partial_path(path);
+    let io = |p: &Path, source| RecordError::Io {
+        path: p.display().to_string(),
+        source,
+    };
+    std::fs::write(&partial, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        io(&partial, e)
+    })?;
+    std::fs::rename(&partial, path).map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        io(path, e)
+    })
 }
 
 /// Nanoseconds of a time in seconds, as MCAP stamps messages.
@@ -325,22 +365,12 @@ impl Recorder {
     /// Start a recording at `path` (written as `path.partial` until
     /// finished): schemas, channels, metadata, attachments and the scene.
     pub fn create(path: &Path, setup: Setup) -> Result<Self, RecordError> {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
+        let partial = partial_path(path);
         let file = File::create(&partial).map_err(|source| RecordError::Io {
             path: partial.display().to_string(),
             source,
         })?;
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
-            .profile("")
-            .calculate_chunk_crcs(true)
-            .calculate_data_section_crc(true)
-            .calculate_summary_section_crc(true)
-            .calculate_attachment_crcs(true);
-        let writer = options.create(BufWriter::new(file));
+        let writer = write_options().create(BufWriter::new(file));
         let mut r = Self {
             writer: match writer {
                 Ok(w) => w,

@@ -152,16 +152,47 @@ pub fn setup(
     }
 }
 
-/// Run `steps` in stretches of [`STRETCH_S`], writing each stretch to
-/// `recorder` (if any) while the next is simulated, until done or
-/// `interrupt` is set; `progress` counts the steps of all rails. The first
-/// observation is the settled start. Returns the steps done.
+/// Where each stretch of a run goes: per rail (in the order of the setup)
+/// its DAQ samples (at `rate`) and its truth.
+pub trait Sink {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError>;
+}
+
+impl Sink for Recorder {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError> {
+        Recorder::write(self, rails, rate)
+    }
+}
+
+impl<S: Sink> Sink for Option<S> {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError> {
+        self.as_mut().map_or(Ok(()), |s| s.write(rails, rate))
+    }
+}
+
+impl<S: Sink> Sink for &mut S {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError> {
+        (**self).write(rails, rate)
+    }
+}
+
+impl<A: Sink, B: Sink> Sink for (A, B) {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], rate: f64) -> Result<(), RecordError> {
+        self.0.write(rails, rate)?;
+        self.1.write(rails, rate)
+    }
+}
+
+/// Run `steps` in stretches of [`STRETCH_S`], handing each stretch to
+/// `sink` while the next is simulated, until done or `interrupt` is set;
+/// `progress` counts the steps of all rails. The first observation is the
+/// settled start. Returns the steps done.
 pub fn run(
     rails: &mut [RailRun],
     observers: &mut [RailObserver],
     steps: usize,
     dt: f64,
-    recorder: &mut Option<Recorder>,
+    sink: &mut impl Sink,
     interrupt: &AtomicBool,
     progress: &AtomicUsize,
 ) -> Result<usize, PassError> {
@@ -175,10 +206,7 @@ pub fn run(
         let stop = n == 0 || interrupt.load(Ordering::Relaxed);
         std::thread::scope(|scope| -> Result<(), PassError> {
             let sim = (!stop).then(|| scope.spawn(|| train::run_rails(rails, observers, n, progress)));
-            let written = match recorder.as_mut() {
-                Some(r) => r.write(&pending, rate),
-                None => Ok(()),
-            };
+            let written = sink.write(&pending, rate);
             if let Some(h) = sim {
                 h.join().expect("the rails' threads do not panic")?;
             }

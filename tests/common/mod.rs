@@ -1,6 +1,7 @@
 //! Helpers shared by the tests that run the readers of our recordings.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 /// Bytes of a child's output as text.
 pub fn text(b: &[u8]) -> String {
@@ -9,10 +10,33 @@ pub fn text(b: &[u8]) -> String {
 
 /// The `rerun` command (pip package rerun-sdk): where `pip install --user`
 /// puts it, or on the PATH.
+#[allow(dead_code)] // not every test crate runs `rerun`
 pub fn rerun() -> PathBuf {
     let user = std::env::var("HOME").map(|h| PathBuf::from(h).join(".local/bin/rerun"));
     match user {
         Ok(p) if p.exists() => p,
         _ => PathBuf::from("rerun"),
     }
+}
+
+/// The Python reader's JSON summary of a recording
+/// (`tests/python/check_recording.py`: every CRC, every message decoded
+/// with its protobuf schema).
+#[allow(dead_code)] // not every test crate reads with Python
+pub fn python_check(path: &Path) -> serde_json::Value {
+    let o = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/check_recording.py"
+        ))
+        .arg(path)
+        .output()
+        .expect("python3 runs (the recording checks need it)");
+    assert!(
+        o.status.success(),
+        "the Python mcap reader refused {}: {}\n(install: pip install mcap mcap-protobuf-support)",
+        path.display(),
+        text(&o.stderr)
+    );
+    serde_json::from_str(&text(&o.stdout)).expect("the checker prints JSON")
 }

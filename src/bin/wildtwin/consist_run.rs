@@ -5,6 +5,7 @@
 
 use super::{SimulateArgs, contact_model, input_error, rail_defect};
 use anyhow::Result;
+use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -12,6 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 use wildtwin::calibration::{self, CircuitCalibration, StaticTrack};
 use wildtwin::presets;
+use wildtwin::record::memory::{DaqMemory, detector_recording};
 use wildtwin::record::pass::{self as pass_run, PassError, tread_label};
 use wildtwin::record::{InputFile, Recorder};
 use wildtwin::sim::SimError;
@@ -178,21 +180,24 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             | TrainError::Vehicle { .. } => input_error(format!("{}: {e}", consist_in.name)),
             e => e.into(),
         })?;
+    let detector_config = match args.detect {
+        true => Some(super::detect::config(args.detector_config.as_deref())?),
+        false => None,
+    };
+    let scenario: BTreeMap<String, String> = [
+        ("site_file", site_in.name.clone()),
+        ("consist_file", consist_in.name.clone()),
+        ("speed_m_s", speed.to_string()),
+        ("dt_s", args.dt.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let inputs = vec![site_in.attachment("site"), consist_in.attachment("consist")];
+    let setup = pass_run::setup(&site, &line, &train, &rails, &calibration, scenario, inputs);
+    let mut memory = args.detect.then(DaqMemory::default);
     let mut recorder = match &out {
-        Some(path) => {
-            let scenario = [
-                ("site_file", site_in.name.clone()),
-                ("consist_file", consist_in.name.clone()),
-                ("speed_m_s", speed.to_string()),
-                ("dt_s", args.dt.to_string()),
-            ]
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
-            .collect();
-            let inputs = vec![site_in.attachment("site"), consist_in.attachment("consist")];
-            let setup = pass_run::setup(&site, &line, &train, &rails, &calibration, scenario, inputs);
-            Some(Recorder::create(path, setup).map_err(|e| input_error(e.to_string()))?)
-        }
+        Some(path) => Some(Recorder::create(path, setup.clone()).map_err(|e| input_error(e.to_string()))?),
         None => None,
     };
     let rate = site.instruments.chain.sample_rate;
@@ -209,7 +214,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &mut observers,
             steps,
             args.dt,
-            &mut recorder,
+            &mut (&mut recorder, &mut memory),
             &interrupt,
             &done,
         );
@@ -235,6 +240,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let (Some(rrd), Some(mcap)) = (&args.rerun, &written) {
         super::export::export_file(mcap, rrd)?;
     }
+    let detected = match (&detector_config, &memory) {
+        (Some(config), Some(memory)) => {
+            let input = detector_recording(&setup, memory);
+            Some(detector::detect(&input, config)?)
+        }
+        _ => None,
+    };
     let wall = started.elapsed().as_secs_f64();
     let run = RunFacts {
         site: &site.name,
@@ -243,6 +255,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         wall,
         recording: written.as_deref(),
         calibration: &calibration,
+        detected: detected.as_ref(),
     };
     report(args, &train, &rails, &extremes, &run)?;
     if interrupted {
@@ -358,6 +371,7 @@ struct RunFacts<'a> {
     wall: f64,
     recording: Option<&'a Path>,
     calibration: &'a [CircuitCalibration],
+    detected: Option<&'a detector::Report>,
 }
 
 /// The per-wheel table, or the JSON summary.
@@ -406,6 +420,7 @@ fn report(
             "speed_m_s": rails[0].sim.speed_at(0.0),
             "wheels": wheels,
             "recording": run.recording.map(|p| p.display().to_string()),
+            "detector": run.detected,
             "run": {
                 "dof_per_rail": rails[0].sim.dof(),
                 "window_ties": run.pass.window_ties,
@@ -467,6 +482,10 @@ fn report(
             c.side.name(),
             c.name
         );
+    }
+    if let Some(report) = run.detected {
+        println!("the detector, on the channels in memory:");
+        print!("{}", super::detect::table(report));
     }
     if let Some(path) = run.recording {
         println!("recording: {}", path.display());

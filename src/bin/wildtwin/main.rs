@@ -20,6 +20,7 @@ use wildtwin::truth::{self, GroundTruth};
 
 mod calibrate;
 mod consist_run;
+mod detect;
 mod export;
 mod inspect;
 
@@ -54,6 +55,16 @@ enum Command {
     /// Rewrite a recording as a Rerun .rrd, logged natively with a
     /// blueprint (needs the `rerun` cargo feature).
     ExportRrd(export::ExportArgs),
+    /// Run the wheel impact load detector on a recording's channels alone:
+    /// per-wheel average, maximum, dynamic and ratio, acceleration, crib
+    /// count, coverage and alarms; optionally append them to the recording
+    /// and write the host telegram.
+    Detect(detect::DetectArgs),
+    /// Score the detector against a recording's truth: each wheel's maximum
+    /// against its true peak inside the windows and over the site, its
+    /// average against its static load, every axle found, and each alarm
+    /// level's missed and false alarms.
+    Evaluate(detect::EvaluateArgs),
     /// Write a synthetic wheel tread profile (the CSV format of
     /// consists/wheels): flats, shells, spalls, out-of-round, built-up tread.
     WheelProfile(WheelProfileArgs),
@@ -122,6 +133,13 @@ struct SimulateArgs {
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
+    /// Also run the wheel impact load detector on the channels, kept in
+    /// memory, and report its readings (`detector` in --json).
+    #[arg(long)]
+    detect: bool,
+    /// The detector's configuration for --detect (TOML, as `detect --config`).
+    #[arg(long, requires = "detect")]
+    detector_config: Option<PathBuf>,
     /// Also write the recording as a Rerun .rrd with a blueprint (needs the
     /// `rerun` cargo feature).
     #[arg(long, conflicts_with = "no_recording")]
@@ -248,6 +266,8 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::ExportRrd(args) => export::run(&args),
+        Command::Detect(args) => detect::run(&args),
+        Command::Evaluate(args) => detect::run_evaluate(&args),
         Command::WheelProfile(args) => run_wheel_profile(&args),
     };
     match result {
@@ -645,9 +665,9 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         }
         return consist_run::run(args);
     }
-    if args.out.is_some() || args.no_recording || args.rerun.is_some() {
+    if args.out.is_some() || args.no_recording || args.rerun.is_some() || args.detect {
         return Err(input_error(
-            "--out, --rerun and --no-recording apply to train runs; a --preset or --vehicle run writes no recording",
+            "--out, --rerun, --no-recording and --detect apply to train runs; a --preset or --vehicle run has no site channels",
         ));
     }
     let mut case = interaction_case(args)?;

@@ -1,0 +1,368 @@
+//! The detector's configuration: its signal-processing settings and its
+//! alarm rules, from TOML (`config/default.toml` is built in, with the
+//! sources of its North American defaults).
+//!
+//! A rule raises its alarm level on a wheel whose measure reaches the
+//! threshold: `measure >= threshold`.
+
+use serde::Deserialize;
+
+/// Newtons per kip (1 kip = 1000 lbf = 4448.222 N).
+pub const N_PER_KIP: f64 = 4448.221615;
+
+/// The built-in configuration file.
+pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
+
+/// A bad configuration: the file, the key and the rule it breaks.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}: key `{key}`: {rule}")]
+pub struct ConfigError {
+    pub file: String,
+    pub key: String,
+    pub rule: String,
+}
+
+/// What a rule measures on a wheel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Measure {
+    Maximum,
+    Dynamic,
+    Ratio,
+    Average,
+    Acceleration,
+}
+
+impl Measure {
+    fn parse(s: &str) -> Option<Measure> {
+        Some(match s {
+            "maximum" => Measure::Maximum,
+            "dynamic" => Measure::Dynamic,
+            "ratio" => Measure::Ratio,
+            "average" => Measure::Average,
+            "acceleration" => Measure::Acceleration,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Measure::Maximum => "maximum",
+            Measure::Dynamic => "dynamic",
+            Measure::Ratio => "ratio",
+            Measure::Average => "average",
+            Measure::Acceleration => "acceleration",
+        }
+    }
+
+    /// Whether the threshold is a force (kN or kips in the file, N here).
+    pub fn is_force(self) -> bool {
+        matches!(self, Measure::Maximum | Measure::Dynamic | Measure::Average)
+    }
+}
+
+/// An alarm rule: the level it raises when `measure >= threshold` (SI:
+/// N, m/s^2, or a ratio).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Rule {
+    pub level: String,
+    pub measure: Measure,
+    pub threshold: f64,
+}
+
+/// The detector's settings, SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    pub passage_on_n: f64,
+    pub passage_off_n: f64,
+    pub min_passage_s: f64,
+    pub spike_threshold_n: f64,
+    pub window_share: f64,
+    pub wheel_diameter_m: f64,
+    pub car_truck_gap_min_m: f64,
+    pub match_tolerance_m: f64,
+    pub accel_half_window_m: f64,
+    pub rules: Vec<Rule>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    detector: Option<DetectorFile>,
+    rule: Option<Vec<RuleFile>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct DetectorFile {
+    passage_on_kn: Option<f64>,
+    passage_off_kn: Option<f64>,
+    min_passage_ms: Option<f64>,
+    spike_threshold_kn: Option<f64>,
+    window_share: Option<f64>,
+    wheel_diameter_m: Option<f64>,
+    car_truck_gap_min_m: Option<f64>,
+    match_tolerance_m: Option<f64>,
+    accel_half_window_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RuleFile {
+    level: Option<String>,
+    measure: Option<String>,
+    threshold_kn: Option<f64>,
+    threshold_kips: Option<f64>,
+    threshold: Option<f64>,
+    threshold_m_s2: Option<f64>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config::parse("config/default.toml", DEFAULT_TOML, None).expect("the built-in configuration is valid")
+    }
+}
+
+impl Config {
+    /// The configuration of `text` (named `file` in errors): the built-in
+    /// settings with the file's keys in their place; the file's rules, if
+    /// it has a `[[rule]]`, replace the built-in ones.
+    pub fn from_toml(file: &str, text: &str) -> Result<Config, ConfigError> {
+        Config::parse(file, text, Some(&Config::default()))
+    }
+
+    /// `text` over `base`; with no base every key is required.
+    fn parse(file: &str, text: &str, base: Option<&Config>) -> Result<Config, ConfigError> {
+        let err = |key: &str, rule: String| ConfigError {
+            file: file.to_string(),
+            key: key.to_string(),
+            rule,
+        };
+        let raw: ConfigFile = toml::from_str(text).map_err(|e| {
+            let key = e
+                .span()
+                .map_or(String::new(), |s| text[s].chars().take(40).collect());
+            err(&key, e.message().to_string())
+        })?;
+        let d = raw.detector.unwrap_or_default();
+        let pick =
+            |key: &str, v: Option<f64>, fallback: Option<f64>, scale: f64| -> Result<f64, ConfigError> {
+                let v = match (v, fallback) {
+                    (Some(v), _) => v * scale,
+                    (None, Some(f)) => f,
+                    (None, None) => return Err(err(&format!("detector.{key}"), "is required".into())),
+                };
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(err(
+                        &format!("detector.{key}"),
+                        format!("must be positive (got {})", v / scale),
+                    ));
+                }
+                Ok(v)
+            };
+        let b = base;
+        let mut config = Config {
+            passage_on_n: pick("passage_on_kn", d.passage_on_kn, b.map(|b| b.passage_on_n), 1e3)?,
+            passage_off_n: pick(
+                "passage_off_kn",
+                d.passage_off_kn,
+                b.map(|b| b.passage_off_n),
+                1e3,
+            )?,
+            min_passage_s: pick(
+                "min_passage_ms",
+                d.min_passage_ms,
+                b.map(|b| b.min_passage_s),
+                1e-3,
+            )?,
+            spike_threshold_n: pick(
+                "spike_threshold_kn",
+                d.spike_threshold_kn,
+                b.map(|b| b.spike_threshold_n),
+                1e3,
+            )?,
+            window_share: pick("window_share", d.window_share, b.map(|b| b.window_share), 1.0)?,
+            wheel_diameter_m: pick(
+                "wheel_diameter_m",
+                d.wheel_diameter_m,
+                b.map(|b| b.wheel_diameter_m),
+                1.0,
+            )?,
+            car_truck_gap_min_m: pick(
+                "car_truck_gap_min_m",
+                d.car_truck_gap_min_m,
+                b.map(|b| b.car_truck_gap_min_m),
+                1.0,
+            )?,
+            match_tolerance_m: pick(
+                "match_tolerance_m",
+                d.match_tolerance_m,
+                b.map(|b| b.match_tolerance_m),
+                1.0,
+            )?,
+            accel_half_window_m: pick(
+                "accel_half_window_m",
+                d.accel_half_window_m,
+                b.map(|b| b.accel_half_window_m),
+                1.0,
+            )?,
+            rules: b.map(|b| b.rules.clone()).unwrap_or_default(),
+        };
+        if config.passage_off_n >= config.passage_on_n {
+            return Err(err(
+                "detector.passage_off_kn",
+                format!(
+                    "must be below passage_on_kn ({} kN) for hysteresis",
+                    config.passage_on_n / 1e3
+                ),
+            ));
+        }
+        if config.window_share > 1.0 {
+            return Err(err("detector.window_share", "must be at most 1".into()));
+        }
+        if let Some(rules) = raw.rule {
+            config.rules = rules
+                .into_iter()
+                .enumerate()
+                .map(|(i, r)| rule(&|k, m| err(&format!("rule[{i}].{k}"), m), r))
+                .collect::<Result<_, _>>()?;
+        }
+        let mut levels = std::collections::BTreeSet::new();
+        for (i, r) in config.rules.iter().enumerate() {
+            if !levels.insert(r.level.clone()) {
+                return Err(err(
+                    &format!("rule[{i}].level"),
+                    format!("\"{}\" is named twice", r.level),
+                ));
+            }
+        }
+        Ok(config)
+    }
+}
+
+/// A rule of the file, its threshold in SI.
+fn rule(err: &dyn Fn(&str, String) -> ConfigError, r: RuleFile) -> Result<Rule, ConfigError> {
+    let level = r.level.ok_or_else(|| err("level", "is required".into()))?;
+    if level.trim().is_empty() {
+        return Err(err("level", "must not be empty".into()));
+    }
+    let name = r.measure.ok_or_else(|| err("measure", "is required".into()))?;
+    let measure = Measure::parse(&name).ok_or_else(|| {
+        err(
+            "measure",
+            format!("\"{name}\" is not one of maximum, dynamic, ratio, average, acceleration"),
+        )
+    })?;
+    let given: Vec<(&str, f64, f64)> = [
+        ("threshold_kn", r.threshold_kn, 1e3),
+        ("threshold_kips", r.threshold_kips, N_PER_KIP),
+        ("threshold", r.threshold, 1.0),
+        ("threshold_m_s2", r.threshold_m_s2, 1.0),
+    ]
+    .into_iter()
+    .filter_map(|(k, v, s)| v.map(|v| (k, v, s)))
+    .collect();
+    let allowed: &[&str] = match measure {
+        Measure::Ratio => &["threshold"],
+        Measure::Acceleration => &["threshold_m_s2"],
+        _ => &["threshold_kn", "threshold_kips"],
+    };
+    let [(key, value, scale)] = given[..] else {
+        return Err(err(
+            allowed[0],
+            format!(
+                "a {} rule needs exactly one of {} (got {})",
+                measure.name(),
+                allowed.join(", "),
+                given.len()
+            ),
+        ));
+    };
+    if !allowed.contains(&key) {
+        return Err(err(
+            key,
+            format!(
+                "does not fit a {} rule: give {}",
+                measure.name(),
+                allowed.join(" or ")
+            ),
+        ));
+    }
+    if !(value.is_finite() && value > 0.0) {
+        return Err(err(key, format!("must be positive (got {value})")));
+    }
+    Ok(Rule {
+        level,
+        measure,
+        threshold: value * scale,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_north_american_practice() {
+        let c = Config::default();
+        let levels: Vec<(&str, f64)> = c.rules.iter().map(|r| (r.level.as_str(), r.threshold)).collect();
+        assert_eq!(levels.len(), 4);
+        assert!(
+            (levels[0].1 - 400.34e3).abs() < 10.0,
+            "90 kips is 400.3 kN: {levels:?}"
+        );
+        assert!((levels[1].1 - 80.0 * N_PER_KIP).abs() < 1e-6);
+        assert!((levels[2].1 - 65.0 * N_PER_KIP).abs() < 1e-6);
+        assert_eq!((c.rules[3].measure, c.rules[3].threshold), (Measure::Ratio, 3.0));
+        assert_eq!(c.passage_on_n, 15e3);
+    }
+
+    #[test]
+    fn a_file_overrides_keys_and_replaces_the_rules() {
+        let c = Config::from_toml(
+            "mine.toml",
+            "[detector]\npassage_on_kn = 20\n[[rule]]\nlevel = \"hot\"\nmeasure = \"acceleration\"\nthreshold_m_s2 = 500\n",
+        )
+        .unwrap();
+        assert_eq!(c.passage_on_n, 20e3);
+        assert_eq!(c.passage_off_n, 7.5e3);
+        assert_eq!(c.rules.len(), 1);
+        assert_eq!(c.rules[0].threshold, 500.0);
+    }
+
+    #[test]
+    fn bad_files_name_the_key_and_the_rule() {
+        let e = |t: &str| Config::from_toml("mine.toml", t).unwrap_err().to_string();
+        assert_eq!(
+            e("[[rule]]\nlevel = \"x\"\nmeasure = \"ratio\"\nthreshold_kn = 3\n"),
+            "mine.toml: key `rule[0].threshold_kn`: does not fit a ratio rule: give threshold"
+        );
+        assert_eq!(
+            e("[[rule]]\nlevel = \"x\"\nmeasure = \"peak\"\nthreshold_kn = 3\n"),
+            "mine.toml: key `rule[0].measure`: \"peak\" is not one of maximum, dynamic, ratio, average, acceleration"
+        );
+        assert_eq!(
+            e("[detector]\npassage_off_kn = 30\n"),
+            "mine.toml: key `detector.passage_off_kn`: must be below passage_on_kn (15 kN) for hysteresis"
+        );
+        assert_eq!(
+            e("[[rule]]\nlevel = \"x\"\nmeasure = \"maximum\"\nthreshold_kn = 3\nthreshold_kips = 1\n"),
+            "mine.toml: key `rule[0].threshold_kn`: a maximum rule needs exactly one of threshold_kn, threshold_kips (got 2)"
+        );
+        assert_eq!(
+            e(
+                "[[rule]]\nlevel = \"x\"\nmeasure = \"maximum\"\nthreshold_kn = 3\n[[rule]]\nlevel = \"x\"\nmeasure = \"dynamic\"\nthreshold_kn = 3\n"
+            ),
+            "mine.toml: key `rule[1].level`: \"x\" is named twice"
+        );
+        assert!(
+            e("[detector]\nwheel_diameter = 1\n").starts_with("mine.toml: key `wheel_diameter"),
+            "{}",
+            e("[detector]\nwheel_diameter = 1\n")
+        );
+        assert_eq!(
+            e("[detector]\nwheel_diameter_m = -1\n"),
+            "mine.toml: key `detector.wheel_diameter_m`: must be positive (got -1)"
+        );
+    }
+}

@@ -1,0 +1,333 @@
+//! Reading a detector's input from a wildtwin MCAP recording (the layout
+//! of `wildtwin`'s `record` module), knowing only the file format:
+//!
+//! - the `channels` metadata record: per rail (`left`, `right`) a JSON
+//!   list of the DAQ channels with `name`, `kind` (`circuit`,
+//!   `accelerometer`, ...), `positions_m` (a circuit's two gauges, a
+//!   sensor's position) and `scale_per_physical_unit` (the chain's output,
+//!   volts or the signal itself, per unit of the physical signal); and
+//!   `sample_rate_hz`;
+//! - the `calibration` metadata record: per circuit (`rail/name`) a JSON
+//!   object with `constant_n_per_strain`, `window_from_m` and
+//!   `window_to_m`;
+//! - the samples: `/daq/{rail}/block` messages (`DaqBlock`: start time,
+//!   rate, channel names, samples channel-major), or failing those the
+//!   per-sample `/daq/{rail}` messages (`time_s` and a double per channel,
+//!   named by the schema).
+//!
+//! Ground truth topics are never read. The file is read from its start
+//! (chunk CRCs checked), so a truncated or damaged recording gives what it
+//! holds up to the damage, with an issue saying so.
+
+use crate::input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
+use prost::Message as _;
+use std::collections::{BTreeMap, HashMap};
+
+/// Why a recording cannot be read.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}: {what}")]
+pub struct ReadError {
+    pub file: String,
+    pub what: String,
+}
+
+/// The block message of `/daq/{rail}/block`.
+#[derive(Clone, PartialEq, prost::Message)]
+struct DaqBlock {
+    #[prost(double, tag = "1")]
+    start_time_s: f64,
+    #[prost(double, tag = "2")]
+    sample_rate_hz: f64,
+    #[prost(string, repeated, tag = "3")]
+    channels: Vec<String>,
+    #[prost(uint32, tag = "4")]
+    samples_per_channel: u32,
+    #[prost(double, repeated, tag = "5")]
+    samples: Vec<f64>,
+}
+
+/// A DAQ channel as the `channels` metadata lists it.
+#[derive(serde::Deserialize)]
+struct ChannelEntry {
+    name: String,
+    kind: String,
+    positions_m: Vec<f64>,
+    scale_per_physical_unit: f64,
+}
+
+/// A circuit's calibration as the `calibration` metadata gives it.
+#[derive(serde::Deserialize)]
+struct CalibrationEntry {
+    constant_n_per_strain: f64,
+    window_from_m: Option<f64>,
+    window_to_m: Option<f64>,
+}
+
+/// What the data section holds of interest.
+#[derive(Default)]
+struct Contents {
+    metadata: HashMap<String, BTreeMap<String, String>>,
+    /// Per DAQ topic, the schema's data and each message's payload.
+    topics: HashMap<String, (Vec<u8>, Vec<Vec<u8>>)>,
+}
+
+/// The metadata and the DAQ topics' messages up to the data end (or the
+/// first damage).
+fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, ReadError> {
+    use mcap::read::Options;
+    use mcap::records::Record;
+    let mut reader = mcap::read::ChunkFlattener::new_with_options(
+        bytes,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .map_err(|e| ReadError {
+        file: file.into(),
+        what: format!("not a readable MCAP file: {e}"),
+    })?;
+    let mut schemas: HashMap<u16, Vec<u8>> = HashMap::new();
+    let mut channels: HashMap<u16, String> = HashMap::new();
+    let mut out = Contents::default();
+    let mut messages = 0usize;
+    let mut ended = false;
+    for record in reader.by_ref() {
+        match record {
+            Ok(Record::Schema { header, data }) => {
+                schemas.insert(header.id, data.into_owned());
+            }
+            Ok(Record::Channel(c)) if c.topic.starts_with("/daq/") => {
+                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                out.topics.entry(c.topic.clone()).or_insert((schema, Vec::new()));
+                channels.insert(c.id, c.topic);
+            }
+            Ok(Record::Message { header, data }) => {
+                messages += 1;
+                if let Some((_, list)) = channels
+                    .get(&header.channel_id)
+                    .and_then(|t| out.topics.get_mut(t))
+                {
+                    list.push(data.into_owned());
+                }
+            }
+            Ok(Record::Metadata(m)) => {
+                out.metadata.insert(m.name, m.metadata);
+            }
+            Ok(Record::DataEnd(_)) => {
+                ended = true;
+                break;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                if messages == 0 && out.metadata.is_empty() {
+                    return Err(ReadError {
+                        file: file.into(),
+                        what: format!("not a readable MCAP file: {e}"),
+                    });
+                }
+                issues.push(Issue {
+                    source: file.into(),
+                    message: format!(
+                        "damaged or truncated after {messages} messages ({e}): read what precedes"
+                    ),
+                });
+                ended = true;
+                break;
+            }
+        }
+    }
+    if !ended {
+        issues.push(Issue {
+            source: file.into(),
+            message: format!("ends after {messages} messages without its data-end record: truncated"),
+        });
+    }
+    Ok(out)
+}
+
+/// The field names by number of a protobuf schema's first message.
+pub fn field_names(descriptor: &[u8]) -> Vec<String> {
+    let Ok(set) = prost_types::FileDescriptorSet::decode(descriptor) else {
+        return Vec::new();
+    };
+    let mut names = Vec::new();
+    if let Some(message) = set.file.first().and_then(|f| f.message_type.first()) {
+        for f in &message.field {
+            let n = f.number().max(0) as usize;
+            if names.len() <= n {
+                names.resize(n + 1, String::new());
+            }
+            names[n] = f.name().to_string();
+        }
+    }
+    names
+}
+
+/// The `double` fields `(number, value)` of a protobuf message, up to the
+/// first field of another wire type.
+pub fn doubles(data: &[u8]) -> Vec<(u32, f64)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < data.len() {
+        let (mut key, mut shift) = (0u64, 0u32);
+        while i < data.len() && shift < 64 {
+            let b = data[i];
+            i += 1;
+            key |= u64::from(b & 0x7f) << shift;
+            shift += 7;
+            if b < 0x80 {
+                break;
+            }
+        }
+        if key & 7 != 1 || i + 8 > data.len() {
+            break;
+        }
+        let value = f64::from_le_bytes(data[i..i + 8].try_into().expect("eight bytes"));
+        out.push(((key >> 3) as u32, value));
+        i += 8;
+    }
+    out
+}
+
+/// The detector's input from the bytes of a recording named `file`.
+pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
+    let bad = |what: String| ReadError {
+        file: file.into(),
+        what,
+    };
+    let mut issues = Vec::new();
+    let contents = scan(bytes, &mut issues, file)?;
+    let channels = contents
+        .metadata
+        .get("channels")
+        .ok_or_else(|| bad("has no `channels` metadata record: no DAQ layout to read".into()))?;
+    let calibration = contents.metadata.get("calibration").cloned().unwrap_or_default();
+    let rate: f64 = channels
+        .get("sample_rate_hz")
+        .and_then(|r| r.parse().ok())
+        .filter(|r: &f64| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| bad("metadata `channels`: key `sample_rate_hz` must be a positive number".into()))?;
+    let mut recording = Recording::default();
+    for rail in Rail::BOTH {
+        let Some(list) = channels.get(rail.name()) else {
+            continue;
+        };
+        let entries: Vec<ChannelEntry> = serde_json::from_str(list)
+            .map_err(|e| bad(format!("metadata `channels`: key `{}`: {e}", rail.name())))?;
+        let mut series = rail_series(&contents, rail, rate, file, &mut issues);
+        for e in entries {
+            let src = format!("{}/{}", rail.name(), e.name);
+            let scale = Scale::of(e.scale_per_physical_unit);
+            let (s, mut found) = series
+                .remove(&e.name)
+                .unwrap_or_else(|| SeriesBuilder::new(src.clone(), rate))
+                .finish();
+            issues.append(&mut found);
+            match e.kind.as_str() {
+                "circuit" => {
+                    let Some(cal) = calibration.get(&src) else {
+                        issues.push(Issue {
+                            source: src,
+                            message: "has no calibration record: not used".into(),
+                        });
+                        continue;
+                    };
+                    let cal: CalibrationEntry = serde_json::from_str(cal)
+                        .map_err(|err| bad(format!("metadata `calibration`: key `{src}`: {err}")))?;
+                    let [a, b] = e.positions_m[..] else {
+                        return Err(bad(format!(
+                            "metadata `channels`: circuit `{src}` needs two gauge positions in positions_m"
+                        )));
+                    };
+                    recording.cribs.push(Crib {
+                        name: e.name,
+                        rail,
+                        gauges_m: [a, b],
+                        window_m: cal.window_from_m.zip(cal.window_to_m).map(|(f, t)| [f, t]),
+                        constant_n_per_strain: cal.constant_n_per_strain,
+                        scale,
+                        series: s,
+                    });
+                }
+                "accelerometer" => {
+                    let [x] = e.positions_m[..] else {
+                        return Err(bad(format!(
+                            "metadata `channels`: accelerometer `{src}` needs one position in positions_m"
+                        )));
+                    };
+                    recording.accelerometers.push(Accelerometer {
+                        name: e.name,
+                        rail,
+                        x_m: x,
+                        scale,
+                        series: s,
+                    });
+                }
+                _ => {}
+            }
+        }
+    }
+    recording.issues = issues;
+    recording
+        .validate()
+        .map_err(|e| bad(format!("metadata `channels`: {e}")))?;
+    Ok(recording)
+}
+
+/// Each channel's samples on `rail`: from the block messages, or failing
+/// those from the per-sample messages.
+fn rail_series(
+    contents: &Contents,
+    rail: Rail,
+    rate: f64,
+    file: &str,
+    issues: &mut Vec<Issue>,
+) -> BTreeMap<String, SeriesBuilder> {
+    let mut out: BTreeMap<String, SeriesBuilder> = BTreeMap::new();
+    let topic = format!("/daq/{}/block", rail.name());
+    let blocks = contents.topics.get(&topic).map(|t| &t.1[..]).unwrap_or_default();
+    let mut malformed = 0;
+    for data in blocks {
+        let Ok(b) = DaqBlock::decode(&data[..]) else {
+            malformed += 1;
+            continue;
+        };
+        let n = b.samples_per_channel as usize;
+        if b.samples.len() != n * b.channels.len() || (b.sample_rate_hz - rate).abs() > 1e-9 * rate {
+            malformed += 1;
+            continue;
+        }
+        for (i, name) in b.channels.iter().enumerate() {
+            out.entry(name.clone())
+                .or_insert_with(|| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate))
+                .push(b.start_time_s, &b.samples[i * n..(i + 1) * n]);
+        }
+    }
+    if malformed > 0 {
+        issues.push(Issue {
+            source: format!("{file}: {topic}"),
+            message: format!(
+                "{malformed} blocks do not decode, or their sample count or rate disagrees with the layout: skipped"
+            ),
+        });
+    }
+    if !blocks.is_empty() {
+        return out;
+    }
+    let Some((schema, messages)) = contents.topics.get(&format!("/daq/{}", rail.name())) else {
+        return out;
+    };
+    let names = field_names(schema);
+    for data in messages {
+        let fields = doubles(data);
+        let Some(&(1, t)) = fields.first() else {
+            continue;
+        };
+        for &(number, v) in &fields[1..] {
+            if let Some(name) = names.get(number as usize).filter(|n| !n.is_empty()) {
+                out.entry(name.clone())
+                    .or_insert_with(|| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate))
+                    .push(t, &[v]);
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,388 @@
+//! The detector scored against the truth: each detected wheel is matched
+//! to the simulated wheel that was at the site's reference point when the
+//! detector says it passed, and its readings are compared with that
+//! wheel's true contact force (the `/truth/{rail}/contact_force` and
+//! `wheel_x` topics) and its static load (the `wheels` metadata).
+//!
+//! - the **windows' true peak**: the largest true contact force while the
+//!   wheel's contact was inside one of the windows the detector read it in;
+//!   the detector's maximum is compared with it (`maximum_error`);
+//! - the **site's true peak**: the largest while the wheel was on the
+//!   instrumented stretch, from the first gauge to the last of its rail;
+//!   `maximum / site peak` below one is the coverage effect: an impact that
+//!   lands between windows is not seen;
+//! - the average against the static load (`average_error`);
+//! - every simulated wheel that crossed the instrumented stretch is to be
+//!   detected, with its car, truck and axle;
+//! - each alarm rule against its truth label, the same rule applied to the
+//!   truth (the site's true peak for `maximum`, that less the static load
+//!   for `dynamic`, over it for `ratio`, the static load for `average`;
+//!   `acceleration` has no truth and is not scored): a missed alarm is a
+//!   labelled wheel without the alarm, a false alarm the converse.
+
+use crate::record::read::{doubles, field_names};
+use detector::{Measure, Rail, Recording, Report, WheelReading};
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+
+/// Why a recording cannot be evaluated.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {what}")]
+pub struct EvaluateError {
+    pub file: String,
+    pub what: String,
+}
+
+/// One rail's truth: time, and per wheel its contact force and position.
+#[derive(Clone, Debug, Default)]
+pub struct RailTruth {
+    pub time: Vec<f64>,
+    pub force: BTreeMap<String, Vec<f64>>,
+    pub x: BTreeMap<String, Vec<f64>>,
+    /// Static loads from the `wheels` metadata (N).
+    pub static_load: BTreeMap<String, f64>,
+}
+
+/// The truth of a recording, per rail.
+pub type Truth = BTreeMap<Rail, RailTruth>;
+
+/// Read the truth topics and the wheels' static loads.
+pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
+    let bad = |what: String| EvaluateError {
+        file: file.into(),
+        what,
+    };
+    let mut truth: Truth = BTreeMap::new();
+    let mut names: HashMap<u16, Vec<String>> = HashMap::new();
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
+    for message in stream {
+        let m = message.map_err(|e| bad(format!("damaged: {e}")))?;
+        let topic = &m.channel.topic;
+        let Some(rest) = topic.strip_prefix("/truth/") else {
+            continue;
+        };
+        let Some((side, what)) = rest.split_once('/') else {
+            continue;
+        };
+        let (Some(rail), true) = (Rail::parse(side), what == "contact_force" || what == "wheel_x") else {
+            continue;
+        };
+        let fields = names.entry(m.channel.id).or_insert_with(|| {
+            m.channel
+                .schema
+                .as_ref()
+                .map(|s| field_names(&s.data))
+                .unwrap_or_default()
+        });
+        let r = truth.entry(rail).or_default();
+        let values = doubles(&m.data);
+        let Some(&(1, t)) = values.first() else {
+            continue;
+        };
+        let columns = if what == "contact_force" {
+            if r.time.last().is_none_or(|&last| t > last) {
+                r.time.push(t);
+            }
+            &mut r.force
+        } else {
+            &mut r.x
+        };
+        for &(number, v) in &values[1..] {
+            if let Some(name) = fields.get(number as usize) {
+                columns.entry(name.clone()).or_default().push(v);
+            }
+        }
+    }
+    if truth.is_empty() {
+        return Err(bad("has no /truth topics: nothing to evaluate against".into()));
+    }
+    let summary = mcap::read::Summary::read(bytes)
+        .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?
+        .ok_or_else(|| bad("has no summary section (not finished?)".into()))?;
+    for index in &summary.metadata_indexes {
+        if index.name != "wheels" {
+            continue;
+        }
+        let m = mcap::read::metadata(bytes, index).map_err(|e| bad(format!("damaged metadata: {e}")))?;
+        for (key, value) in m.metadata {
+            let (Some((side, wheel)), Ok(v)) = (
+                key.split_once('/'),
+                serde_json::from_str::<serde_json::Value>(&value),
+            ) else {
+                continue;
+            };
+            if let (Some(rail), Some(load)) = (Rail::parse(side), v["static_load_n"].as_f64()) {
+                truth
+                    .entry(rail)
+                    .or_default()
+                    .static_load
+                    .insert(wheel.to_string(), load);
+            }
+        }
+    }
+    for (rail, r) in &truth {
+        for (wheel, column) in r.force.iter().chain(&r.x) {
+            if column.len() != r.time.len() {
+                return Err(bad(format!(
+                    "/truth/{}: wheel {wheel} has {} values for {} instants",
+                    rail.name(),
+                    column.len(),
+                    r.time.len()
+                )));
+            }
+        }
+    }
+    Ok(truth)
+}
+
+/// A detected wheel scored.
+#[derive(Clone, Debug, Serialize)]
+pub struct WheelScore {
+    pub car: usize,
+    pub truck: usize,
+    pub axle: usize,
+    pub side: Rail,
+    /// The simulated wheel it is matched to (`c1_t1_a1`), if any.
+    pub truth_wheel: Option<String>,
+    pub id_match: bool,
+    pub maximum_n: f64,
+    pub average_n: f64,
+    pub true_peak_windows_n: f64,
+    pub true_peak_site_n: f64,
+    pub static_load_n: f64,
+    /// `maximum / windows' true peak - 1`.
+    pub maximum_error: f64,
+    /// `maximum / site's true peak`.
+    pub maximum_to_site_peak: f64,
+    /// `average / static load - 1`.
+    pub average_error: f64,
+    pub coverage: f64,
+    pub alarms: Vec<String>,
+    pub truth_alarms: Vec<String>,
+}
+
+/// An alarm level's score.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelScore {
+    pub level: String,
+    pub measure: Measure,
+    pub threshold: f64,
+    /// Wheels whose truth reaches the threshold.
+    pub labelled: usize,
+    pub raised: usize,
+    pub missed: usize,
+    pub false_alarms: usize,
+    /// `false` for a measure without truth (acceleration).
+    pub scored: bool,
+}
+
+/// The aggregate scores.
+#[derive(Clone, Debug, Serialize)]
+pub struct Aggregate {
+    /// Simulated wheels that crossed the instrumented stretch.
+    pub true_wheels: usize,
+    pub detected_wheels: usize,
+    pub matched_wheels: usize,
+    pub ids_correct: usize,
+    pub true_axles: usize,
+    pub detected_axles: usize,
+    pub maximum_error_mean: f64,
+    pub maximum_error_worst: f64,
+    pub average_error_mean: f64,
+    pub average_error_worst: f64,
+    /// The simulated wheels not detected (`left/c1_t1_a1`).
+    pub missed_wheels: Vec<String>,
+}
+
+/// The evaluation of a report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Evaluation {
+    pub wheels: Vec<WheelScore>,
+    pub aggregate: Aggregate,
+    pub alarms: Vec<LevelScore>,
+}
+
+/// How far (m) a truth wheel may be from the reference point at the
+/// detected wheel's time and still be the same wheel.
+const MATCH_M: f64 = 0.5;
+
+/// The value of series `v` at time `t` (linear between instants).
+fn at(time: &[f64], v: &[f64], t: f64) -> f64 {
+    let k = time.partition_point(|&s| s < t);
+    match k {
+        0 => v[0],
+        k if k == time.len() => v[k - 1],
+        k => {
+            let f = (t - time[k - 1]) / (time[k] - time[k - 1]);
+            v[k - 1] + f * (v[k] - v[k - 1])
+        }
+    }
+}
+
+/// The largest force while `x` is inside one of `zones`.
+fn peak_inside(force: &[f64], x: &[f64], zones: &[[f64; 2]]) -> f64 {
+    force
+        .iter()
+        .zip(x)
+        .filter(|(_, x)| zones.iter().any(|[a, b]| (a.min(*b)..=a.max(*b)).contains(*x)))
+        .map(|(f, _)| *f)
+        .fold(f64::NAN, f64::max)
+}
+
+/// The rule's truth value for a wheel.
+fn truth_value(measure: Measure, site_peak: f64, static_load: f64) -> Option<f64> {
+    match measure {
+        Measure::Maximum => Some(site_peak),
+        Measure::Dynamic => Some(site_peak - static_load),
+        Measure::Ratio => Some(site_peak / static_load),
+        Measure::Average => Some(static_load),
+        Measure::Acceleration => None,
+    }
+}
+
+/// The simulated wheel `w` was: the one nearest the reference point at the
+/// detected wheel's time, within [`MATCH_M`].
+fn matched<'a>(r: &'a RailTruth, w: &WheelReading, reference: f64) -> Option<&'a str> {
+    r.x.iter()
+        .map(|(name, x)| (name.as_str(), (at(&r.time, x, w.time_s) - reference).abs()))
+        .filter(|(_, d)| *d < MATCH_M)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(n, _)| n)
+}
+
+/// Score `report` (the detector's reading of `recording`) against `truth`.
+pub fn evaluate(
+    recording: &Recording,
+    report: &Report,
+    truth: &Truth,
+    rules: &[detector::Rule],
+) -> Evaluation {
+    let zone = |rail: Rail| {
+        let xs = recording
+            .cribs
+            .iter()
+            .filter(|c| c.rail == rail)
+            .flat_map(|c| c.gauges_m);
+        let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x), h.max(x))
+        });
+        [lo, hi]
+    };
+    let mut found: Vec<(Rail, String)> = Vec::new();
+    let mut scores = Vec::new();
+    for w in &report.wheels {
+        let rail_truth = truth.get(&w.side);
+        let name = rail_truth.and_then(|r| matched(r, w, report.train.reference_m));
+        let (windows_peak, site_peak, static_load) = match (rail_truth, name) {
+            (Some(r), Some(n)) => {
+                let windows: Vec<[f64; 2]> = w.readings.iter().map(|c| c.window_m).collect();
+                (
+                    peak_inside(&r.force[n], &r.x[n], &windows),
+                    peak_inside(&r.force[n], &r.x[n], &[zone(w.side)]),
+                    r.static_load.get(n).copied().unwrap_or(f64::NAN),
+                )
+            }
+            _ => (f64::NAN, f64::NAN, f64::NAN),
+        };
+        if let Some(n) = name {
+            found.push((w.side, n.to_string()));
+        }
+        let truth_alarms = rules
+            .iter()
+            .filter(|rule| {
+                truth_value(rule.measure, site_peak, static_load).is_some_and(|v| v >= rule.threshold)
+            })
+            .map(|rule| rule.level.clone())
+            .collect();
+        scores.push(WheelScore {
+            car: w.car,
+            truck: w.truck,
+            axle: w.axle,
+            side: w.side,
+            id_match: name == Some(&format!("c{}_t{}_a{}", w.car, w.truck, w.axle)),
+            truth_wheel: name.map(str::to_string),
+            maximum_n: w.maximum_n,
+            average_n: w.average_n,
+            true_peak_windows_n: windows_peak,
+            true_peak_site_n: site_peak,
+            static_load_n: static_load,
+            maximum_error: w.maximum_n / windows_peak - 1.0,
+            maximum_to_site_peak: w.maximum_n / site_peak,
+            average_error: w.average_n / static_load - 1.0,
+            coverage: w.coverage,
+            alarms: w.alarms.clone(),
+            truth_alarms,
+        });
+    }
+    let mut crossed = Vec::new();
+    for (rail, r) in truth {
+        let [lo, hi] = zone(*rail);
+        for (name, x) in &r.x {
+            let crossed_zone = x.first().is_some_and(|&a| a < lo) && x.last().is_some_and(|&b| b > hi);
+            if crossed_zone {
+                crossed.push((*rail, name.clone()));
+            }
+        }
+    }
+    let missed_wheels: Vec<String> = crossed
+        .iter()
+        .filter(|c| !found.contains(c))
+        .map(|(r, n)| format!("{}/{n}", r.name()))
+        .collect();
+    let true_axles = crossed
+        .iter()
+        .map(|(_, n)| n)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    let errors = |f: fn(&WheelScore) -> f64| {
+        let e: Vec<f64> = scores.iter().map(f).filter(|e| e.is_finite()).collect();
+        let mean = e.iter().sum::<f64>() / e.len() as f64;
+        let worst = e
+            .iter()
+            .copied()
+            .fold(0.0f64, |w, x| if x.abs() > w.abs() { x } else { w });
+        (if e.is_empty() { f64::NAN } else { mean }, worst)
+    };
+    let (max_mean, max_worst) = errors(|s| s.maximum_error);
+    let (avg_mean, avg_worst) = errors(|s| s.average_error);
+    let alarms = rules
+        .iter()
+        .map(|rule| {
+            let scored = rule.measure != Measure::Acceleration;
+            let labelled = |s: &&WheelScore| s.truth_alarms.contains(&rule.level);
+            let raised = |s: &&WheelScore| s.alarms.contains(&rule.level);
+            LevelScore {
+                level: rule.level.clone(),
+                measure: rule.measure,
+                threshold: rule.threshold,
+                labelled: scores.iter().filter(labelled).count(),
+                raised: scores.iter().filter(raised).count(),
+                missed: scores.iter().filter(|s| labelled(s) && !raised(s)).count(),
+                false_alarms: if scored {
+                    scores.iter().filter(|s| raised(s) && !labelled(s)).count()
+                } else {
+                    0
+                },
+                scored,
+            }
+        })
+        .collect();
+    Evaluation {
+        aggregate: Aggregate {
+            true_wheels: crossed.len(),
+            detected_wheels: report.wheels.len(),
+            matched_wheels: found.len(),
+            ids_correct: scores.iter().filter(|s| s.id_match).count(),
+            true_axles,
+            detected_axles: report.train.axles,
+            maximum_error_mean: max_mean,
+            maximum_error_worst: max_worst,
+            average_error_mean: avg_mean,
+            average_error_worst: avg_worst,
+            missed_wheels,
+        },
+        wheels: scores,
+        alarms,
+    }
+}

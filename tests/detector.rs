@@ -1,0 +1,300 @@
+//! The detector (the `detector` crate, through `wildtwin detect`,
+//! `evaluate` and `simulate --detect`) on a simulated pass of two loaded
+//! CP test cars with perfect wheels at 88.5 km/h over the CP site: every
+//! axle found and numbered, speed and loads, the same readings from the
+//! file and from memory, the evaluation against the truth, readings
+//! appended to the recording (read back by the Python MCAP reader), the
+//! host telegram, a truncated recording and bad input.
+//!
+//! The approaches are laid as rigid half ties (`--approach-ties rigid`) to
+//! keep the run short; the site itself is the CP site's beam ties.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+mod common;
+use common::{python_check, text};
+
+const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Two loaded CP test cars, every wheel perfect.
+const PERFECT_CARS: &str = r#"
+[consist]
+name = "two loaded CP test cars, perfect wheels"
+source = "Dong 1994, Table 4.2"
+contact = "hertz"
+hertz_constant_n_per_m1_5 = 1.15e11
+
+[[car]]
+type = "cp-1988-test-car"
+load = "loaded"
+
+[[car]]
+type = "cp-1988-test-car"
+load = "loaded"
+"#;
+
+const SPEED_M_S: f64 = 88.5 / 3.6;
+const STATIC_N: f64 = 146.8e3;
+
+fn wildtwin(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(MANIFEST)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    serde_json::from_str(&text(&o.stdout)).expect("JSON on stdout")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wildtwin-det-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The pass, simulated once: its recording and `simulate --detect --json`.
+fn pass() -> &'static (PathBuf, serde_json::Value) {
+    static PASS: OnceLock<(PathBuf, serde_json::Value)> = OnceLock::new();
+    PASS.get_or_init(|| {
+        let dir = scratch("pass");
+        let consist = dir.join("two-perfect.toml");
+        std::fs::write(&consist, PERFECT_CARS).unwrap();
+        let out = dir.join("two-perfect.mcap");
+        let v = json(&wildtwin(&[
+            "simulate",
+            "--consist",
+            consist.to_str().unwrap(),
+            "--approach-ties",
+            "rigid",
+            "--detect",
+            "--json",
+            "--progress",
+            "never",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        (out, v)
+    })
+}
+
+fn path_str(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn perfect_wheels_are_all_found_in_order_with_speed_and_load() {
+    let (_, v) = pass();
+    let d = &v["detector"];
+    assert_eq!(d["train"]["axles"], 8);
+    assert_eq!(d["train"]["cars"], 2);
+    let speed = d["train"]["speed_m_s"].as_f64().unwrap();
+    assert!(
+        (speed / SPEED_M_S - 1.0).abs() < 0.01,
+        "speed {speed} m/s (tolerance 1%)"
+    );
+    let wheels = d["wheels"].as_array().unwrap();
+    let mut expected = Vec::new();
+    for car in 1..=2 {
+        for truck in 1..=2 {
+            for axle in 1..=2 {
+                for side in ["left", "right"] {
+                    expected.push((car, truck, axle, side.to_string()));
+                }
+            }
+        }
+    }
+    let got: Vec<(u64, u64, u64, String)> = wheels
+        .iter()
+        .map(|w| {
+            (
+                w["car"].as_u64().unwrap(),
+                w["truck"].as_u64().unwrap(),
+                w["axle"].as_u64().unwrap(),
+                w["side"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(got, expected, "every wheel, in train order");
+    for w in wheels {
+        let s = w["speed_m_s"].as_f64().unwrap();
+        assert!((s / SPEED_M_S - 1.0).abs() < 0.01, "{w}");
+        let avg = w["average_n"].as_f64().unwrap();
+        assert!(
+            (avg / STATIC_N - 1.0).abs() < 0.02,
+            "average within 2% of 146.8 kN: {w}"
+        );
+        assert_eq!(w["cribs"], 8, "{w}");
+        assert!(w["alarms"].as_array().unwrap().is_empty(), "{w}");
+        let ratio = w["dynamic_ratio"].as_f64().unwrap();
+        assert!(ratio > 1.0 && ratio < 1.1, "{w}");
+        let coverage = w["coverage"].as_f64().unwrap();
+        assert!(coverage > 0.5 && coverage < 1.0, "{w}");
+    }
+}
+
+#[test]
+fn the_file_and_memory_give_identical_readings() {
+    let (path, v) = pass();
+    let from_file = json(&wildtwin(&["detect", path_str(path), "--json"]));
+    assert_eq!(from_file, v["detector"]);
+}
+
+#[test]
+fn evaluate_matches_every_wheel_to_its_truth() {
+    let (path, _) = pass();
+    let e = json(&wildtwin(&["evaluate", path_str(path), "--json"]));
+    let a = &e["aggregate"];
+    assert_eq!(a["true_wheels"], 16, "{a}");
+    assert_eq!(a["matched_wheels"], 16, "{a}");
+    assert_eq!(a["ids_correct"], 16, "{a}");
+    assert_eq!(a["true_axles"], 8);
+    assert!(a["missed_wheels"].as_array().unwrap().is_empty());
+    assert!(a["average_error_worst"].as_f64().unwrap().abs() < 0.02, "{a}");
+    assert!(a["maximum_error_worst"].as_f64().unwrap().abs() < 0.05, "{a}");
+    for level in e["alarms"].as_array().unwrap() {
+        assert_eq!(
+            (level["labelled"].as_u64(), level["raised"].as_u64()),
+            (Some(0), Some(0)),
+            "{level}"
+        );
+    }
+    for w in e["wheels"].as_array().unwrap() {
+        let static_load = w["static_load_n"].as_f64().unwrap();
+        assert!((static_load / STATIC_N - 1.0).abs() < 1e-9, "{w}");
+        let site = w["true_peak_site_n"].as_f64().unwrap();
+        let windows = w["true_peak_windows_n"].as_f64().unwrap();
+        assert!(site >= windows && windows > static_load, "{w}");
+    }
+    let table = text(&wildtwin(&["evaluate", path_str(path)]).stdout);
+    assert!(
+        table.contains("16 matched, 16 numbered right; axles 8 of 8"),
+        "{table}"
+    );
+}
+
+#[test]
+fn appended_readings_and_the_telegram_read_back() {
+    let (path, _) = pass();
+    let dir = scratch("append");
+    let copy = dir.join("pass.mcap");
+    std::fs::copy(path, &copy).unwrap();
+    let telegram = dir.join("pass.wild");
+    let first = json(&wildtwin(&[
+        "detect",
+        path_str(&copy),
+        "--append",
+        "--telegram",
+        path_str(&telegram),
+        "--json",
+    ]));
+    // twice: the second run replaces the first's topics
+    json(&wildtwin(&["detect", path_str(&copy), "--append", "--json"]));
+    let v = python_check(&copy);
+    let topics = &v["topics"];
+    assert_eq!(topics["/detector/wheels"], 16, "{topics}");
+    assert_eq!(topics["/detector/train"], 1, "{topics}");
+    assert_eq!(
+        topics["/detector/log"], 1,
+        "the summary line, no alarms: {topics}"
+    );
+    let original = python_check(path);
+    for (topic, n) in original["topics"].as_object().unwrap() {
+        assert_eq!(&topics[topic], n, "{topic} copied whole");
+    }
+    let fields = v["fields"]["/detector/wheels"].as_array().unwrap();
+    for f in ["car", "truck", "axle", "side", "maximum_n", "coverage"] {
+        assert!(fields.iter().any(|x| x == f), "{fields:?}");
+    }
+    assert!(
+        v["metadata"]["detector"]["levels"]
+            .as_str()
+            .unwrap()
+            .contains("replace-in-service")
+    );
+    assert_eq!(v["attachments"], original["attachments"]);
+    // the detector reads the appended file as before
+    assert_eq!(json(&wildtwin(&["detect", path_str(&copy), "--json"])), first);
+
+    // the telegram: what the library makes of the same report, and a corrupted frame refused
+    let frame = std::fs::read(&telegram).unwrap();
+    let bytes = std::fs::read(path).unwrap();
+    let rec = detector::read_mcap(&bytes, "pass").unwrap();
+    let report = detector::detect(&rec, &detector::Config::default()).unwrap();
+    let expected = detector::telegram::Telegram::from_report(&report).unwrap();
+    assert_eq!(frame, expected.encode());
+    let read = detector::telegram::decode(&frame).unwrap();
+    assert_eq!((read.axles, read.cars, read.wheels.len()), (8, 2, 16));
+    let mut bad = frame.clone();
+    bad[40] ^= 0x04;
+    assert!(matches!(
+        detector::telegram::decode(&bad),
+        Err(detector::telegram::TelegramError::Crc { .. })
+    ));
+}
+
+#[test]
+fn a_truncated_recording_reads_up_to_the_cut() {
+    let (path, _) = pass();
+    let bytes = std::fs::read(path).unwrap();
+    let dir = scratch("truncated");
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let v = json(&wildtwin(&["detect", path_str(&cut), "--json"]));
+    let issues = v["issues"].to_string();
+    assert!(issues.contains("truncated"), "{issues}");
+    let axles = v["train"]["axles"].as_u64().unwrap();
+    assert!((1..8).contains(&axles), "{axles} axles before the cut");
+    for w in v["wheels"].as_array().unwrap() {
+        let avg = w["average_n"].as_f64().unwrap();
+        assert!((avg / STATIC_N - 1.0).abs() < 0.02, "{w}");
+    }
+    // cut inside the header records: a clear error naming the file
+    std::fs::write(&cut, &bytes[..200]).unwrap();
+    let o = wildtwin(&["detect", path_str(&cut)]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(e.contains("cut.mcap: not a readable MCAP file"), "{e}");
+}
+
+#[test]
+fn bad_detector_input_gets_clear_errors() {
+    let dir = scratch("bad");
+    let o = wildtwin(&["detect", path_str(&dir.join("none.mcap"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("none.mcap: cannot read the file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, "not an mcap file at all").unwrap();
+    let o = wildtwin(&["detect", path_str(&junk)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("junk.mcap: not a readable MCAP file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let config = dir.join("rules.toml");
+    std::fs::write(
+        &config,
+        "[[rule]]\nlevel = \"hot\"\nmeasure = \"peak\"\nthreshold_kn = 300\n",
+    )
+    .unwrap();
+    let o = wildtwin(&["detect", path_str(&junk), "--config", path_str(&config)]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = text(&o.stderr);
+    assert!(
+        e.contains("rules.toml: key `rule[0].measure`: \"peak\" is not one of"),
+        "{e}"
+    );
+    let o = wildtwin(&["detect", "--print-config"]);
+    assert!(o.status.success());
+    assert!(text(&o.stdout).contains("threshold_kips = 90.0"));
+}
