@@ -20,7 +20,7 @@
 //!   `acceleration` has no truth and is not scored): a missed alarm is a
 //!   labelled wheel without the alarm, a false alarm the converse.
 
-use crate::record::read::{doubles, field_names};
+use crate::record::read::{channel_fields, doubles};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
@@ -68,13 +68,9 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         let (Some(rail), true) = (Rail::parse(side), what == "contact_force" || what == "wheel_x") else {
             continue;
         };
-        let fields = names.entry(m.channel.id).or_insert_with(|| {
-            m.channel
-                .schema
-                .as_ref()
-                .map(|s| field_names(&s.data))
-                .unwrap_or_default()
-        });
+        let fields = names
+            .entry(m.channel.id)
+            .or_insert_with(|| channel_fields(&m.channel));
         let r = truth.entry(rail).or_default();
         let values = doubles(&m.data);
         let Some(&(1, t)) = values.first() else {

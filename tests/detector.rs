@@ -10,13 +10,11 @@
 //! keep the run short; the site itself is the CP site's beam ties.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 mod common;
-use common::{python_check, text};
-
-const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
+use common::{python_check, text, wildtwin};
 
 /// Two loaded CP test cars, every wheel perfect.
 const PERFECT_CARS: &str = r#"
@@ -37,14 +35,6 @@ load = "loaded"
 
 const SPEED_M_S: f64 = 88.5 / 3.6;
 const STATIC_N: f64 = 146.8e3;
-
-fn wildtwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(MANIFEST)
-        .output()
-        .expect("the binary runs")
-}
 
 fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", text(&o.stderr));

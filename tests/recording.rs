@@ -7,25 +7,13 @@
 //! installs them.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{python_check, rerun, text};
+use common::{python_check, rerun, text, wildtwin, wildtwin_in};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
-
-fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn wildtwin(args: &[&str]) -> Output {
-    wildtwin_in(Path::new(MANIFEST), args)
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("wildtwin-rec-{}-{name}", std::process::id()));

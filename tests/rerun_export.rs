@@ -4,20 +4,10 @@
 #![cfg(feature = "rerun")]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
-use common::{rerun, text};
-
-const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
-
-fn wildtwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(MANIFEST)
-        .output()
-        .expect("the binary runs")
-}
+use common::{rerun, text, wildtwin};
 
 fn verify(rrd: &Path) {
     let o = Command::new(rerun())

@@ -160,53 +160,23 @@ impl Config {
                 }
                 Ok(v)
             };
-        let b = base;
+        // a setting: the file's key (times its unit's scale) or the base's
+        macro_rules! setting {
+            ($key:ident, $field:ident, $scale:expr) => {
+                pick(stringify!($key), d.$key, base.map(|b| b.$field), $scale)?
+            };
+        }
         let mut config = Config {
-            passage_on_n: pick("passage_on_kn", d.passage_on_kn, b.map(|b| b.passage_on_n), 1e3)?,
-            passage_off_n: pick(
-                "passage_off_kn",
-                d.passage_off_kn,
-                b.map(|b| b.passage_off_n),
-                1e3,
-            )?,
-            min_passage_s: pick(
-                "min_passage_ms",
-                d.min_passage_ms,
-                b.map(|b| b.min_passage_s),
-                1e-3,
-            )?,
-            spike_threshold_n: pick(
-                "spike_threshold_kn",
-                d.spike_threshold_kn,
-                b.map(|b| b.spike_threshold_n),
-                1e3,
-            )?,
-            window_share: pick("window_share", d.window_share, b.map(|b| b.window_share), 1.0)?,
-            wheel_diameter_m: pick(
-                "wheel_diameter_m",
-                d.wheel_diameter_m,
-                b.map(|b| b.wheel_diameter_m),
-                1.0,
-            )?,
-            car_truck_gap_min_m: pick(
-                "car_truck_gap_min_m",
-                d.car_truck_gap_min_m,
-                b.map(|b| b.car_truck_gap_min_m),
-                1.0,
-            )?,
-            match_tolerance_m: pick(
-                "match_tolerance_m",
-                d.match_tolerance_m,
-                b.map(|b| b.match_tolerance_m),
-                1.0,
-            )?,
-            accel_half_window_m: pick(
-                "accel_half_window_m",
-                d.accel_half_window_m,
-                b.map(|b| b.accel_half_window_m),
-                1.0,
-            )?,
-            rules: b.map(|b| b.rules.clone()).unwrap_or_default(),
+            passage_on_n: setting!(passage_on_kn, passage_on_n, 1e3),
+            passage_off_n: setting!(passage_off_kn, passage_off_n, 1e3),
+            min_passage_s: setting!(min_passage_ms, min_passage_s, 1e-3),
+            spike_threshold_n: setting!(spike_threshold_kn, spike_threshold_n, 1e3),
+            window_share: setting!(window_share, window_share, 1.0),
+            wheel_diameter_m: setting!(wheel_diameter_m, wheel_diameter_m, 1.0),
+            car_truck_gap_min_m: setting!(car_truck_gap_min_m, car_truck_gap_min_m, 1.0),
+            match_tolerance_m: setting!(match_tolerance_m, match_tolerance_m, 1.0),
+            accel_half_window_m: setting!(accel_half_window_m, accel_half_window_m, 1.0),
+            rules: base.map(|b| b.rules.clone()).unwrap_or_default(),
         };
         if config.passage_off_n >= config.passage_on_n {
             return Err(err(

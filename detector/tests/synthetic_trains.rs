@@ -22,6 +22,14 @@ fn duration(t: &Train, site: &Site) -> f64 {
     t.time_at(last, end).unwrap()
 }
 
+/// The crib `name` on `rail`.
+fn crib<'a>(rec: &'a mut detector::Recording, rail: Rail, name: &str) -> &'a mut detector::Crib {
+    rec.cribs
+        .iter_mut()
+        .find(|c| c.rail == rail && c.name == name)
+        .unwrap()
+}
+
 fn run(site: &Site, train: &Train) -> Report {
     let rec = synthetic::record(site, train, duration(train, site));
     detect(&rec, &Config::default()).unwrap()
@@ -153,11 +161,7 @@ fn a_dead_channel_is_reported_and_the_others_carry_on() {
     let site = Site::default();
     let train = cp_train();
     let mut rec = synthetic::record(&site, &train, duration(&train, &site));
-    let dead = rec
-        .cribs
-        .iter_mut()
-        .find(|c| c.rail == Rail::Left && c.name == "C3")
-        .unwrap();
+    let dead = crib(&mut rec, Rail::Left, "C3");
     dead.series.values.iter_mut().for_each(|v| *v = 0.0);
     let r = detect(&rec, &Config::default()).unwrap();
     assert!(
@@ -174,11 +178,7 @@ fn a_dead_channel_is_reported_and_the_others_carry_on() {
     }
     // a channel that is not flat but never sees a wheel (a broken gauge wire reading noise)
     let mut rec = synthetic::record(&site, &train, duration(&train, &site));
-    let quiet = rec
-        .cribs
-        .iter_mut()
-        .find(|c| c.rail == Rail::Right && c.name == "C5")
-        .unwrap();
+    let quiet = crib(&mut rec, Rail::Right, "C5");
     quiet
         .series
         .values
@@ -202,11 +202,7 @@ fn a_glitch_spike_is_removed_and_reported() {
     let train = cp_train();
     let mut rec = synthetic::record(&site, &train, duration(&train, &site));
     let per_n = site.volts_per_strain / site.constant_n_per_strain;
-    let c = rec
-        .cribs
-        .iter_mut()
-        .find(|c| c.rail == Rail::Left && c.name == "C2")
-        .unwrap();
+    let c = crib(&mut rec, Rail::Left, "C2");
     // one 500 kN sample between wheels, and one on top of the first wheel's window
     c.series.values[200] += 500e3 * per_n;
     let t = train.time_at(0.0, 0.5 * (c.gauges_m[0] + c.gauges_m[1])).unwrap();
@@ -266,11 +262,7 @@ fn missing_samples_spoil_only_the_passages_they_fall_in() {
     let site = Site::default();
     let train = cp_train();
     let mut rec = synthetic::record(&site, &train, duration(&train, &site));
-    let c = rec
-        .cribs
-        .iter_mut()
-        .find(|c| c.rail == Rail::Right && c.name == "C1")
-        .unwrap();
+    let c = crib(&mut rec, Rail::Right, "C1");
     let t = train.time_at(0.0, 0.5 * (c.gauges_m[0] + c.gauges_m[1])).unwrap();
     let k = (t * site.rate_hz).round() as usize;
     c.series.values[k - 5..k + 5]
@@ -297,11 +289,7 @@ fn an_impact_raises_the_alarms_it_reaches() {
     let per_n = site.volts_per_strain / site.constant_n_per_strain;
     // a 3 ms half-sine impact of 300 kN over the static load, in C4's window, on car 2's first wheel left
     let behind = train.axles[4].0;
-    let c = rec
-        .cribs
-        .iter_mut()
-        .find(|c| c.rail == Rail::Left && c.name == "C4")
-        .unwrap();
+    let c = crib(&mut rec, Rail::Left, "C4");
     let t = train
         .time_at(behind, 0.5 * (c.gauges_m[0] + c.gauges_m[1]))
         .unwrap();

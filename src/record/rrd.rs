@@ -12,7 +12,7 @@
 //! - the blueprint: the 3-D view of the train over the site above each
 //!   rail's load circuits and true contact forces.
 
-use super::read::{doubles, field_names};
+use super::read::{channel_fields, doubles};
 use foxglove::messages as fg;
 use prost::Message as _;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
@@ -159,13 +159,9 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                     .map_err(|e| bad_rerun(&e))?;
             }
             s if s.starts_with("wildtwin.") && s != "wildtwin.DaqBlock" => {
-                let fields = names.entry(m.channel.id).or_insert_with(|| {
-                    m.channel
-                        .schema
-                        .as_ref()
-                        .map(|s| field_names(&s.data))
-                        .unwrap_or_default()
-                });
+                let fields = names
+                    .entry(m.channel.id)
+                    .or_insert_with(|| channel_fields(&m.channel));
                 for (number, value) in doubles(&m.data) {
                     let Some(name) = fields
                         .get(number as usize)

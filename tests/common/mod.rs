@@ -1,7 +1,7 @@
 //! Helpers shared by the tests that run the readers of our recordings.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 
 /// Bytes of a child's output as text.
 pub fn text(b: &[u8]) -> String {
@@ -39,4 +39,19 @@ pub fn python_check(path: &Path) -> serde_json::Value {
         text(&o.stderr)
     );
     serde_json::from_str(&text(&o.stdout)).expect("the checker prints JSON")
+}
+
+/// Run the `wildtwin` binary in `dir`.
+#[allow(dead_code)] // not every test crate runs it elsewhere than the manifest folder
+pub fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Run the `wildtwin` binary in the package's folder.
+pub fn wildtwin(args: &[&str]) -> Output {
+    wildtwin_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
 }

@@ -42,15 +42,27 @@ pub fn config(path: Option<&Path>) -> Result<Config> {
     Config::from_toml(&name, &text).map_err(|e| super::input_error(e.to_string()))
 }
 
+/// A recording read for the detector: its bytes, its channels and the
+/// detector's report of them.
+struct Detected {
+    bytes: Vec<u8>,
+    recording: detector::Recording,
+    report: Report,
+}
+
 /// The detector's report of the recording at `path`.
-pub fn report(path: &Path, config: &Config) -> Result<(Vec<u8>, Report)> {
+fn detected(path: &Path, config: &Config) -> Result<Detected> {
     let name = path.display().to_string();
     let bytes =
         std::fs::read(path).map_err(|e| super::input_error(format!("{name}: cannot read the file: {e}")))?;
     let recording = detector::read_mcap(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
     let report =
         detector::detect(&recording, config).map_err(|e| super::input_error(format!("{name}: {e}")))?;
-    Ok((bytes, report))
+    Ok(Detected {
+        bytes,
+        recording,
+        report,
+    })
 }
 
 pub fn run(args: &DetectArgs) -> Result<()> {
@@ -59,7 +71,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         return Ok(());
     };
     let config = config(args.config.as_deref())?;
-    let (bytes, report) = report(recording, &config)?;
+    let Detected { bytes, report, .. } = detected(recording, &config)?;
     if let Some(path) = &args.telegram {
         let telegram = detector::telegram::Telegram::from_report(&report)?;
         wildtwin::record::write_atomically(path, &telegram.encode())?;
@@ -198,8 +210,11 @@ fn percent(v: f64) -> String {
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let config = config(args.config.as_deref())?;
     let name = args.recording.display().to_string();
-    let (bytes, report) = report(&args.recording, &config)?;
-    let recording = detector::read_mcap(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
+    let Detected {
+        bytes,
+        recording,
+        report,
+    } = detected(&args.recording, &config)?;
     let truth =
         wildtwin::evaluate::read_truth(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
     let evaluation = wildtwin::evaluate::evaluate(&recording, &report, &truth, &config.rules);

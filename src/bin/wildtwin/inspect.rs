@@ -5,7 +5,7 @@
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::record::read::{doubles, field_names};
+use wildtwin::record::read::{channel_fields, doubles};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
@@ -68,13 +68,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             .strip_prefix("/truth/")
             .and_then(|t| t.strip_suffix("/contact_force"))
         {
-            let names = fields.entry(id).or_insert_with(|| {
-                m.channel
-                    .schema
-                    .as_ref()
-                    .map(|s| field_names(&s.data))
-                    .unwrap_or_default()
-            });
+            let names = fields.entry(id).or_insert_with(|| channel_fields(&m.channel));
             let t = m.log_time as f64 * 1e-9;
             for (number, value) in doubles(&m.data) {
                 let Some(field) = names.get(number as usize) else {
