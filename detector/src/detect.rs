@@ -8,8 +8,9 @@
 //!    passages of neighbouring cribs, and a wheel's passage at the next
 //!    crib is the one nearest its predicted arrival, within the match
 //!    tolerance. Each wheel's motion is the least-squares line
-//!    `x(t) = x_m + v (t - t_m)` through its arrivals; the train's
-//!    acceleration is the slope of the wheels' speeds against time.
+//!    `x(t) = x_m + v (t - t_m)` through its arrivals; the train's speed
+//!    and acceleration are one quadratic speed history fitted to all the
+//!    wheels' arrivals.
 //! 3. **Readings** (per crib): the mean and the maximum of the load over
 //!    the samples at which the wheel was inside the crib's valid window.
 //!    Per wheel: `average` is the median of its cribs' means (robust to a
@@ -191,7 +192,7 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         _ => 1,
     };
     let axles = pair_sides(&rails, reference, config.match_tolerance_m);
-    let motion = TrainMotion::fit(rails.iter().flat_map(|(_, t)| t));
+    let motion = TrainMotion::fit(rails.iter().flat_map(|(_, t)| t), &cribs);
     let numbering = number(&axles, &motion, config.car_truck_gap_min_m, &mut issues);
     let mut wheels = Vec::new();
     for (axle, ids) in axles.iter().zip(&numbering) {
@@ -440,8 +441,13 @@ fn fit(track: &mut Track, cribs: &[CribSignal], v0: f64) {
     };
 }
 
-/// The train's speed against time: `|v| = speed + acceleration (t - t_m)`,
-/// fitted to the wheels with more than one arrival.
+/// The train's speed against time, `|v| = speed + acceleration (t - t_m)`:
+/// one speed history for the whole (rigid) train, fitted by least squares
+/// to every wheel's arrivals with an offset per wheel,
+/// `x_k = s_i + v0 (t_k - T) + A (t_k - T)^2 / 2`. Within each wheel the
+/// offset drops out (deviations from the wheel's means), leaving two
+/// normal equations for `v0` and `A`: the curvature of each wheel's
+/// arrivals and the growth of speed from wheel to wheel both inform `A`.
 struct TrainMotion {
     speed: f64,
     acceleration: f64,
@@ -449,26 +455,49 @@ struct TrainMotion {
 }
 
 impl TrainMotion {
-    fn fit<'a>(tracks: impl Iterator<Item = &'a Track>) -> TrainMotion {
-        let points: Vec<(f64, f64)> = tracks
+    fn fit<'a>(tracks: impl Iterator<Item = &'a Track>, cribs: &[CribSignal]) -> TrainMotion {
+        let wheels: Vec<Vec<(f64, f64)>> = tracks
             .filter(|t| t.passages.len() > 1)
-            .map(|t| (t.t_m, t.v.abs()))
+            .map(|t| {
+                t.passages
+                    .iter()
+                    .map(|(c, p)| (p.time_s, cribs[*c].centre))
+                    .collect()
+            })
             .collect();
-        let n = points.len() as f64;
-        if points.is_empty() {
+        let count = wheels.iter().map(Vec::len).sum::<usize>();
+        if count == 0 {
             return TrainMotion {
                 speed: f64::NAN,
                 acceleration: 0.0,
                 t_m: 0.0,
             };
         }
-        let t_m = points.iter().map(|p| p.0).sum::<f64>() / n;
-        let speed = points.iter().map(|p| p.1).sum::<f64>() / n;
-        let stt: f64 = points.iter().map(|p| (p.0 - t_m).powi(2)).sum();
-        let stv: f64 = points.iter().map(|p| (p.0 - t_m) * (p.1 - speed)).sum();
+        let t_m = wheels.iter().flatten().map(|p| p.0).sum::<f64>() / count as f64;
+        let (mut stt, mut stq, mut sqq, mut stx, mut sqx) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for w in &wheels {
+            let n = w.len() as f64;
+            let tb = w.iter().map(|p| p.0).sum::<f64>() / n;
+            let xb = w.iter().map(|p| p.1).sum::<f64>() / n;
+            let qb = w.iter().map(|p| (p.0 - t_m).powi(2)).sum::<f64>() / n;
+            for &(t, x) in w {
+                let (dt, dq, dx) = (t - tb, (t - t_m).powi(2) - qb, x - xb);
+                stt += dt * dt;
+                stq += dt * dq;
+                sqq += dq * dq;
+                stx += dt * dx;
+                sqx += dq * dx;
+            }
+        }
+        let det = stt * sqq - stq * stq;
+        let (v0, half_a) = if det > 1e-9 * stt * sqq {
+            ((stx * sqq - sqx * stq) / det, (sqx * stt - stx * stq) / det)
+        } else {
+            (stx / stt, 0.0)
+        };
         TrainMotion {
-            speed,
-            acceleration: if stt > 0.0 { stv / stt } else { 0.0 },
+            speed: v0.abs(),
+            acceleration: 2.0 * half_a * v0.signum(),
             t_m,
         }
     }
