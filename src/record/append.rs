@@ -1,8 +1,9 @@
 //! The detector's report appended to a recording: the file is copied
 //! record by record (schemas and channels keep their ids; messages,
 //! metadata and attachments their bytes) into a new one with the
-//! detector's topics added, written as `NAME.partial` and renamed over the
-//! original. Topics of an earlier detector run (`/detector/...`) and its
+//! detector's topics added, each message in its place in time among the
+//! copied ones (so a reader streaming in file order meets them in time),
+//! written as `NAME.partial` and renamed over the original. Topics of an earlier detector run (`/detector/...`) and its
 //! `detector` metadata are dropped, so appending again replaces them.
 //!
 //! | topic | schema | when |
@@ -116,8 +117,7 @@ pub fn detector_topics(bytes: &[u8], path: &Path, report: &Report) -> Result<(),
                 source,
             };
             let mut writer = write_options().create(BufWriter::new(file)).map_err(mcap)?;
-            copy(bytes, &mut writer).map_err(mcap)?;
-            add_report(&mut writer, report).map_err(mcap)?;
+            copy(bytes, &mut writer, report).map_err(mcap)?;
             writer.finish().map_err(mcap)?;
             drop(writer);
             std::fs::rename(&partial, path).map_err(|source| RecordError::Io {
@@ -131,14 +131,124 @@ pub fn detector_topics(bytes: &[u8], path: &Path, report: &Report) -> Result<(),
     result
 }
 
+/// The report's topics.
+#[derive(Clone, Copy)]
+enum Topic {
+    Wheels,
+    Train,
+    Log,
+}
+
+/// The report's messages, in time order: `(log time, topic, payload)`.
+fn messages(report: &Report) -> Vec<(u64, Topic, Vec<u8>)> {
+    let line = |t: f64, level: fg::log::Level, message: String| {
+        let log = fg::Log {
+            timestamp: Some(timestamp(t)),
+            level: level as i32,
+            message,
+            name: "detector".into(),
+            file: String::new(),
+            line: 0,
+        };
+        let mut buf = Vec::new();
+        log.encode(&mut buf).expect("a Vec grows to fit");
+        buf
+    };
+    let mut out = Vec::new();
+    let mut wire = Wire(Vec::new());
+    let mut end = 0.0f64;
+    for w in &report.wheels {
+        let t = if w.time_s.is_finite() { w.time_s } else { 0.0 };
+        end = end.max(t);
+        encode_wheel(&mut wire, w);
+        out.push((nanos(t), Topic::Wheels, wire.0.clone()));
+        if !w.alarms.is_empty() {
+            out.push((
+                nanos(t),
+                Topic::Log,
+                line(t, fg::log::Level::Warning, alarm_line(w)),
+            ));
+        }
+    }
+    let counts = report.alarm_counts();
+    wire.0.clear();
+    wire.double(1, end);
+    wire.uint32(2, report.train.axles as u32);
+    wire.uint32(3, report.train.cars as u32);
+    wire.double(4, report.train.speed_m_s);
+    wire.double(5, report.train.acceleration_m_s2);
+    for (level, n) in &counts {
+        wire.bytes(6, format!("{level}: {n}").as_bytes());
+    }
+    out.push((nanos(end), Topic::Train, wire.0.clone()));
+    let summary = format!(
+        "detector: {} axles, {} cars, {:.1} km/h; alarms: {}",
+        report.train.axles,
+        report.train.cars,
+        report.train.speed_m_s * 3.6,
+        counts
+            .iter()
+            .map(|(l, n)| format!("{l} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    out.push((nanos(end), Topic::Log, line(end, fg::log::Level::Info, summary)));
+    out.sort_by_key(|m| m.0);
+    out
+}
+
+/// The report's channels, added once the copied file's own schemas and
+/// channels are in (before its first message), so that ids never clash.
+fn report_channels<W: std::io::Write + std::io::Seek>(
+    writer: &mut mcap::Writer<W>,
+) -> mcap::McapResult<[u16; 3]> {
+    let none = BTreeMap::new();
+    let ws = writer.add_schema("wildtwin.DetectorWheel", "protobuf", &wheel_schema())?;
+    let ts = writer.add_schema("wildtwin.DetectorTrain", "protobuf", &train_schema())?;
+    let log = fg::Log::get_schema().expect("foxglove types have schemas");
+    let ls = writer.add_schema(&log.name, &log.encoding, &log.data)?;
+    Ok([
+        writer.add_channel(ws, "/detector/wheels", "protobuf", &none)?,
+        writer.add_channel(ts, "/detector/train", "protobuf", &none)?,
+        writer.add_channel(ls, "/detector/log", "protobuf", &none)?,
+    ])
+}
+
 /// Copy the data section's schemas, channels, messages, metadata and
-/// attachments, leaving out an earlier detector run's.
+/// attachments, leaving out an earlier detector run's, with the report's
+/// messages in their place in time and its `detector` metadata (levels
+/// and issues) at the end.
 fn copy<W: std::io::Write + std::io::Seek>(
     bytes: &[u8],
     writer: &mut mcap::Writer<W>,
+    report: &Report,
 ) -> mcap::McapResult<()> {
     use mcap::records::Record;
     let mut skipped: HashSet<u16> = HashSet::new();
+    let ours = messages(report);
+    let mut next = 0;
+    let mut channels: Option<[u16; 3]> = None;
+    let mut sequence = 0u32;
+    // the report's messages due by `until` (all with `None`)
+    let mut flush =
+        |writer: &mut mcap::Writer<W>, until: Option<u64>, next: &mut usize| -> mcap::McapResult<()> {
+            let ids = match channels {
+                Some(ids) => ids,
+                None => *channels.insert(report_channels(writer)?),
+            };
+            while let Some((t, topic, data)) = ours.get(*next).filter(|m| until.is_none_or(|u| m.0 <= u)) {
+                sequence += 1;
+                let header = mcap::records::MessageHeader {
+                    channel_id: ids[*topic as usize],
+                    sequence,
+                    log_time: *t,
+                    publish_time: *t,
+                };
+                writer.write_to_known_channel(&header, data)?;
+                *next += 1;
+            }
+            Ok(())
+        };
     for record in mcap::read::ChunkFlattener::new(bytes)? {
         match record? {
             Record::Schema { header, data } => {
@@ -151,6 +261,7 @@ fn copy<W: std::io::Write + std::io::Seek>(
                 writer.add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata)?;
             }
             Record::Message { header, data } if !skipped.contains(&header.channel_id) => {
+                flush(writer, Some(header.log_time), &mut next)?;
                 writer.write_to_known_channel(&header, &data)?;
             }
             Record::Metadata(m) if m.name != "detector" => writer.write_metadata(&m)?,
@@ -165,80 +276,7 @@ fn copy<W: std::io::Write + std::io::Seek>(
             _ => {}
         }
     }
-    Ok(())
-}
-
-/// The report's topics and its `detector` metadata (levels and issues).
-fn add_report<W: std::io::Write + std::io::Seek>(
-    writer: &mut mcap::Writer<W>,
-    report: &Report,
-) -> mcap::McapResult<()> {
-    let none = BTreeMap::new();
-    let ws = writer.add_schema("wildtwin.DetectorWheel", "protobuf", &wheel_schema())?;
-    let ts = writer.add_schema("wildtwin.DetectorTrain", "protobuf", &train_schema())?;
-    let log = fg::Log::get_schema().expect("foxglove types have schemas");
-    let ls = writer.add_schema(&log.name, &log.encoding, &log.data)?;
-    let wheels = writer.add_channel(ws, "/detector/wheels", "protobuf", &none)?;
-    let train = writer.add_channel(ts, "/detector/train", "protobuf", &none)?;
-    let logs = writer.add_channel(ls, "/detector/log", "protobuf", &none)?;
-    let mut sequence = 0u32;
-    let mut put = |writer: &mut mcap::Writer<W>, channel: u16, t: f64, data: &[u8]| {
-        sequence += 1;
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence,
-            log_time: nanos(t),
-            publish_time: nanos(t),
-        };
-        writer.write_to_known_channel(&header, data)
-    };
-    let line = |t: f64, level: fg::log::Level, message: String| {
-        let log = fg::Log {
-            timestamp: Some(timestamp(t)),
-            level: level as i32,
-            message,
-            name: "detector".into(),
-            file: String::new(),
-            line: 0,
-        };
-        let mut buf = Vec::new();
-        log.encode(&mut buf).expect("a Vec grows to fit");
-        buf
-    };
-    let mut wire = Wire(Vec::new());
-    let mut end = 0.0f64;
-    for w in &report.wheels {
-        let t = if w.time_s.is_finite() { w.time_s } else { 0.0 };
-        end = end.max(t);
-        encode_wheel(&mut wire, w);
-        put(writer, wheels, t, &wire.0)?;
-        if !w.alarms.is_empty() {
-            put(writer, logs, t, &line(t, fg::log::Level::Warning, alarm_line(w)))?;
-        }
-    }
-    let counts = report.alarm_counts();
-    wire.0.clear();
-    wire.double(1, end);
-    wire.uint32(2, report.train.axles as u32);
-    wire.uint32(3, report.train.cars as u32);
-    wire.double(4, report.train.speed_m_s);
-    wire.double(5, report.train.acceleration_m_s2);
-    for (level, n) in &counts {
-        wire.bytes(6, format!("{level}: {n}").as_bytes());
-    }
-    put(writer, train, end, &wire.0)?;
-    let summary = format!(
-        "detector: {} axles, {} cars, {:.1} km/h; alarms: {}",
-        report.train.axles,
-        report.train.cars,
-        report.train.speed_m_s * 3.6,
-        counts
-            .iter()
-            .map(|(l, n)| format!("{l} {n}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    put(writer, logs, end, &line(end, fg::log::Level::Info, summary))?;
+    flush(writer, None, &mut next)?;
     writer.write_metadata(&mcap::records::Metadata {
         name: "detector".into(),
         metadata: BTreeMap::from([
