@@ -20,8 +20,9 @@
 //!   `acceleration` has no truth and is not scored): a missed alarm is a
 //!   labelled wheel without the alarm, a false alarm the converse.
 
-use crate::record::read::{channel_fields, doubles};
+use crate::record::read::{doubles, field_names};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
+use mcap::records::Record;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 
@@ -53,69 +54,62 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         what,
     };
     let mut truth: Truth = BTreeMap::new();
-    let mut names: HashMap<u16, Vec<String>> = HashMap::new();
-    let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
-    for message in stream {
-        let m = message.map_err(|e| bad(format!("damaged: {e}")))?;
-        let topic = &m.channel.topic;
-        let Some(rest) = topic.strip_prefix("/truth/") else {
-            continue;
-        };
-        let Some((side, what)) = rest.split_once('/') else {
-            continue;
-        };
-        let (Some(rail), true) = (Rail::parse(side), what == "contact_force" || what == "wheel_x") else {
-            continue;
-        };
-        let fields = names
-            .entry(m.channel.id)
-            .or_insert_with(|| channel_fields(&m.channel));
-        let r = truth.entry(rail).or_default();
-        let values = doubles(&m.data);
-        let Some(&(1, t)) = values.first() else {
-            continue;
-        };
-        let columns = if what == "contact_force" {
-            if r.time.last().is_none_or(|&last| t > last) {
-                r.time.push(t);
+    let mut schemas: HashMap<u16, Vec<String>> = HashMap::new();
+    // the truth channels: id -> (rail, contact force or not, field names)
+    let mut channels: HashMap<u16, (Rail, bool, Vec<String>)> = HashMap::new();
+    let mut ended = false;
+    for record in detector::reader::records(bytes) {
+        match record.map_err(|e| bad(format!("damaged or truncated: {e}")))? {
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, field_names(&data));
             }
-            &mut r.force
-        } else {
-            &mut r.x
-        };
-        for &(number, v) in &values[1..] {
-            if let Some(name) = fields.get(number as usize) {
-                columns.entry(name.clone()).or_default().push(v);
+            Record::Channel(c) => {
+                let Some((side, what)) = c.topic.strip_prefix("/truth/").and_then(|r| r.split_once('/'))
+                else {
+                    continue;
+                };
+                if let (Some(rail), true) = (Rail::parse(side), what == "contact_force" || what == "wheel_x")
+                {
+                    let fields = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                    channels.insert(c.id, (rail, what == "contact_force", fields));
+                }
             }
+            Record::Message { header, data } => {
+                let Some((rail, force, fields)) = channels.get(&header.channel_id) else {
+                    continue;
+                };
+                let values = doubles(&data);
+                let Some(&(1, t)) = values.first() else {
+                    continue;
+                };
+                let r = truth.entry(*rail).or_default();
+                let columns = if *force {
+                    if r.time.last().is_none_or(|&last| t > last) {
+                        r.time.push(t);
+                    }
+                    &mut r.force
+                } else {
+                    &mut r.x
+                };
+                for &(number, v) in &values[1..] {
+                    if let Some(name) = fields.get(number as usize) {
+                        columns.entry(name.clone()).or_default().push(v);
+                    }
+                }
+            }
+            Record::Metadata(m) if m.name == "wheels" => static_loads(&mut truth, &m.metadata),
+            Record::DataEnd(_) => {
+                ended = true;
+                break;
+            }
+            _ => {}
         }
+    }
+    if !ended {
+        return Err(bad("ends without its data-end record: truncated".into()));
     }
     if truth.is_empty() {
         return Err(bad("has no /truth topics: nothing to evaluate against".into()));
-    }
-    let summary = mcap::read::Summary::read(bytes)
-        .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?
-        .ok_or_else(|| bad("has no summary section (not finished?)".into()))?;
-    for index in &summary.metadata_indexes {
-        if index.name != "wheels" {
-            continue;
-        }
-        let m = mcap::read::metadata(bytes, index).map_err(|e| bad(format!("damaged metadata: {e}")))?;
-        for (key, value) in m.metadata {
-            let (Some((side, wheel)), Ok(v)) = (
-                key.split_once('/'),
-                serde_json::from_str::<serde_json::Value>(&value),
-            ) else {
-                continue;
-            };
-            if let (Some(rail), Some(load)) = (Rail::parse(side), v["static_load_n"].as_f64()) {
-                truth
-                    .entry(rail)
-                    .or_default()
-                    .static_load
-                    .insert(wheel.to_string(), load);
-            }
-        }
     }
     for (rail, r) in &truth {
         for (wheel, column) in r.force.iter().chain(&r.x) {
@@ -130,6 +124,26 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         }
     }
     Ok(truth)
+}
+
+/// The wheels' static loads from the `wheels` metadata (`rail/wheel` ->
+/// JSON with `static_load_n`).
+fn static_loads(truth: &mut Truth, metadata: &BTreeMap<String, String>) {
+    for (key, value) in metadata {
+        let (Some((side, wheel)), Ok(v)) = (
+            key.split_once('/'),
+            serde_json::from_str::<serde_json::Value>(value),
+        ) else {
+            continue;
+        };
+        if let (Some(rail), Some(load)) = (Rail::parse(side), v["static_load_n"].as_f64()) {
+            truth
+                .entry(rail)
+                .or_default()
+                .static_load
+                .insert(wheel.to_string(), load);
+        }
+    }
 }
 
 /// A detected wheel scored.

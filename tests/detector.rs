@@ -253,6 +253,42 @@ fn a_truncated_recording_reads_up_to_the_cut() {
 }
 
 #[test]
+fn corrupted_bytes_give_readings_or_an_error_never_a_panic() {
+    let (path, _) = pass();
+    let bytes = std::fs::read(path).unwrap();
+    let config = detector::Config::default();
+    for k in 1..=16 {
+        let mut bad = bytes.clone();
+        let at = bad.len() * k / 17;
+        bad[at] ^= 0x5a;
+        // a damaged chunk fails its CRC: what precedes it is read, with an issue
+        if let Ok(rec) = detector::read_mcap(&bad, "bad") {
+            let report = detector::detect(&rec, &config).unwrap();
+            assert!(report.train.axles <= 8);
+        }
+    }
+    // the commands that read the whole file: an exit status, never a signal
+    let dir = scratch("corrupted");
+    let file = dir.join("bad.mcap");
+    for k in [3, 9, 14] {
+        let mut bad = bytes.clone();
+        let at = bad.len() * k / 17;
+        bad[at] ^= 0x5a;
+        for command in [&["evaluate"][..], &["inspect"], &["detect", "--append"]] {
+            std::fs::write(&file, &bad).unwrap();
+            let mut args = command.to_vec();
+            args.insert(1, path_str(&file));
+            let o = wildtwin(&args);
+            assert!(
+                o.status.code().is_some(),
+                "{command:?} at {k}/17: {}",
+                text(&o.stderr)
+            );
+        }
+    }
+}
+
+#[test]
 fn bad_detector_input_gets_clear_errors() {
     let dir = scratch("bad");
     let o = wildtwin(&["detect", path_str(&dir.join("none.mcap"))]);

@@ -157,36 +157,10 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
     let mut issues = recording.issues.clone();
     let mut cribs = crib_signals(recording, config, &mut issues);
     let reference = recording.cribs.iter().map(|c| c.centre()).sum::<f64>() / recording.cribs.len() as f64;
-    let mut rails: Vec<(Rail, Vec<Track>)> = Vec::new();
-    for rail in Rail::BOTH {
-        let on: Vec<usize> = (0..cribs.len()).filter(|&i| cribs[i].rail == rail).collect();
-        if on.is_empty() {
-            continue;
-        }
-        let mut order: Vec<usize> = on.clone();
-        order.sort_by(|&a, &b| cribs[a].centre.total_cmp(&cribs[b].centre));
-        let Some(v0) = rail_speed(&cribs, &order) else {
-            report_silent(&cribs, &on, &mut issues);
-            continue;
-        };
-        let implausible =
-            keep_plausible(&mut cribs, &on, v0) + on.iter().map(|&i| cribs[i].short).sum::<usize>();
-        if implausible > 0 {
-            issues.push(Issue {
-                source: rail.name().into(),
-                message: format!(
-                    "{implausible} runs above {:.1} kN were too short or too long for a wheel crossing the gauges at {:.1} km/h (rail vibration or glitches): not used",
-                    config.passage_on_n / 1e3,
-                    v0.abs() * 3.6
-                ),
-            });
-        }
-        report_silent(&cribs, &on, &mut issues);
-        if v0 < 0.0 {
-            order.reverse();
-        }
-        rails.push((rail, link(&cribs, &order, v0, config.match_tolerance_m)));
-    }
+    let rails: Vec<(Rail, Vec<Track>)> = Rail::BOTH
+        .into_iter()
+        .filter_map(|rail| Some((rail, wheels_on(rail, &mut cribs, config, &mut issues)?)))
+        .collect();
     let direction: i8 = match rails.iter().flat_map(|(_, t)| t).map(|t| t.v).sum::<f64>() {
         s if s < 0.0 => -1,
         _ => 1,
@@ -229,6 +203,42 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         levels: config.rules.iter().map(|r| r.level.clone()).collect(),
         issues,
     })
+}
+
+/// The wheels seen on `rail`: its cribs' plausible passages linked along
+/// the direction of travel (none if no crib saw a wheel).
+fn wheels_on(
+    rail: Rail,
+    cribs: &mut [CribSignal],
+    config: &Config,
+    issues: &mut Vec<Issue>,
+) -> Option<Vec<Track>> {
+    let on: Vec<usize> = (0..cribs.len()).filter(|&i| cribs[i].rail == rail).collect();
+    if on.is_empty() {
+        return None;
+    }
+    let mut order: Vec<usize> = on.clone();
+    order.sort_by(|&a, &b| cribs[a].centre.total_cmp(&cribs[b].centre));
+    let Some(v0) = rail_speed(cribs, &order) else {
+        report_silent(cribs, &on, issues);
+        return None;
+    };
+    let implausible = keep_plausible(cribs, &on, v0) + on.iter().map(|&i| cribs[i].short).sum::<usize>();
+    if implausible > 0 {
+        issues.push(Issue {
+            source: rail.name().into(),
+            message: format!(
+                "{implausible} runs above {:.1} kN were too short or too long for a wheel crossing the gauges at {:.1} km/h (rail vibration or glitches): not used",
+                config.passage_on_n / 1e3,
+                v0.abs() * 3.6
+            ),
+        });
+    }
+    report_silent(cribs, &on, issues);
+    if v0 < 0.0 {
+        order.reverse();
+    }
+    Some(link(cribs, &order, v0, config.match_tolerance_m))
 }
 
 fn source(rail: Rail, name: &str) -> String {

@@ -237,6 +237,10 @@ impl Recording {
     }
 }
 
+/// The longest gap a series may have (s): a piece stamped later than
+/// this after the last sample is taken for a corrupt time stamp.
+pub const MAX_GAP_S: f64 = 600.0;
+
 /// Assembles a [`Series`] from time-stamped pieces at a known rate.
 #[derive(Clone, Debug)]
 pub struct SeriesBuilder {
@@ -248,6 +252,7 @@ pub struct SeriesBuilder {
     missing: usize,
     dropped: usize,
     backwards: usize,
+    unplaced: usize,
     first_gap_s: Option<f64>,
     first_dropped_s: Option<f64>,
 }
@@ -263,17 +268,24 @@ impl SeriesBuilder {
             missing: 0,
             dropped: 0,
             backwards: 0,
+            unplaced: 0,
             first_gap_s: None,
             first_dropped_s: None,
         }
     }
 
     /// Samples from `t_s` on at the builder's rate: a gap before them is
-    /// filled with `NaN`, samples at instants already held are dropped.
+    /// filled with `NaN`, samples at instants already held are dropped, and
+    /// a piece at no believable time (not finite, or more than
+    /// [`MAX_GAP_S`] after the last) is dropped whole.
     pub fn push(&mut self, t_s: f64, samples: &[f64]) {
         let start = *self.start_s.get_or_insert(t_s);
         let first = ((t_s - start) * self.rate_hz).round();
         let next = self.values.len() as f64;
+        if !first.is_finite() || first - next > MAX_GAP_S * self.rate_hz {
+            self.unplaced += samples.len();
+            return;
+        }
         if first < next {
             let held = ((next - first) as usize).min(samples.len());
             self.backwards += usize::from(held == samples.len());
@@ -314,6 +326,15 @@ impl SeriesBuilder {
                     self.dropped,
                     self.first_dropped_s.unwrap_or_default(),
                     self.backwards
+                ),
+            });
+        }
+        if self.unplaced > 0 {
+            issues.push(Issue {
+                source: self.source.clone(),
+                message: format!(
+                    "{} samples carry a time stamp that is not finite or lies more than {MAX_GAP_S} s past the series: dropped",
+                    self.unplaced
                 ),
             });
         }
@@ -358,6 +379,23 @@ mod tests {
         assert_eq!(issues.len(), 1);
         assert!(issues[0].message.starts_with("2 samples repeat"), "{}", issues[0]);
         assert!(issues[0].message.contains("1 pieces go back"), "{}", issues[0]);
+    }
+
+    #[test]
+    fn a_wild_time_stamp_drops_its_piece() {
+        let mut b = SeriesBuilder::new("left/A1", 10.0);
+        b.push(0.0, &[1.0]);
+        b.push(1e300, &[2.0, 3.0]);
+        b.push(f64::INFINITY, &[4.0]);
+        b.push(0.1, &[5.0]);
+        let (s, issues) = b.finish();
+        assert_eq!(s.values, vec![1.0, 5.0]);
+        assert_eq!(issues.len(), 1);
+        assert!(
+            issues[0].message.starts_with("3 samples carry a time stamp"),
+            "{}",
+            issues[0]
+        );
     }
 
     #[test]

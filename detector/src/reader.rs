@@ -71,25 +71,53 @@ struct Contents {
     topics: HashMap<String, (Vec<u8>, Vec<Vec<u8>>)>,
 }
 
+/// The largest record (or decompressed chunk) read (bytes). A damaged
+/// chunk header can claim any size (its CRC covers the records, not the
+/// header), and the `mcap` crate's readers would try to allocate it.
+pub const RECORD_LIMIT: usize = 256 << 20;
+
+/// The records of an MCAP file from its start, chunks unpacked and their
+/// CRCs checked, no record larger than [`RECORD_LIMIT`]; the end magic is
+/// not required, so a truncated file gives what precedes the cut, then an
+/// error.
+pub fn records(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<mcap::records::Record<'static>>> + '_ {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(RECORD_LIMIT),
+    );
+    let mut rest = bytes;
+    std::iter::from_fn(move || {
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()));
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    })
+}
+
 /// The metadata and the DAQ topics' messages up to the data end (or the
 /// first damage).
 fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, ReadError> {
-    use mcap::read::Options;
     use mcap::records::Record;
-    let mut reader = mcap::read::ChunkFlattener::new_with_options(
-        bytes,
-        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
-    )
-    .map_err(|e| ReadError {
-        file: file.into(),
-        what: format!("not a readable MCAP file: {e}"),
-    })?;
     let mut schemas: HashMap<u16, Vec<u8>> = HashMap::new();
     let mut channels: HashMap<u16, String> = HashMap::new();
     let mut out = Contents::default();
     let mut messages = 0usize;
     let mut ended = false;
-    for record in reader.by_ref() {
+    for record in records(bytes) {
         match record {
             Ok(Record::Schema { header, data }) => {
                 schemas.insert(header.id, data.into_owned());

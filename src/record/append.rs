@@ -249,7 +249,8 @@ fn copy<W: std::io::Write + std::io::Seek>(
             }
             Ok(())
         };
-    for record in mcap::read::ChunkFlattener::new(bytes)? {
+    let mut ended = false;
+    for record in detector::reader::records(bytes) {
         match record? {
             Record::Schema { header, data } => {
                 writer.add_schema_with_id(header.id, &header.name, &header.encoding, &data)?;
@@ -272,9 +273,16 @@ fn copy<W: std::io::Write + std::io::Seek>(
                 media_type: header.media_type,
                 data,
             })?,
-            Record::DataEnd(_) => break,
+            Record::DataEnd(_) => {
+                ended = true;
+                break;
+            }
             _ => {}
         }
+    }
+    if !ended {
+        // a file cut at a record's end: do not make it look whole
+        return Err(mcap::McapError::UnexpectedEof);
     }
     flush(writer, None, &mut next)?;
     writer.write_metadata(&mcap::records::Metadata {

@@ -3,9 +3,10 @@
 //! every wheel's true contact force decoded from the truth topics.
 
 use anyhow::Result;
+use mcap::records::Record;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::record::read::{channel_fields, doubles};
+use wildtwin::record::read::{doubles, field_names};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
@@ -42,35 +43,44 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
     let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
-    let mut fields: BTreeMap<u16, Vec<String>> = BTreeMap::new();
-    let stream =
-        mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not a readable MCAP file: {e}")))?;
-    for message in stream {
-        let m = message.map_err(|e| bad(format!("a damaged record: {e}")))?;
-        let id = m.channel.id;
+    // schemas: id -> (name, field names); channels: id -> (topic, schema id)
+    let mut schemas: BTreeMap<u16, (String, Vec<String>)> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, (String, u16)> = BTreeMap::new();
+    for record in detector::reader::records(&bytes) {
+        let (id, log_time, data) = match record.map_err(|e| bad(format!("a damaged record: {e}")))? {
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, (header.name, field_names(&data)));
+                continue;
+            }
+            Record::Channel(c) => {
+                channels.insert(c.id, (c.topic, c.schema_id));
+                continue;
+            }
+            Record::Message { header, data } => (header.channel_id, header.log_time, data),
+            Record::DataEnd(_) => break,
+            _ => continue,
+        };
+        let Some((topic, schema_id)) = channels.get(&id) else {
+            return Err(bad(format!("a message on channel {id}, which is not defined")));
+        };
+        let schema = schemas.get(schema_id);
         let facts = topics.entry(id).or_insert_with(|| TopicFacts {
-            topic: m.channel.topic.clone(),
-            schema: m
-                .channel
-                .schema
-                .as_ref()
-                .map_or(String::new(), |s| s.name.clone()),
+            topic: topic.clone(),
+            schema: schema.map_or(String::new(), |s| s.0.clone()),
             count: 0,
-            first: m.log_time,
-            last: m.log_time,
+            first: log_time,
+            last: log_time,
         });
         facts.count += 1;
-        facts.first = facts.first.min(m.log_time);
-        facts.last = facts.last.max(m.log_time);
-        if let Some(side) = m
-            .channel
-            .topic
+        facts.first = facts.first.min(log_time);
+        facts.last = facts.last.max(log_time);
+        if let Some(side) = topic
             .strip_prefix("/truth/")
             .and_then(|t| t.strip_suffix("/contact_force"))
         {
-            let names = fields.entry(id).or_insert_with(|| channel_fields(&m.channel));
-            let t = m.log_time as f64 * 1e-9;
-            for (number, value) in doubles(&m.data) {
+            let names = schema.map(|s| &s.1[..]).unwrap_or_default();
+            let t = log_time as f64 * 1e-9;
+            for (number, value) in doubles(&data) {
                 let Some(field) = names.get(number as usize) else {
                     continue;
                 };
