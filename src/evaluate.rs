@@ -284,16 +284,19 @@ pub fn evaluate(
     for w in &report.wheels {
         let rail_truth = truth.get(&w.side);
         let name = rail_truth.and_then(|r| matched(r, w, report.train.reference_m));
-        let (windows_peak, site_peak, static_load) = match (rail_truth, name) {
-            (Some(r), Some(n)) => {
+        let series = rail_truth
+            .zip(name)
+            .and_then(|(r, n)| Some((r, r.force.get(n)?, r.x.get(n)?, n)));
+        let (windows_peak, site_peak, static_load) = match series {
+            Some((r, force, x, n)) => {
                 let windows: Vec<[f64; 2]> = w.readings.iter().map(|c| c.window_m).collect();
                 (
-                    peak_inside(&r.force[n], &r.x[n], &windows),
-                    peak_inside(&r.force[n], &r.x[n], &[zone(w.side)]),
+                    peak_inside(force, x, &windows),
+                    peak_inside(force, x, &[zone(w.side)]),
                     r.static_load.get(n).copied().unwrap_or(f64::NAN),
                 )
             }
-            _ => (f64::NAN, f64::NAN, f64::NAN),
+            None => (f64::NAN, f64::NAN, f64::NAN),
         };
         if let Some(n) = name {
             found.push((w.side, n.to_string()));

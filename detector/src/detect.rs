@@ -133,6 +133,35 @@ struct CribSignal<'a> {
     short: usize,
 }
 
+/// An accelerometer's signal less its median (m/s^2).
+struct AccelSignal {
+    rail: Rail,
+    x_m: f64,
+    series: Series,
+}
+
+/// Each working accelerometer's zeroed signal; dead ones become issues.
+fn accel_signals(recording: &Recording, issues: &mut Vec<Issue>) -> Vec<AccelSignal> {
+    let mut out = Vec::new();
+    for a in &recording.accelerometers {
+        match signal::zeroed(&a.series, a.scale.per_unit(), 1.0) {
+            Ok(series) => out.push(AccelSignal {
+                rail: a.rail,
+                x_m: a.x_m,
+                series,
+            }),
+            Err(dead) => issues.push(Issue {
+                source: source(a.rail, &a.name),
+                message: match dead {
+                    Dead::NoSamples => "has no samples; not used".into(),
+                    Dead::Constant => "reads a constant: a dead channel; not used".into(),
+                },
+            }),
+        }
+    }
+    out
+}
+
 /// A wheel on one rail: its passages (crib index, passage) and its motion.
 #[derive(Clone, Debug)]
 struct Track {
@@ -156,6 +185,7 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
     }
     let mut issues = recording.issues.clone();
     let mut cribs = crib_signals(recording, config, &mut issues);
+    let accels = accel_signals(recording, &mut issues);
     let reference = recording.cribs.iter().map(|c| c.centre()).sum::<f64>() / recording.cribs.len() as f64;
     let rails: Vec<(Rail, Vec<Track>)> = Rail::BOTH
         .into_iter()
@@ -174,7 +204,7 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         sides.sort_by_key(|&(r, _)| rails[r].0);
         for (r, w) in sides {
             let (rail, tracks) = &rails[r];
-            let mut reading = read_wheel(&tracks[w], &cribs, recording, *rail, config);
+            let mut reading = read_wheel(&tracks[w], &cribs, &accels, *rail, config);
             reading.car = ids.car;
             reading.truck = ids.truck;
             reading.axle = ids.axle;
@@ -635,7 +665,7 @@ fn number(axles: &[Axle], motion: &TrainMotion, car_gap: f64, issues: &mut Vec<I
 fn read_wheel(
     track: &Track,
     cribs: &[CribSignal],
-    recording: &Recording,
+    accels: &[AccelSignal],
     rail: Rail,
     config: &Config,
 ) -> WheelReading {
@@ -659,18 +689,15 @@ fn read_wheel(
     }
     let average = signal::median(readings.iter().map(|r| r.average_n));
     let maximum = readings.iter().map(|r| r.maximum_n).fold(f64::NAN, f64::max);
-    let peak_accel = recording
-        .accelerometers
+    let peak_accel = accels
         .iter()
         .filter(|a| a.rail == rail)
         .filter_map(|a| {
             let t = track.time_at(a.x_m);
             let half = config.accel_half_window_m / track.v.abs();
-            let range = a.series.indices(t - half, t + half);
-            let zero = signal::median(a.series.values.iter().map(|v| v / a.scale.per_unit()));
-            a.series.values[range]
+            a.series.values[a.series.indices(t - half, t + half)]
                 .iter()
-                .map(|v| (v / a.scale.per_unit() - zero).abs())
+                .map(|v| v.abs())
                 .filter(|v| v.is_finite())
                 .reduce(f64::max)
         })

@@ -243,7 +243,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let detected = match (&detector_config, &memory) {
         (Some(config), Some(memory)) => {
             let input = detector_recording(&setup, memory);
-            Some(detector::detect(&input, config)?)
+            let report = detector::detect(&input, config)
+                .map_err(|e| input_error(format!("{}: --detect: {e}", site_in.name)))?;
+            Some(report)
         }
         _ => None,
     };
