@@ -8,7 +8,8 @@
 //!    passages of neighbouring cribs, and a wheel's passage at the next
 //!    crib is the one nearest its predicted arrival, within the match
 //!    tolerance. Each wheel's motion is the least-squares line
-//!    `x(t) = x_m + v (t - t_m)` through its arrivals; the train's speed
+//!    `x(t) = x_m + v (t - t_m)` through its arrivals (less one whose
+//!    timing an impact moved, found by leaving each out); the train's speed
 //!    and acceleration are one quadratic speed history fitted to all the
 //!    wheels' arrivals.
 //! 3. **Readings** (per crib): the mean and the maximum of the load over
@@ -166,12 +167,23 @@ fn accel_signals(recording: &Recording, issues: &mut Vec<Issue>) -> Vec<AccelSig
 #[derive(Clone, Debug)]
 struct Track {
     passages: Vec<(usize, Passage)>,
+    /// A passage (index) whose timing is left out of the motion.
+    outlier: Option<usize>,
     x_m: f64,
     t_m: f64,
     v: f64,
 }
 
 impl Track {
+    /// The arrivals `(time, crib centre)` the motion is fitted to.
+    fn arrivals<'a>(&'a self, cribs: &'a [CribSignal]) -> impl Iterator<Item = (f64, f64)> + 'a {
+        self.passages
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| Some(*i) != self.outlier)
+            .map(|(_, (c, p))| (p.time_s, cribs[*c].centre))
+    }
+
     fn time_at(&self, x: f64) -> f64 {
         self.t_m + (x - self.x_m) / self.v
     }
@@ -443,6 +455,7 @@ fn link(cribs: &[CribSignal], order: &[usize], v0: f64, tolerance: f64) -> Vec<T
                 }
                 None => fresh.push(Track {
                     passages: vec![(c, *p)],
+                    outlier: None,
                     x_m: crib.centre,
                     t_m: p.time_s,
                     v: v0,
@@ -460,21 +473,56 @@ fn link(cribs: &[CribSignal], order: &[usize], v0: f64, tolerance: f64) -> Vec<T
     tracks
 }
 
-/// The least-squares line `x = x_m + v (t - t_m)` through the track's
-/// arrivals (`v0` for a single one).
+/// An arrival this far (s) off its wheel's line, and five times further
+/// than the wheel's typical arrival, is left out of the motion: an impact
+/// inside the passage moved its half-plateau crossings (2 ms for a
+/// shelled tread on the CP site, where good arrivals sit within 0.05 ms).
+const OUTLIER_S: f64 = 0.5e-3;
+
+/// The track's motion: the least-squares line through its arrivals, less
+/// one outlier if it has four or more. Each arrival in turn is left out
+/// and measured against the line through the others; the one furthest off
+/// goes if it passes [`OUTLIER_S`] and five times the others' median.
 fn fit(track: &mut Track, cribs: &[CribSignal], v0: f64) {
-    let n = track.passages.len() as f64;
-    let t_m = track.passages.iter().map(|(_, p)| p.time_s).sum::<f64>() / n;
-    let x_m = track.passages.iter().map(|(c, _)| cribs[*c].centre).sum::<f64>() / n;
+    let mut worst: Option<(usize, f64)> = None;
+    if track.passages.len() >= 4 {
+        for k in 0..track.passages.len() {
+            track.outlier = Some(k);
+            line(track, cribs, v0);
+            let off = |(c, p): &(usize, Passage)| (p.time_s - track.time_at(cribs[*c].centre)).abs();
+            let own = off(&track.passages[k]);
+            let typical = signal::median(
+                track
+                    .passages
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != k)
+                    .map(|(_, a)| off(a)),
+            );
+            if own > OUTLIER_S && own > 5.0 * typical && worst.is_none_or(|w| own > w.1) {
+                worst = Some((k, own));
+            }
+        }
+    }
+    track.outlier = worst.map(|w| w.0);
+    line(track, cribs, v0);
+}
+
+/// The least-squares line `x = x_m + v (t - t_m)` through the track's
+/// arrivals but its outlier (`v0` for a single one).
+fn line(track: &mut Track, cribs: &[CribSignal], v0: f64) {
+    let used: Vec<(f64, f64)> = track.arrivals(cribs).collect();
+    let n = used.len() as f64;
+    let t_m = used.iter().map(|a| a.0).sum::<f64>() / n;
+    let x_m = used.iter().map(|a| a.1).sum::<f64>() / n;
     let (mut stt, mut stx) = (0.0, 0.0);
-    for (c, p) in &track.passages {
-        let dt = p.time_s - t_m;
-        stt += dt * dt;
-        stx += dt * (cribs[*c].centre - x_m);
+    for (t, x) in &used {
+        stt += (t - t_m) * (t - t_m);
+        stx += (t - t_m) * (x - x_m);
     }
     track.t_m = t_m;
     track.x_m = x_m;
-    track.v = if stt > 0.0 && track.passages.len() > 1 {
+    track.v = if stt > 0.0 && used.len() > 1 {
         stx / stt
     } else {
         v0
@@ -497,13 +545,8 @@ struct TrainMotion {
 impl TrainMotion {
     fn fit<'a>(tracks: impl Iterator<Item = &'a Track>, cribs: &[CribSignal]) -> TrainMotion {
         let wheels: Vec<Vec<(f64, f64)>> = tracks
-            .filter(|t| t.passages.len() > 1)
-            .map(|t| {
-                t.passages
-                    .iter()
-                    .map(|(c, p)| (p.time_s, cribs[*c].centre))
-                    .collect()
-            })
+            .map(|t| t.arrivals(cribs).collect::<Vec<_>>())
+            .filter(|a| a.len() > 1)
             .collect();
         let count = wheels.iter().map(Vec::len).sum::<usize>();
         if count == 0 {

@@ -339,3 +339,25 @@ fn coverage_is_the_share_of_the_tread_the_windows_saw() {
         assert!((w.coverage - want).abs() < 1e-9);
     }
 }
+
+#[test]
+fn an_arrival_off_its_wheels_line_is_left_out_of_the_motion() {
+    // every wheel's passage at left C5 comes 2 ms late (as an impact inside
+    // the passage moves its half-plateau crossings)
+    let site = Site::default();
+    let train = cp_train();
+    let mut rec = synthetic::record(&site, &train, duration(&train, &site));
+    let late = crib(&mut rec, Rail::Left, "C5");
+    late.series.values.rotate_right(20);
+    let r = detect(&rec, &Config::default()).unwrap();
+    assert_eq!(r.train.axles, 12);
+    for w in &r.wheels {
+        assert!((w.speed_m_s / train.speed_m_s - 1.0).abs() < 1e-3, "{w:?}");
+        assert_eq!(w.cribs, 8);
+    }
+    assert!(
+        r.train.acceleration_m_s2.abs() < 0.01,
+        "{}",
+        r.train.acceleration_m_s2
+    );
+}
