@@ -5,13 +5,3 @@
 //! DAQ topics; the truth topics use its functions.
 
 pub use detector::reader::{doubles, field_names};
-
-/// The field names by number of a channel's protobuf schema (none if it
-/// has no schema).
-pub fn channel_fields(channel: &mcap::Channel) -> Vec<String> {
-    channel
-        .schema
-        .as_ref()
-        .map(|s| field_names(&s.data))
-        .unwrap_or_default()
-}

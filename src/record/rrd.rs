@@ -12,8 +12,9 @@
 //! - the blueprint: the 3-D view of the train over the site above each
 //!   rail's load circuits and true contact forces.
 
-use super::read::{channel_fields, doubles};
+use super::read::{doubles, field_names};
 use foxglove::messages as fg;
+use mcap::records::Record;
 use prost::Message as _;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
 use std::collections::BTreeMap;
@@ -99,16 +100,35 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
         .save(out)
         .map_err(|e| bad_rerun(&e))?;
     let mut series: BTreeMap<String, Series> = BTreeMap::new();
-    let mut names: BTreeMap<u16, Vec<String>> = BTreeMap::new();
     let mut done = Exported::default();
-    for message in mcap::MessageStream::new(mcap).map_err(bad_mcap)? {
-        let m = message.map_err(bad_mcap)?;
-        let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
-        let t = seconds(m.log_time);
+    // schemas: id -> (name, field names); channels: id -> (topic, schema id)
+    let mut schemas: BTreeMap<u16, (String, Vec<String>)> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, (String, u16)> = BTreeMap::new();
+    for record in detector::reader::records(mcap) {
+        let (channel, log_time, data) = match record.map_err(bad_mcap)? {
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, (header.name, field_names(&data)));
+                continue;
+            }
+            Record::Channel(c) => {
+                channels.insert(c.id, (c.topic, c.schema_id));
+                continue;
+            }
+            Record::Message { header, data } => (header.channel_id, header.log_time, data),
+            Record::DataEnd(_) => break,
+            _ => continue,
+        };
+        let Some((topic, schema_id)) = channels.get(&channel) else {
+            continue;
+        };
+        let (schema, fields) = schemas
+            .get(schema_id)
+            .map_or(("", &[][..]), |(n, f)| (n.as_str(), &f[..]));
+        let t = seconds(log_time);
         rec.set_duration_secs(TIMELINE, t);
         match schema {
             "foxglove.SceneUpdate" => {
-                let update = fg::SceneUpdate::decode(m.data.as_ref()).map_err(|e| bad_rerun(&e))?;
+                let update = fg::SceneUpdate::decode(data.as_ref()).map_err(|e| bad_rerun(&e))?;
                 for entity in update.entities {
                     let path = if entity.frame_id == "world" {
                         format!("/world/{}", entity.id)
@@ -120,7 +140,7 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                 }
             }
             "foxglove.FrameTransforms" => {
-                let transforms = fg::FrameTransforms::decode(m.data.as_ref()).map_err(|e| bad_rerun(&e))?;
+                let transforms = fg::FrameTransforms::decode(data.as_ref()).map_err(|e| bad_rerun(&e))?;
                 for tf in transforms.transforms {
                     let v = tf.translation.unwrap_or_default();
                     let transform =
@@ -131,7 +151,7 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                 done.scene_frames += 1;
             }
             "foxglove.PointCloud" => {
-                let cloud = fg::PointCloud::decode(m.data.as_ref()).map_err(|e| bad_rerun(&e))?;
+                let cloud = fg::PointCloud::decode(data.as_ref()).map_err(|e| bad_rerun(&e))?;
                 let points: Vec<[f32; 3]> = cloud
                     .data
                     .chunks_exact(cloud.point_stride.max(12) as usize)
@@ -142,11 +162,7 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                         [f(0), f(1), f(2)]
                     })
                     .collect();
-                let side = m
-                    .channel
-                    .topic
-                    .trim_start_matches("/scene/")
-                    .trim_end_matches("/rail");
+                let side = topic.trim_start_matches("/scene/").trim_end_matches("/rail");
                 rec.log(
                     format!("/world/rail/{side}"),
                     &rerun::LineStrips3D::new([points]).with_colors([rerun::Color::from_rgb(90, 90, 110)]),
@@ -154,22 +170,19 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                 .map_err(|e| bad_rerun(&e))?;
             }
             "foxglove.Log" => {
-                let log = fg::Log::decode(m.data.as_ref()).map_err(|e| bad_rerun(&e))?;
+                let log = fg::Log::decode(data.as_ref()).map_err(|e| bad_rerun(&e))?;
                 rec.log("/log", &rerun::TextLog::new(log.message))
                     .map_err(|e| bad_rerun(&e))?;
             }
             s if s.starts_with("wildtwin.") && s != "wildtwin.DaqBlock" => {
-                let fields = names
-                    .entry(m.channel.id)
-                    .or_insert_with(|| channel_fields(&m.channel));
-                for (number, value) in doubles(&m.data) {
+                for (number, value) in doubles(&data) {
                     let Some(name) = fields
                         .get(number as usize)
                         .filter(|n| *n != "time_s" && !n.is_empty())
                     else {
                         continue;
                     };
-                    let s = series.entry(format!("{}/{name}", m.channel.topic)).or_default();
+                    let s = series.entry(format!("{topic}/{name}")).or_default();
                     s.times.push(t);
                     s.values.push(value);
                 }
