@@ -228,6 +228,50 @@ fn appended_readings_and_the_telegram_read_back() {
     ));
 }
 
+/// The recording `bytes` without its DAQ block topics.
+fn without_blocks(bytes: &[u8]) -> Vec<u8> {
+    use mcap::records::Record;
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::WriteOptions::new().create(&mut out).unwrap();
+    let mut blocks = std::collections::HashSet::new();
+    for record in detector::reader::records(bytes) {
+        match record.unwrap() {
+            Record::Schema { header, data } => {
+                writer
+                    .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                    .unwrap();
+            }
+            Record::Channel(c) if c.topic.ends_with("/block") => {
+                blocks.insert(c.id);
+            }
+            Record::Channel(c) => {
+                writer
+                    .add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata)
+                    .unwrap();
+            }
+            Record::Message { header, data } if !blocks.contains(&header.channel_id) => {
+                writer.write_to_known_channel(&header, &data).unwrap();
+            }
+            Record::Metadata(m) => writer.write_metadata(&m).unwrap(),
+            Record::DataEnd(_) => break,
+            _ => {}
+        }
+    }
+    writer.finish().unwrap();
+    drop(writer);
+    out.into_inner()
+}
+
+#[test]
+fn the_per_sample_messages_read_as_the_blocks_do() {
+    let (path, _) = pass();
+    let bytes = std::fs::read(path).unwrap();
+    let blocks = detector::read_mcap(&bytes, "blocks").unwrap();
+    let samples = detector::read_mcap(&without_blocks(&bytes), "samples").unwrap();
+    assert_eq!(samples.cribs.len(), 16);
+    assert_eq!(samples, blocks);
+}
+
 #[test]
 fn a_truncated_recording_reads_up_to_the_cut() {
     let (path, _) = pass();

@@ -115,6 +115,7 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, R
     let mut schemas: HashMap<u16, Vec<u8>> = HashMap::new();
     let mut channels: HashMap<u16, String> = HashMap::new();
     let mut out = Contents::default();
+    let mut blocked: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut messages = 0usize;
     let mut ended = false;
     for record in records(bytes) {
@@ -129,10 +130,21 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, R
             }
             Ok(Record::Message { header, data }) => {
                 messages += 1;
-                if let Some((_, list)) = channels
-                    .get(&header.channel_id)
-                    .and_then(|t| out.topics.get_mut(t))
-                {
+                let Some(topic) = channels.get(&header.channel_id) else {
+                    continue;
+                };
+                // a rail with blocks needs none of its per-sample messages
+                if let Some(rail) = topic.strip_suffix("/block") {
+                    if blocked.insert(rail.to_string()) {
+                        if let Some((_, list)) = out.topics.get_mut(rail) {
+                            *list = Vec::new();
+                        }
+                    }
+                }
+                if blocked.contains(topic.as_str()) {
+                    continue;
+                }
+                if let Some((_, list)) = out.topics.get_mut(topic) {
                     list.push(data.into_owned());
                 }
             }
