@@ -12,9 +12,8 @@
 //! - the blueprint: the 3-D view of the train over the site above each
 //!   rail's load circuits and true contact forces.
 
-use super::read::{doubles, field_names};
+use super::read::{doubles, messages};
 use foxglove::messages as fg;
-use mcap::records::Record;
 use prost::Message as _;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
 use std::collections::BTreeMap;
@@ -101,29 +100,15 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
         .map_err(|e| bad_rerun(&e))?;
     let mut series: BTreeMap<String, Series> = BTreeMap::new();
     let mut done = Exported::default();
-    // schemas: id -> (name, field names); channels: id -> (topic, schema id)
-    let mut schemas: BTreeMap<u16, (String, Vec<String>)> = BTreeMap::new();
-    let mut channels: BTreeMap<u16, (String, u16)> = BTreeMap::new();
-    for record in detector::reader::records(mcap) {
-        let (channel, log_time, data) = match record.map_err(bad_mcap)? {
-            Record::Schema { header, data } => {
-                schemas.insert(header.id, (header.name, field_names(&data)));
-                continue;
-            }
-            Record::Channel(c) => {
-                channels.insert(c.id, (c.topic, c.schema_id));
-                continue;
-            }
-            Record::Message { header, data } => (header.channel_id, header.log_time, data),
-            Record::DataEnd(_) => break,
-            _ => continue,
-        };
-        let Some((topic, schema_id)) = channels.get(&channel) else {
-            continue;
-        };
-        let (schema, fields) = schemas
-            .get(schema_id)
-            .map_or(("", &[][..]), |(n, f)| (n.as_str(), &f[..]));
+    for message in messages(mcap) {
+        let m = message.map_err(bad_mcap)?;
+        let (topic, schema, fields, data) = (
+            &m.channel.topic,
+            &m.channel.schema[..],
+            &m.channel.fields,
+            &m.data,
+        );
+        let log_time = m.log_time;
         let t = seconds(log_time);
         rec.set_duration_secs(TIMELINE, t);
         match schema {
@@ -175,7 +160,7 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                     .map_err(|e| bad_rerun(&e))?;
             }
             s if s.starts_with("wildtwin.") && s != "wildtwin.DaqBlock" => {
-                for (number, value) in doubles(&data) {
+                for (number, value) in doubles(data) {
                     let Some(name) = fields
                         .get(number as usize)
                         .filter(|n| *n != "time_s" && !n.is_empty())

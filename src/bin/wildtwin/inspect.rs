@@ -3,10 +3,9 @@
 //! every wheel's true contact force decoded from the truth topics.
 
 use anyhow::Result;
-use mcap::records::Record;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::record::read::{doubles, field_names};
+use wildtwin::record::read::{doubles, messages};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
@@ -43,30 +42,12 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
     let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
-    // schemas: id -> (name, field names); channels: id -> (topic, schema id)
-    let mut schemas: BTreeMap<u16, (String, Vec<String>)> = BTreeMap::new();
-    let mut channels: BTreeMap<u16, (String, u16)> = BTreeMap::new();
-    for record in detector::reader::records(&bytes) {
-        let (id, log_time, data) = match record.map_err(|e| bad(format!("a damaged record: {e}")))? {
-            Record::Schema { header, data } => {
-                schemas.insert(header.id, (header.name, field_names(&data)));
-                continue;
-            }
-            Record::Channel(c) => {
-                channels.insert(c.id, (c.topic, c.schema_id));
-                continue;
-            }
-            Record::Message { header, data } => (header.channel_id, header.log_time, data),
-            Record::DataEnd(_) => break,
-            _ => continue,
-        };
-        let Some((topic, schema_id)) = channels.get(&id) else {
-            return Err(bad(format!("a message on channel {id}, which is not defined")));
-        };
-        let schema = schemas.get(schema_id);
+    for message in messages(&bytes) {
+        let m = message.map_err(|e| bad(format!("a damaged record: {e}")))?;
+        let (id, log_time, topic) = (m.channel.id, m.log_time, &m.channel.topic);
         let facts = topics.entry(id).or_insert_with(|| TopicFacts {
             topic: topic.clone(),
-            schema: schema.map_or(String::new(), |s| s.0.clone()),
+            schema: m.channel.schema.clone(),
             count: 0,
             first: log_time,
             last: log_time,
@@ -78,9 +59,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             .strip_prefix("/truth/")
             .and_then(|t| t.strip_suffix("/contact_force"))
         {
-            let names = schema.map(|s| &s.1[..]).unwrap_or_default();
+            let names = &m.channel.fields;
             let t = log_time as f64 * 1e-9;
-            for (number, value) in doubles(&data) {
+            for (number, value) in doubles(&m.data) {
                 let Some(field) = names.get(number as usize) else {
                     continue;
                 };
