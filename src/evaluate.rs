@@ -20,11 +20,10 @@
 //!   `acceleration` has no truth and is not scored): a missed alarm is a
 //!   labelled wheel without the alarm, a false alarm the converse.
 
-use crate::record::read::{doubles, field_names};
+use crate::record::read::{Content, Contents, doubles};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
-use mcap::records::Record;
 use serde::Serialize;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 /// Why a recording cannot be evaluated.
 #[derive(Debug, thiserror::Error)]
@@ -54,58 +53,39 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         what,
     };
     let mut truth: Truth = BTreeMap::new();
-    let mut schemas: HashMap<u16, Vec<String>> = HashMap::new();
-    // the truth channels: id -> (rail, contact force or not, field names)
-    let mut channels: HashMap<u16, (Rail, bool, Vec<String>)> = HashMap::new();
-    let mut ended = false;
-    for record in detector::reader::records(bytes) {
-        match record.map_err(|e| bad(format!("damaged or truncated: {e}")))? {
-            Record::Schema { header, data } => {
-                schemas.insert(header.id, field_names(&data));
+    let mut contents = Contents::new(bytes);
+    for content in contents.by_ref() {
+        let m = match content.map_err(|e| bad(format!("damaged or truncated: {e}")))? {
+            Content::Message(m) => m,
+            Content::Metadata(m) if m.name == "wheels" => {
+                static_loads(&mut truth, &m.metadata);
+                continue;
             }
-            Record::Channel(c) => {
-                let Some((side, what)) = c.topic.strip_prefix("/truth/").and_then(|r| r.split_once('/'))
-                else {
-                    continue;
-                };
-                if let (Some(rail), true) = (Rail::parse(side), what == "contact_force" || what == "wheel_x")
-                {
-                    let fields = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                    channels.insert(c.id, (rail, what == "contact_force", fields));
-                }
+            Content::Metadata(_) => continue,
+        };
+        let Some((rail, force)) = truth_topic(&m.channel.topic) else {
+            continue;
+        };
+        let values = doubles(&m.data);
+        let Some(&(1, t)) = values.first() else {
+            continue;
+        };
+        let r = truth.entry(rail).or_default();
+        let columns = if force {
+            if r.time.last().is_none_or(|&last| t > last) {
+                r.time.push(t);
             }
-            Record::Message { header, data } => {
-                let Some((rail, force, fields)) = channels.get(&header.channel_id) else {
-                    continue;
-                };
-                let values = doubles(&data);
-                let Some(&(1, t)) = values.first() else {
-                    continue;
-                };
-                let r = truth.entry(*rail).or_default();
-                let columns = if *force {
-                    if r.time.last().is_none_or(|&last| t > last) {
-                        r.time.push(t);
-                    }
-                    &mut r.force
-                } else {
-                    &mut r.x
-                };
-                for &(number, v) in &values[1..] {
-                    if let Some(name) = fields.get(number as usize) {
-                        columns.entry(name.clone()).or_default().push(v);
-                    }
-                }
+            &mut r.force
+        } else {
+            &mut r.x
+        };
+        for &(number, v) in &values[1..] {
+            if let Some(name) = m.channel.fields.get(number as usize) {
+                columns.entry(name.clone()).or_default().push(v);
             }
-            Record::Metadata(m) if m.name == "wheels" => static_loads(&mut truth, &m.metadata),
-            Record::DataEnd(_) => {
-                ended = true;
-                break;
-            }
-            _ => {}
         }
     }
-    if !ended {
+    if !contents.ended() {
         return Err(bad("ends without its data-end record: truncated".into()));
     }
     if truth.is_empty() {
@@ -124,6 +104,18 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         }
     }
     Ok(truth)
+}
+
+/// The rail of a truth topic the evaluation reads, and whether it is the
+/// contact force (else the wheel positions).
+fn truth_topic(topic: &str) -> Option<(Rail, bool)> {
+    let (side, what) = topic.strip_prefix("/truth/")?.split_once('/')?;
+    let force = match what {
+        "contact_force" => true,
+        "wheel_x" => false,
+        _ => return None,
+    };
+    Some((Rail::parse(side)?, force))
 }
 
 /// The wheels' static loads from the `wheels` metadata (`rail/wheel` ->

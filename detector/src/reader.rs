@@ -22,6 +22,7 @@
 use crate::input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
 use prost::Message as _;
 use std::collections::{BTreeMap, HashMap};
+use std::rc::Rc;
 
 /// Why a recording cannot be read.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -63,12 +64,12 @@ struct CalibrationEntry {
     window_to_m: Option<f64>,
 }
 
-/// What the data section holds of interest.
+/// What the data section holds for the detector.
 #[derive(Default)]
-struct Contents {
+struct Daq {
     metadata: HashMap<String, BTreeMap<String, String>>,
-    /// Per DAQ topic, the schema's data and each message's payload.
-    topics: HashMap<String, (Vec<u8>, Vec<Vec<u8>>)>,
+    /// Per DAQ topic, its schema's field names and each message's payload.
+    topics: HashMap<String, (Vec<String>, Vec<Vec<u8>>)>,
 }
 
 /// The largest record (or decompressed chunk) read (bytes). A damaged
@@ -80,23 +81,36 @@ pub const RECORD_LIMIT: usize = 256 << 20;
 /// CRCs checked, no record larger than [`RECORD_LIMIT`]; the end magic is
 /// not required, so a truncated file gives what precedes the cut, then an
 /// error.
-pub fn records(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<mcap::records::Record<'static>>> + '_ {
-    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_skip_end_magic(true)
-            .with_validate_chunk_crcs(true)
-            .with_record_length_limit(RECORD_LIMIT),
-    );
-    let mut rest = bytes;
-    std::iter::from_fn(move || {
-        while let Some(event) = reader.next_event() {
+pub struct Records<'a> {
+    reader: mcap::sans_io::LinearReader,
+    rest: &'a [u8],
+}
+
+pub fn records(bytes: &[u8]) -> Records<'_> {
+    use mcap::sans_io::{LinearReader, LinearReaderOptions};
+    Records {
+        reader: LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(true)
+                .with_validate_chunk_crcs(true)
+                .with_record_length_limit(RECORD_LIMIT),
+        ),
+        rest: bytes,
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = mcap::McapResult<mcap::records::Record<'static>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::sans_io::LinearReadEvent;
+        while let Some(event) = self.reader.next_event() {
             match event {
                 Ok(LinearReadEvent::ReadRequest(need)) => {
-                    let n = need.min(rest.len());
-                    reader.insert(n).copy_from_slice(&rest[..n]);
-                    reader.notify_read(n);
-                    rest = &rest[n..];
+                    let n = need.min(self.rest.len());
+                    self.reader.insert(n).copy_from_slice(&self.rest[..n]);
+                    self.reader.notify_read(n);
+                    self.rest = &self.rest[n..];
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()));
@@ -105,34 +119,127 @@ pub fn records(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<mcap::reco
             }
         }
         None
-    })
+    }
+}
+
+/// A channel as the messages of [`Contents`] carry it.
+#[derive(Debug)]
+pub struct ChannelInfo {
+    pub id: u16,
+    pub topic: String,
+    /// The schema's name (`wildtwin.LeftRailDaq`, `foxglove.Log`).
+    pub schema: String,
+    /// The schema's field names by number.
+    pub fields: Vec<String>,
+}
+
+/// A message and its channel.
+pub struct TopicMessage {
+    pub channel: Rc<ChannelInfo>,
+    pub log_time: u64,
+    pub data: std::borrow::Cow<'static, [u8]>,
+}
+
+/// What [`Contents`] yields.
+pub enum Content {
+    Message(TopicMessage),
+    Metadata(mcap::records::Metadata),
+}
+
+/// The messages (each with its channel) and metadata of a recording's
+/// data section, read with [`records`]. It stops at the data end
+/// ([`Contents::ended`] says whether it got there) or after the first
+/// error; a message on a channel not yet defined is an error.
+pub struct Contents<'a> {
+    records: Records<'a>,
+    schemas: HashMap<u16, (String, Vec<String>)>,
+    channels: HashMap<u16, Rc<ChannelInfo>>,
+    ended: bool,
+    failed: bool,
+}
+
+impl<'a> Contents<'a> {
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Contents {
+            records: records(bytes),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            ended: false,
+            failed: false,
+        }
+    }
+
+    /// Whether the data-end record was reached.
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+}
+
+impl Iterator for Contents<'_> {
+    type Item = mcap::McapResult<Content>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::records::Record;
+        while !(self.ended || self.failed) {
+            let record = match self.records.next()? {
+                Ok(r) => r,
+                Err(e) => {
+                    self.failed = true;
+                    return Some(Err(e));
+                }
+            };
+            match record {
+                Record::Schema { header, data } => {
+                    self.schemas.insert(header.id, (header.name, field_names(&data)));
+                }
+                Record::Channel(c) => {
+                    let (schema, fields) = self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                    let info = ChannelInfo {
+                        id: c.id,
+                        topic: c.topic,
+                        schema,
+                        fields,
+                    };
+                    self.channels.insert(c.id, Rc::new(info));
+                }
+                Record::Message { header, data } => {
+                    let Some(channel) = self.channels.get(&header.channel_id) else {
+                        self.failed = true;
+                        return Some(Err(mcap::McapError::UnknownChannel(
+                            header.sequence,
+                            header.channel_id,
+                        )));
+                    };
+                    return Some(Ok(Content::Message(TopicMessage {
+                        channel: Rc::clone(channel),
+                        log_time: header.log_time,
+                        data,
+                    })));
+                }
+                Record::Metadata(m) => return Some(Ok(Content::Metadata(m))),
+                Record::DataEnd(_) => self.ended = true,
+                _ => {}
+            }
+        }
+        None
+    }
 }
 
 /// The metadata and the DAQ topics' messages up to the data end (or the
 /// first damage).
-fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, ReadError> {
-    use mcap::records::Record;
-    let mut schemas: HashMap<u16, Vec<u8>> = HashMap::new();
-    let mut channels: HashMap<u16, String> = HashMap::new();
-    let mut out = Contents::default();
+fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadError> {
+    let mut out = Daq::default();
     let mut blocked: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut messages = 0usize;
-    let mut ended = false;
-    for record in records(bytes) {
-        match record {
-            Ok(Record::Schema { header, data }) => {
-                schemas.insert(header.id, data.into_owned());
-            }
-            Ok(Record::Channel(c)) if c.topic.starts_with("/daq/") => {
-                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                out.topics.entry(c.topic.clone()).or_insert((schema, Vec::new()));
-                channels.insert(c.id, c.topic);
-            }
-            Ok(Record::Message { header, data }) => {
+    let mut contents = Contents::new(bytes);
+    for content in contents.by_ref() {
+        match content {
+            Ok(Content::Message(m)) => {
                 messages += 1;
-                let Some(topic) = channels.get(&header.channel_id) else {
+                let topic = &m.channel.topic;
+                if !topic.starts_with("/daq/") {
                     continue;
-                };
+                }
                 // a rail with blocks needs none of its per-sample messages
                 if let Some(rail) = topic.strip_suffix("/block") {
                     if blocked.insert(rail.to_string()) {
@@ -144,18 +251,15 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, R
                 if blocked.contains(topic.as_str()) {
                     continue;
                 }
-                if let Some((_, list)) = out.topics.get_mut(topic) {
-                    list.push(data.into_owned());
-                }
+                let (_, list) = out
+                    .topics
+                    .entry(topic.clone())
+                    .or_insert_with(|| (m.channel.fields.clone(), Vec::new()));
+                list.push(m.data.into_owned());
             }
-            Ok(Record::Metadata(m)) => {
+            Ok(Content::Metadata(m)) => {
                 out.metadata.insert(m.name, m.metadata);
             }
-            Ok(Record::DataEnd(_)) => {
-                ended = true;
-                break;
-            }
-            Ok(_) => {}
             Err(e) => {
                 if messages == 0 && out.metadata.is_empty() {
                     return Err(ReadError {
@@ -169,12 +273,11 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Contents, R
                         "damaged or truncated after {messages} messages ({e}): read what precedes"
                     ),
                 });
-                ended = true;
-                break;
+                return Ok(out);
             }
         }
     }
-    if !ended {
+    if !contents.ended() {
         issues.push(Issue {
             source: file.into(),
             message: format!("ends after {messages} messages without its data-end record: truncated"),
@@ -315,7 +418,7 @@ pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
 /// Each channel's samples on `rail`: from the block messages, or failing
 /// those from the per-sample messages.
 fn rail_series(
-    contents: &Contents,
+    contents: &Daq,
     rail: Rail,
     rate: f64,
     file: &str,
@@ -352,10 +455,9 @@ fn rail_series(
     if !blocks.is_empty() {
         return out;
     }
-    let Some((schema, messages)) = contents.topics.get(&format!("/daq/{}", rail.name())) else {
+    let Some((names, messages)) = contents.topics.get(&format!("/daq/{}", rail.name())) else {
         return out;
     };
-    let names = field_names(schema);
     for data in messages {
         let fields = doubles(data);
         let Some(&(1, t)) = fields.first() else {

@@ -12,7 +12,7 @@
 //! - the blueprint: the 3-D view of the train over the site above each
 //!   rail's load circuits and true contact forces.
 
-use super::read::{doubles, messages};
+use super::read::{Content, Contents, doubles};
 use foxglove::messages as fg;
 use prost::Message as _;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
@@ -100,8 +100,10 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
         .map_err(|e| bad_rerun(&e))?;
     let mut series: BTreeMap<String, Series> = BTreeMap::new();
     let mut done = Exported::default();
-    for message in messages(mcap) {
-        let m = message.map_err(bad_mcap)?;
+    for content in Contents::new(mcap) {
+        let Content::Message(m) = content.map_err(bad_mcap)? else {
+            continue;
+        };
         let (topic, schema, fields, data) = (
             &m.channel.topic,
             &m.channel.schema[..],

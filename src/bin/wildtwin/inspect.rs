@@ -5,7 +5,7 @@
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::record::read::{doubles, messages};
+use wildtwin::record::read::{Content, Contents, doubles};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
@@ -42,8 +42,10 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
     let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
-    for message in messages(&bytes) {
-        let m = message.map_err(|e| bad(format!("a damaged record: {e}")))?;
+    for content in Contents::new(&bytes) {
+        let Content::Message(m) = content.map_err(|e| bad(format!("a damaged record: {e}")))? else {
+            continue;
+        };
         let (id, log_time, topic) = (m.channel.id, m.log_time, &m.channel.topic);
         let facts = topics.entry(id).or_insert_with(|| TopicFacts {
             topic: topic.clone(),
