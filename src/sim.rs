@@ -899,8 +899,13 @@ impl Simulation {
             return false;
         }
         // a dead band of 1e-4 static loads (8.5 N for 85 kN) keeps a support
-        // at the edge of contact from flipping to and fro
-        let tolerance = 1e-4 * self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
+        // at the edge of contact from flipping to and fro; once supports go
+        // one at a time, it doubles every pass, so that a cycle among
+        // supports near zero force (an empty wheel landing after a flat)
+        // ends with them as they are
+        let widening = self.supports.passes.saturating_sub(ONE_AT_A_TIME_AFTER).min(60) as i32;
+        let tolerance =
+            1e-4 * self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max) * 2f64.powi(widening);
         let velocity: &[f64] = if velocity_known { &self.work } else { &self.zeros };
         let n = self.supports.pad_active.len();
         // how far each support is from its state's condition (> 0: flip it)
