@@ -525,13 +525,13 @@ impl Reader<'_> {
             let share = v.num(&format!("{key}.share"), s.share, Rule::NonNegative)?;
             let kind = v.required(&format!("{key}.tread"), s.tread.clone())?;
             for (k, range) in [("length_mm", s.length_mm), ("depth_mm", s.depth_mm)] {
-                if let Some([lo, hi]) = range {
-                    if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi) {
-                        return Err(v.invalid(
-                            &format!("{key}.{k}"),
-                            format!("must be [min, max] with 0 < min <= max (got [{lo}, {hi}])"),
-                        ));
-                    }
+                if let Some([lo, hi]) = range
+                    && !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi)
+                {
+                    return Err(v.invalid(
+                        &format!("{key}.{k}"),
+                        format!("must be [min, max] with 0 < min <= max (got [{lo}, {hi}])"),
+                    ));
                 }
             }
             shares.push((key, kind, share));

@@ -174,10 +174,10 @@ impl Tread {
                 ));
             }
         };
-        if let Tread::HaversineFlat { length } | Tread::FreshFlat { length } = tread {
-            if length >= radius {
-                return Err(tread_error("length_mm", "must be shorter than the wheel radius"));
-            }
+        if let Tread::HaversineFlat { length } | Tread::FreshFlat { length } = tread
+            && length >= radius
+        {
+            return Err(tread_error("length_mm", "must be shorter than the wheel radius"));
         }
         Ok(tread)
     }

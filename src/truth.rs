@@ -241,7 +241,7 @@ impl Observer for Trace {
                 .push(track.rail_field(x, u).map_or(f64::NAN, |f| f.displacement));
             b.wheel_u.push(u[sim.wheel_dof(w)]);
         }
-        if self.shape_every > 0 && self.steps % self.shape_every == 0 {
+        if self.shape_every > 0 && self.steps.is_multiple_of(self.shape_every) {
             let shape = self
                 .stations
                 .iter()
