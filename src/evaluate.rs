@@ -222,8 +222,21 @@ fn at(time: &[f64], v: &[f64], t: f64) -> f64 {
     }
 }
 
+/// The instrumented stretch of `rail`: from its first gauge to its last (m).
+pub fn instrumented_zone(recording: &Recording, rail: Rail) -> [f64; 2] {
+    let xs = recording
+        .cribs
+        .iter()
+        .filter(|c| c.rail == rail)
+        .flat_map(|c| c.gauges_m);
+    let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+        (l.min(x), h.max(x))
+    });
+    [lo, hi]
+}
+
 /// The largest force while `x` is inside one of `zones`.
-fn peak_inside(force: &[f64], x: &[f64], zones: &[[f64; 2]]) -> f64 {
+pub fn peak_inside(force: &[f64], x: &[f64], zones: &[[f64; 2]]) -> f64 {
     force
         .iter()
         .zip(x)
@@ -233,7 +246,7 @@ fn peak_inside(force: &[f64], x: &[f64], zones: &[[f64; 2]]) -> f64 {
 }
 
 /// The rule's truth value for a wheel.
-fn truth_value(measure: Measure, site_peak: f64, static_load: f64) -> Option<f64> {
+pub fn truth_value(measure: Measure, site_peak: f64, static_load: f64) -> Option<f64> {
     match measure {
         Measure::Maximum => Some(site_peak),
         Measure::Dynamic => Some(site_peak - static_load),
@@ -260,17 +273,7 @@ pub fn evaluate(
     truth: &Truth,
     rules: &[detector::Rule],
 ) -> Evaluation {
-    let zone = |rail: Rail| {
-        let xs = recording
-            .cribs
-            .iter()
-            .filter(|c| c.rail == rail)
-            .flat_map(|c| c.gauges_m);
-        let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-            (l.min(x), h.max(x))
-        });
-        [lo, hi]
-    };
+    let zone = |rail: Rail| instrumented_zone(recording, rail);
     let mut found: Vec<(Rail, String)> = Vec::new();
     let mut scores = Vec::new();
     for w in &report.wheels {

@@ -19,6 +19,7 @@ pub mod record;
 pub mod sim;
 pub mod site;
 pub mod solver;
+pub mod sweep;
 pub mod tie;
 pub mod track;
 pub mod train;

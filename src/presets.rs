@@ -40,6 +40,21 @@ pub const DEFAULT_CONSIST: (&str, &str) = (
     include_str!("../consists/cp-test-car-loaded.toml"),
 );
 
+/// Consist files built into the binary: the default train and the train
+/// of the built-in example sweep.
+pub const CONSISTS: [(&str, &str); 2] = [
+    DEFAULT_CONSIST,
+    (
+        "cp-test-wheelset.toml",
+        include_str!("../consists/cp-test-wheelset.toml"),
+    ),
+];
+
+/// A built-in consist's file contents by file name.
+pub fn builtin_consist_text(file: &str) -> Option<&'static str> {
+    CONSISTS.iter().find(|(n, _)| *n == file).map(|(_, t)| *t)
+}
+
 /// The default site of `wildtwin simulate` and `wildtwin calibrate`.
 pub const DEFAULT_SITE: &str = "cp-mountain-sub.toml";
 

@@ -61,7 +61,7 @@ fn every_example_consist_loads_and_runs() {
             }
         }
     }
-    assert_eq!(seen, 7, "the seven example consists");
+    assert_eq!(seen, 8, "the eight example consists");
 }
 
 #[test]

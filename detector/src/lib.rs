@@ -19,7 +19,7 @@ pub mod signal;
 pub mod synthetic;
 pub mod telegram;
 
-pub use config::{Config, ConfigError, Measure, N_PER_KIP, Rule};
+pub use config::{Config, ConfigError, DEFAULT_TOML, Measure, N_PER_KIP, Rule};
 pub use detect::{CribReading, DetectError, Report, TrainSummary, WheelReading, detect};
 pub use input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, Series, SeriesBuilder};
 pub use reader::{ReadError, read_mcap};

@@ -357,7 +357,7 @@ fn progress_bar(
 }
 
 /// Seconds as `1m05s`, or `?` when unknown.
-fn clock(seconds: f64) -> String {
+pub fn clock(seconds: f64) -> String {
     if !seconds.is_finite() {
         return "?".into();
     }

@@ -23,6 +23,7 @@ mod consist_run;
 mod detect;
 mod export;
 mod inspect;
+mod sweep;
 
 #[derive(Parser)]
 #[command(
@@ -65,6 +66,15 @@ enum Command {
     /// average against its static load, every axle found, and each alarm
     /// level's missed and false alarms.
     Evaluate(detect::EvaluateArgs),
+    /// Sweeps of many passes: `plan` lists the runs of a sweep file, `run`
+    /// runs them on every core (or one shard of an array job) into CSV and
+    /// Parquet results, `merge` joins shards. Without a file: the built-in
+    /// sweeps/flats-example.toml.
+    #[command(subcommand)]
+    Sweep(sweep::SweepCommand),
+    /// Tune the alarm rules on a sweep's results: ROC, confusion matrix and
+    /// the threshold that meets a target miss rate, with an HTML report.
+    Tune(sweep::TuneArgs),
     /// Write a synthetic wheel tread profile (the CSV format of
     /// consists/wheels): flats, shells, spalls, out-of-round, built-up tread.
     WheelProfile(WheelProfileArgs),
@@ -259,6 +269,7 @@ struct ModesArgs {
 struct InputError(String);
 
 fn main() -> ExitCode {
+    restore_default_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modes(args) => run_modes(&args),
@@ -269,6 +280,8 @@ fn main() -> ExitCode {
         Command::Detect(args) => detect::run(&args),
         Command::Evaluate(args) => detect::run_evaluate(&args),
         Command::WheelProfile(args) => run_wheel_profile(&args),
+        Command::Sweep(command) => sweep::run(&command),
+        Command::Tune(args) => sweep::tune(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -281,6 +294,16 @@ fn main() -> ExitCode {
             let input = e.downcast_ref::<SiteError>().is_some() || e.downcast_ref::<InputError>().is_some();
             ExitCode::from(if input { 2 } else { 1 })
         }
+    }
+}
+
+/// End quietly when stdout's reader goes away (`wildtwin sweep plan | head`),
+/// as command-line tools do: Rust ignores SIGPIPE, so printing would panic.
+fn restore_default_sigpipe() {
+    // SAFETY: setting a signal's disposition to its default at the start of
+    // main, before any thread starts, has no other effect.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
@@ -677,12 +700,12 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
     for r in &args.rail {
         case.rail_defects.push(rail_defect(r)?);
     }
-    if let Some(t) = args.duration_s {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(input_error(format!(
-                "--duration-s must be a finite number > 0 (got {t})"
-            )));
-        }
+    if let Some(t) = args.duration_s
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(input_error(format!(
+            "--duration-s must be a finite number > 0 (got {t})"
+        )));
     }
     if let Some(v) = args.speed_km_h {
         if !(v.is_finite() && v >= 0.0) {

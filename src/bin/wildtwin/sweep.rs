@@ -1,0 +1,426 @@
+//! `wildtwin sweep plan|run|merge` and `wildtwin tune`: many passes into a
+//! results table, on one machine or as shards of an array job, and the
+//! alarm thresholds tuned on the table.
+
+use super::input_error;
+use anyhow::Result;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+use wildtwin::presets;
+use wildtwin::sweep::runner::{self, Manifest, Shard};
+use wildtwin::sweep::spec::{Files, OnDisk, Run, Spec};
+use wildtwin::sweep::tune::{self, Results};
+use wildtwin::sweep::{EXAMPLE, report};
+
+#[derive(clap::Subcommand)]
+pub enum SweepCommand {
+    /// List the runs a sweep expands to, with their identities.
+    Plan(PlanArgs),
+    /// Run a sweep's passes on every core into an output folder (CSV and
+    /// Parquet results); a restart skips the runs already done.
+    Run(RunArgs),
+    /// Join shard folders into one, checking every run is there once.
+    Merge(MergeArgs),
+}
+
+#[derive(clap::Args)]
+pub struct SpecArgs {
+    /// The sweep file (sweeps/*.toml); default: the built-in
+    /// sweeps/flats-example.toml.
+    spec: Option<PathBuf>,
+    /// Run only shard I of N (0 <= I < N): the runs whose index is I
+    /// modulo N. Default: from SLURM_ARRAY_TASK_ID and
+    /// SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX and
+    /// WILDTWIN_SHARD_COUNT, else all runs.
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    spec: SpecArgs,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    spec: SpecArgs,
+    /// The output folder (default: sweep-results/NAME, or
+    /// sweep-results/NAME-shard-I-of-N for a shard).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Threads (default: one per core). The results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Also write each run's MCAP recording into OUT/recordings/.
+    #[arg(long)]
+    recordings: bool,
+    /// Progress bar on stderr: auto (when stderr is a terminal), always or never.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "always", "never"])]
+    progress: String,
+    /// Stop after this many runs (the folder resumes later).
+    #[arg(long)]
+    limit: Option<usize>,
+}
+
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// The shard folders.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// The merged folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::Args)]
+pub struct TuneArgs {
+    /// A sweep's output folder, or its results.csv.
+    results: PathBuf,
+    /// The detector configuration whose alarm rules to tune (default: the
+    /// built-in rules).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The share of labelled wheels the recommended threshold may miss.
+    #[arg(long, default_value_t = 0.05)]
+    miss_rate: f64,
+    /// The HTML report (default: report.html beside the results).
+    #[arg(long)]
+    html: Option<PathBuf>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The built-in files a built-in sweep names, by file name.
+struct BuiltIn;
+
+impl Files for BuiltIn {
+    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String> {
+        let file = Path::new(path)
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let folder = Path::new(path)
+            .parent()
+            .and_then(|p| p.file_name())
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let text = match folder.as_str() {
+            "sites" => presets::builtin_site_text(&file),
+            "consists" => presets::builtin_consist_text(&file),
+            _ => None,
+        };
+        text.map(|t| {
+            (
+                format!("{folder}/{file} (built in)"),
+                t.to_string(),
+                PathBuf::from(&folder),
+            )
+        })
+        .ok_or_else(|| format!("{path}: not a built-in file"))
+    }
+}
+
+/// The spec and its plan.
+fn load(args: &SpecArgs) -> Result<(Spec, Vec<Run>)> {
+    let spec = match &args.spec {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| input_error(format!("{}: cannot read: {e}", path.display())))?;
+            let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+            Spec::parse(&text, &path.display().to_string(), &OnDisk(dir))
+        }
+        None => Spec::parse(EXAMPLE.1, &format!("sweeps/{} (built in)", EXAMPLE.0), &BuiltIn),
+    }
+    .map_err(|e| input_error(e.to_string()))?;
+    let plan = spec.plan().map_err(|e| input_error(e.to_string()))?;
+    Ok((spec, plan))
+}
+
+/// The shard of `--shard` or of the array job's environment.
+fn shard(args: &SpecArgs) -> Result<Option<Shard>> {
+    match &args.shard {
+        Some(s) => Shard::parse(s).map(Some),
+        None => Shard::from_env(|k| std::env::var(k).ok()),
+    }
+    .map_err(|e| input_error(e.to_string()))
+}
+
+pub fn run(command: &SweepCommand) -> Result<()> {
+    match command {
+        SweepCommand::Plan(args) => plan(args),
+        SweepCommand::Run(args) => run_sweep(args),
+        SweepCommand::Merge(args) => merge(args),
+    }
+}
+
+fn plan(args: &PlanArgs) -> Result<()> {
+    let (spec, plan) = load(&args.spec)?;
+    let shard = shard(&args.spec)?.unwrap_or(Shard::ALL);
+    let runs: Vec<&Run> = plan.iter().filter(|r| shard.owns(r)).collect();
+    let columns = spec.columns();
+    if args.json {
+        let list: Vec<serde_json::Value> = runs
+            .iter()
+            .map(|r| {
+                let values: serde_json::Map<String, serde_json::Value> = columns
+                    .iter()
+                    .zip(&r.values)
+                    .map(|(c, v)| (c.clone(), serde_json::to_value(v).expect("a value serialises")))
+                    .collect();
+                serde_json::json!({
+                    "run": r.index, "id": r.id_hex(), "draw": r.draw,
+                    "speed_km_h": r.scenario.speed_km_h, "values": values,
+                })
+            })
+            .collect();
+        let out = serde_json::json!({
+            "sweep": spec.name, "file": spec.file, "runs_in_sweep": plan.len(),
+            "shard": shard.to_string(), "runs": list,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "sweep `{}` ({}): {} runs{}",
+        spec.name,
+        spec.file,
+        plan.len(),
+        if shard == Shard::ALL {
+            String::new()
+        } else {
+            format!("; shard {shard} holds {}", runs.len())
+        }
+    );
+    let mut header = format!("{:>6} {:>16} {:>10}", "run", "id", "km/h");
+    for c in &columns {
+        let _ = write!(header, " {c:>12}");
+    }
+    println!("{header}");
+    for r in runs {
+        let mut line = format!(
+            "{:>6} {:>16} {:>10.1}",
+            r.index,
+            r.id_hex(),
+            r.scenario.speed_km_h
+        );
+        for v in &r.values {
+            let _ = write!(line, " {:>12}", v.short());
+        }
+        println!("{line}");
+    }
+    Ok(())
+}
+
+use std::fmt::Write as _;
+
+fn run_sweep(args: &RunArgs) -> Result<()> {
+    let (spec, plan) = load(&args.spec)?;
+    let shard = shard(&args.spec)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = match shard {
+            Some(s) => format!("{}-shard-{}-of-{}", spec.name, s.index, s.count),
+            None => spec.name.clone(),
+        };
+        PathBuf::from("sweep-results").join(name)
+    });
+    let manifest = Manifest::of(&spec, &plan, shard);
+    let finished = runner::prepare(&out, &manifest, &spec.text).map_err(|e| input_error(e.to_string()))?;
+    let mine: Vec<Run> = plan
+        .into_iter()
+        .filter(|r| shard.unwrap_or(Shard::ALL).owns(r))
+        .collect();
+    let pending: Vec<Run> = {
+        let left = mine
+            .iter()
+            .filter(|r| !finished.contains_key(&r.id_hex()))
+            .cloned();
+        match args.limit {
+            Some(n) => left.take(n).collect(),
+            None => left.collect(),
+        }
+    };
+    let total = pending.len();
+    let done = AtomicUsize::new(0);
+    let over = AtomicBool::new(false);
+    let summary = std::thread::scope(|scope| {
+        if let Some(always) = show(&args.progress) {
+            let (done, over) = (&done, &over);
+            scope.spawn(move || progress(done, over, total, always));
+        }
+        let r = runner::run(
+            &out,
+            &manifest,
+            &pending,
+            &finished,
+            args.threads,
+            args.recordings,
+            &done,
+        );
+        over.store(true, Ordering::Relaxed);
+        r
+    })?;
+    let left = mine.len() - finished.len() - summary.ran;
+    println!(
+        "sweep `{}`{}: {} runs done now, {} were done before, {} left; {:.1} s wall, {:.2} runs/s",
+        spec.name,
+        shard.map_or(String::new(), |s| format!(" shard {s}")),
+        summary.ran,
+        finished.len(),
+        left,
+        summary.wall_s,
+        summary.ran as f64 / summary.wall_s.max(1e-9)
+    );
+    println!(
+        "results: {}, {}",
+        out.join("results.csv").display(),
+        out.join("results.parquet").display()
+    );
+    for (index, e) in &summary.failed {
+        eprintln!("run {index} failed: {e}");
+    }
+    if !summary.failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} runs failed (their records say why)",
+            summary.failed.len(),
+            summary.ran
+        );
+    }
+    Ok(())
+}
+
+fn merge(args: &MergeArgs) -> Result<()> {
+    let table = runner::merge(&args.dirs, &args.out).map_err(|e| input_error(e.to_string()))?;
+    let runs: std::collections::BTreeSet<usize> = table.rows.iter().map(|r| r.run).collect();
+    println!(
+        "merged {} folders: {} runs, {} rows into {}",
+        args.dirs.len(),
+        runs.len(),
+        table.rows.len(),
+        args.out.join("results.csv").display()
+    );
+    Ok(())
+}
+
+/// Whether to draw the progress bar, and whether at once.
+fn show(mode: &str) -> Option<bool> {
+    match mode {
+        "always" => Some(true),
+        "never" => None,
+        _ => std::io::stderr().is_terminal().then_some(false),
+    }
+}
+
+/// Runs done, the rate and the time left, on stderr about once a second.
+fn progress(done: &AtomicUsize, over: &AtomicBool, total: usize, always: bool) {
+    let start = Instant::now();
+    let mut stderr = std::io::stderr();
+    let mut shown = false;
+    loop {
+        let finished = over.load(Ordering::Relaxed);
+        let elapsed = start.elapsed().as_secs_f64();
+        if (always || elapsed >= 2.0) && total > 0 {
+            let n = done.load(Ordering::Relaxed);
+            let rate = n as f64 / elapsed.max(1e-9);
+            let left = if n > 0 {
+                (total - n) as f64 / rate
+            } else {
+                f64::NAN
+            };
+            let width = 30;
+            let filled = (n * width / total).min(width);
+            let _ = write!(
+                stderr,
+                "\r[{}{}] {n}/{total} runs, {:.2} runs/min, {} left ",
+                "#".repeat(filled),
+                ".".repeat(width - filled),
+                rate * 60.0,
+                super::consist_run::clock(left)
+            );
+            shown = true;
+        }
+        if finished {
+            if shown {
+                let _ = writeln!(stderr);
+            }
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+pub fn tune(args: &TuneArgs) -> Result<()> {
+    let csv = if args.results.is_dir() {
+        args.results.join("results.csv")
+    } else {
+        args.results.clone()
+    };
+    let name = csv.display().to_string();
+    let text = std::fs::read_to_string(&csv).map_err(|e| input_error(format!("{name}: cannot read: {e}")))?;
+    let results = Results::parse(&text, &name).map_err(input_error)?;
+    if !(args.miss_rate > 0.0 && args.miss_rate < 1.0) {
+        return Err(input_error(format!(
+            "--miss-rate must be between 0 and 1 (got {})",
+            args.miss_rate
+        )));
+    }
+    let config = super::detect::config(args.config.as_deref())?;
+    let tuning = tune::tune(&results, &config.rules, args.miss_rate);
+    let html_path = args
+        .html
+        .clone()
+        .unwrap_or_else(|| csv.parent().unwrap_or(Path::new(".")).join("report.html"));
+    let page = report::html(&results, &tuning, &name);
+    wildtwin::record::write_atomically(&html_path, page.as_bytes())?;
+    if args.json {
+        let mut value = serde_json::to_value(&tuning)?;
+        value["report"] = serde_json::json!(html_path.display().to_string());
+        println!("{}", serde_json::to_string_pretty(&value)?);
+        return Ok(());
+    }
+    println!(
+        "{} wheels from {name}; recommended thresholds miss under {:.1}% of the labelled wheels",
+        tuning.wheels,
+        args.miss_rate * 100.0
+    );
+    println!(
+        "{:<24} {:>9} {:>16} {:>8} {:>8} {:>8} {:>8} {:>16} {:>8} {:>8}",
+        "rule", "measure", "threshold", "label", "missed", "false", "DR %", "recommended", "DR %", "FAR %"
+    );
+    let value = |x: f64, unit: &str| {
+        if unit == "N" {
+            format!("{:.1} kips", x / detector::N_PER_KIP)
+        } else {
+            format!("{x:.3}")
+        }
+    };
+    let pct = |r: Option<f64>| r.map_or("-".into(), |r| format!("{:.1}", r * 100.0));
+    for r in &tuning.rules {
+        println!(
+            "{:<24} {:>9} {:>16} {:>8} {:>8} {:>8} {:>8} {:>16} {:>8} {:>8}",
+            r.name,
+            r.measure,
+            value(r.threshold_n, &r.unit),
+            r.labelled,
+            r.confusion.missed,
+            r.confusion.false_alarms,
+            pct(r.detection_rate),
+            r.recommended_threshold_n
+                .map_or("-".into(), |t| value(t, &r.unit)),
+            pct(r.recommended_detection_rate),
+            pct(r.recommended_false_alarm_rate)
+        );
+    }
+    if !tuning.not_tuned.is_empty() {
+        println!("not tuned (no truth label): {}", tuning.not_tuned.join(", "));
+    }
+    println!("report: {}", html_path.display());
+    Ok(())
+}

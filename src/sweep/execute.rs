@@ -1,0 +1,236 @@
+//! One run of a sweep: the scenario's train passes the site from a settled
+//! state (as `wildtwin simulate --consist` runs it), the detector reads the
+//! channels kept in memory, and each simulated wheel gets a result row:
+//! its truth (static load, true peak over the instrumented stretch and
+//! inside the windows the detector read it in, [`crate::evaluate`]) beside
+//! the detector's readings. A detection that matches no simulated wheel
+//! gets a row of its own, with no truth.
+
+use super::spec::Scenario;
+use crate::calibration::{self, StaticTrack};
+use crate::evaluate::{self, instrumented_zone, peak_inside};
+use crate::record::memory::{DaqMemory, TruthMemory, detector_recording};
+use crate::record::pass::{self as pass_run, tread_label};
+use crate::record::{Recorder, wheel_field};
+use crate::site::Site;
+use crate::track::{Approach, Line};
+use crate::train::Pass;
+use crate::truth::WheelExtremes;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct RunError(pub String);
+
+fn failed(e: impl std::fmt::Display) -> RunError {
+    RunError(e.to_string())
+}
+
+/// One wheel's result: its identity, its truth and the detector's reading
+/// (`None` where there is none: a wheel not detected, or a detection of no
+/// simulated wheel).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WheelRow {
+    pub car: usize,
+    pub truck: usize,
+    pub axle: usize,
+    pub side: String,
+    pub tread: String,
+    pub static_load_n: Option<f64>,
+    /// The largest true contact force over the instrumented stretch.
+    pub true_peak_n: Option<f64>,
+    /// The largest inside the windows the detector read the wheel in.
+    pub true_peak_windows_n: Option<f64>,
+    pub detected: bool,
+    /// Whether the row is a simulated wheel (false: a detection of none).
+    pub matched: bool,
+    pub average_n: Option<f64>,
+    pub maximum_n: Option<f64>,
+    pub dynamic_n: Option<f64>,
+    pub ratio: Option<f64>,
+    pub acceleration_m_s2: Option<f64>,
+    pub cribs: Option<usize>,
+    pub coverage: Option<f64>,
+    /// The alarm levels raised, `;`-separated.
+    pub alarms: String,
+}
+
+/// What a run did besides its rows.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunStats {
+    pub steps: usize,
+    pub dof_per_rail: usize,
+    pub simulated_s: f64,
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// Run `scenario`, writing its recording to `recording` if given.
+pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRow>, RunStats), RunError> {
+    let site = Site::parse(&scenario.site.1, &scenario.site.0).map_err(failed)?;
+    let (consist_name, consist_text, consist_dir) = &scenario.consist;
+    let train = crate::consist::parse(consist_text, consist_name, consist_dir).map_err(failed)?;
+    let config = scenario.detector_config().map_err(failed)?;
+    let approach = match scenario.approach_ties.as_deref() {
+        Some("rigid") => Approach::Rigid,
+        Some(_) => Approach::AsSite,
+        None => site.approach,
+    };
+    let line = Line::new(site.track.clone())
+        .ok_or_else(|| RunError(format!("{}: a train runs on discrete ties", scenario.site.0)))?
+        .with_approach(approach);
+    let (speed, dt) = (scenario.speed_km_h / 3.6, scenario.dt_s);
+    let pass = Pass::over_site(&train, &line, None, None, scenario.window_ties).map_err(failed)?;
+    let steps = (pass.distance / speed / dt).ceil() as usize;
+    let mut statics = StaticTrack::for_instruments(&line, &site.instruments).map_err(failed)?;
+    let calibration = calibration::calibrate(&mut statics, &site.instruments).map_err(failed)?;
+    let mut observers = pass_run::observers(&site, &line, &mut statics, dt).map_err(failed)?;
+    let mut rails = pass.build(&train, &line, &[], speed, dt).map_err(failed)?;
+    let scenario_meta: BTreeMap<String, String> = [
+        ("site_file", scenario.site.0.clone()),
+        ("consist_file", consist_name.clone()),
+        ("speed_m_s", speed.to_string()),
+        ("dt_s", dt.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let setup = pass_run::setup(
+        &site,
+        &line,
+        &train,
+        &rails,
+        &calibration,
+        scenario_meta,
+        Vec::new(),
+    );
+    let mut recorder = match recording {
+        Some(path) => Some(Recorder::create(path, setup.clone()).map_err(failed)?),
+        None => None,
+    };
+    let mut memory = (DaqMemory::default(), TruthMemory::default());
+    let never = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let outcome = pass_run::run(
+        &mut rails,
+        &mut observers,
+        steps,
+        dt,
+        &mut (&mut recorder, &mut memory),
+        &never,
+        &done,
+    );
+    let extremes: Vec<Vec<WheelExtremes>> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
+    match (outcome, recorder) {
+        (Err(e), r) => {
+            if let Some(r) = r {
+                r.abandon();
+            }
+            return Err(failed(e));
+        }
+        (Ok(_), Some(r)) => {
+            r.finish(
+                &extremes,
+                steps as f64 * dt,
+                site.instruments.chain.sample_rate,
+                false,
+            )
+            .map_err(failed)?;
+        }
+        (Ok(_), None) => {}
+    }
+    let (daq, truth_memory) = memory;
+    let input = detector_recording(&setup, &daq);
+    let report = detector::detect(&input, &config).map_err(failed)?;
+    let truth = truth_memory.truth(&setup, &extremes);
+    let scores = evaluate::evaluate(&input, &report, &truth, &config.rules);
+    let mut rows = Vec::new();
+    let mut used = vec![false; report.wheels.len()];
+    for rail in &setup.rails {
+        let side = detector::Rail::parse(rail.side.name()).expect("a rail is left or right");
+        let rail_truth = &truth[&side];
+        let zone = instrumented_zone(&input, side);
+        for wheel in &rail.wheels {
+            let name = wheel_field(&wheel.id);
+            let found = scores.wheels.iter().enumerate().find(|(k, s)| {
+                !used[*k] && s.side == side && s.truth_wheel.as_deref() == Some(name.as_str())
+            });
+            let site_peak = peak_inside(&rail_truth.force[&name], &rail_truth.x[&name], &[zone]);
+            let mut row = WheelRow {
+                car: wheel.id.car,
+                truck: wheel.id.truck,
+                axle: wheel.id.axle,
+                side: rail.side.name().to_string(),
+                tread: tread_label(&train, &wheel.id),
+                static_load_n: rail_truth.static_load.get(&name).copied().and_then(finite),
+                true_peak_n: finite(site_peak),
+                true_peak_windows_n: None,
+                detected: false,
+                matched: true,
+                average_n: None,
+                maximum_n: None,
+                dynamic_n: None,
+                ratio: None,
+                acceleration_m_s2: None,
+                cribs: None,
+                coverage: None,
+                alarms: String::new(),
+            };
+            if let Some((k, score)) = found {
+                used[k] = true;
+                row.true_peak_windows_n = finite(score.true_peak_windows_n);
+                reading(&mut row, &report.wheels[k]);
+            }
+            rows.push(row);
+        }
+    }
+    for (k, w) in report.wheels.iter().enumerate().filter(|(k, _)| !used[*k]) {
+        let mut row = WheelRow {
+            car: w.car,
+            truck: w.truck,
+            axle: w.axle,
+            side: w.side.name().to_string(),
+            tread: String::new(),
+            static_load_n: None,
+            true_peak_n: None,
+            true_peak_windows_n: finite(scores.wheels[k].true_peak_windows_n),
+            detected: false,
+            matched: false,
+            average_n: None,
+            maximum_n: None,
+            dynamic_n: None,
+            ratio: None,
+            acceleration_m_s2: None,
+            cribs: None,
+            coverage: None,
+            alarms: String::new(),
+        };
+        reading(&mut row, w);
+        rows.push(row);
+    }
+    let stats = RunStats {
+        steps,
+        dof_per_rail: rails[0].sim.dof(),
+        simulated_s: steps as f64 * dt,
+    };
+    Ok((rows, stats))
+}
+
+/// Fill `row` with the detector's reading `w`.
+fn reading(row: &mut WheelRow, w: &detector::WheelReading) {
+    row.detected = true;
+    row.average_n = finite(w.average_n);
+    row.maximum_n = finite(w.maximum_n);
+    row.dynamic_n = finite(w.dynamic_n);
+    row.ratio = finite(w.dynamic_ratio);
+    row.acceleration_m_s2 = finite(w.peak_accel_m_s2);
+    row.cribs = Some(w.cribs);
+    row.coverage = finite(w.coverage);
+    row.alarms = w.alarms.join(";");
+}

@@ -1,0 +1,912 @@
+//! Sweep specifications (`sweeps/*.toml`): a base scenario, grid and random
+//! dimensions over it, and their expansion into runs, each with a stable
+//! identity.
+//!
+//! ```toml
+//! [sweep]
+//! name = "flats-example"
+//! seed = 1                 # of the random dimensions
+//! draws = 0                # random draws per grid point (0 with no [[random]])
+//!
+//! [base]
+//! site = "../sites/cp-mountain-sub.toml"       # relative to this file
+//! consist = "../consists/cp-test-wheelset.toml"
+//! detector = "detector.toml"                   # optional: the built-in configuration
+//! speed_km_h = 88.5
+//! dt_s = 5.0e-5
+//! approach_ties = "rigid"                      # optional: the site's
+//! window_ties = 40                             # optional: the train's own
+//!
+//! [[grid]]                 # one value per run from each grid dimension
+//! name = "flat_mm"         # its column in the results
+//! key = "consist.wheel.0.length_mm"
+//! values = [50.0, 75.0]    # or range = { from = 0.0, step = 15.0, count = 24 }
+//!
+//! [[grid]]                 # or cases, each setting several keys
+//! name = "load"
+//! cases = [{ label = "loaded", set = { "consist.car.0.load" = "loaded" } }]
+//!
+//! [[random]]               # drawn `draws` times for every grid point
+//! name = "pad_stiffness"
+//! key = "site.pad.stiffness_n_per_m"
+//! uniform = [1.0e8, 3.0e8] # or log_uniform = [a, b], or choice = [...]
+//! ```
+//!
+//! A key is a dotted path into one of the base documents, `site.`,
+//! `consist.` or `detector.` (a number steps into an array:
+//! `consist.wheel.0`), or one of the run's own keys: `speed_km_h`, `dt_s`,
+//! `approach_ties`, `window_ties`. Every run's documents are parsed and
+//! validated when the sweep is planned, so a bad value is found before any
+//! run starts, and named with its dimension.
+//!
+//! The runs are the grid's cartesian product (the last dimension varying
+//! fastest), each repeated for draws 0..`draws`. Draw `d` takes its values
+//! from its own generator (SplitMix64 seeded by the sweep's seed and `d`),
+//! the same at every grid point: the grid points are compared on common
+//! random numbers.
+//!
+//! A run's identity is the CRC-64/XZ of its scenario's canonical form:
+//! every document after its overrides, keys sorted, numbers in Rust's
+//! shortest round-trip form, then the run's keys. The same scenario has
+//! the same identity in any sweep, whatever its file names or its order.
+
+use crate::irregularity::SplitMix64;
+use crate::site::Site;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The run keys a dimension may set besides the documents' keys.
+pub const RUN_KEYS: [&str; 4] = ["speed_km_h", "dt_s", "approach_ties", "window_ties"];
+
+/// Columns of the results that a dimension's name may not take.
+pub const RESERVED_NAMES: [&str; 22] = [
+    "run_id",
+    "run",
+    "speed_km_h",
+    "car",
+    "truck",
+    "axle",
+    "side",
+    "tread",
+    "static_load_n",
+    "true_peak_n",
+    "true_peak_windows_n",
+    "detected",
+    "matched",
+    "average_n",
+    "maximum_n",
+    "dynamic_n",
+    "ratio",
+    "acceleration_m_s2",
+    "cribs",
+    "coverage",
+    "alarms",
+    "draw",
+];
+
+/// A sweep specification that breaks a rule.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {what}")]
+pub struct SpecError {
+    pub file: String,
+    pub what: String,
+}
+
+/// One of the base documents, as TOML, with the file it came from.
+#[derive(Clone, Debug)]
+pub struct Document {
+    /// The file as messages name it.
+    pub name: String,
+    pub table: toml::Table,
+    /// Where the document's relative paths (wheel profiles) start.
+    pub dir: PathBuf,
+}
+
+/// Where a spec's base documents are found.
+pub trait Files {
+    /// The text of `path` (as written in the spec) and the name and
+    /// directory to report and resolve it by.
+    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String>;
+}
+
+/// Files on disk, relative to the spec's folder.
+pub struct OnDisk(pub PathBuf);
+
+impl Files for OnDisk {
+    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String> {
+        let full = self.0.join(path);
+        let text = std::fs::read_to_string(&full).map_err(|e| format!("{}: {e}", full.display()))?;
+        let dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Ok((full.display().to_string(), text, dir))
+    }
+}
+
+/// A value of a result column.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Cell {
+    Number(f64),
+    Text(String),
+}
+
+impl Cell {
+    fn of(value: &toml::Value) -> Self {
+        match value {
+            toml::Value::Float(f) => Cell::Number(*f),
+            toml::Value::Integer(i) => Cell::Number(*i as f64),
+            toml::Value::String(s) => Cell::Text(s.clone()),
+            other => Cell::Text(other.to_string()),
+        }
+    }
+
+    pub fn number(&self) -> Option<f64> {
+        match self {
+            Cell::Number(x) => Some(*x),
+            Cell::Text(_) => None,
+        }
+    }
+
+    pub fn text(&self) -> String {
+        match self {
+            Cell::Number(x) => format!("{x}"),
+            Cell::Text(s) => s.clone(),
+        }
+    }
+
+    /// The value to show in a table: numbers to 6 significant digits.
+    pub fn short(&self) -> String {
+        match self {
+            Cell::Number(x) if *x != 0.0 && !(1e-3..1e6).contains(&x.abs()) => format!("{x:.5e}"),
+            Cell::Number(x) => {
+                let digits = (5 - x.abs().log10().floor().max(0.0) as usize).min(5);
+                let s = format!("{x:.digits$}");
+                if s.contains('.') {
+                    s.trim_end_matches('0').trim_end_matches('.').to_string()
+                } else {
+                    s
+                }
+            }
+            Cell::Text(s) => s.clone(),
+        }
+    }
+}
+
+/// One setting of a dimension: its label in the results and the keys it
+/// sets.
+#[derive(Clone, Debug)]
+struct Level {
+    cell: Cell,
+    set: Vec<(String, toml::Value)>,
+}
+
+/// A grid dimension: its name and levels.
+#[derive(Clone, Debug)]
+struct GridDimension {
+    name: String,
+    levels: Vec<Level>,
+}
+
+/// How a random dimension draws.
+#[derive(Clone, Debug)]
+enum Law {
+    Uniform(f64, f64),
+    LogUniform(f64, f64),
+    Choice(Vec<toml::Value>),
+}
+
+#[derive(Clone, Debug)]
+struct RandomDimension {
+    name: String,
+    key: String,
+    law: Law,
+}
+
+/// A parsed sweep specification.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    pub file: String,
+    pub name: String,
+    pub seed: u64,
+    pub draws: usize,
+    pub text: String,
+    site: Document,
+    consist: Document,
+    detector: Document,
+    run: toml::Table,
+    grid: Vec<GridDimension>,
+    random: Vec<RandomDimension>,
+}
+
+/// The scenario of one run: its documents as TOML text, and the run keys.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    pub site: (String, String),
+    pub consist: (String, String, PathBuf),
+    /// The detector configuration (name, text).
+    pub detector: (String, String),
+    pub speed_km_h: f64,
+    pub dt_s: f64,
+    pub approach_ties: Option<String>,
+    pub window_ties: Option<usize>,
+}
+
+/// One run of a sweep.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Its place in the plan, from 0.
+    pub index: usize,
+    /// CRC-64/XZ of the canonical scenario.
+    pub id: u64,
+    /// The random draw it belongs to (0 without random dimensions).
+    pub draw: usize,
+    /// The value of every dimension, in the order of [`Spec::columns`].
+    pub values: Vec<Cell>,
+    pub scenario: Scenario,
+}
+
+impl Run {
+    /// The identity as 16 hex digits, as results and file names carry it.
+    pub fn id_hex(&self) -> String {
+        format!("{:016x}", self.id)
+    }
+}
+
+/// The CRC-64 of run identities.
+const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
+
+impl Spec {
+    /// Parse a spec; `files` finds its base documents.
+    pub fn parse(text: &str, file: &str, files: &dyn Files) -> Result<Self, SpecError> {
+        let err = |what: String| SpecError {
+            file: file.to_string(),
+            what,
+        };
+        let root: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        check_keys(&root, "", &["sweep", "base", "grid", "random", "report"]).map_err(err)?;
+        let sweep = table(&root, "sweep").map_err(err)?;
+        check_keys(sweep, "sweep.", &["name", "description", "seed", "draws"]).map_err(err)?;
+        let name = match sweep.get("name") {
+            Some(toml::Value::String(s)) if !s.is_empty() => s.clone(),
+            _ => return Err(err("key `sweep.name`: must be a non-empty string".into())),
+        };
+        let seed = integer(sweep, "sweep.seed", "seed", Some(0)).map_err(err)? as u64;
+        let draws = integer(sweep, "sweep.draws", "draws", Some(0)).map_err(err)? as usize;
+        let base = table(&root, "base").map_err(err)?;
+        check_keys(
+            base,
+            "base.",
+            &[
+                "site",
+                "consist",
+                "detector",
+                "speed_km_h",
+                "dt_s",
+                "approach_ties",
+                "window_ties",
+            ],
+        )
+        .map_err(err)?;
+        let document = |key: &str| -> Result<Option<Document>, SpecError> {
+            let Some(v) = base.get(key) else { return Ok(None) };
+            let path = v
+                .as_str()
+                .ok_or_else(|| err(format!("key `base.{key}`: must be a file path (string)")))?;
+            let (name, text, dir) = files
+                .read(path)
+                .map_err(|e| err(format!("key `base.{key}`: cannot read {e}")))?;
+            let table = text
+                .parse::<toml::Table>()
+                .map_err(|e| err(format!("key `base.{key}`: {name}: {}", e.message())))?;
+            Ok(Some(Document { name, table, dir }))
+        };
+        let required =
+            |key: &str| document(key)?.ok_or_else(|| err(format!("key `base.{key}`: missing (a file path)")));
+        let site = required("site")?;
+        let consist = required("consist")?;
+        // without a file, the built-in configuration is the base, so that a
+        // dimension may set any of its keys
+        let detector = match document("detector")? {
+            Some(d) => d,
+            None => Document {
+                name: "the built-in detector configuration".into(),
+                table: detector::DEFAULT_TOML
+                    .parse()
+                    .expect("the built-in configuration is TOML"),
+                dir: PathBuf::new(),
+            },
+        };
+        let run: toml::Table = base
+            .iter()
+            .filter(|(k, _)| RUN_KEYS.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let grid = match root.get("grid") {
+            None => Vec::new(),
+            Some(v) => tables(v, "grid")
+                .map_err(err)?
+                .iter()
+                .enumerate()
+                .map(|(i, t)| grid_dimension(t, i).map_err(err))
+                .collect::<Result<_, _>>()?,
+        };
+        let random = match root.get("random") {
+            None => Vec::new(),
+            Some(v) => tables(v, "random")
+                .map_err(err)?
+                .iter()
+                .enumerate()
+                .map(|(i, t)| random_dimension(t, i).map_err(err))
+                .collect::<Result<_, _>>()?,
+        };
+        match (random.is_empty(), draws) {
+            (false, 0) => {
+                return Err(err(
+                    "key `sweep.draws`: must be at least 1 when there are [[random]] dimensions".into(),
+                ));
+            }
+            (true, d) if d > 0 => {
+                return Err(err(format!(
+                    "key `sweep.draws`: is {d}, but there is no [[random]] dimension to draw"
+                )));
+            }
+            _ => {}
+        }
+        let mut names: Vec<&str> = Vec::new();
+        for n in grid.iter().map(|g| &g.name).chain(random.iter().map(|r| &r.name)) {
+            if names.contains(&n.as_str()) {
+                return Err(err(format!("dimension `{n}`: named twice")));
+            }
+            names.push(n);
+        }
+        Ok(Self {
+            file: file.to_string(),
+            name,
+            seed,
+            draws,
+            text: text.to_string(),
+            site,
+            consist,
+            detector,
+            run,
+            grid,
+            random,
+        })
+    }
+
+    /// The names of the dimension columns, in the order of
+    /// [`Run::values`]: the grid's, then the random ones'. A dimension
+    /// that sets the speed and is named `speed_km_h` has no column of its
+    /// own (the results carry every run's speed).
+    pub fn columns(&self) -> Vec<String> {
+        self.dimension_names().filter(|n| n != "speed_km_h").collect()
+    }
+
+    fn dimension_names(&self) -> impl Iterator<Item = String> + '_ {
+        self.grid
+            .iter()
+            .map(|g| g.name.clone())
+            .chain(self.random.iter().map(|r| r.name.clone()))
+    }
+
+    /// Names of the grid dimensions whose values are all text (the
+    /// categories the report draws a series for).
+    pub fn categories(&self) -> Vec<String> {
+        self.grid
+            .iter()
+            .filter(|g| g.levels.iter().all(|l| matches!(l.cell, Cell::Text(_))))
+            .map(|g| g.name.clone())
+            .collect()
+    }
+
+    /// Names of the grid dimensions with numeric values, other than the
+    /// speed (the report plots the reading against each).
+    pub fn numeric(&self) -> Vec<String> {
+        self.grid
+            .iter()
+            .filter(|g| g.name != "speed_km_h")
+            .filter(|g| g.levels.iter().all(|l| matches!(l.cell, Cell::Number(_))))
+            .map(|g| g.name.clone())
+            .chain(
+                self.random
+                    .iter()
+                    .filter(|r| !matches!(r.law, Law::Choice(_)))
+                    .map(|r| r.name.clone()),
+            )
+            .collect()
+    }
+
+    /// Expand into runs, each scenario resolved and validated.
+    pub fn plan(&self) -> Result<Vec<Run>, SpecError> {
+        let err = |what: String| SpecError {
+            file: self.file.clone(),
+            what,
+        };
+        let points: usize = self.grid.iter().map(|g| g.levels.len()).product();
+        let draws = self.draws.max(1);
+        let total = points
+            .checked_mul(draws)
+            .filter(|&n| n <= 1_000_000)
+            .ok_or_else(|| err("expands to more than 1,000,000 runs: split it into several sweeps".into()))?;
+        let keep_speed_column = |name: &str| name != "speed_km_h";
+        let mut runs = Vec::with_capacity(total);
+        for point in 0..points {
+            let levels = self.levels_of(point);
+            for draw in 0..draws {
+                let mut sets: Vec<(&str, String, toml::Value)> = Vec::new();
+                let mut values = Vec::new();
+                for (g, level) in self.grid.iter().zip(&levels) {
+                    for (k, v) in &level.set {
+                        sets.push((g.name.as_str(), k.clone(), v.clone()));
+                    }
+                    if keep_speed_column(&g.name) {
+                        values.push(level.cell.clone());
+                    }
+                }
+                let mut rng = SplitMix64(self.seed ^ (draw as u64 + 1).wrapping_mul(0xD6E8_FEB8_6659_FD93));
+                for r in &self.random {
+                    let v = r.law.draw(&mut rng);
+                    if keep_speed_column(&r.name) {
+                        values.push(Cell::of(&v));
+                    }
+                    sets.push((r.name.as_str(), r.key.clone(), v));
+                }
+                let scenario = self.resolve(&sets).map_err(err)?;
+                let id = CRC64.checksum(canonical(&scenario).as_bytes());
+                runs.push(Run {
+                    index: runs.len(),
+                    id,
+                    draw,
+                    values,
+                    scenario,
+                });
+            }
+        }
+        let mut seen = std::collections::HashMap::new();
+        for r in &runs {
+            if let Some(first) = seen.insert(r.id, r.index) {
+                return Err(err(format!(
+                    "runs {first} and {} are the same scenario (identity {}): a dimension sets \
+                     nothing that differs",
+                    r.index,
+                    r.id_hex()
+                )));
+            }
+        }
+        Ok(runs)
+    }
+
+    /// The level of each grid dimension at grid point `point` (the last
+    /// dimension varying fastest).
+    fn levels_of(&self, mut point: usize) -> Vec<&Level> {
+        let mut out = Vec::with_capacity(self.grid.len());
+        for g in self.grid.iter().rev() {
+            out.push(&g.levels[point % g.levels.len()]);
+            point /= g.levels.len();
+        }
+        out.reverse();
+        out
+    }
+
+    /// The scenario of the base with `sets` (dimension, key, value)
+    /// applied, its documents validated.
+    fn resolve(&self, sets: &[(&str, String, toml::Value)]) -> Result<Scenario, String> {
+        let mut site = self.site.table.clone();
+        let mut consist = self.consist.table.clone();
+        let mut detector = self.detector.table.clone();
+        let mut run = self.run.clone();
+        for (dimension, key, value) in sets {
+            let context = |e: String| format!("dimension `{dimension}`, key `{key}` = {value}: {e}");
+            let (root, path) = key.split_once('.').unwrap_or((key.as_str(), ""));
+            match root {
+                "site" => set(&mut site, path, value.clone()),
+                "consist" => set(&mut consist, path, value.clone()),
+                "detector" => set(&mut detector, path, value.clone()),
+                k if RUN_KEYS.contains(&k) && path.is_empty() => {
+                    run.insert(k.to_string(), value.clone());
+                    Ok(())
+                }
+                _ => Err(format!(
+                    "a key starts with `site.`, `consist.` or `detector.`, or is one of {}",
+                    RUN_KEYS.join(", ")
+                )),
+            }
+            .map_err(context)?;
+        }
+        let scenario = Scenario {
+            site: (
+                self.site.name.clone(),
+                toml::to_string(&site).map_err(|e| e.to_string())?,
+            ),
+            consist: (
+                self.consist.name.clone(),
+                toml::to_string(&consist).map_err(|e| e.to_string())?,
+                self.consist.dir.clone(),
+            ),
+            detector: (
+                self.detector.name.clone(),
+                toml::to_string(&detector).map_err(|e| e.to_string())?,
+            ),
+            speed_km_h: run_number(&run, "speed_km_h")?.ok_or("key `base.speed_km_h`: missing")?,
+            dt_s: run_number(&run, "dt_s")?.ok_or("key `base.dt_s`: missing")?,
+            approach_ties: match run.get("approach_ties") {
+                None => None,
+                Some(toml::Value::String(s)) if s == "rigid" || s == "as-site" => Some(s.clone()),
+                Some(v) => {
+                    return Err(format!(
+                        "key `approach_ties`: must be \"rigid\" or \"as-site\" (got {v})"
+                    ));
+                }
+            },
+            window_ties: match run.get("window_ties") {
+                None => None,
+                Some(toml::Value::Integer(n)) if *n > 0 => Some(*n as usize),
+                Some(v) => return Err(format!("key `window_ties`: must be an integer > 0 (got {v})")),
+            },
+        };
+        scenario.validate(sets)?;
+        Ok(scenario)
+    }
+}
+
+impl Scenario {
+    /// Parse every document, so a bad value stops the plan: the error
+    /// names the dimensions that set anything.
+    fn validate(&self, sets: &[(&str, String, toml::Value)]) -> Result<(), String> {
+        let context = |e: String| {
+            if sets.is_empty() {
+                e
+            } else {
+                let set: Vec<String> = sets.iter().map(|(_, k, v)| format!("{k} = {v}")).collect();
+                format!("the run with {}: {e}", set.join(", "))
+            }
+        };
+        if !(self.speed_km_h.is_finite() && self.speed_km_h > 0.0) {
+            return Err(context(format!(
+                "key `speed_km_h`: must be > 0 (got {})",
+                self.speed_km_h
+            )));
+        }
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s < 1e-2) {
+            return Err(context(format!(
+                "key `dt_s`: must be > 0 and < 0.01 (got {})",
+                self.dt_s
+            )));
+        }
+        Site::parse(&self.site.1, &self.site.0).map_err(|e| context(e.to_string()))?;
+        crate::consist::parse(&self.consist.1, &self.consist.0, &self.consist.2)
+            .map_err(|e| context(e.to_string()))?;
+        self.detector_config().map_err(|e| context(e.to_string()))?;
+        Ok(())
+    }
+
+    /// The detector configuration of this run.
+    pub fn detector_config(&self) -> Result<detector::Config, detector::ConfigError> {
+        detector::Config::from_toml(&self.detector.0, &self.detector.1)
+    }
+}
+
+/// The canonical form of a scenario, hashed for its identity.
+pub fn canonical(s: &Scenario) -> String {
+    let mut out = String::new();
+    let doc = |out: &mut String, name: &str, text: &str| {
+        let table: toml::Table = text.parse().expect("a scenario's documents are valid TOML");
+        out.push_str(name);
+        out.push('=');
+        canonical_value(out, &toml::Value::Table(table));
+        out.push('\n');
+    };
+    doc(&mut out, "site", &s.site.1);
+    doc(&mut out, "consist", &s.consist.1);
+    doc(&mut out, "detector", &s.detector.1);
+    let _ = write!(
+        out,
+        "speed_km_h={:?}\ndt_s={:?}\napproach_ties={:?}\nwindow_ties={:?}\n",
+        s.speed_km_h, s.dt_s, s.approach_ties, s.window_ties
+    );
+    out
+}
+
+/// `value` with its tables' keys sorted, whatever the map's own order.
+fn canonical_value(out: &mut String, value: &toml::Value) {
+    match value {
+        toml::Value::Table(t) => {
+            let mut keys: Vec<&String> = t.keys().collect();
+            keys.sort();
+            out.push('{');
+            for (i, k) in keys.into_iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                let _ = write!(out, "{k:?}:");
+                canonical_value(out, &t[k]);
+            }
+            out.push('}');
+        }
+        toml::Value::Array(a) => {
+            out.push('[');
+            for (i, v) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                canonical_value(out, v);
+            }
+            out.push(']');
+        }
+        toml::Value::Float(f) => {
+            let _ = write!(out, "{f:?}");
+        }
+        toml::Value::Integer(i) => {
+            let _ = write!(out, "{i}");
+        }
+        toml::Value::String(s) => {
+            let _ = write!(out, "{s:?}");
+        }
+        other => {
+            let _ = write!(out, "{other}");
+        }
+    }
+}
+
+/// Set the dotted `path` in `table` to `value`; a number steps into an
+/// array. Every step but the last must exist.
+fn set(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    if path.is_empty() {
+        return Err("names a whole document: give a key inside it".into());
+    }
+    let steps: Vec<&str> = path.split('.').collect();
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let result = set_in(&mut root, &steps, 0, value);
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    result
+}
+
+/// Set `steps[at..]` below `here`, which `steps[..at]` led to.
+fn set_in(here: &mut toml::Value, steps: &[&str], at: usize, value: toml::Value) -> Result<(), String> {
+    let so_far = || steps[..=at].join(".");
+    let last = at + 1 == steps.len();
+    let next = match here {
+        toml::Value::Table(t) if last => {
+            t.insert(steps[at].to_string(), value);
+            return Ok(());
+        }
+        toml::Value::Table(t) => t
+            .get_mut(steps[at])
+            .ok_or_else(|| format!("`{}` is not in the base document", so_far()))?,
+        toml::Value::Array(a) => {
+            let len = a.len();
+            let k: usize = steps[at].parse().map_err(|_| {
+                format!(
+                    "`{}` is an array: step into it with an index from 0",
+                    steps[..at].join(".")
+                )
+            })?;
+            let item = a
+                .get_mut(k)
+                .ok_or_else(|| format!("`{}` has {len} entries: no index {k}", steps[..at].join(".")))?;
+            if last {
+                *item = value;
+                return Ok(());
+            }
+            item
+        }
+        _ => return Err(format!("`{}` is a value, not a table", steps[..at].join("."))),
+    };
+    set_in(next, steps, at + 1, value)
+}
+
+fn run_number(run: &toml::Table, key: &str) -> Result<Option<f64>, String> {
+    match run.get(key) {
+        None => Ok(None),
+        Some(toml::Value::Float(f)) => Ok(Some(*f)),
+        Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
+        Some(v) => Err(format!("key `{key}`: must be a number (got {v})")),
+    }
+}
+
+fn check_keys(t: &toml::Table, prefix: &str, allowed: &[&str]) -> Result<(), String> {
+    match t.keys().find(|k| !allowed.contains(&k.as_str())) {
+        Some(k) => Err(format!(
+            "key `{prefix}{k}`: unknown (allowed here: {})",
+            allowed.join(", ")
+        )),
+        None => Ok(()),
+    }
+}
+
+fn table<'a>(t: &'a toml::Table, key: &str) -> Result<&'a toml::Table, String> {
+    match t.get(key) {
+        Some(toml::Value::Table(t)) => Ok(t),
+        Some(_) => Err(format!("key `{key}`: must be a table ([{key}])")),
+        None => Err(format!("[{key}]: missing")),
+    }
+}
+
+fn tables<'a>(v: &'a toml::Value, key: &str) -> Result<Vec<&'a toml::Table>, String> {
+    let toml::Value::Array(a) = v else {
+        return Err(format!("key `{key}`: must be an array of tables ([[{key}]])"));
+    };
+    a.iter()
+        .map(|v| {
+            v.as_table()
+                .ok_or_else(|| format!("key `{key}`: must be an array of tables ([[{key}]])"))
+        })
+        .collect()
+}
+
+fn integer(t: &toml::Table, full: &str, key: &str, default: Option<i64>) -> Result<i64, String> {
+    match (t.get(key), default) {
+        (Some(toml::Value::Integer(i)), _) if *i >= 0 => Ok(*i),
+        (None, Some(d)) => Ok(d),
+        (v, _) => Err(format!(
+            "key `{full}`: must be an integer >= 0 (got {})",
+            v.map_or("nothing".into(), |v| v.to_string())
+        )),
+    }
+}
+
+fn dimension_name(t: &toml::Table, at: &str) -> Result<String, String> {
+    let name = match t.get("name") {
+        Some(toml::Value::String(s)) if !s.is_empty() => s.clone(),
+        _ => {
+            return Err(format!(
+                "key `{at}.name`: must be a non-empty string (the results' column)"
+            ));
+        }
+    };
+    let speed_dimension = name == "speed_km_h" && t.get("key").and_then(|k| k.as_str()) == Some("speed_km_h");
+    if RESERVED_NAMES.contains(&name.as_str()) && !speed_dimension {
+        return Err(format!(
+            "key `{at}.name`: `{name}` is a column of the results already; choose another name"
+        ));
+    }
+    Ok(name)
+}
+
+fn grid_dimension(t: &toml::Table, i: usize) -> Result<GridDimension, String> {
+    let at = format!("grid[{i}]");
+    check_keys(t, &format!("{at}."), &["name", "key", "values", "range", "cases"])?;
+    let name = dimension_name(t, &at)?;
+    let at = format!("grid `{name}`");
+    let levels: Vec<Level> = match (t.get("key"), t.get("values"), t.get("range"), t.get("cases")) {
+        (Some(key), values, range, None) => {
+            let key = key
+                .as_str()
+                .ok_or_else(|| format!("{at}: key `key` must be a string"))?
+                .to_string();
+            let values = match (values, range) {
+                (Some(toml::Value::Array(a)), None) => a.clone(),
+                (None, Some(toml::Value::Table(r))) => range_values(r).map_err(|e| format!("{at}: {e}"))?,
+                _ => {
+                    return Err(format!(
+                        "{at}: give `values = [...]` or `range = {{ from, step, count }}`"
+                    ));
+                }
+            };
+            values
+                .into_iter()
+                .map(|v| Level {
+                    cell: Cell::of(&v),
+                    set: vec![(key.clone(), v)],
+                })
+                .collect()
+        }
+        (None, None, None, Some(toml::Value::Array(cases))) => cases
+            .iter()
+            .enumerate()
+            .map(|(j, c)| case(c).map_err(|e| format!("{at}: case {j}: {e}")))
+            .collect::<Result<_, _>>()?,
+        _ => {
+            return Err(format!(
+                "{at}: give `key` with `values` or `range`, or `cases = [{{ label, set }}]`"
+            ));
+        }
+    };
+    if levels.is_empty() {
+        return Err(format!("{at}: is empty: a dimension needs at least one value"));
+    }
+    Ok(GridDimension { name, levels })
+}
+
+fn range_values(r: &toml::Table) -> Result<Vec<toml::Value>, String> {
+    check_keys(r, "range.", &["from", "step", "count"])?;
+    let number = |k: &str| {
+        r.get(k)
+            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("key `range.{k}`: must be a number"))
+    };
+    let (from, step) = (number("from")?, number("step")?);
+    let count = match r.get("count") {
+        Some(toml::Value::Integer(n)) if *n >= 0 => *n as usize,
+        _ => return Err("key `range.count`: must be an integer >= 0".into()),
+    };
+    Ok((0..count)
+        .map(|k| toml::Value::Float(from + step * k as f64))
+        .collect())
+}
+
+fn case(c: &toml::Value) -> Result<Level, String> {
+    let t = c.as_table().ok_or("must be a table { label, set }")?;
+    check_keys(t, "", &["label", "set"])?;
+    let label = t
+        .get("label")
+        .and_then(|l| l.as_str())
+        .filter(|l| !l.is_empty())
+        .ok_or("key `label`: must be a non-empty string")?;
+    let set = match t.get("set") {
+        Some(toml::Value::Table(s)) if !s.is_empty() => {
+            s.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
+        }
+        _ => return Err("key `set`: must be a table of at least one `\"dotted.key\" = value`".into()),
+    };
+    Ok(Level {
+        cell: Cell::Text(label.to_string()),
+        set,
+    })
+}
+
+fn random_dimension(t: &toml::Table, i: usize) -> Result<RandomDimension, String> {
+    let at = format!("random[{i}]");
+    check_keys(
+        t,
+        &format!("{at}."),
+        &["name", "key", "uniform", "log_uniform", "choice"],
+    )?;
+    let name = dimension_name(t, &at)?;
+    let at = format!("random `{name}`");
+    let key = t
+        .get("key")
+        .and_then(|k| k.as_str())
+        .ok_or_else(|| format!("{at}: key `key` must be a string"))?
+        .to_string();
+    let pair = |v: &toml::Value, law: &str, positive: bool| -> Result<(f64, f64), String> {
+        let a: Vec<f64> = v
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        match a[..] {
+            [lo, hi] if lo.is_finite() && hi.is_finite() && lo < hi && (!positive || lo > 0.0) => {
+                Ok((lo, hi))
+            }
+            _ => Err(format!(
+                "{at}: key `{law}`: must be [low, high] with low < high{}",
+                if positive { " and low > 0" } else { "" }
+            )),
+        }
+    };
+    let law = match (t.get("uniform"), t.get("log_uniform"), t.get("choice")) {
+        (Some(v), None, None) => {
+            let (a, b) = pair(v, "uniform", false)?;
+            Law::Uniform(a, b)
+        }
+        (None, Some(v), None) => {
+            let (a, b) = pair(v, "log_uniform", true)?;
+            Law::LogUniform(a, b)
+        }
+        (None, None, Some(toml::Value::Array(a))) if !a.is_empty() => Law::Choice(a.clone()),
+        (None, None, Some(_)) => {
+            return Err(format!("{at}: key `choice`: is empty: give at least one value"));
+        }
+        _ => return Err(format!("{at}: give one of `uniform`, `log_uniform` or `choice`")),
+    };
+    Ok(RandomDimension { name, key, law })
+}
+
+impl Law {
+    fn draw(&self, rng: &mut SplitMix64) -> toml::Value {
+        let u = rng.unit();
+        match self {
+            Law::Uniform(a, b) => toml::Value::Float(a + (b - a) * u),
+            Law::LogUniform(a, b) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * u).exp()),
+            Law::Choice(values) => values[((u * values.len() as f64) as usize).min(values.len() - 1)].clone(),
+        }
+    }
+}

@@ -1,0 +1,267 @@
+//! The results table of a sweep: one row per wheel per run, written as CSV
+//! (RFC 4180: comma-separated, a field with a comma, quote or newline
+//! quoted, empty for no value) and as Parquet (the crate's low-level
+//! column writer, no arrow: one row group, plain encoding, uncompressed;
+//! numbers as DOUBLE or INT64, text as UTF-8 BYTE_ARRAY, missing values as
+//! nulls), which pandas, Polars and pyarrow read directly.
+
+use super::execute::WheelRow;
+use super::spec::Cell;
+use parquet::basic::{ConvertedType, Repetition, Type as Physical};
+use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
+use parquet::file::properties::WriterProperties;
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::Type;
+use std::fmt::Write as _;
+use std::sync::Arc;
+
+/// One row: the run, its dimension values and speed, and a wheel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub run_id: String,
+    pub run: usize,
+    pub values: Vec<Cell>,
+    pub speed_km_h: f64,
+    pub wheel: WheelRow,
+}
+
+/// The results table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// The dimension columns, and whether each is numeric.
+    pub dimensions: Vec<(String, bool)>,
+    pub rows: Vec<Row>,
+}
+
+/// A column's values, for the writers.
+enum Column {
+    Text(Vec<String>),
+    Integer(Vec<i64>),
+    Count(Vec<Option<i64>>),
+    Number(Vec<Option<f64>>),
+    Flag(Vec<bool>),
+}
+
+impl Table {
+    /// Every column with its name, in the table's order.
+    fn columns(&self) -> Vec<(String, Column)> {
+        let r = &self.rows;
+        let text = |f: fn(&Row) -> String| Column::Text(r.iter().map(f).collect());
+        let int = |f: fn(&Row) -> i64| Column::Integer(r.iter().map(f).collect());
+        let num = |f: fn(&Row) -> Option<f64>| Column::Number(r.iter().map(f).collect());
+        let mut out = vec![
+            ("run_id".to_string(), text(|r| r.run_id.clone())),
+            ("run".to_string(), int(|r| r.run as i64)),
+        ];
+        for (k, (name, numeric)) in self.dimensions.iter().enumerate() {
+            let column = if *numeric {
+                Column::Number(r.iter().map(|row| row.values[k].number()).collect())
+            } else {
+                Column::Text(r.iter().map(|row| row.values[k].text()).collect())
+            };
+            out.push((name.clone(), column));
+        }
+        out.extend([
+            ("speed_km_h".to_string(), num(|r| Some(r.speed_km_h))),
+            ("car".to_string(), int(|r| r.wheel.car as i64)),
+            ("truck".to_string(), int(|r| r.wheel.truck as i64)),
+            ("axle".to_string(), int(|r| r.wheel.axle as i64)),
+            ("side".to_string(), text(|r| r.wheel.side.clone())),
+            ("tread".to_string(), text(|r| r.wheel.tread.clone())),
+            ("static_load_n".to_string(), num(|r| r.wheel.static_load_n)),
+            ("true_peak_n".to_string(), num(|r| r.wheel.true_peak_n)),
+            (
+                "true_peak_windows_n".to_string(),
+                num(|r| r.wheel.true_peak_windows_n),
+            ),
+            (
+                "detected".to_string(),
+                Column::Flag(r.iter().map(|r| r.wheel.detected).collect()),
+            ),
+            (
+                "matched".to_string(),
+                Column::Flag(r.iter().map(|r| r.wheel.matched).collect()),
+            ),
+            ("average_n".to_string(), num(|r| r.wheel.average_n)),
+            ("maximum_n".to_string(), num(|r| r.wheel.maximum_n)),
+            ("dynamic_n".to_string(), num(|r| r.wheel.dynamic_n)),
+            ("ratio".to_string(), num(|r| r.wheel.ratio)),
+            (
+                "acceleration_m_s2".to_string(),
+                num(|r| r.wheel.acceleration_m_s2),
+            ),
+            (
+                "cribs".to_string(),
+                Column::Count(r.iter().map(|r| r.wheel.cribs.map(|c| c as i64)).collect()),
+            ),
+            ("coverage".to_string(), num(|r| r.wheel.coverage)),
+            ("alarms".to_string(), text(|r| r.wheel.alarms.clone())),
+        ]);
+        out
+    }
+
+    /// The table as CSV.
+    pub fn csv(&self) -> String {
+        let columns = self.columns();
+        let mut out = String::new();
+        let names: Vec<String> = columns.iter().map(|(n, _)| quote(n)).collect();
+        out.push_str(&names.join(","));
+        out.push('\n');
+        for i in 0..self.rows.len() {
+            for (k, (_, c)) in columns.iter().enumerate() {
+                if k > 0 {
+                    out.push(',');
+                }
+                match c {
+                    Column::Text(v) => out.push_str(&quote(&v[i])),
+                    Column::Integer(v) => {
+                        let _ = write!(out, "{}", v[i]);
+                    }
+                    Column::Number(v) => {
+                        if let Some(x) = v[i] {
+                            let _ = write!(out, "{x:?}");
+                        }
+                    }
+                    Column::Count(v) => {
+                        if let Some(x) = v[i] {
+                            let _ = write!(out, "{x}");
+                        }
+                    }
+                    Column::Flag(v) => out.push_str(if v[i] { "true" } else { "false" }),
+                }
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The table as a Parquet file.
+    pub fn parquet(&self) -> Result<Vec<u8>, parquet::errors::ParquetError> {
+        let columns = self.columns();
+        let fields = columns
+            .iter()
+            .map(|(name, c)| {
+                let (physical, repetition, converted) = match c {
+                    Column::Text(_) => (Physical::BYTE_ARRAY, Repetition::REQUIRED, ConvertedType::UTF8),
+                    Column::Integer(_) => (Physical::INT64, Repetition::REQUIRED, ConvertedType::NONE),
+                    Column::Number(_) => (Physical::DOUBLE, Repetition::OPTIONAL, ConvertedType::NONE),
+                    Column::Count(_) => (Physical::INT64, Repetition::OPTIONAL, ConvertedType::NONE),
+                    Column::Flag(_) => (Physical::BOOLEAN, Repetition::REQUIRED, ConvertedType::NONE),
+                };
+                Type::primitive_type_builder(name, physical)
+                    .with_repetition(repetition)
+                    .with_converted_type(converted)
+                    .build()
+                    .map(Arc::new)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let schema = Arc::new(Type::group_type_builder("results").with_fields(fields).build()?);
+        let properties = Arc::new(
+            WriterProperties::builder()
+                .set_created_by(format!("wildtwin {}", env!("CARGO_PKG_VERSION")))
+                .build(),
+        );
+        let mut bytes = Vec::new();
+        let mut writer = SerializedFileWriter::new(&mut bytes, schema, properties)?;
+        let mut group = writer.next_row_group()?;
+        for (_, c) in &columns {
+            let mut column = group
+                .next_column()?
+                .expect("a writer for every column of the schema");
+            match c {
+                Column::Text(v) => {
+                    let values: Vec<ByteArray> = v.iter().map(|s| ByteArray::from(s.as_str())).collect();
+                    column.typed::<ByteArrayType>().write_batch(&values, None, None)?;
+                }
+                Column::Integer(v) => {
+                    column.typed::<Int64Type>().write_batch(v, None, None)?;
+                }
+                Column::Number(v) => {
+                    let present: Vec<f64> = v.iter().flatten().copied().collect();
+                    let levels: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
+                    column
+                        .typed::<DoubleType>()
+                        .write_batch(&present, Some(&levels), None)?;
+                }
+                Column::Count(v) => {
+                    let present: Vec<i64> = v.iter().flatten().copied().collect();
+                    let levels: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
+                    column
+                        .typed::<Int64Type>()
+                        .write_batch(&present, Some(&levels), None)?;
+                }
+                Column::Flag(v) => {
+                    column.typed::<BoolType>().write_batch(v, None, None)?;
+                }
+            }
+            column.close()?;
+        }
+        group.close()?;
+        writer.close()?;
+        Ok(bytes)
+    }
+}
+
+/// A CSV field, quoted when it must be.
+fn quote(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Parse CSV text (as [`Table::csv`] writes it) into its header and rows.
+pub fn parse_csv(text: &str) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let mut records = Vec::new();
+    let mut field = String::new();
+    let mut record = Vec::new();
+    let mut chars = text.chars().peekable();
+    let mut quoted = false;
+    let mut line = 1;
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            (true, '"') => quoted = false,
+            (true, c) => {
+                if c == '\n' {
+                    line += 1;
+                }
+                field.push(c);
+            }
+            (false, '"') if field.is_empty() => quoted = true,
+            (false, ',') => record.push(std::mem::take(&mut field)),
+            (false, '\r') => {}
+            (false, '\n') => {
+                record.push(std::mem::take(&mut field));
+                records.push(std::mem::take(&mut record));
+                line += 1;
+            }
+            (false, c) => field.push(c),
+        }
+    }
+    if quoted {
+        return Err(format!("line {line}: a quoted field is not closed"));
+    }
+    if !field.is_empty() || !record.is_empty() {
+        record.push(field);
+        records.push(record);
+    }
+    let mut it = records.into_iter();
+    let header = it.next().ok_or("is empty: no header")?;
+    let rows: Vec<Vec<String>> = it.collect();
+    for (i, r) in rows.iter().enumerate() {
+        if r.len() != header.len() {
+            return Err(format!(
+                "line {}: {} fields, the header has {}",
+                i + 2,
+                r.len(),
+                header.len()
+            ));
+        }
+    }
+    Ok((header, rows))
+}
