@@ -68,6 +68,7 @@ fn main() {
             &mut recorder,
             &stop,
             &AtomicUsize::new(0),
+            pass::RailThreads::OnePerRail,
         )
         .expect("run");
         let extremes: Vec<_> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();

@@ -535,6 +535,25 @@ pub fn run_rails<O: Observer + Send>(
     })
 }
 
+/// [`run_rails`] on the caller's thread, one rail after the other (the
+/// same result: the rails are independent).
+pub fn run_rails_in_turn<O: Observer>(
+    rails: &mut [RailRun],
+    observers: &mut [O],
+    steps: usize,
+    progress: &AtomicUsize,
+) -> Result<(), SimError> {
+    assert_eq!(rails.len(), observers.len(), "one observer per rail");
+    for (rail, observer) in rails.iter_mut().zip(observers.iter_mut()) {
+        for _ in 0..steps {
+            rail.sim.step()?;
+            observer.observe(&rail.sim);
+            progress.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

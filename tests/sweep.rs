@@ -394,6 +394,54 @@ fn a_killed_sweep_restarted_finishes_with_the_same_table() {
 }
 
 #[test]
+fn a_run_can_keep_its_recording_and_a_limit_stops_early() {
+    let dir = scratch("recordings");
+    let spec = write_spec(&dir, &tiny_spec("tiny", "90.0, 270.0"));
+    let out = dir.join("out");
+    let stdout = ok(&[
+        "sweep",
+        "run",
+        &spec,
+        "--out",
+        out.to_str().unwrap(),
+        "--recordings",
+        "--limit",
+        "1",
+    ]);
+    assert!(
+        stdout.contains("1 runs done now, 0 were done before, 3 left"),
+        "{stdout}"
+    );
+    let plan: serde_json::Value = serde_json::from_str(&ok(&["sweep", "plan", &spec, "--json"])).unwrap();
+    let id = plan["runs"][0]["id"].as_str().unwrap();
+    let recording = out.join("recordings").join(format!("{id}.mcap"));
+    // the recording is a whole one: the detector reads it as the sweep's run did
+    let detect: serde_json::Value =
+        serde_json::from_str(&ok(&["detect", recording.to_str().unwrap(), "--json"])).unwrap();
+    let (local, _) = local();
+    let table = csv(local);
+    let first = table.lines().nth(1).unwrap();
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    let maximum: f64 = first
+        .split(',')
+        .nth(header.iter().position(|h| *h == "maximum_n").unwrap())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let left = detect["wheels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["side"] == "left")
+        .unwrap();
+    assert_eq!(
+        left["maximum_n"].as_f64().unwrap(),
+        maximum,
+        "the file and the sweep read the same"
+    );
+}
+
+#[test]
 fn pyarrow_reads_the_parquet_table_as_the_csv() {
     let (out, _) = local();
     let script = r#"

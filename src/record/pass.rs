@@ -183,10 +183,23 @@ impl<A: Sink, B: Sink> Sink for (A, B) {
     }
 }
 
+/// Where the rails of a pass run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RailThreads {
+    /// Each rail on its own thread, and the sink on the caller's: a lone
+    /// pass on all the cores.
+    OnePerRail,
+    /// The rails in turn and then the sink, all on the caller's thread:
+    /// for many passes run side by side (a sweep), one a core.
+    Caller,
+}
+
 /// Run `steps` in stretches of [`STRETCH_S`], handing each stretch to
-/// `sink` while the next is simulated, until done or `interrupt` is set;
-/// `progress` counts the steps of all rails. The first observation is the
-/// settled start. Returns the steps done.
+/// `sink` (while the next is simulated, with [`RailThreads::OnePerRail`]),
+/// until done or `interrupt` is set; `progress` counts the steps of all
+/// rails. The first observation is the settled start. Returns the steps
+/// done.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     rails: &mut [RailRun],
     observers: &mut [RailObserver],
@@ -195,6 +208,7 @@ pub fn run(
     sink: &mut impl Sink,
     interrupt: &AtomicBool,
     progress: &AtomicUsize,
+    threads: RailThreads,
 ) -> Result<usize, PassError> {
     let stretch = ((STRETCH_S / dt).round() as usize).max(1);
     let rate = observers.first().map_or(1.0, |(d, _)| d.rate());
@@ -204,14 +218,22 @@ pub fn run(
     loop {
         let n = stretch.min(steps - taken);
         let stop = n == 0 || interrupt.load(Ordering::Relaxed);
-        std::thread::scope(|scope| -> Result<(), PassError> {
-            let sim = (!stop).then(|| scope.spawn(|| train::run_rails(rails, observers, n, progress)));
-            let written = sink.write(&pending, rate);
-            if let Some(h) = sim {
-                h.join().expect("the rails' threads do not panic")?;
+        match threads {
+            RailThreads::OnePerRail => std::thread::scope(|scope| -> Result<(), PassError> {
+                let sim = (!stop).then(|| scope.spawn(|| train::run_rails(rails, observers, n, progress)));
+                let written = sink.write(&pending, rate);
+                if let Some(h) = sim {
+                    h.join().expect("the rails' threads do not panic")?;
+                }
+                Ok(written?)
+            })?,
+            RailThreads::Caller => {
+                sink.write(&pending, rate)?;
+                if !stop {
+                    train::run_rails_in_turn(rails, observers, n, progress)?;
+                }
             }
-            Ok(written?)
-        })?;
+        }
         if stop {
             return Ok(taken);
         }

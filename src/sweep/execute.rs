@@ -8,13 +8,13 @@
 
 use super::spec::Scenario;
 use crate::calibration::{self, StaticTrack};
-use crate::evaluate::{self, instrumented_zone, peak_inside};
+use crate::evaluate::{self, Evaluation, Truth, instrumented_zone, peak_inside};
 use crate::record::memory::{DaqMemory, TruthMemory, detector_recording};
-use crate::record::pass::{self as pass_run, tread_label};
-use crate::record::{Recorder, wheel_field};
+use crate::record::pass::{self as pass_run, RailThreads, tread_label};
+use crate::record::{Recorder, Setup, wheel_field};
 use crate::site::Site;
 use crate::track::{Approach, Line};
-use crate::train::Pass;
+use crate::train::{Pass, Train};
 use crate::truth::WheelExtremes;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -59,6 +59,32 @@ pub struct WheelRow {
     pub alarms: String,
 }
 
+impl WheelRow {
+    /// A wheel's row with no truth and no reading yet.
+    fn unread(car: usize, truck: usize, axle: usize, side: &str) -> Self {
+        Self {
+            car,
+            truck,
+            axle,
+            side: side.to_string(),
+            tread: String::new(),
+            static_load_n: None,
+            true_peak_n: None,
+            true_peak_windows_n: None,
+            detected: false,
+            matched: true,
+            average_n: None,
+            maximum_n: None,
+            dynamic_n: None,
+            ratio: None,
+            acceleration_m_s2: None,
+            cribs: None,
+            coverage: None,
+            alarms: String::new(),
+        }
+    }
+}
+
 /// What a run did besides its rows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunStats {
@@ -73,10 +99,31 @@ fn finite(x: f64) -> Option<f64> {
 
 /// Run `scenario`, writing its recording to `recording` if given.
 pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRow>, RunStats), RunError> {
+    let config = scenario.detector_config().map_err(failed)?;
+    let pass = simulate(scenario, recording)?;
+    let input = detector_recording(&pass.setup, &pass.daq);
+    let report = detector::detect(&input, &config).map_err(failed)?;
+    let truth = pass.truth.truth(&pass.setup, &pass.extremes);
+    let scores = evaluate::evaluate(&input, &report, &truth, &config.rules);
+    Ok((rows(&pass, &input, &report, &truth, &scores), pass.stats.clone()))
+}
+
+/// A simulated pass: what the rows are made of.
+struct Simulated {
+    train: Train,
+    setup: Setup,
+    daq: DaqMemory,
+    truth: TruthMemory,
+    extremes: Vec<Vec<WheelExtremes>>,
+    stats: RunStats,
+}
+
+/// The scenario's train over its site from a settled state, the DAQ and
+/// the truth kept in memory (and recorded to `recording`).
+fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, RunError> {
     let site = Site::parse(&scenario.site.1, &scenario.site.0).map_err(failed)?;
     let (consist_name, consist_text, consist_dir) = &scenario.consist;
     let train = crate::consist::parse(consist_text, consist_name, consist_dir).map_err(failed)?;
-    let config = scenario.detector_config().map_err(failed)?;
     let approach = match scenario.approach_ties.as_deref() {
         Some("rigid") => Approach::Rigid,
         Some(_) => Approach::AsSite,
@@ -115,16 +162,15 @@ pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRo
         None => None,
     };
     let mut memory = (DaqMemory::default(), TruthMemory::default());
-    let never = AtomicBool::new(false);
-    let done = AtomicUsize::new(0);
     let outcome = pass_run::run(
         &mut rails,
         &mut observers,
         steps,
         dt,
         &mut (&mut recorder, &mut memory),
-        &never,
-        &done,
+        &AtomicBool::new(false),
+        &AtomicUsize::new(0),
+        RailThreads::Caller,
     );
     let extremes: Vec<Vec<WheelExtremes>> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
     match (outcome, recorder) {
@@ -135,53 +181,53 @@ pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRo
             return Err(failed(e));
         }
         (Ok(_), Some(r)) => {
-            r.finish(
-                &extremes,
-                steps as f64 * dt,
-                site.instruments.chain.sample_rate,
-                false,
-            )
-            .map_err(failed)?;
+            let rate = site.instruments.chain.sample_rate;
+            r.finish(&extremes, steps as f64 * dt, rate, false)
+                .map_err(failed)?;
         }
         (Ok(_), None) => {}
     }
-    let (daq, truth_memory) = memory;
-    let input = detector_recording(&setup, &daq);
-    let report = detector::detect(&input, &config).map_err(failed)?;
-    let truth = truth_memory.truth(&setup, &extremes);
-    let scores = evaluate::evaluate(&input, &report, &truth, &config.rules);
+    let (daq, truth) = memory;
+    let stats = RunStats {
+        steps,
+        dof_per_rail: rails[0].sim.dof(),
+        simulated_s: steps as f64 * dt,
+    };
+    Ok(Simulated {
+        train,
+        setup,
+        daq,
+        truth,
+        extremes,
+        stats,
+    })
+}
+
+/// A row for every simulated wheel, with the detector's reading of it if
+/// any, then one for every detection of no simulated wheel.
+fn rows(
+    pass: &Simulated,
+    input: &detector::Recording,
+    report: &detector::Report,
+    truth: &Truth,
+    scores: &Evaluation,
+) -> Vec<WheelRow> {
     let mut rows = Vec::new();
     let mut used = vec![false; report.wheels.len()];
-    for rail in &setup.rails {
+    for rail in &pass.setup.rails {
         let side = detector::Rail::parse(rail.side.name()).expect("a rail is left or right");
         let rail_truth = &truth[&side];
-        let zone = instrumented_zone(&input, side);
+        let zone = instrumented_zone(input, side);
         for wheel in &rail.wheels {
             let name = wheel_field(&wheel.id);
             let found = scores.wheels.iter().enumerate().find(|(k, s)| {
                 !used[*k] && s.side == side && s.truth_wheel.as_deref() == Some(name.as_str())
             });
             let site_peak = peak_inside(&rail_truth.force[&name], &rail_truth.x[&name], &[zone]);
-            let mut row = WheelRow {
-                car: wheel.id.car,
-                truck: wheel.id.truck,
-                axle: wheel.id.axle,
-                side: rail.side.name().to_string(),
-                tread: tread_label(&train, &wheel.id),
-                static_load_n: rail_truth.static_load.get(&name).copied().and_then(finite),
-                true_peak_n: finite(site_peak),
-                true_peak_windows_n: None,
-                detected: false,
-                matched: true,
-                average_n: None,
-                maximum_n: None,
-                dynamic_n: None,
-                ratio: None,
-                acceleration_m_s2: None,
-                cribs: None,
-                coverage: None,
-                alarms: String::new(),
-            };
+            let mut row = WheelRow::unread(wheel.id.car, wheel.id.truck, wheel.id.axle, rail.side.name());
+            row.tread = tread_label(&pass.train, &wheel.id);
+            row.static_load_n = rail_truth.static_load.get(&name).copied().and_then(finite);
+            row.true_peak_n = finite(site_peak);
             if let Some((k, score)) = found {
                 used[k] = true;
                 row.true_peak_windows_n = finite(score.true_peak_windows_n);
@@ -191,35 +237,13 @@ pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRo
         }
     }
     for (k, w) in report.wheels.iter().enumerate().filter(|(k, _)| !used[*k]) {
-        let mut row = WheelRow {
-            car: w.car,
-            truck: w.truck,
-            axle: w.axle,
-            side: w.side.name().to_string(),
-            tread: String::new(),
-            static_load_n: None,
-            true_peak_n: None,
-            true_peak_windows_n: finite(scores.wheels[k].true_peak_windows_n),
-            detected: false,
-            matched: false,
-            average_n: None,
-            maximum_n: None,
-            dynamic_n: None,
-            ratio: None,
-            acceleration_m_s2: None,
-            cribs: None,
-            coverage: None,
-            alarms: String::new(),
-        };
+        let mut row = WheelRow::unread(w.car, w.truck, w.axle, w.side.name());
+        row.matched = false;
+        row.true_peak_windows_n = finite(scores.wheels[k].true_peak_windows_n);
         reading(&mut row, w);
         rows.push(row);
     }
-    let stats = RunStats {
-        steps,
-        dof_per_rail: rails[0].sim.dof(),
-        simulated_s: steps as f64 * dt,
-    };
-    Ok((rows, stats))
+    rows
 }
 
 /// Fill `row` with the detector's reading `w`.

@@ -217,6 +217,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &mut (&mut recorder, &mut memory),
             &interrupt,
             &done,
+            pass_run::RailThreads::OnePerRail,
         );
         finished.store(true, Ordering::Relaxed);
         r
