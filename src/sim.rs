@@ -843,6 +843,10 @@ impl Simulation {
         self.k_eff.solve_columns_in_place(&mut self.columns, count);
         self.solve_contact()?;
         // u_n+1 = u* + K_eff^-1 sum (P b + M m)
+        if self.classes == self.wheels.len() {
+            self.add_own_columns();
+            return Ok(());
+        }
         self.work.fill(0.0);
         for w in 0..self.wheels.len() {
             scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
@@ -856,6 +860,29 @@ impl Simulation {
             *t = r + d;
         }
         Ok(())
+    }
+
+    /// `u_n+1 = u* + sum (P K_eff^-1 b + M K_eff^-1 m)` when every wheel
+    /// has a class of its own: its influence columns are then its own
+    /// `K_eff^-1 b` and `K_eff^-1 m`, and the last solve of the step is
+    /// saved (a third of the solves of a lone wheel's step).
+    fn add_own_columns(&mut self) {
+        let n = self.u.len();
+        self.trial.copy_from_slice(&self.rhs);
+        for w in 0..self.wheels.len() {
+            let k = self.class[w];
+            let force = self.forces[w];
+            for (t, c) in self.trial.iter_mut().zip(&self.columns[k * n..(k + 1) * n]) {
+                *t += force * c;
+            }
+            if self.wheels[w].extended {
+                let moment = self.moments[w];
+                let k = self.classes + k;
+                for (t, c) in self.trial.iter_mut().zip(&self.columns[k * n..(k + 1) * n]) {
+                    *t += moment * c;
+                }
+            }
+        }
     }
 
     /// Influence columns: one force column per class, and as many moment
