@@ -19,8 +19,15 @@
 //!   for `dynamic`, over it for `ratio`, the static load for `average`;
 //!   `acceleration` has no truth and is not scored): a missed alarm is a
 //!   labelled wheel without the alarm, a false alarm the converse.
+//!
+//! The truth comes from a recording's truth topics ([`read_truth`]), or
+//! from a run kept in memory ([`TruthMemory`], for sweeps).
 
+use crate::instrument::DaqSamples;
+use crate::record::pass::Sink;
 use crate::record::read::{Content, Contents, doubles};
+use crate::record::{RecordError, Setup, wheel_field};
+use crate::truth::{TraceBlock, WheelExtremes};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -104,6 +111,55 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
         }
     }
     Ok(truth)
+}
+
+/// Each rail's true contact force and contact position at every step,
+/// kept in memory: the truth topics of a recording, for evaluating a run
+/// without writing it.
+#[derive(Clone, Debug, Default)]
+pub struct TruthMemory {
+    /// Per rail: the step times, and per step one contact force and one
+    /// position per wheel.
+    pub rails: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+impl Sink for TruthMemory {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], _rate: f64) -> Result<(), RecordError> {
+        self.rails
+            .resize(rails.len().max(self.rails.len()), Default::default());
+        for ((times, force, x), (_, block)) in self.rails.iter_mut().zip(rails) {
+            times.extend_from_slice(&block.times);
+            force.extend_from_slice(&block.contact);
+            x.extend_from_slice(&block.x);
+        }
+        Ok(())
+    }
+}
+
+impl TruthMemory {
+    /// The truth as [`read_truth`] reads it from the
+    /// recording of this run: per rail and wheel (named as on the truth
+    /// topics) the force and position series, and the static loads.
+    pub fn truth(&self, setup: &Setup, extremes: &[Vec<WheelExtremes>]) -> Truth {
+        let mut truth = Truth::new();
+        for ((rail, (times, force, x)), ext) in setup.rails.iter().zip(&self.rails).zip(extremes) {
+            let side = Rail::parse(rail.side.name()).expect("a rail is left or right");
+            let n = rail.wheels.len();
+            let mut r = RailTruth {
+                time: times.clone(),
+                ..RailTruth::default()
+            };
+            for (w, (wheel, e)) in rail.wheels.iter().zip(ext).enumerate() {
+                let name = wheel_field(&wheel.id);
+                r.force
+                    .insert(name.clone(), force.iter().skip(w).step_by(n).copied().collect());
+                r.x.insert(name.clone(), x.iter().skip(w).step_by(n).copied().collect());
+                r.static_load.insert(name, e.static_load);
+            }
+            truth.insert(side, r);
+        }
+        truth
+    }
 }
 
 /// The rail of a truth topic the evaluation reads, and whether it is the

@@ -1,14 +1,12 @@
-//! A run's recording kept in memory instead of a file: each rail's DAQ
-//! samples, and the [`detector::Recording`] they make with the setup's
-//! channel layout and calibration, the same numbers `detector::read_mcap`
-//! reads back from the recording; and the truth the evaluation reads from
-//! its truth topics.
+//! The detector's input straight from a run, without a file: each rail's
+//! DAQ samples kept in memory, and the [`detector::Recording`] they make
+//! with the setup's channel layout and calibration, the same numbers
+//! `detector::read_mcap` reads back from the recording.
 
 use super::pass::Sink;
 use super::{RecordError, Setup};
-use crate::evaluate::{RailTruth, Truth};
 use crate::instrument::{DaqSamples, SensorKind};
-use crate::truth::{TraceBlock, WheelExtremes};
+use crate::truth::TraceBlock;
 use detector::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
 
 /// Each rail's DAQ samples, stretch by stretch, in the order of the
@@ -84,53 +82,4 @@ pub fn detector_recording(setup: &Setup, memory: &DaqMemory) -> Recording {
         }
     }
     recording
-}
-
-/// Each rail's true contact force and contact position at every step,
-/// kept in memory: the truth topics of a recording, for evaluating a run
-/// without writing it.
-#[derive(Clone, Debug, Default)]
-pub struct TruthMemory {
-    /// Per rail: the step times, and per step one contact force and one
-    /// position per wheel.
-    pub rails: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-}
-
-impl Sink for TruthMemory {
-    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], _rate: f64) -> Result<(), RecordError> {
-        self.rails
-            .resize(rails.len().max(self.rails.len()), Default::default());
-        for ((times, force, x), (_, block)) in self.rails.iter_mut().zip(rails) {
-            times.extend_from_slice(&block.times);
-            force.extend_from_slice(&block.contact);
-            x.extend_from_slice(&block.x);
-        }
-        Ok(())
-    }
-}
-
-impl TruthMemory {
-    /// The truth as [`crate::evaluate::read_truth`] reads it from the
-    /// recording of this run: per rail and wheel (named as on the truth
-    /// topics) the force and position series, and the static loads.
-    pub fn truth(&self, setup: &Setup, extremes: &[Vec<WheelExtremes>]) -> Truth {
-        let mut truth = Truth::new();
-        for ((rail, (times, force, x)), ext) in setup.rails.iter().zip(&self.rails).zip(extremes) {
-            let side = Rail::parse(rail.side.name()).expect("a rail is left or right");
-            let n = rail.wheels.len();
-            let mut r = RailTruth {
-                time: times.clone(),
-                ..RailTruth::default()
-            };
-            for (w, (wheel, e)) in rail.wheels.iter().zip(ext).enumerate() {
-                let name = super::wheel_field(&wheel.id);
-                r.force
-                    .insert(name.clone(), force.iter().skip(w).step_by(n).copied().collect());
-                r.x.insert(name.clone(), x.iter().skip(w).step_by(n).copied().collect());
-                r.static_load.insert(name, e.static_load);
-            }
-            truth.insert(side, r);
-        }
-        truth
-    }
 }

@@ -8,8 +8,8 @@
 
 use super::spec::Scenario;
 use crate::calibration::{self, StaticTrack};
-use crate::evaluate::{self, Evaluation, Truth, instrumented_zone, peak_inside};
-use crate::record::memory::{DaqMemory, TruthMemory, detector_recording};
+use crate::evaluate::{self, Evaluation, Truth, TruthMemory, instrumented_zone, peak_inside};
+use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::pass::{self as pass_run, RailThreads, tread_label};
 use crate::record::{Recorder, Setup, wheel_field};
 use crate::site::Site;
