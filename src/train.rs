@@ -30,7 +30,7 @@ use crate::truth::Observer;
 use crate::vehicle::{BogieSide, Vehicle, VehicleError};
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Left or right rail, looking in the direction of travel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -504,27 +504,14 @@ pub fn run_rails<O: Observer + Send>(
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
     assert_eq!(rails.len(), observers.len(), "one observer per rail");
-    let failed = std::sync::atomic::AtomicBool::new(false);
+    let failed = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let handles: Vec<_> = rails
             .iter_mut()
             .zip(observers.iter_mut())
             .map(|(rail, observer)| {
                 let failed = &failed;
-                scope.spawn(move || {
-                    for _ in 0..steps {
-                        if failed.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        if let Err(e) = rail.sim.step() {
-                            failed.store(true, Ordering::Relaxed);
-                            return Err(e);
-                        }
-                        observer.observe(&rail.sim);
-                        progress.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Ok(())
-                })
+                scope.spawn(move || advance(rail, observer, steps, progress, failed))
             })
             .collect();
         handles
@@ -544,12 +531,32 @@ pub fn run_rails_in_turn<O: Observer>(
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
     assert_eq!(rails.len(), observers.len(), "one observer per rail");
+    let never = AtomicBool::new(false);
     for (rail, observer) in rails.iter_mut().zip(observers.iter_mut()) {
-        for _ in 0..steps {
-            rail.sim.step()?;
-            observer.observe(&rail.sim);
-            progress.fetch_add(1, Ordering::Relaxed);
+        advance(rail, observer, steps, progress, &never)?;
+    }
+    Ok(())
+}
+
+/// Step one rail `steps` times, observing each step, unless `failed` is
+/// set (by another rail); an error of this rail sets it.
+fn advance<O: Observer>(
+    rail: &mut RailRun,
+    observer: &mut O,
+    steps: usize,
+    progress: &AtomicUsize,
+    failed: &AtomicBool,
+) -> Result<(), SimError> {
+    for _ in 0..steps {
+        if failed.load(Ordering::Relaxed) {
+            break;
         }
+        if let Err(e) = rail.sim.step() {
+            failed.store(true, Ordering::Relaxed);
+            return Err(e);
+        }
+        observer.observe(&rail.sim);
+        progress.fetch_add(1, Ordering::Relaxed);
     }
     Ok(())
 }
