@@ -636,6 +636,11 @@ fn bad_specs_and_shards_get_clear_errors() {
         &[],
         "no [[random]] dimension",
     );
+    fails(
+        &good.replace("[base]", "[base]\ndistance_m = -1.0"),
+        &[],
+        "key `distance_m`: must be > 0",
+    );
     // a bad value inside a document names the dimension's key and the document's rule
     let o = wildtwin(&[
         "sweep",

@@ -133,7 +133,14 @@ fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, 
         .ok_or_else(|| RunError(format!("{}: a train runs on discrete ties", scenario.site.0)))?
         .with_approach(approach);
     let (speed, dt) = (scenario.speed_km_h / 3.6, scenario.dt_s);
-    let pass = Pass::over_site(&train, &line, None, None, scenario.window_ties).map_err(failed)?;
+    let pass = Pass::over_site(
+        &train,
+        &line,
+        scenario.start_m,
+        scenario.distance_m,
+        scenario.window_ties,
+    )
+    .map_err(failed)?;
     let steps = (pass.distance / speed / dt).ceil() as usize;
     let mut statics = StaticTrack::for_instruments(&line, &site.instruments).map_err(failed)?;
     let calibration = calibration::calibrate(&mut statics, &site.instruments).map_err(failed)?;

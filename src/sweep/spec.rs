@@ -16,6 +16,8 @@
 //! dt_s = 5.0e-5
 //! approach_ties = "rigid"                      # optional: the site's
 //! window_ties = 40                             # optional: the train's own
+//! start_m = 1.0                                # optional: the leading axle's start (m, tie 0 at 0);
+//! distance_m = 8.4                             #   and the run's length (default: the whole site)
 //!
 //! [[grid]]                 # one value per run from each grid dimension
 //! name = "flat_mm"         # its column in the results
@@ -35,7 +37,7 @@
 //! A key is a dotted path into one of the base documents, `site.`,
 //! `consist.` or `detector.` (a number steps into an array:
 //! `consist.wheel.0`), or one of the run's own keys: `speed_km_h`, `dt_s`,
-//! `approach_ties`, `window_ties`. Every run's documents are parsed and
+//! `approach_ties`, `window_ties`, `start_m`, `distance_m`. Every run's documents are parsed and
 //! validated when the sweep is planned, so a bad value is found before any
 //! run starts, and named with its dimension.
 //!
@@ -56,7 +58,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The run keys a dimension may set besides the documents' keys.
-pub const RUN_KEYS: [&str; 4] = ["speed_km_h", "dt_s", "approach_ties", "window_ties"];
+pub const RUN_KEYS: [&str; 6] = [
+    "speed_km_h",
+    "dt_s",
+    "approach_ties",
+    "window_ties",
+    "start_m",
+    "distance_m",
+];
 
 /// Columns of the results that a dimension's name may not take.
 pub const RESERVED_NAMES: [&str; 22] = [
@@ -228,6 +237,10 @@ pub struct Scenario {
     pub dt_s: f64,
     pub approach_ties: Option<String>,
     pub window_ties: Option<usize>,
+    /// Where the leading axle starts (m), and how far it runs; default: the
+    /// pass over the whole site ([`crate::train::Pass::over_site`]).
+    pub start_m: Option<f64>,
+    pub distance_m: Option<f64>,
 }
 
 /// One run of a sweep.
@@ -285,6 +298,8 @@ impl Spec {
                 "dt_s",
                 "approach_ties",
                 "window_ties",
+                "start_m",
+                "distance_m",
             ],
         )
         .map_err(err)?;
@@ -544,6 +559,8 @@ impl Spec {
                 Some(toml::Value::Integer(n)) if *n > 0 => Some(*n as usize),
                 Some(v) => return Err(format!("key `window_ties`: must be an integer > 0 (got {v})")),
             },
+            start_m: run_number(&run, "start_m")?,
+            distance_m: run_number(&run, "distance_m")?,
         };
         scenario.validate(sets)?;
         Ok(scenario)
@@ -567,6 +584,14 @@ impl Scenario {
                 "key `speed_km_h`: must be > 0 (got {})",
                 self.speed_km_h
             )));
+        }
+        if let Some(x) = self.start_m.filter(|x| !x.is_finite()) {
+            return Err(context(format!(
+                "key `start_m`: must be a finite number (got {x})"
+            )));
+        }
+        if let Some(d) = self.distance_m.filter(|d| !(d.is_finite() && *d > 0.0)) {
+            return Err(context(format!("key `distance_m`: must be > 0 (got {d})")));
         }
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s < 1e-2) {
             return Err(context(format!(
@@ -602,8 +627,8 @@ pub fn canonical(s: &Scenario) -> String {
     doc(&mut out, "detector", &s.detector.1);
     let _ = write!(
         out,
-        "speed_km_h={:?}\ndt_s={:?}\napproach_ties={:?}\nwindow_ties={:?}\n",
-        s.speed_km_h, s.dt_s, s.approach_ties, s.window_ties
+        "speed_km_h={:?}\ndt_s={:?}\napproach_ties={:?}\nwindow_ties={:?}\nstart_m={:?}\ndistance_m={:?}\n",
+        s.speed_km_h, s.dt_s, s.approach_ties, s.window_ties, s.start_m, s.distance_m
     );
     out
 }
