@@ -337,24 +337,8 @@ impl Spec {
             .filter(|(k, _)| RUN_KEYS.contains(&k.as_str()))
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
-        let grid = match root.get("grid") {
-            None => Vec::new(),
-            Some(v) => tables(v, "grid")
-                .map_err(err)?
-                .iter()
-                .enumerate()
-                .map(|(i, t)| grid_dimension(t, i).map_err(err))
-                .collect::<Result<_, _>>()?,
-        };
-        let random = match root.get("random") {
-            None => Vec::new(),
-            Some(v) => tables(v, "random")
-                .map_err(err)?
-                .iter()
-                .enumerate()
-                .map(|(i, t)| random_dimension(t, i).map_err(err))
-                .collect::<Result<_, _>>()?,
-        };
+        let grid = dimensions(&root, "grid", grid_dimension).map_err(err)?;
+        let random = dimensions(&root, "random", random_dimension).map_err(err)?;
         match (random.is_empty(), draws) {
             (false, 0) => {
                 return Err(err(
@@ -760,6 +744,22 @@ fn tables<'a>(v: &'a toml::Value, key: &str) -> Result<Vec<&'a toml::Table>, Str
                 .ok_or_else(|| format!("key `{key}`: must be an array of tables ([[{key}]])"))
         })
         .collect()
+}
+
+/// The dimensions of the array of tables `key` (none if absent).
+fn dimensions<T>(
+    root: &toml::Table,
+    key: &str,
+    parse: fn(&toml::Table, usize) -> Result<T, String>,
+) -> Result<Vec<T>, String> {
+    match root.get(key) {
+        None => Ok(Vec::new()),
+        Some(v) => tables(v, key)?
+            .iter()
+            .enumerate()
+            .map(|(i, t)| parse(t, i))
+            .collect(),
+    }
 }
 
 fn integer(t: &toml::Table, full: &str, key: &str, default: Option<i64>) -> Result<i64, String> {

@@ -4,6 +4,7 @@
 
 use super::input_error;
 use anyhow::Result;
+use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -218,8 +219,6 @@ fn plan(args: &PlanArgs) -> Result<()> {
     }
     Ok(())
 }
-
-use std::fmt::Write as _;
 
 fn run_sweep(args: &RunArgs) -> Result<()> {
     let (spec, plan) = load(&args.spec)?;
