@@ -843,6 +843,28 @@ pub enum Approach {
     Rigid,
 }
 
+impl Approach {
+    /// The names of the approaches in files and on the command line.
+    pub const NAMES: [&str; 2] = ["as-site", "rigid"];
+
+    /// The approach of a name in [`Self::NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "as-site" => Some(Approach::AsSite),
+            "rigid" => Some(Approach::Rigid),
+            _ => None,
+        }
+    }
+
+    /// Its name in [`Self::NAMES`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Approach::AsSite => "as-site",
+            Approach::Rigid => "rigid",
+        }
+    }
+}
+
 /// A track as long as a run needs (section 2.4.2): the site's ties where it
 /// has them, and beyond its ends its first and last tie repeated at the end
 /// spacings (as [`Approach`] says), so that features of the site stand at

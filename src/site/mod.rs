@@ -409,15 +409,13 @@ impl Validator<'_> {
                 (support, instruments)
             }
         };
-        let approach = match self.choice(
+        let approach = Approach::from_name(self.choice(
             "track.approach_ties",
             track.approach_ties.as_deref(),
             Some("as-site"),
-            &["as-site", "rigid"],
-        )? {
-            "rigid" => Approach::Rigid,
-            _ => Approach::AsSite,
-        };
+            &Approach::NAMES,
+        )?)
+        .expect("choice returns one of the names");
         Ok(Site {
             name,
             source,

@@ -13,7 +13,7 @@ use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::pass::{self as pass_run, RailThreads, tread_label};
 use crate::record::{Recorder, Setup, wheel_field};
 use crate::site::Site;
-use crate::track::{Approach, Line};
+use crate::track::Line;
 use crate::train::{Pass, Train};
 use crate::truth::WheelExtremes;
 use serde::{Deserialize, Serialize};
@@ -124,11 +124,7 @@ fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, 
     let site = Site::parse(&scenario.site.1, &scenario.site.0).map_err(failed)?;
     let (consist_name, consist_text, consist_dir) = &scenario.consist;
     let train = crate::consist::parse(consist_text, consist_name, consist_dir).map_err(failed)?;
-    let approach = match scenario.approach_ties.as_deref() {
-        Some("rigid") => Approach::Rigid,
-        Some(_) => Approach::AsSite,
-        None => site.approach,
-    };
+    let approach = scenario.approach_ties.unwrap_or(site.approach);
     let line = Line::new(site.track.clone())
         .ok_or_else(|| RunError(format!("{}: a train runs on discrete ties", scenario.site.0)))?
         .with_approach(approach);

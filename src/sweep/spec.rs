@@ -54,8 +54,12 @@
 
 use crate::irregularity::SplitMix64;
 use crate::site::Site;
+use crate::track::Approach;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// The base's documents.
+pub const DOCUMENT_KEYS: [&str; 3] = ["site", "consist", "detector"];
 
 /// The run keys a dimension may set besides the documents' keys.
 pub const RUN_KEYS: [&str; 6] = [
@@ -235,7 +239,7 @@ pub struct Scenario {
     pub detector: (String, String),
     pub speed_km_h: f64,
     pub dt_s: f64,
-    pub approach_ties: Option<String>,
+    pub approach_ties: Option<Approach>,
     pub window_ties: Option<usize>,
     /// Where the leading axle starts (m), and how far it runs; default: the
     /// pass over the whole site ([`crate::train::Pass::over_site`]).
@@ -287,22 +291,8 @@ impl Spec {
         let seed = integer(sweep, "sweep.seed", "seed", Some(0)).map_err(err)? as u64;
         let draws = integer(sweep, "sweep.draws", "draws", Some(0)).map_err(err)? as usize;
         let base = table(&root, "base").map_err(err)?;
-        check_keys(
-            base,
-            "base.",
-            &[
-                "site",
-                "consist",
-                "detector",
-                "speed_km_h",
-                "dt_s",
-                "approach_ties",
-                "window_ties",
-                "start_m",
-                "distance_m",
-            ],
-        )
-        .map_err(err)?;
+        let base_keys: Vec<&str> = DOCUMENT_KEYS.iter().chain(&RUN_KEYS).copied().collect();
+        check_keys(base, "base.", &base_keys).map_err(err)?;
         let document = |key: &str| -> Result<Option<Document>, SpecError> {
             let Some(v) = base.get(key) else { return Ok(None) };
             let path = v
@@ -531,12 +521,15 @@ impl Spec {
             dt_s: run_number(&run, "dt_s")?.ok_or("key `base.dt_s`: missing")?,
             approach_ties: match run.get("approach_ties") {
                 None => None,
-                Some(toml::Value::String(s)) if s == "rigid" || s == "as-site" => Some(s.clone()),
-                Some(v) => {
-                    return Err(format!(
-                        "key `approach_ties`: must be \"rigid\" or \"as-site\" (got {v})"
-                    ));
-                }
+                Some(v) => match v.as_str().and_then(Approach::from_name) {
+                    Some(a) => Some(a),
+                    None => {
+                        return Err(format!(
+                            "key `approach_ties`: must be one of {:?} (got {v})",
+                            Approach::NAMES
+                        ));
+                    }
+                },
             },
             window_ties: match run.get("window_ties") {
                 None => None,
@@ -612,7 +605,12 @@ pub fn canonical(s: &Scenario) -> String {
     let _ = write!(
         out,
         "speed_km_h={:?}\ndt_s={:?}\napproach_ties={:?}\nwindow_ties={:?}\nstart_m={:?}\ndistance_m={:?}\n",
-        s.speed_km_h, s.dt_s, s.approach_ties, s.window_ties, s.start_m, s.distance_m
+        s.speed_km_h,
+        s.dt_s,
+        s.approach_ties.map(Approach::name),
+        s.window_ties,
+        s.start_m,
+        s.distance_m
     );
     out
 }

@@ -110,11 +110,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(n) = args.elements_per_span {
         super::set_elements_per_span(&mut track, n)?;
     }
-    let approach = match args.approach_ties.as_deref() {
-        Some("rigid") => Approach::Rigid,
-        Some(_) => Approach::AsSite,
-        None => site.approach,
-    };
+    let approach = args
+        .approach_ties
+        .as_deref()
+        .and_then(Approach::from_name)
+        .unwrap_or(site.approach);
     let line = Line::new(track)
         .ok_or_else(|| {
             input_error(format!(

@@ -14,7 +14,7 @@ use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::sim::Rider;
 use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
-use wildtwin::track::{Line, Support, TieBody, Track};
+use wildtwin::track::{Approach, Line, Support, TieBody, Track};
 use wildtwin::treads::Tread;
 use wildtwin::truth::{self, GroundTruth};
 
@@ -138,7 +138,7 @@ struct SimulateArgs {
     /// The ties laid beyond the site's ends: as-site (its end ties
     /// repeated) or rigid (a beam tie as its rigid half tie); default: the
     /// site file's `track.approach_ties`.
-    #[arg(long, value_parser = ["as-site", "rigid"])]
+    #[arg(long, value_parser = Approach::NAMES)]
     approach_ties: Option<String>,
     /// Run the train without writing a recording.
     #[arg(long)]
