@@ -11,7 +11,9 @@
 //! whole pass of the issue (the train over 20 m of track) takes the train's
 //! length plus 20 m of running; the ratio is the same per metre, so the
 //! stretch measures it.
-//! Run with `cargo bench --bench train`; nothing is asserted.
+//! Run with `cargo bench --bench train`; nothing is asserted. Arguments
+//! after `--` keep only the cases whose label contains them all (`cargo
+//! bench --bench train -- "5 cars" Rigid 5e-5`).
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
@@ -28,6 +30,10 @@ fn main() {
     let mut twenty = five.clone();
     twenty.cars = (0..4).flat_map(|_| five.cars.clone()).collect();
     let speed = 88.5 / 3.6;
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     for (label, train, stretch) in [("5 cars", &five, 2.0), ("20 cars", &twenty, 1.0)] {
         for (dt, approach) in [
             (2e-5, Approach::AsSite),
@@ -35,6 +41,10 @@ fn main() {
             (2e-5, Approach::Rigid),
             (5e-5, Approach::Rigid),
         ] {
+            let case = format!("{label:<8} {approach:?} approach, dt {dt:e} s");
+            if !filters.iter().all(|f| case.contains(f.as_str())) {
+                continue;
+            }
             let line = site_line.clone().with_approach(approach);
             let pass = Pass::over_site(train, &line, None, Some(stretch), None).expect("pass");
             let start = Instant::now();
@@ -49,9 +59,9 @@ fn main() {
             let simulated = steps as f64 * dt;
             let pass_s = (train.wheel_span() + 20.0) / speed;
             println!(
-                "{label:<8} {approach:?} approach, dt {dt:e} s: {} dof/rail, {} influence solves/step, setup {setup:.2} s, {:.2} ms/step/rail, {:.1}x real time; whole pass over 20 m ({pass_s:.2} s real) about {:.0} s",
+                "{case}: {} dof/rail, {} solves/step, setup {setup:.2} s, {:.2} ms/step/rail, {:.1}x real time; whole pass over 20 m ({pass_s:.2} s real) about {:.0} s",
                 rails[0].sim.dof(),
-                rails[0].sim.influence_solves(),
+                rails[0].sim.solves_per_step(),
                 wall / steps as f64 * 1e3,
                 wall / simulated,
                 wall / simulated * pass_s + setup

@@ -150,6 +150,39 @@ impl BeamMesh {
         Some((e, (2.0 * (x - self.nodes[e]) - h) / h))
     }
 
+    /// [`Self::locate`], searching from element `near` (the element of a
+    /// point close by: a walk of a step or two instead of a bisection).
+    pub fn locate_near(&self, x: f64, near: usize) -> Option<(usize, f64)> {
+        let last = self.elements.len() - 1;
+        if !(self.nodes[0]..=self.nodes[last + 1]).contains(&x) {
+            return None;
+        }
+        let mut e = near.min(last);
+        while e > 0 && x < self.nodes[e] {
+            e -= 1;
+        }
+        while e < last && x >= self.nodes[e + 1] {
+            e += 1;
+        }
+        let h = self.element_length(e);
+        Some((e, (2.0 * (x - self.nodes[e]) - h) / h))
+    }
+
+    /// The beam's displacement at `x` for the global state `u`, located
+    /// from element `near` ([`Self::locate_near`]), or `None` outside.
+    pub fn displacement_near(&self, x: f64, near: usize, u: &[f64]) -> Option<f64> {
+        let (e, xi) = self.locate_near(x, near)?;
+        let value = beam::hermite(xi, self.element_length(e)).value;
+        let links = self.element_links(e);
+        Some(
+            beam::U_DOFS
+                .iter()
+                .zip(value)
+                .map(|(&k, a)| links[k].map_or(0.0, |g| a * u[g]))
+                .sum(),
+        )
+    }
+
     /// Element `e`'s nodal values taken from the global vector `u`.
     pub fn element_values(&self, e: usize, u: &[f64]) -> [f64; ELEMENT_DOF] {
         self.element_links(e).map(|l| l.map_or(0.0, |g| u[g]))

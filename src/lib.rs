@@ -9,6 +9,7 @@ pub mod beam;
 pub mod calibration;
 pub mod consist;
 pub mod contact;
+pub mod envelope;
 pub mod evaluate;
 pub mod instrument;
 pub mod irregularity;

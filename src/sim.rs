@@ -21,22 +21,28 @@
 //! tolerance of 1e-10: the contact is solved within the step, with no lag.
 //! Then `u_n+1 = u* + K_eff^-1 sum (P_w b_w + M_w m_w)` by one more solve.
 //!
-//! The influences need not be solved one wheel at a time. Within a step
-//! `K_eff` is dominated by `M / (beta dt^2)`, so the rail's response to a
-//! load decays along the rail within the decay length
-//! `l = (E I dt^2 / m)^(1/4)` (8 cm at dt = 2e-5 s: the beam equation with
-//! the foundation `4 m / dt^2`). Wheels ranked along the track are dealt
-//! into `k` classes by rank modulo `k`, with `k` the least number for which
-//! wheels of one class stand 60 `l` apart and no vehicle has two wheels in
-//! one class; each class's `b_w` (and `m_w`) are summed into one right-hand
-//! side, so one solve gives every class member's influence where it is
-//! read: near its own wheel and its `k - 1` neighbours either side, which
-//! all belong to other classes; other members' share there is below
-//! `exp(-30)`. Wheels more than `k - 1` ranks apart are taken as not loading
-//! each other within the step (their coupling runs through `u*`, exactly).
-//! A 5-car train's 20 wheels on one rail need `k = 3`: five solves a step
-//! (eight with patch models) instead of 21 (41). A lone bogie or wheels
-//! closer than that get one class each, the exact one-solve-per-wheel case.
+//! The influences need no solves. The track and the vehicles meet only at
+//! the contacts, so `K_eff` is block diagonal: the track's block, then each
+//! vehicle's. `K_eff` is factorised in the track's own order (numbered
+//! along it) by [`crate::envelope`], whose selected inverse `Z` holds
+//! `K_eff^-1` inside the envelope: every pair of one rail element's
+//! freedoms, and every pair of one vehicle's. Wheel `w`'s rise and tilt per
+//! unit `P_w` and `M_w` are then `b_w^T Z b_w`, `b_w^T Z m_w` and
+//! `m_w^T Z m_w` on its element and its wheel freedom, and wheels of one
+//! vehicle load each other through `Z` on the vehicle's freedoms. Between
+//! wheels apart on the rail, the load of one reaches the other within a step
+//! only through the rail, and there `K_eff` is dominated by
+//! `M / (beta dt^2)`: the response decays along the rail as
+//! `exp(-x / l)` with `l = (E I dt^2 / m)^(1/4)` (13 cm at dt = 5e-5 s: the
+//! beam on the foundation `4 m / dt^2`). Wheels at least
+//! [`INFLUENCE_REACH`] decay lengths apart (a bogie's axles are 13) are taken
+//! as not loading each other through the rail within the step; their
+//! coupling runs through `u*` from the next step on, exactly. So a step
+//! costs two solves whatever the train, and the contact Newton splits into
+//! one small system per vehicle. If two wheels stand closer than that, or
+//! [`Simulation::with_one_solve_per_wheel`] asks for it, every wheel's
+//! influence `g_w`, `h_w` is solved each step and read wherever needed, and
+//! `u_n+1 = u* + sum (P_w g_w + M_w h_w)` needs no further solve.
 //! A step allocates nothing.
 //!
 //! The run starts from static equilibrium under gravity and the static wheel
@@ -65,6 +71,7 @@
 use crate::assembly::{Assembler, Link, Target, value_index};
 use crate::beam;
 use crate::contact::{ContactModel, ContactPatch, circle_rise};
+use crate::envelope::Envelope;
 use crate::irregularity::{RailDefect, WheelDefect};
 use crate::solver::{NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness};
 use crate::track::{Line, Track};
@@ -141,7 +148,7 @@ pub struct Simulation {
     damping: SparseColMat<usize, f64>,
     stiffness: SparseColMat<usize, f64>,
     load: Vec<f64>,
-    k_eff: SparseCholesky,
+    k_eff: Envelope,
     supports: Supports,
     /// The moving window, for a run on a [`Line`].
     window: Option<Window>,
@@ -167,22 +174,29 @@ pub struct Simulation {
     work: Vec<f64>,
     trial: Vec<f64>,
     zeros: Vec<f64>,
-    /// Influence vectors of the wheel classes (module doc), `n` values
-    /// each, one after another: class `c`'s forces in column `c`, its
-    /// moments in column `classes + c` when any wheel's patch has extent.
+    /// With solved influences (module doc), each wheel's `g_w`, `n` values
+    /// one after another, then its `h_w` when any wheel's patch has extent;
+    /// empty when they are read from the selected inverse.
     columns: Vec<f64>,
-    /// Each wheel's class, and its rank in order along the track.
-    class: Vec<usize>,
-    rank: Vec<usize>,
-    classes: usize,
+    /// Whether the influences are solved (module doc): asked for, or two
+    /// wheels stand within [`INFLUENCE_REACH`] decay lengths.
+    solved_influences: bool,
+    exact_influences: bool,
     /// Whether any wheel's patch has extent (moment columns needed).
     moments_needed: bool,
-    /// One influence solve per wheel, whatever their spacing.
-    exact_influences: bool,
+    /// The end of the track's leading block whose selected inverse holds
+    /// the wheels' compliances ([`Simulation::select_inverse`]).
+    inverse_end: usize,
+    /// The wheels that load each other within a step: each vehicle's (in
+    /// the wheel order, vehicle by vehicle), or all of them with solved
+    /// influences.
+    groups: Vec<std::ops::Range<usize>>,
     /// Each wheel's contact vectors: links, force weights `b_w`, moment
     /// weights `m_w` (rail entries only).
     links: Vec<[Link; 9]>,
     weights: Vec<[f64; 9]>,
+    /// Each wheel's rail element.
+    element: Vec<usize>,
     moment_weights: Vec<[f64; 8]>,
     /// Per wheel: resultant force, first moment, longitudinal force, and the
     /// work the longitudinal force has consumed.
@@ -261,61 +275,37 @@ fn scatter_weights(x: &mut [f64], links: &[Link], weights: &[f64], scale: f64) {
     }
 }
 
-/// Each wheel's rank in order along the track (they keep their order).
-fn ranks(wheels: &[ContactWheel]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..wheels.len()).collect();
-    order.sort_by(|&a, &b| wheels[a].start.total_cmp(&wheels[b].start));
-    let mut rank = vec![0; wheels.len()];
-    for (r, &w) in order.iter().enumerate() {
-        rank[w] = r;
-    }
-    rank
+/// Whether every two wheels stand at least [`INFLUENCE_REACH`] decay
+/// lengths `l = (E I dt^2 / m)^(1/4)` apart along the rail (module doc).
+fn wheels_apart(track: &Track, wheels: &[ContactWheel], dt: f64) -> bool {
+    let decay = decay_length(track, dt);
+    let mut x: Vec<f64> = wheels.iter().map(|w| w.start).collect();
+    x.sort_by(f64::total_cmp);
+    x.windows(2).all(|p| p[1] - p[0] >= INFLUENCE_REACH * decay)
 }
 
-/// How many wheels of a rank-ordered train one influence solve may carry
-/// (module doc): the least `k` such that wheels `k` ranks apart are at least
-/// [`INFLUENCE_REACH`] decay lengths `l = (E I dt^2 / m)^(1/4)` apart and no
-/// vehicle has two wheels in one class; `n_w` (one wheel per solve, exact)
-/// if none.
-fn influence_classes(
-    track: &Track,
-    wheels: &[ContactWheel],
-    riders: &[Rider],
-    rank: &[usize],
-    dt: f64,
-) -> usize {
-    let n = wheels.len();
+/// The rail's decay length within a step, `l = (E I dt^2 / m)^(1/4)`
+/// (module doc).
+fn decay_length(track: &Track, dt: f64) -> f64 {
     let rail = &track.spec.rail.section;
-    let decay = (rail.bending_rigidity() * dt * dt / rail.mass_per_length()).powf(0.25);
-    let mut x = vec![0.0; n];
-    for (w, &r) in rank.iter().enumerate() {
-        x[r] = wheels[w].start;
-    }
-    let vehicle_of: Vec<usize> = riders
-        .iter()
-        .enumerate()
-        .flat_map(|(i, r)| std::iter::repeat_n(i, r.vehicle.wheels.len()))
-        .collect();
-    (1..n)
-        .find(|&k| {
-            let apart = (0..n - k).all(|i| x[i + k] - x[i] >= INFLUENCE_REACH * decay);
-            let distinct = (0..n).all(|a| {
-                (0..n).all(|b| a == b || vehicle_of[a] != vehicle_of[b] || rank[a] % k != rank[b] % k)
-            });
-            apart && distinct
-        })
-        .unwrap_or(n)
+    (rail.bending_rigidity() * dt * dt / rail.mass_per_length()).powf(0.25)
 }
 
-/// Decay lengths between wheels that share an influence solve: their
-/// responses to each other's unit loads within a step are below
-/// `exp(-30)`, 1e-13, of their own wherever either is read.
-const INFLUENCE_REACH: f64 = 60.0;
+/// Decay lengths from the leading wheel beyond which the track is clamped
+/// in the selected inverse (module doc).
+const INVERSE_REACH: f64 = 30.0;
+
+/// Decay lengths beyond which wheels are taken as not loading each other
+/// through the rail within a step: the response to a unit load there is
+/// below `exp(-10)`, 5e-5, of its own, and it reaches the other wheel one
+/// step later through `u*`.
+const INFLUENCE_REACH: f64 = 10.0;
 
 /// Scratch for the contact Newton iteration over `(P_w, M_w)`.
 struct Newton {
     /// Rise (`[w][v][0..2]`: per unit P_v, per unit M_v) and tilt of the rail
-    /// under wheel `w` relative to the wheel, `n_w x n_w x 4`.
+    /// under wheel `w` relative to the wheel, `n_w x n_w x 4` (filled for
+    /// the pairs of one group); the Jacobian and step of the largest group.
     compliance: Vec<[f64; 4]>,
     jacobian: Vec<f64>,
     step: Vec<f64>,
@@ -360,7 +350,7 @@ impl Simulation {
             damping: empty(),
             stiffness: empty(),
             load: Vec::new(),
-            k_eff: SparseCholesky::factorise(&empty())?,
+            k_eff: Envelope::factorise(&empty(), &[])?,
             supports: Supports::empty(),
             window: None,
             riders,
@@ -380,13 +370,14 @@ impl Simulation {
             trial: Vec::new(),
             zeros: Vec::new(),
             columns: Vec::new(),
-            rank: ranks(&wheels),
-            class: Vec::new(),
-            classes: 0,
-            moments_needed: wheels.iter().any(|w| w.extended),
+            solved_influences: false,
             exact_influences: false,
+            moments_needed: wheels.iter().any(|w| w.extended),
+            inverse_end: 0,
+            groups: Vec::new(),
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
+            element: vec![0; nw],
             moment_weights: vec![[0.0; 8]; nw],
             forces: wheels.iter().map(|w| w.static_load).collect(),
             moments: vec![0.0; nw],
@@ -476,7 +467,7 @@ impl Simulation {
         }
         let matrices = asm.finish(n);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
-        self.k_eff = SparseCholesky::factorise(&k_eff_matrix)?;
+        self.k_eff = Envelope::factorise(&k_eff_matrix, &self.vehicle_ranges(n_track))?;
         let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
@@ -530,17 +521,83 @@ impl Simulation {
             buffer.clear();
             buffer.resize(n, 0.0);
         }
-        self.classes = if self.exact_influences {
-            self.wheels.len()
+        self.solved_influences = self.exact_influences || !wheels_apart(&self.track, &self.wheels, self.dt);
+        self.groups = if self.solved_influences {
+            std::iter::once(0..self.wheels.len()).collect()
         } else {
-            influence_classes(&self.track, &self.wheels, &self.riders, &self.rank, self.dt)
+            self.vehicle_ranges(0)
+                .into_iter()
+                .map(|r| self.wheel_range(r))
+                .collect()
         };
-        self.class = self.rank.iter().map(|r| r % self.classes.max(1)).collect();
         let count = self.column_count();
         self.columns.clear();
         self.columns.resize(n * count, 0.0);
-        self.k_eff.reserve_columns(count)?;
+        self.select_inverse()?;
         self.apply_support_states()
+    }
+
+    /// The selected inverse the compliances are read from (module doc):
+    /// each vehicle's block, and the track's from the rearmost wheel's
+    /// element to [`INVERSE_REACH`] decay lengths and a tie spacing (the
+    /// most the vehicles run between window shifts) ahead of the leading
+    /// wheel, with the track beyond clamped: its effect on the compliances
+    /// is below `exp(-30)`.
+    fn select_inverse(&mut self) -> Result<(), SimError> {
+        if self.solved_influences {
+            return Ok(());
+        }
+        let rail = &self.track.rail;
+        let (mut rear, mut front) = (usize::MAX, f64::NEG_INFINITY);
+        for w in 0..self.wheels.len() {
+            let x = self.wheel_x(w);
+            front = front.max(x);
+            let (e, _) = rail.locate(x).ok_or_else(|| self.off_track(w))?;
+            rear = rear.min(rail.element_links(e).iter().flatten().copied().min().unwrap_or(0));
+        }
+        let ties = self.track.spec.support.ties();
+        let spacing = match ties {
+            [a, b, ..] => b.x - a.x,
+            _ => 0.0,
+        };
+        let (_, last_x) = self.track.rail_extent();
+        let reach = (front + INVERSE_REACH * self.decay_length() + spacing).min(last_x);
+        let (e, _) = rail.locate(reach).expect("inside the rail");
+        self.inverse_end = rail.element_links(e).iter().flatten().copied().max().unwrap_or(0) + 1;
+        self.k_eff
+            .select_inverse(rear.min(self.inverse_end)..self.inverse_end);
+        let mut first = self.track.dof();
+        for r in &self.riders {
+            self.k_eff.select_inverse(first..first + r.vehicle.dof());
+            first += r.vehicle.dof();
+        }
+        Ok(())
+    }
+
+    /// The rail's decay length within a step, `l = (E I dt^2 / m)^(1/4)`.
+    fn decay_length(&self) -> f64 {
+        decay_length(&self.track, self.dt)
+    }
+
+    /// Each vehicle's freedoms, counted from `offset` (the track's freedoms).
+    fn vehicle_ranges(&self, offset: usize) -> Vec<std::ops::Range<usize>> {
+        let mut at = offset;
+        self.riders
+            .iter()
+            .map(|r| {
+                at += r.vehicle.dof();
+                at - r.vehicle.dof()..at
+            })
+            .collect()
+    }
+
+    /// The wheels (in the simulation's order) whose freedoms lie in the
+    /// vehicle freedoms `local` (counted from the first vehicle's).
+    fn wheel_range(&self, local: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let inside = |w: &ContactWheel| local.contains(&w.local);
+        let first = self.wheels.iter().position(inside).unwrap_or(0);
+        let count = self.wheels.iter().filter(|w| inside(w)).count();
+        first..first + count
     }
 
     /// Move the window forward if the vehicles have passed its middle.
@@ -562,8 +619,8 @@ impl Simulation {
         Ok(())
     }
 
-    /// Solve each wheel's influence on its own (the reference the shared
-    /// class solves of the module doc are checked against).
+    /// Solve each wheel's influence every step (module doc: the reference
+    /// the influences read from the selected inverse are checked against).
     pub fn with_one_solve_per_wheel(mut self) -> Result<Self, SimError> {
         self.exact_influences = true;
         let previous = self.track.clone();
@@ -572,9 +629,15 @@ impl Simulation {
         Ok(self)
     }
 
-    /// Influence solves per step (classes, twice with patch moments).
-    pub fn influence_solves(&self) -> usize {
-        self.column_count()
+    /// Solves of `K_eff` a step (without lift-off's repeats): two with the
+    /// influences read from the selected inverse, else one for `u*` and one
+    /// per influence column.
+    pub fn solves_per_step(&self) -> usize {
+        if self.solved_influences {
+            1 + self.column_count()
+        } else {
+            2
+        }
     }
 
     /// Keep every pad and ballast bed bonded (no lift-off), re-settling the
@@ -755,22 +818,28 @@ impl Simulation {
             .sum()
     }
 
+    /// The error of wheel `w` off the rail.
+    fn off_track(&self, w: usize) -> SimError {
+        let (from, to) = self.track.rail_extent();
+        SimError::OffTrack {
+            wheel: w,
+            x: self.wheel_x(w),
+            from,
+            to,
+        }
+    }
+
     /// Fill `links[w]`, `weights[w]` with the contact vector `b_w` at the
     /// wheel's current position.
     fn contact_vector(&mut self, w: usize) -> Result<(), SimError> {
         let x = self.wheel_x(w);
         let rail = &self.track.rail;
-        let Some((e, xi)) = rail.locate(x) else {
-            let (from, to) = self.track.rail_extent();
-            return Err(SimError::OffTrack {
-                wheel: w,
-                x,
-                from,
-                to,
-            });
+        let Some((e, xi)) = rail.locate_near(x, self.element[w]) else {
+            return Err(self.off_track(w));
         };
         let h = rail.element_length(e);
         let f = beam::shape_functions(xi, h);
+        self.element[w] = e;
         let links = &mut self.links[w];
         links[..8].copy_from_slice(&rail.element_links(e));
         links[8] = Some(self.wheels[w].dof);
@@ -818,35 +887,18 @@ impl Simulation {
         }
         add_product(&mut self.rhs, &self.damping, &self.work);
         self.k_eff.solve_in_place(&mut self.rhs); // u*
-        let n = self.u.len();
-        self.columns.fill(0.0);
         for w in 0..self.wheels.len() {
             self.contact_vector(w)?;
-            let k = self.class[w];
-            scatter_weights(
-                &mut self.columns[k * n..(k + 1) * n],
-                &self.links[w],
-                &self.weights[w],
-                1.0,
-            );
-            if self.wheels[w].extended {
-                let k = self.classes + k;
-                scatter_weights(
-                    &mut self.columns[k * n..(k + 1) * n],
-                    &self.links[w][..8],
-                    &self.moment_weights[w],
-                    1.0,
-                );
-            }
         }
-        let count = self.column_count();
-        self.k_eff.solve_columns_in_place(&mut self.columns, count);
+        if self.solved_influences {
+            self.solve_influences();
+        }
         self.solve_contact()?;
-        // u_n+1 = u* + K_eff^-1 sum (P b + M m)
-        if self.classes == self.wheels.len() {
+        if self.solved_influences {
             self.add_own_columns();
             return Ok(());
         }
+        // u_n+1 = u* + K_eff^-1 sum (P b + M m)
         self.work.fill(0.0);
         for w in 0..self.wheels.len() {
             scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
@@ -862,40 +914,60 @@ impl Simulation {
         Ok(())
     }
 
-    /// `u_n+1 = u* + sum (P K_eff^-1 b + M K_eff^-1 m)` when every wheel
-    /// has a class of its own: its influence columns are then its own
-    /// `K_eff^-1 b` and `K_eff^-1 m`, and the last solve of the step is
-    /// saved (a third of the solves of a lone wheel's step).
+    /// Each wheel's `g_w = K_eff^-1 b_w` in column `w`, and its
+    /// `h_w = K_eff^-1 m_w` in column `n_w + w` if any patch has extent.
+    fn solve_influences(&mut self) {
+        let (n, nw) = (self.u.len(), self.wheels.len());
+        self.columns.fill(0.0);
+        for w in 0..nw {
+            scatter_weights(
+                &mut self.columns[w * n..(w + 1) * n],
+                &self.links[w],
+                &self.weights[w],
+                1.0,
+            );
+            if self.wheels[w].extended {
+                scatter_weights(
+                    &mut self.columns[(nw + w) * n..(nw + w + 1) * n],
+                    &self.links[w][..8],
+                    &self.moment_weights[w],
+                    1.0,
+                );
+            }
+        }
+        let count = self.column_count();
+        self.k_eff.solve_columns_in_place(&mut self.columns, count);
+    }
+
+    /// `u_n+1 = u* + sum (P g + M h)` from the solved influences.
     fn add_own_columns(&mut self) {
-        let n = self.u.len();
+        let (n, nw) = (self.u.len(), self.wheels.len());
         self.trial.copy_from_slice(&self.rhs);
-        for w in 0..self.wheels.len() {
-            let k = self.class[w];
+        for w in 0..nw {
             let force = self.forces[w];
-            for (t, c) in self.trial.iter_mut().zip(&self.columns[k * n..(k + 1) * n]) {
+            for (t, c) in self.trial.iter_mut().zip(&self.columns[w * n..(w + 1) * n]) {
                 *t += force * c;
             }
             if self.wheels[w].extended {
                 let moment = self.moments[w];
-                let k = self.classes + k;
-                for (t, c) in self.trial.iter_mut().zip(&self.columns[k * n..(k + 1) * n]) {
+                for (t, c) in self
+                    .trial
+                    .iter_mut()
+                    .zip(&self.columns[(nw + w) * n..(nw + w + 1) * n])
+                {
                     *t += moment * c;
                 }
             }
         }
     }
 
-    /// Influence columns: one force column per class, and as many moment
-    /// columns if any patch has extent.
+    /// Influence columns when solved: one force column per wheel, and as
+    /// many moment columns if any patch has extent; none otherwise.
     fn column_count(&self) -> usize {
-        self.classes * if self.moments_needed { 2 } else { 1 }
-    }
-
-    /// Whether wheels `w` and `v` load each other within a step: near enough
-    /// in rank to be in different classes, so that their influence can be
-    /// read from the class columns (module doc).
-    fn coupled(&self, w: usize, v: usize) -> bool {
-        self.rank[w].abs_diff(self.rank[v]) < self.classes
+        if !self.solved_influences {
+            return 0;
+        }
+        self.wheels.len() * if self.moments_needed { 2 } else { 1 }
     }
 
     /// Column `k` of the influence vectors.
@@ -989,8 +1061,14 @@ impl Simulation {
 
     /// Take the open supports out of `K_eff` and `C` and refactorise.
     fn apply_support_states(&mut self) -> Result<(), SimError> {
+        let Some(first) = self.supports.first_changed_dof() else {
+            return Ok(());
+        };
         self.supports.apply(&mut self.damping);
-        self.k_eff.refactorise(&self.supports.k_eff)?;
+        self.k_eff.refactorise_from(&self.supports.k_eff, first)?;
+        if first < self.inverse_end {
+            self.select_inverse()?;
+        }
         Ok(())
     }
 
@@ -1004,44 +1082,59 @@ impl Simulation {
         self.supports.ballast_active[i]
     }
 
-    /// Newton's method on `(P_w, M_w) = patch forces(overlaps)` (module doc).
+    /// Newton's method on `(P_w, M_w) = patch forces(overlaps)` (module
+    /// doc), group by group: wheels of different groups do not load each
+    /// other within the step.
     fn solve_contact(&mut self) -> Result<(), SimError> {
-        let nw = self.wheels.len();
         self.prepare_contact();
+        for g in 0..self.groups.len() {
+            self.solve_group_contact(self.groups[g].clone())?;
+        }
+        self.finish_contact();
+        Ok(())
+    }
+
+    /// Newton's method on one group's wheels.
+    fn solve_group_contact(&mut self, group: std::ops::Range<usize>) -> Result<(), SimError> {
+        let nw = self.wheels.len();
+        let size = 2 * group.len();
         let scale = self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
         for _ in 0..60 {
             let mut worst = 0.0_f64;
-            for w in 0..nw {
-                let f = self.patch_forces(w);
+            for (i, w) in group.clone().enumerate() {
+                let f = self.patch_forces(w, group.clone());
                 let (rp, rm) = (self.forces[w] - f.force, self.moments[w] - f.moment);
                 worst = worst.max(rp.abs()).max(rm.abs() / 0.1);
-                self.newton.step[2 * w] = -rp;
-                self.newton.step[2 * w + 1] = -rm;
-                for v in 0..nw {
+                self.newton.step[2 * i] = -rp;
+                self.newton.step[2 * i + 1] = -rm;
+                for (j, v) in group.clone().enumerate() {
                     let [a, b, c, d] = self.newton.compliance[w * nw + v];
-                    let row = 2 * nw;
                     let jac = &mut self.newton.jacobian;
-                    let unit = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
-                    jac[(2 * w) * row + 2 * v] = unit(w, v) - (f.dforce.0 * a + f.dforce.1 * c);
-                    jac[(2 * w) * row + 2 * v + 1] = -(f.dforce.0 * b + f.dforce.1 * d);
-                    jac[(2 * w + 1) * row + 2 * v] = -(f.dmoment.0 * a + f.dmoment.1 * c);
-                    jac[(2 * w + 1) * row + 2 * v + 1] = unit(w, v) - (f.dmoment.0 * b + f.dmoment.1 * d);
+                    let unit = if i == j { 1.0 } else { 0.0 };
+                    jac[(2 * i) * size + 2 * j] = unit - (f.dforce.0 * a + f.dforce.1 * c);
+                    jac[(2 * i) * size + 2 * j + 1] = -(f.dforce.0 * b + f.dforce.1 * d);
+                    jac[(2 * i + 1) * size + 2 * j] = -(f.dmoment.0 * a + f.dmoment.1 * c);
+                    jac[(2 * i + 1) * size + 2 * j + 1] = unit - (f.dmoment.0 * b + f.dmoment.1 * d);
                 }
             }
             if worst <= 1e-10 * scale {
-                self.finish_contact();
                 return Ok(());
             }
-            solve_dense(&mut self.newton.jacobian, &mut self.newton.step, 2 * nw);
-            for w in 0..nw {
-                self.forces[w] = (self.forces[w] + self.newton.step[2 * w]).max(0.0);
-                self.moments[w] += self.newton.step[2 * w + 1];
+            solve_dense(
+                &mut self.newton.jacobian[..size * size],
+                &mut self.newton.step[..size],
+                size,
+            );
+            for (i, w) in group.clone().enumerate() {
+                self.forces[w] = (self.forces[w] + self.newton.step[2 * i]).max(0.0);
+                self.moments[w] += self.newton.step[2 * i + 1];
             }
         }
         Err(SimError::ContactNotConverged { time: self.time })
     }
 
-    /// Gaps and free overlaps along every patch, and the compliances.
+    /// Gaps and free overlaps along every patch, and the compliances
+    /// within each group.
     fn prepare_contact(&mut self) {
         let nw = self.wheels.len();
         for w in 0..nw {
@@ -1053,35 +1146,78 @@ impl Simulation {
                 self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
                 let rail = self
                     .track
-                    .rail_field(x + s, &self.rhs)
-                    .map_or(f64::NAN, |f| f.displacement);
+                    .rail
+                    .displacement_near(x + s, self.element[w], &self.rhs)
+                    .unwrap_or(f64::NAN);
                 self.free[w][i] = rail - wheel_u - self.gap[w][i];
             }
-            for v in 0..nw {
-                if !self.coupled(w, v) {
-                    self.newton.compliance[w * nw + v] = [0.0; 4];
-                    continue;
+        }
+        for g in 0..self.groups.len() {
+            for w in self.groups[g].clone() {
+                for v in self.groups[g].clone() {
+                    self.newton.compliance[w * nw + v] = if self.solved_influences {
+                        self.solved_compliance(w, v)
+                    } else {
+                        self.selected_compliance(w, v)
+                    };
                 }
-                let g = self.column(self.class[v]);
-                let h = self.wheels[v]
-                    .extended
-                    .then(|| self.column(self.classes + self.class[v]));
-                let rise = |x: Option<&[f64]>| x.map_or(0.0, |x| -self.dot_b(w, x));
-                let tilt = |x: Option<&[f64]>| match x {
-                    Some(x) if self.wheels[w].extended => -self.dot_m(w, x),
-                    _ => 0.0,
-                };
-                self.newton.compliance[w * nw + v] = [rise(Some(g)), rise(h), tilt(Some(g)), tilt(h)];
             }
         }
     }
 
-    /// Patch forces of wheel `w` for the current `(P, M)` of all wheels,
+    /// Rise and tilt under `w` per unit `P_v`, `M_v` from the solved
+    /// influences of `v`.
+    fn solved_compliance(&self, w: usize, v: usize) -> [f64; 4] {
+        let g = self.column(v);
+        let h = self.wheels[v]
+            .extended
+            .then(|| self.column(self.wheels.len() + v));
+        let rise = |x: Option<&[f64]>| x.map_or(0.0, |x| -self.dot_b(w, x));
+        let tilt = |x: Option<&[f64]>| match x {
+            Some(x) if self.wheels[w].extended => -self.dot_m(w, x),
+            _ => 0.0,
+        };
+        [rise(Some(g)), rise(h), tilt(Some(g)), tilt(h)]
+    }
+
+    /// Rise and tilt under `w` per unit `P_v`, `M_v` from the selected
+    /// inverse: on `w`'s own rail element and wheel, or, for another wheel of
+    /// its vehicle, through the vehicle's freedoms alone.
+    fn selected_compliance(&self, w: usize, v: usize) -> [f64; 4] {
+        let z = |i: usize, j: usize| {
+            self.k_eff
+                .inverse(i, j)
+                .expect("a rail element's and a vehicle's freedoms lie inside the envelope")
+        };
+        let wheel_pair = z(self.wheels[w].dof, self.wheels[v].dof);
+        if w != v {
+            return [-wheel_pair, 0.0, 0.0, 0.0];
+        }
+        let (links, b, m) = (&self.links[w], &self.weights[w], &self.moment_weights[w]);
+        let (mut bzb, mut bzm, mut mzm) = (wheel_pair, 0.0, 0.0);
+        for i in 0..8 {
+            let Some(gi) = links[i] else { continue };
+            for j in 0..8 {
+                let Some(gj) = links[j] else { continue };
+                let zij = z(gi, gj);
+                bzb += b[i] * zij * b[j];
+                bzm += b[i] * zij * m[j];
+                mzm += m[i] * zij * m[j];
+            }
+        }
+        if self.wheels[w].extended {
+            [-bzb, -bzm, -bzm, -mzm]
+        } else {
+            [-bzb, 0.0, 0.0, 0.0]
+        }
+    }
+
+    /// Patch forces of wheel `w` for the current `(P, M)` of its group,
     /// leaving the overlaps in `self.overlap[w]`.
-    fn patch_forces(&mut self, w: usize) -> crate::contact::PatchForces {
+    fn patch_forces(&mut self, w: usize, group: std::ops::Range<usize>) -> crate::contact::PatchForces {
         let nw = self.wheels.len();
         let (mut rise, mut tilt) = (0.0, 0.0);
-        for v in 0..nw {
+        for v in group {
             let [a, b, c, d] = self.newton.compliance[w * nw + v];
             rise += a * self.forces[v] + b * self.moments[v];
             tilt += c * self.forces[v] + d * self.moments[v];
@@ -1287,6 +1423,8 @@ impl Newmark {
 struct Placed {
     k_eff: Vec<(usize, f64)>,
     damping: Vec<(usize, f64)>,
+    /// The first freedom the support's entries touch.
+    first_dof: usize,
 }
 
 /// The liftable supports: their states and entries, and `K_eff` and `C`
@@ -1303,6 +1441,9 @@ struct Supports {
     k_eff_all: Vec<f64>,
     damping_all: Vec<f64>,
     k_eff: SparseColMat<usize, f64>,
+    /// The states `k_eff` was last built with.
+    built_pad_active: Vec<bool>,
+    built_ballast_active: Vec<bool>,
 }
 
 impl Supports {
@@ -1318,6 +1459,8 @@ impl Supports {
             k_eff_all: Vec::new(),
             damping_all: Vec::new(),
             k_eff: empty,
+            built_pad_active: Vec::new(),
+            built_ballast_active: Vec::new(),
         }
     }
 
@@ -1329,7 +1472,13 @@ impl Supports {
     ) -> Self {
         let a1 = Newmark::new(dt).a1;
         let place = |b: &crate::track::Block| {
-            let mut p = Placed::default();
+            let mut p = Placed {
+                first_dof: usize::MAX,
+                ..Placed::default()
+            };
+            for &(r, c, _) in b.stiffness.iter().chain(&b.damping) {
+                p.first_dof = p.first_dof.min(r).min(c);
+            }
             for &(r, c, v) in &b.stiffness {
                 p.k_eff.extend(value_index(&k_eff, r, c).map(|i| (i, v)));
             }
@@ -1354,11 +1503,31 @@ impl Supports {
             k_eff_all: k_eff.val().to_vec(),
             damping_all: damping.val().to_vec(),
             k_eff,
+            built_pad_active: vec![true; n],
+            built_ballast_active: vec![true; n],
         }
+    }
+
+    /// The first freedom whose row of `K_eff` differs between the present
+    /// states and those `k_eff` was last built with, if any.
+    fn first_changed_dof(&self) -> Option<usize> {
+        let pads = (self.pads.iter().zip(&self.pad_active).zip(&self.built_pad_active))
+            .filter(|((_, now), built)| now != built)
+            .map(|((p, _), _)| p.first_dof);
+        let ballast = (self
+            .ballast
+            .iter()
+            .zip(&self.ballast_active)
+            .zip(&self.built_ballast_active))
+        .filter(|((_, now), built)| now != built)
+        .filter_map(|((p, _), _)| p.as_ref().map(|p| p.first_dof));
+        pads.chain(ballast).min()
     }
 
     /// Rebuild `K_eff` and `damping` with the open supports taken out.
     fn apply(&mut self, damping: &mut SparseColMat<usize, f64>) {
+        self.built_pad_active.copy_from_slice(&self.pad_active);
+        self.built_ballast_active.copy_from_slice(&self.ballast_active);
         let k = self.k_eff.val_mut();
         k.copy_from_slice(&self.k_eff_all);
         let c = damping.val_mut();

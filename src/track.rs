@@ -213,6 +213,9 @@ pub struct Track {
     pub support_offset_load: Vec<f64>,
     /// Per tie, the entries of its pad and ballast.
     pub supports: Vec<SupportBlocks>,
+    /// Per tie, the pad's mean compression `-(u_r - U_T - (x - x_c) theta)`
+    /// over its integration points, as weights on freedoms.
+    pad_compression: Vec<Vec<(usize, f64)>>,
 }
 
 impl Track {
@@ -225,6 +228,7 @@ impl Track {
         Track {
             matrices: assemble(&spec, &rail, &ties, n),
             supports: support_blocks(&spec, &rail, &ties),
+            pad_compression: pad_compressions(&spec, &rail, &ties),
             gravity: gravity_load(&spec, &rail, &ties, n),
             support_offset_load: offset_load(&spec, &ties, n),
             rail,
@@ -274,20 +278,13 @@ impl Track {
     /// positive in compression: `-int k_p (u_r - u_t) + c_p (v_r - v_t) dx`
     /// over the pad (eq 2.27's `F_T` with the sign of a load).
     pub fn pad_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
-        let (s, d) = (&self.spec.support.ties()[i], &self.ties[i]);
-        let relative = |e: usize, xi: f64, q: &[f64]| {
-            let w = pad_weights(&self.rail, e, xi, s.x);
-            coupling_links(&self.rail, e, d)
-                .iter()
-                .zip(w)
-                .map(|(l, w)| l.map_or(0.0, |g| w * q[g]))
-                .sum::<f64>()
-        };
-        let mut force = 0.0;
-        for_pad_points(&self.rail, s, |e, xi, share| {
-            force -= share * (s.pad.stiffness * relative(e, xi, u) + s.pad.damping * relative(e, xi, v));
-        });
-        force
+        let pad = &self.spec.support.ties()[i].pad;
+        let (mut delta, mut rate) = (0.0, 0.0);
+        for &(g, w) in &self.pad_compression[i] {
+            delta += w * u[g];
+            rate += w * v[g];
+        }
+        pad.stiffness * delta + pad.damping * rate
     }
 
     /// Ballast force under tie `i`, positive in compression:
@@ -477,6 +474,30 @@ fn support_blocks(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<Su
                 pad: Block::of(&pad),
                 ballast,
             }
+        })
+        .collect()
+}
+
+/// Each pad's compression as weights on freedoms: the relative displacement
+/// of [`pad_weights`] averaged over [`for_pad_points`], negated.
+fn pad_compressions(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<Vec<(usize, f64)>> {
+    spec.support
+        .ties()
+        .iter()
+        .zip(ties)
+        .map(|(s, d)| {
+            let mut weights: Vec<(usize, f64)> = Vec::new();
+            for_pad_points(rail, s, |e, xi, share| {
+                let links = coupling_links(rail, e, d);
+                for (l, w) in links.iter().zip(pad_weights(rail, e, xi, s.x)) {
+                    let Some(g) = *l else { continue };
+                    match weights.iter_mut().find(|(h, _)| *h == g) {
+                        Some((_, total)) => *total -= share * w,
+                        None => weights.push((g, -share * w)),
+                    }
+                }
+            });
+            weights
         })
         .collect()
 }

@@ -121,10 +121,12 @@ fn cp_consist_perfect_wheels_read_static_and_flats_strike() {
     );
 }
 
-/// The shared class solves (module doc of `sim`) give the same contact
-/// forces as one solve per wheel: 20 wheels a rail, adaptive contact.
+/// The influences read from the selected inverse (module doc of `sim`)
+/// give the contact forces of one solve per wheel: 20 wheels a rail,
+/// adaptive contact, dt = 5e-5 s (a bogie's axles 13.5 decay lengths
+/// apart).
 #[test]
-fn shared_influence_solves_match_one_solve_per_wheel() {
+fn selected_inverse_influences_match_one_solve_per_wheel() {
     let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
     let line = line("sites/cp-mountain-sub.toml");
     let pass = Pass::over_site(&train, &line, None, None, None).unwrap();
@@ -134,24 +136,25 @@ fn shared_influence_solves_match_one_solve_per_wheel() {
             .remove(0)
             .sim
     };
-    let mut shared = build();
+    let mut selected = build();
     let mut exact = build().with_one_solve_per_wheel().unwrap();
+    assert_eq!(selected.solves_per_step(), 2);
     assert_eq!(
-        shared.influence_solves(),
-        8,
-        "four classes at dt = 5e-5 s, forces and moments"
+        exact.solves_per_step(),
+        41,
+        "u* and 20 wheels' forces and moments"
     );
-    assert_eq!(exact.influence_solves(), 40);
     let mut worst = 0.0_f64;
     for _ in 0..600 {
-        shared.step().unwrap();
+        selected.step().unwrap();
         exact.step().unwrap();
-        for (a, b) in shared.contact_forces().iter().zip(exact.contact_forces()) {
+        for (a, b) in selected.contact_forces().iter().zip(exact.contact_forces()) {
             worst = worst.max((a - b).abs() / 146.8e3);
         }
     }
-    // measured: 2.4e-9 of the static load (0.35 mN) over 0.74 m (600
-    // steps): the contact Newton's 1e-10 tolerance, not the classes
+    // measured: 2.7e-10 of the static load (40 mN) over 0.74 m (600
+    // steps): the contact Newton's 1e-10 tolerance, not the influences
+    // neglected between wheels or the track clamped 30 decay lengths ahead
     assert!(worst < 1e-8, "worst difference {worst:e} of the static load");
 }
 

@@ -1,0 +1,431 @@
+//! Envelope (skyline) `L D L^T` factorisation in the given order, its
+//! solves, and the selected inverse: the entries of `A^-1` inside the
+//! envelope.
+//!
+//! A track numbered along its length ([`crate::track`]: each rail node, then
+//! the ties at it) is a band of a few tens of freedoms with a wider row at
+//! each beam tie. Row `i` of the envelope holds the columns from the first
+//! structural non-zero `f_i` of row `i` of `A` up to the diagonal; the factor
+//! fills inside the envelope and nowhere else (George and Liu, *Computer
+//! Solution of Large Sparse Positive Definite Systems*, 1981, ch. 4), so
+//! storing it row by row makes the factorisation and both substitutions
+//! runs over contiguous memory with no permutation. Row by row (Crout):
+//!
+//! ```text
+//! g_ij = a_ij - sum_{k<j} g_ik l_jk,   l_ij = g_ij / d_j,   d_i = a_ii - sum_{j<i} g_ij l_ij
+//! ```
+//!
+//! The selected inverse `Z = A^-1` inside the envelope follows from
+//! `Z = L^-T D^-1 L^-1`, column by column from the last (Takahashi, Fagan and
+//! Chen 1973; Erisman and Tinney 1975):
+//!
+//! ```text
+//! z_ij = -sum_{k in S_j} l_kj z_ik   (i in S_j),   z_jj = 1/d_j - sum_{k in S_j} l_kj z_kj
+//! ```
+//!
+//! where `S_j = {k > j : f_k <= j}` is column `j`'s structure; every `z_ik`
+//! it needs (`i, k` in `S_j`) lies inside the envelope, so the recurrence
+//! stays there and costs about as much as the factorisation. It gives, for
+//! instance, the rail's compliance under a wheel within a time step without
+//! a solve ([`crate::sim`]).
+//!
+//! Ranges of freedoms may be declared dense, so that the inverse covers all
+//! their pairs (a vehicle's freedoms, coupled through its body).
+
+use crate::solver::SolverError;
+use faer::sparse::SparseColMat;
+use std::ops::Range;
+
+/// `A = L D L^T` in the envelope of `A`, with the selected inverse.
+#[derive(Clone, Debug)]
+pub struct Envelope {
+    /// First column of each row's envelope.
+    first: Vec<usize>,
+    /// Where each row's strictly lower entries start in `lower`.
+    start: Vec<usize>,
+    lower: Vec<f64>,
+    diagonal: Vec<f64>,
+    /// Column structure `S_j` of the envelope: rows and places in `lower`.
+    column_ptr: Vec<usize>,
+    column_entries: Vec<(usize, usize)>,
+    /// The selected inverse, in the layout of `lower` and `diagonal`.
+    inverse_lower: Vec<f64>,
+    inverse_diagonal: Vec<f64>,
+}
+
+impl Envelope {
+    /// Analyse the envelope of the symmetric `a` (stored complete; only its
+    /// lower triangle is read), with every pair within each of `dense`
+    /// inside it, and factorise.
+    pub fn factorise(a: &SparseColMat<usize, f64>, dense: &[Range<usize>]) -> Result<Self, SolverError> {
+        let n = a.nrows();
+        let a_ref = a.as_ref();
+        let (ptr, rows) = (a_ref.symbolic().col_ptr(), a_ref.symbolic().row_idx());
+        let mut first: Vec<usize> = (0..n).collect();
+        for j in 0..n {
+            for &i in &rows[ptr[j]..ptr[j + 1]] {
+                if i > j {
+                    first[i] = first[i].min(j);
+                }
+            }
+        }
+        for block in dense {
+            for i in block.clone() {
+                first[i] = first[i].min(block.start);
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut size = 0;
+        for (i, f) in first.iter().enumerate() {
+            start.push(size);
+            size += i - f;
+        }
+        start.push(size);
+        let (column_ptr, column_entries) = column_structure(&first, &start);
+        let mut envelope = Self {
+            first,
+            start,
+            lower: vec![0.0; size],
+            diagonal: vec![0.0; n],
+            column_ptr,
+            column_entries,
+            inverse_lower: vec![0.0; size],
+            inverse_diagonal: vec![0.0; n],
+        };
+        envelope.refactorise(a)?;
+        Ok(envelope)
+    }
+
+    /// Factorise anew a matrix of the pattern analysed; allocates nothing.
+    pub fn refactorise(&mut self, a: &SparseColMat<usize, f64>) -> Result<(), SolverError> {
+        self.refactorise_from(a, 0)
+    }
+
+    /// Factorise anew a matrix of the pattern analysed that differs from the
+    /// last one factorised only in rows and columns from `row` on: the rows
+    /// of the factor before it stay as they are (they depend only on the
+    /// rows of `a` before them); allocates nothing.
+    pub fn refactorise_from(&mut self, a: &SparseColMat<usize, f64>, row: usize) -> Result<(), SolverError> {
+        let n = self.dim();
+        let row = row.min(n);
+        self.lower[self.start[row]..].fill(0.0);
+        self.diagonal[row..].fill(0.0);
+        let a = a.as_ref();
+        let (ptr, rows, values) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
+        for j in 0..n {
+            for p in ptr[j]..ptr[j + 1] {
+                let i = rows[p];
+                if i < row || i < j {
+                    continue;
+                }
+                assert!(j >= self.first[i], "the matrix has the pattern analysed");
+                if i == j {
+                    self.diagonal[j] += values[p];
+                } else {
+                    self.lower[self.start[i] + j - self.first[i]] += values[p];
+                }
+            }
+        }
+        for i in row..n {
+            self.factor_row(i)?;
+        }
+        Ok(())
+    }
+
+    /// Row `i` of `L` and `d_i` from the rows above (module doc).
+    fn factor_row(&mut self, i: usize) -> Result<(), SolverError> {
+        let fi = self.first[i];
+        let (above, rest) = self.lower.split_at_mut(self.start[i]);
+        let row = &mut rest[..i - fi];
+        for j in fi..i {
+            let fj = self.first[j];
+            let lo = fi.max(fj);
+            let row_j = &above[self.start[j] + lo - fj..self.start[j] + j - fj];
+            let dot: f64 = row[lo - fi..j - fi].iter().zip(row_j).map(|(g, l)| g * l).sum();
+            row[j - fi] -= dot;
+        }
+        let mut d = self.diagonal[i];
+        for (g, dj) in row.iter_mut().zip(&self.diagonal[fi..i]) {
+            let l = *g / dj;
+            d -= *g * l;
+            *g = l;
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(SolverError::NotPositiveDefinite { pivot: i });
+        }
+        self.diagonal[i] = d;
+        Ok(())
+    }
+
+    /// Order of the matrix.
+    pub fn dim(&self) -> usize {
+        self.diagonal.len()
+    }
+
+    /// Entries of the envelope below the diagonal.
+    pub fn envelope_size(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// Overwrite `x` with `A^-1 x`; allocates nothing.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
+        for i in 0..self.dim() {
+            let fi = self.first[i];
+            let row = &self.lower[self.start[i]..self.start[i + 1]];
+            let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
+            x[i] -= dot;
+        }
+        for (xi, d) in x.iter_mut().zip(&self.diagonal) {
+            *xi /= d;
+        }
+        for i in (0..self.dim()).rev() {
+            let fi = self.first[i];
+            let xi = x[i];
+            let row = &self.lower[self.start[i]..self.start[i + 1]];
+            for (y, l) in x[fi..i].iter_mut().zip(row) {
+                *y -= l * xi;
+            }
+        }
+    }
+
+    /// Overwrite the `columns` right-hand sides stored one after the other
+    /// in `x` with their solutions.
+    pub fn solve_columns_in_place(&self, x: &mut [f64], columns: usize) {
+        let n = self.dim();
+        assert_eq!(x.len(), n * columns, "right-hand sides of the wrong size");
+        for column in x.chunks_exact_mut(n.max(1)).take(columns) {
+            self.solve_in_place(column);
+        }
+    }
+
+    /// The selected inverse (module doc) of the leading block
+    /// `A[..columns.end, ..columns.end]`, in the envelope's columns
+    /// `columns`: the factor's rows before `columns.end` are that block's
+    /// own factor, so the recurrence run from its last column down, with
+    /// each `S_j` cut at the block's end, gives the block's inverse exactly.
+    /// For a block decoupled from the freedoms before it (a vehicle) that is
+    /// `A^-1` there; for the track's leading freedoms, it is `A^-1` with the
+    /// freedoms beyond clamped, which differs little from `A^-1` far from
+    /// them. Other entries keep their former values. Allocates nothing.
+    pub fn select_inverse(&mut self, columns: Range<usize>) {
+        let end = columns.end.min(self.dim());
+        for j in (columns.start..end).rev() {
+            let all = &self.column_entries[self.column_ptr[j]..self.column_ptr[j + 1]];
+            let structure = &all[..all.partition_point(|&(k, _)| k < end)];
+            for &(i, place_ij) in structure {
+                let mut sum = 0.0;
+                for &(k, place_kj) in structure {
+                    sum += self.lower[place_kj] * self.inverse_at(i, k);
+                }
+                self.inverse_lower[place_ij] = -sum;
+            }
+            let mut z = 1.0 / self.diagonal[j];
+            for &(_, place_kj) in structure {
+                z -= self.lower[place_kj] * self.inverse_lower[place_kj];
+            }
+            self.inverse_diagonal[j] = z;
+        }
+    }
+
+    /// `(A^-1)_ij` from [`Self::select_inverse`], or `None` outside the
+    /// envelope.
+    pub fn inverse(&self, i: usize, j: usize) -> Option<f64> {
+        let (r, c) = if i >= j { (i, j) } else { (j, i) };
+        if r == c {
+            return Some(self.inverse_diagonal[r]);
+        }
+        (c >= self.first[r]).then(|| self.inverse_lower[self.start[r] + c - self.first[r]])
+    }
+
+    /// `(A^-1)_ik` for `i, k` known to lie inside the envelope.
+    fn inverse_at(&self, i: usize, k: usize) -> f64 {
+        let (r, c) = if i >= k { (i, k) } else { (k, i) };
+        if r == c {
+            self.inverse_diagonal[r]
+        } else {
+            self.inverse_lower[self.start[r] + c - self.first[r]]
+        }
+    }
+}
+
+/// Each column's structure `S_j` (rows `k > j` with `f_k <= j`, ascending)
+/// and the places of `l_kj`, in compressed columns.
+fn column_structure(first: &[usize], start: &[usize]) -> (Vec<usize>, Vec<(usize, usize)>) {
+    let n = first.len();
+    let mut count = vec![0usize; n + 1];
+    for (k, &f) in first.iter().enumerate() {
+        for j in f..k {
+            count[j + 1] += 1;
+        }
+    }
+    for j in 0..n {
+        count[j + 1] += count[j];
+    }
+    let mut next = count.clone();
+    let mut entries = vec![(0, 0); count[n]];
+    for (k, &f) in first.iter().enumerate() {
+        for j in f..k {
+            entries[next[j]] = (k, start[k] + j - f);
+            next[j] += 1;
+        }
+    }
+    (count, entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric positive-definite matrix with a ragged envelope: a
+    /// tridiagonal chain, a row reaching far back (a beam tie's seat), and
+    /// a dense block at the end decoupled from the rest (a vehicle).
+    fn ragged(n: usize) -> SparseColMat<usize, f64> {
+        let mut t = Vec::new();
+        let mut add = |i: usize, j: usize, v: f64| {
+            t.push(faer::sparse::Triplet::new(i, j, v));
+            if i != j {
+                t.push(faer::sparse::Triplet::new(j, i, v));
+            }
+        };
+        for i in 0..n - 3 {
+            add(i, i, 4.0 + (i % 3) as f64);
+            if i + 1 < n - 3 {
+                add(i + 1, i, -1.0 + 0.1 * (i % 5) as f64);
+            }
+        }
+        add(n - 5, 2, 0.7);
+        add(n - 4, n - 9, -0.4);
+        for i in n - 3..n {
+            add(i, i, 3.0);
+        }
+        add(n - 1, n - 3, 1.0);
+        SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+    }
+
+    /// The last three freedoms: the block coupled densely.
+    const VEHICLE: Range<usize> = 27..30;
+
+    /// `A^-1` by solves of the unit vectors: `z[j][i] = (A^-1)_ij`.
+    fn dense_inverse(a: &SparseColMat<usize, f64>) -> Vec<Vec<f64>> {
+        let n = a.nrows();
+        let envelope = Envelope::factorise(a, &[]).unwrap();
+        (0..n)
+            .map(|j| {
+                let mut e = vec![0.0; n];
+                e[j] = 1.0;
+                envelope.solve_in_place(&mut e);
+                e
+            })
+            .collect()
+    }
+
+    #[test]
+    fn solves_match_the_matrix() {
+        let a = ragged(30);
+        let envelope = Envelope::factorise(&a, &[]).unwrap();
+        let x_true: Vec<f64> = (0..30).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b = vec![0.0; 30];
+        let d = a.to_dense();
+        for i in 0..30 {
+            b[i] = (0..30).map(|j| d[(i, j)] * x_true[j]).sum();
+        }
+        envelope.solve_in_place(&mut b);
+        let err = b
+            .iter()
+            .zip(&x_true)
+            .map(|(x, t)| (x - t).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-13, "{err:e}");
+    }
+
+    #[test]
+    fn selected_inverse_is_the_inverse_inside_the_envelope() {
+        let a = ragged(30);
+        let mut envelope = Envelope::factorise(&a, &[VEHICLE]).unwrap();
+        envelope.select_inverse(0..30);
+        let mut inside = 0;
+        for (j, column) in dense_inverse(&a).iter().enumerate() {
+            for (i, zij) in column.iter().enumerate() {
+                if let Some(v) = envelope.inverse(i, j) {
+                    inside += 1;
+                    assert!((v - zij).abs() < 1e-13, "({i}, {j}): {v} vs {zij}");
+                }
+            }
+        }
+        // the far-reaching rows and the dense block widen the band
+        assert!(inside > 3 * 30, "{inside} entries inside");
+        assert!(envelope.inverse(29, 28).is_some(), "dense block pair");
+        assert!(envelope.inverse(29, 0).is_none());
+    }
+
+    #[test]
+    fn a_leading_block_and_a_decoupled_block_have_their_own_inverses() {
+        let a = ragged(30);
+        let mut envelope = Envelope::factorise(&a, &[VEHICLE]).unwrap();
+        envelope.select_inverse(VEHICLE);
+        envelope.select_inverse(5..20);
+        let z = dense_inverse(&a);
+        for j in VEHICLE {
+            for (i, zij) in z[j].iter().enumerate().skip(VEHICLE.start) {
+                let v = envelope.inverse(i, j).unwrap();
+                assert!((v - zij).abs() < 1e-13, "vehicle ({i}, {j})");
+            }
+        }
+        // the leading block A[..20, ..20], inverted densely
+        let mut t = Vec::new();
+        let d = a.to_dense();
+        for i in 0..20 {
+            for j in 0..20 {
+                if d[(i, j)] != 0.0 {
+                    t.push(faer::sparse::Triplet::new(i, j, d[(i, j)]));
+                }
+            }
+        }
+        let lead = SparseColMat::try_new_from_triplets(20, 20, &t).unwrap();
+        let mut checked = 0;
+        for (j, column) in dense_inverse(&lead).iter().enumerate().skip(5) {
+            for (i, zij) in column.iter().enumerate().skip(5) {
+                if let Some(v) = envelope.inverse(i, j) {
+                    assert!((v - zij).abs() < 1e-13, "leading ({i}, {j})");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 30);
+    }
+
+    #[test]
+    fn refactorising_follows_new_values_and_refuses_an_indefinite_matrix() {
+        let a = ragged(20);
+        let mut envelope = Envelope::factorise(&a, &[]).unwrap();
+        let mut b = a.clone();
+        for v in b.val_mut() {
+            *v *= 2.0;
+        }
+        envelope.refactorise(&b).unwrap();
+        let mut x = vec![1.0; 20];
+        // a change in the last rows only: the same factor as from scratch
+        let mut c = b.clone();
+        let last = c.val().len() - 1;
+        c.val_mut()[last] += 1.0;
+        let mut partial = envelope.clone();
+        partial.refactorise_from(&c, 17).unwrap();
+        let full = Envelope::factorise(&c, &[]).unwrap();
+        assert_eq!(partial.lower, full.lower);
+        assert_eq!(partial.diagonal, full.diagonal);
+        envelope.solve_in_place(&mut x);
+        let mut y = vec![1.0; 20];
+        Envelope::factorise(&a, &[]).unwrap().solve_in_place(&mut y);
+        for (x, y) in x.iter().zip(&y) {
+            assert!((2.0 * x - y).abs() < 1e-14);
+        }
+        for v in b.val_mut() {
+            *v = -*v;
+        }
+        assert!(matches!(
+            envelope.refactorise(&b),
+            Err(SolverError::NotPositiveDefinite { pivot: 0 })
+        ));
+    }
+}
