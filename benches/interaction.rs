@@ -73,6 +73,7 @@ fn main() {
         ),
     ] {
         let rider = Rider {
+            rail: 0,
             vehicle: vehicle.clone(),
             start: 6.0,
             contact,

@@ -51,7 +51,7 @@ fn main() {
                 &site,
                 &line,
                 &train,
-                &rails,
+                &rails.rails,
                 &calibration,
                 Default::default(),
                 vec![],
@@ -89,13 +89,13 @@ fn main() {
     let (recorded, bytes) = timed(true);
     let bytes = bytes.expect("a recording") as f64;
     let sensors = site.instruments.sensors.len();
-    let wheel_channels = 3 * 2 * rails[0].wheels.len();
+    let wheel_channels = 3 * 2 * rails.rails[0].wheels.len();
     let channels = sensors + wheel_channels;
     let per_step = |t: f64| t / steps as f64 * 1e3;
     println!(
         "{} steps ({simulated:.3} s simulated, {} dof a rail), both rails on two threads:",
         steps,
-        rails[0].sim.dof()
+        rails.sims[0].dof()
     );
     println!(
         "  simulation alone        {:.3} ms/step ({:.1}x real time)",

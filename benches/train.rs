@@ -1,16 +1,19 @@
 //! Benchmark: whole consists on both rails at 88.5 km/h on the CP site
-//! (beam ties, adaptive contact), as wall time per simulated time: the
-//! factor by which the run is slower than the train in reality.
+//! (beam ties on the site, adaptive contact), as wall time per simulated
+//! time: the factor by which the run is slower than the train in reality.
 //!
 //! - the 5-car CP test consist (20 axles);
 //! - the same cars repeated to 20 (80 axles);
 //!
 //! each over a stretch of its pass (several window shifts), at the
 //! command line's default step 2e-5 s and at 5e-5 s, with the site's beam
-//! ties repeated along the approaches and with rigid approach ties. The
-//! whole pass of the issue (the train over 20 m of track) takes the train's
-//! length plus 20 m of running; the ratio is the same per metre, so the
-//! stretch measures it.
+//! ties repeated along the approaches and with rigid approach ties; the
+//! 5 cars on coupled rails (one simulation, one thread, beam ties under
+//! both rails along the whole window); and the
+//! whole pass of the issue for the 5 cars at 5e-5 s with rigid approach
+//! ties: the train passing the 20 m about the site, from its front's entry
+//! to its rear's exit (its wheel span plus 20 m of running), timed from
+//! set-up (assembly, static equilibrium) to the last step.
 //! Run with `cargo bench --bench train`; nothing is asserted. Arguments
 //! after `--` keep only the cases whose label contains them all (`cargo
 //! bench --bench train -- "5 cars" Rigid 5e-5`).
@@ -19,9 +22,12 @@ use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use wildtwin::site::Site;
-use wildtwin::track::Approach;
-use wildtwin::train::{Pass, observe_rails, run_rails};
+use wildtwin::track::{Approach, Line, Rails};
+use wildtwin::train::{Pass, Train, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
+
+/// Length of track the whole pass crosses (m).
+const STRETCH_M: f64 = 20.0;
 
 fn main() {
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
@@ -34,7 +40,8 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
-    for (label, train, stretch) in [("5 cars", &five, 2.0), ("20 cars", &twenty, 1.0)] {
+    let wanted = |case: &str| filters.iter().all(|f| case.contains(f.as_str()));
+    for (label, train, stretch) in [("5 cars", &five, 3.0), ("20 cars", &twenty, 1.0)] {
         for (dt, approach) in [
             (2e-5, Approach::AsSite),
             (5e-5, Approach::AsSite),
@@ -42,30 +49,65 @@ fn main() {
             (5e-5, Approach::Rigid),
         ] {
             let case = format!("{label:<8} {approach:?} approach, dt {dt:e} s");
-            if !filters.iter().all(|f| case.contains(f.as_str())) {
-                continue;
+            if wanted(&case) {
+                let line = site_line.clone().with_approach(approach);
+                stretch_of_pass(&case, train, &line, speed, dt, stretch);
             }
-            let line = site_line.clone().with_approach(approach);
-            let pass = Pass::over_site(train, &line, None, Some(stretch), None).expect("pass");
-            let start = Instant::now();
-            let mut rails = pass.build(train, &line, &[], speed, dt).expect("build");
-            let setup = start.elapsed().as_secs_f64();
-            let steps = (stretch / speed / dt).ceil() as usize;
-            let mut obs = vec![Extremes::default(); 2];
-            let start = Instant::now();
-            observe_rails(&rails, &mut obs);
-            run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
-            let wall = start.elapsed().as_secs_f64();
-            let simulated = steps as f64 * dt;
-            let pass_s = (train.wheel_span() + 20.0) / speed;
-            println!(
-                "{case}: {} dof/rail, {} solves/step, setup {setup:.2} s, {:.2} ms/step/rail, {:.1}x real time; whole pass over 20 m ({pass_s:.2} s real) about {:.0} s",
-                rails[0].sim.dof(),
-                rails[0].sim.solves_per_step(),
-                wall / steps as f64 * 1e3,
-                wall / simulated,
-                wall / simulated * pass_s + setup
-            );
         }
     }
+    let case = "5 cars   coupled rails, AsSite approach, dt 5e-5 s";
+    if wanted(case) {
+        let mut line = site_line.clone();
+        line.site.rails = Rails::Coupled;
+        stretch_of_pass(case, &five, &line, speed, 5e-5, 1.0);
+    }
+    let case = "5 cars   whole pass, Rigid approach, dt 5e-5 s";
+    if wanted(case) {
+        let line = site_line.with_approach(Approach::Rigid);
+        whole_pass(case, &five, &line, speed, 5e-5);
+    }
+}
+
+/// Time `stretch` metres of the pass, after the set-up.
+fn stretch_of_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64, stretch: f64) {
+    let pass = Pass::over_site(train, line, None, Some(stretch), None).expect("pass");
+    let start = Instant::now();
+    let mut rails = pass.build(train, line, &[], speed, dt).expect("build");
+    let setup = start.elapsed().as_secs_f64();
+    let steps = (stretch / speed / dt).ceil() as usize;
+    let mut obs = vec![Extremes::default(); 2];
+    let start = Instant::now();
+    observe_rails(&rails, &mut obs);
+    run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
+    let wall = start.elapsed().as_secs_f64();
+    let simulated = steps as f64 * dt;
+    let pass_s = (train.wheel_span() + STRETCH_M) / speed;
+    println!(
+        "{case}: {} dof/simulation ({} in the factor), {} solves/step, setup {setup:.2} s, {:.3} ms/step, {:.1}x real time; whole pass over {STRETCH_M} m ({pass_s:.2} s real) about {:.0} s",
+        rails.sims[0].dof(),
+        rails.sims[0].factor_entries(),
+        rails.sims[0].solves_per_step(),
+        wall / steps as f64 * 1e3,
+        wall / simulated,
+        wall / simulated * pass_s + setup
+    );
+}
+
+/// Time the whole pass over [`STRETCH_M`], set-up included.
+fn whole_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64) {
+    let distance = train.wheel_span() + STRETCH_M;
+    let start = Instant::now();
+    let pass = Pass::over_site(train, line, None, Some(distance), None).expect("pass");
+    let mut rails = pass.build(train, line, &[], speed, dt).expect("build");
+    let steps = (distance / speed / dt).ceil() as usize;
+    let mut obs = vec![Extremes::default(); 2];
+    observe_rails(&rails, &mut obs);
+    run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
+    let wall = start.elapsed().as_secs_f64();
+    let real = distance / speed;
+    println!(
+        "{case}: {distance:.1} m in {real:.2} s real, {steps} steps, {} window shifts: {wall:.1} s wall, {:.1}x real time",
+        rails.sims[0].window_shifts(),
+        wall / real
+    );
 }

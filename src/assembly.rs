@@ -200,7 +200,13 @@ impl BeamMesh {
 
     /// Add every element's mass, damping and stiffness.
     pub fn assemble_into(&self, asm: &mut Assembler) {
-        for (e, props) in self.elements.iter().enumerate() {
+        self.assemble_elements_into(asm, 0..self.elements.len());
+    }
+
+    /// Add the mass, damping and stiffness of the elements in `elements`.
+    pub fn assemble_elements_into(&self, asm: &mut Assembler, elements: std::ops::Range<usize>) {
+        for e in elements {
+            let props = &self.elements[e];
             let m = beam::element_matrices(props, self.element_length(e));
             let links = self.element_links(e);
             asm.add_block(Target::Mass, &links, |i, j| m.mass[i][j]);
@@ -212,7 +218,17 @@ impl BeamMesh {
     /// Add the consistent load of a distributed load `q(x)` (N/m) over the
     /// whole beam into `f` (eq 2.17).
     pub fn add_distributed_load(&self, f: &mut [f64], q: impl Fn(usize) -> f64) {
-        for e in 0..self.elements.len() {
+        self.add_distributed_load_over(f, 0..self.elements.len(), q);
+    }
+
+    /// [`Self::add_distributed_load`] over the elements in `elements`.
+    pub fn add_distributed_load_over(
+        &self,
+        f: &mut [f64],
+        elements: std::ops::Range<usize>,
+        q: impl Fn(usize) -> f64,
+    ) {
+        for e in elements {
             let load = beam::distributed_load(|_| q(e), self.element_length(e));
             scatter(f, &self.element_links(e), &load);
         }

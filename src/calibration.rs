@@ -20,7 +20,7 @@
 
 use crate::instrument::{Instrumentation, Measurand, Sensor};
 use crate::solver::{SolverError, SparseCholesky};
-use crate::track::{Line, Track};
+use crate::track::{Line, Rails, Track};
 use crate::train::Side;
 
 /// Passes of the lift-off iteration before it is declared unsettled.
@@ -82,7 +82,11 @@ impl StaticTrack {
     /// The site of `line` with [`APPROACH_TIES`] of approach either side.
     pub fn of_site(line: &Line, tolerance: f64) -> Result<Self, CalibrationError> {
         let n = line.site.support.ties().len();
-        let track = Track::build(line.window(-APPROACH_TIES, n + 2 * APPROACH_TIES as usize));
+        // the calibration wheelset loads both rails alike, which by symmetry
+        // is the single-rail model whether or not the site couples its rails
+        let mut spec = line.window(-APPROACH_TIES, n + 2 * APPROACH_TIES as usize);
+        spec.rails = Rails::Independent;
+        let track = Track::build(spec);
         let ties = track.ties.len();
         let (pad_active, ballast_active) = (vec![true; ties], vec![true; ties]);
         let factor = SparseCholesky::factorise(&track.static_stiffness(&pad_active, &ballast_active))?;
@@ -115,7 +119,7 @@ impl StaticTrack {
     pub fn solve(&mut self, x: f64, load: f64) -> Result<Vec<f64>, CalibrationError> {
         let point = self
             .track
-            .rail_point_load(x, -load)
+            .rail_point_load(0, x, -load)
             .unwrap_or_else(|| vec![0.0; self.track.dof()]);
         for _ in 0..MAX_PASSES {
             let mut u: Vec<f64> = self.dead_load.iter().zip(&point).map(|(d, p)| d + p).collect();
@@ -172,7 +176,7 @@ pub fn baselines(statics: &mut StaticTrack, sensors: &[Sensor]) -> Result<Vec<f6
     let zeros = vec![0.0; u.len()];
     Ok(sensors
         .iter()
-        .map(|s| s.read(&statics.track, &u, &zeros).unwrap_or(0.0))
+        .map(|s| s.read(&statics.track, 0, &u, &zeros).unwrap_or(0.0))
         .collect())
 }
 
@@ -202,7 +206,7 @@ fn calibrate_circuit(
     let zeros = vec![0.0; statics.track.dof()];
     let read = |statics: &mut StaticTrack, x: f64, load: f64| -> Result<f64, CalibrationError> {
         let u = statics.solve(x, load)?;
-        Ok(sensor.read(&statics.track, &u, &zeros).unwrap_or(0.0))
+        Ok(sensor.read(&statics.track, 0, &u, &zeros).unwrap_or(0.0))
     };
     let zero = read(statics, 0.0, 0.0)?;
     let centre = (x1 + x2) / 2.0;

@@ -200,17 +200,19 @@ impl Envelope {
     }
 
     /// The selected inverse (module doc) of the leading block
-    /// `A[..columns.end, ..columns.end]`, in the envelope's columns
-    /// `columns`: the factor's rows before `columns.end` are that block's
-    /// own factor, so the recurrence run from its last column down, with
-    /// each `S_j` cut at the block's end, gives the block's inverse exactly.
-    /// For a block decoupled from the freedoms before it (a vehicle) that is
-    /// `A^-1` there; for the track's leading freedoms, it is `A^-1` with the
-    /// freedoms beyond clamped, which differs little from `A^-1` far from
-    /// them. Other entries keep their former values. Allocates nothing.
-    pub fn select_inverse(&mut self, columns: Range<usize>) {
-        let end = columns.end.min(self.dim());
-        for j in (columns.start..end).rev() {
+    /// `A[..end, ..end]` in the envelope's columns `columns` (within
+    /// `..end`): the factor's rows before `end` are that block's own factor,
+    /// so the recurrence run down the columns, with each `S_j` cut at the
+    /// block's end, gives the block's inverse, reading the entries of the
+    /// columns from `columns.end` to `end` as they are stored (all of them
+    /// exact when `columns.end` is `end`). For a block decoupled from the
+    /// freedoms before it (a vehicle) that is `A^-1` there; for the track's
+    /// leading freedoms, it is `A^-1` with the freedoms beyond clamped,
+    /// which differs little from `A^-1` far from them. Other entries keep
+    /// their former values. Allocates nothing.
+    pub fn select_inverse(&mut self, columns: Range<usize>, end: usize) {
+        let end = end.min(self.dim());
+        for j in (columns.start..columns.end.min(end)).rev() {
             let all = &self.column_entries[self.column_ptr[j]..self.column_ptr[j + 1]];
             let structure = &all[..all.partition_point(|&(k, _)| k < end)];
             for &(i, place_ij) in structure {
@@ -343,7 +345,7 @@ mod tests {
     fn selected_inverse_is_the_inverse_inside_the_envelope() {
         let a = ragged(30);
         let mut envelope = Envelope::factorise(&a, &[VEHICLE]).unwrap();
-        envelope.select_inverse(0..30);
+        envelope.select_inverse(0..30, 30);
         let mut inside = 0;
         for (j, column) in dense_inverse(&a).iter().enumerate() {
             for (i, zij) in column.iter().enumerate() {
@@ -363,8 +365,8 @@ mod tests {
     fn a_leading_block_and_a_decoupled_block_have_their_own_inverses() {
         let a = ragged(30);
         let mut envelope = Envelope::factorise(&a, &[VEHICLE]).unwrap();
-        envelope.select_inverse(VEHICLE);
-        envelope.select_inverse(5..20);
+        envelope.select_inverse(VEHICLE, VEHICLE.end);
+        envelope.select_inverse(5..20, 20);
         let z = dense_inverse(&a);
         for j in VEHICLE {
             for (i, zij) in z[j].iter().enumerate().skip(VEHICLE.start) {

@@ -25,7 +25,7 @@
 //! the physical signal sampled at the DAQ instants.
 
 use crate::irregularity::SplitMix64;
-use crate::sim::Simulation;
+use crate::sim::RailView;
 use crate::track::Track;
 use crate::train::Side;
 use crate::truth::Observer;
@@ -95,15 +95,15 @@ impl Sensor {
         }
     }
 
-    /// The physical signal for displacements `u` and accelerations `a` of
-    /// `track`, or `None` where a position lies off the track's rail.
-    pub fn read(&self, track: &Track, u: &[f64], a: &[f64]) -> Option<f64> {
+    /// The physical signal on rail `rail` of `track` for displacements `u`
+    /// and accelerations `a`, or `None` where a position lies off the rail.
+    pub fn read(&self, track: &Track, rail: usize, u: &[f64], a: &[f64]) -> Option<f64> {
         match self.measurand {
             Measurand::ShearDifference { gauges: [x1, x2] } => {
-                Some(track.rail_shear_strain(x2, u)? - track.rail_shear_strain(x1, u)?)
+                Some(track.rail_shear_strain(rail, x2, u)? - track.rail_shear_strain(rail, x1, u)?)
             }
-            Measurand::Acceleration { x } => Some(track.rail_field(x, a)?.displacement),
-            Measurand::BendingStrain { x, height } => track.rail_normal_strain(x, height, u),
+            Measurand::Acceleration { x } => Some(track.rail_field(rail, x, a)?.displacement),
+            Measurand::BendingStrain { x, height } => track.rail_normal_strain(rail, x, height, u),
         }
     }
 }
@@ -449,11 +449,11 @@ impl Daq {
 
     /// The analog chain up to the filter's output, for each channel's
     /// physical value at this step.
-    fn analog(&mut self, sim: &Simulation) {
+    fn analog(&mut self, sim: &RailView) {
         let (u, _, a) = sim.state();
         let track = sim.track();
         for (i, (s, c)) in self.sensors.iter().zip(&mut self.channels).enumerate() {
-            let physical = s.read(track, u, a).unwrap_or(c.baseline);
+            let physical = s.read(track, sim.index(), u, a).unwrap_or(c.baseline);
             let x = (physical + c.stages.offset) * c.stages.scale();
             if !self.started {
                 for (state, section) in c.filter.iter_mut().zip(&self.sections) {
@@ -497,7 +497,7 @@ impl Daq {
 }
 
 impl Observer for Daq {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         self.analog(sim);
         let t = sim.time();
         self.sample(t);

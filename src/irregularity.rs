@@ -38,11 +38,29 @@ pub struct WheelProfile {
 }
 
 impl WheelProfile {
+    /// The index of the first angle past `a`: where an even grid puts it,
+    /// if it is there (a profile is usually sampled evenly), else by
+    /// bisection.
+    fn first_after(&self, a: f64) -> usize {
+        let n = self.angles.len();
+        let (first, last) = (self.angles[0], self.angles[n - 1]);
+        if last > first {
+            let guess = (((a - first) / (last - first)) * (n - 1) as f64).ceil();
+            let k = guess.clamp(0.0, n as f64) as usize;
+            let below = k == 0 || self.angles[k - 1] <= a;
+            let above = k == n || self.angles[k] > a;
+            if below && above {
+                return k;
+            }
+        }
+        self.angles.partition_point(|&x| x <= a)
+    }
+
     /// Depth at `angle` (rad), periodic, linearly interpolated.
     pub fn depth(&self, angle: f64) -> f64 {
-        let a = angle.rem_euclid(2.0 * PI);
+        let a = wrap(angle, 2.0 * PI);
         let n = self.angles.len();
-        let k = self.angles.partition_point(|&x| x <= a);
+        let k = self.first_after(a);
         let (i, j) = if k == 0 || k == n { (n - 1, 0) } else { (k - 1, k) };
         let (a0, mut a1) = (self.angles[i], self.angles[j]);
         if a1 <= a0 {
@@ -51,6 +69,20 @@ impl WheelProfile {
         let aa = if a < a0 { a + 2.0 * PI } else { a };
         let t = (aa - a0) / (a1 - a0);
         self.depths[i] + t * (self.depths[j] - self.depths[i])
+    }
+}
+
+/// `x` modulo `period`, in `[0, period)`: `rem_euclid` by a floor, which
+/// is several times faster than the exact remainder and differs from it
+/// only in rounding.
+fn wrap(x: f64, period: f64) -> f64 {
+    let r = x - (x / period).floor() * period;
+    if r >= period {
+        r - period
+    } else if r < 0.0 {
+        r + period
+    } else {
+        r
     }
 }
 
@@ -77,7 +109,7 @@ impl WheelDefect {
         let circumference = 2.0 * PI * radius;
         match *self {
             WheelDefect::Haversine { start, length, depth } => {
-                let a = (s - start).rem_euclid(circumference);
+                let a = wrap(s - start, circumference);
                 if a < length {
                     0.5 * depth * (1.0 - (2.0 * PI * a / length).cos())
                 } else {
@@ -88,7 +120,7 @@ impl WheelDefect {
             WheelDefect::Chord { start, length } => {
                 let half_angle = (length / (2.0 * radius)).asin();
                 let centre = start + half_angle * radius;
-                let a = (s - centre + circumference / 2.0).rem_euclid(circumference) - circumference / 2.0;
+                let a = wrap(s - centre + circumference / 2.0, circumference) - circumference / 2.0;
                 let psi = a / radius;
                 if psi.abs() < half_angle {
                     let h = (radius * radius - length * length / 4.0).sqrt();
@@ -416,6 +448,29 @@ mod tests {
             profile: Arc::new(p),
         };
         assert!((f.depth(0.5 * PI / 4.0, 0.5) - 0.5e-3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_grid_guess_finds_what_bisection_finds() {
+        let even: Vec<f64> = (0..360).map(|i| i as f64 * PI / 180.0).collect();
+        let uneven: Vec<f64> = (0..50).map(|i| (i as f64 / 50.0).powi(2) * 2.0 * PI).collect();
+        for angles in [even, uneven] {
+            let p = WheelProfile {
+                depths: vec![0.0; angles.len()],
+                angles,
+            };
+            for i in 0..2000 {
+                let a = i as f64 * 2.0 * PI / 1999.0;
+                assert_eq!(p.first_after(a), p.angles.partition_point(|&x| x <= a), "{a}");
+            }
+            for &a in &p.angles {
+                assert_eq!(
+                    p.first_after(a),
+                    p.angles.partition_point(|&x| x <= a),
+                    "grid {a}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -194,7 +194,7 @@ impl ModalModel {
     pub fn track(track: &Track) -> Self {
         Self {
             matrices: track.matrices.clone(),
-            line: track.rail.clone(),
+            line: track.rails[0].clone(),
         }
     }
 
@@ -211,13 +211,12 @@ impl ModalModel {
         asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
         let mut next_sprung = n_track;
         for w in wheels {
-            let (e, xi) = track
-                .rail
+            let (e, xi) = track.rails[0]
                 .locate(w.x)
                 .ok_or(ModalError::WheelOffRail { x: w.x })?;
-            let alpha = beam::shape_functions(xi, track.rail.element_length(e)).alpha;
+            let alpha = beam::shape_functions(xi, track.rails[0].element_length(e)).alpha;
             let mut links: [Link; 9] = [None; 9];
-            links[..8].copy_from_slice(&track.rail.element_links(e));
+            links[..8].copy_from_slice(&track.rails[0].element_links(e));
             asm.add_coupling(Target::Mass, &links[..8], &alpha, w.mass);
             if let Some((m_s, k_1)) = w.sprung {
                 links[8] = Some(next_sprung);
@@ -231,7 +230,7 @@ impl ModalModel {
         }
         Ok(Self {
             matrices: asm.finish(n),
-            line: track.rail.clone(),
+            line: track.rails[0].clone(),
         })
     }
 
@@ -290,7 +289,7 @@ pub fn pinned_pinned_hz(track: &Track, modes: &[Mode]) -> Option<f64> {
     let rail_rms = |shape: &[f64], at: &[f64]| {
         rms(&mut at
             .iter()
-            .map(|&x| track.rail.field(x, shape).map_or(0.0, |f| f.displacement)))
+            .map(|&x| track.rails[0].field(x, shape).map_or(0.0, |f| f.displacement)))
     };
     modes
         .iter()

@@ -406,6 +406,7 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
     Ok(InteractionCase {
         description: format!("CP Rail test car, {state}, flats 63.5 and 38 mm, 88.5 km/h (Table 4.2)"),
         riders: vec![Rider {
+            rail: 0,
             vehicle: Vehicle::bogie_side(&bogie).expect("Table 4.2 values are valid"),
             start,
             contact: ContactModel::Adaptive {
@@ -439,6 +440,7 @@ pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
     Ok(InteractionCase {
         description: "steady state, Model III on the Table 6.1 track, 148 km/h".into(),
         riders: vec![Rider {
+            rail: 0,
             vehicle: Vehicle::bogie_side(&bogie).expect("Table 6.1 values are valid"),
             start,
             contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
@@ -467,6 +469,7 @@ pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
     Ok(InteractionCase {
         description: "corrugation 0.2 mm x 60 mm, Table 7.1 bogie side at 252 km/h".into(),
         riders: vec![Rider {
+            rail: 0,
             vehicle: Vehicle::bogie_side(&bogie).expect("Table 7.1 values are valid"),
             start,
             contact: ContactModel::Adaptive {
@@ -511,6 +514,7 @@ pub fn br_haversine() -> Result<InteractionCase, SiteError> {
             depth: 2.15e-3,
         }],
         riders: vec![Rider {
+            rail: 0,
             vehicle,
             start,
             contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }), // Table 4.1, C_H

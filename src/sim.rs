@@ -37,13 +37,23 @@
 //! beam on the foundation `4 m / dt^2`). Wheels at least
 //! [`INFLUENCE_REACH`] decay lengths apart (a bogie's axles are 13) are taken
 //! as not loading each other through the rail within the step; their
-//! coupling runs through `u*` from the next step on, exactly. So a step
+//! coupling runs through `u*` from the next step on, exactly. So are
+//! wheels on the two rails of a track with coupled rails
+//! ([`crate::track::Rails`]), whose loads meet only through two pads and a
+//! tie, mass-dominated within a step. The inverse is taken of the track up
+//! to [`INVERSE_REACH`] decay lengths ahead of the leading wheel, the rest
+//! clamped, and after a change of supports renewed within that reach of it
+//! (the factor from the change's first row on): beyond, the change is
+//! below `exp(-30)`. So a step
 //! costs two solves whatever the train, and the contact Newton splits into
 //! one small system per vehicle. If two wheels stand closer than that, or
 //! [`Simulation::with_one_solve_per_wheel`] asks for it, every wheel's
 //! influence `g_w`, `h_w` is solved each step and read wherever needed, and
 //! `u_n+1 = u* + sum (P_w g_w + M_w h_w)` needs no further solve.
 //! A step allocates nothing.
+//!
+//! Each vehicle runs on one rail of the track ([`Rider::rail`]); an
+//! observer sees one rail and its wheels at a time ([`RailView`]).
 //!
 //! The run starts from static equilibrium under gravity and the static wheel
 //! loads: the track carries its weight and the wheel loads, each wheel sits
@@ -109,6 +119,8 @@ pub enum SimError {
     BadSpeedProfile,
     #[error("speed must be a finite number >= 0 m/s (got {0})")]
     BadSpeed(f64),
+    #[error("a vehicle runs on rail {rail}, but the track has {rails} rail(s)")]
+    NoSuchRail { rail: usize, rails: usize },
 }
 
 /// A vehicle on the track: its model, where its reference point starts,
@@ -121,6 +133,8 @@ pub struct Rider {
     pub contact: ContactModel,
     /// Tread defects of each of the vehicle's wheels (same order).
     pub defects: Vec<Vec<WheelDefect>>,
+    /// The rail its wheels run on (0, or 1 on a track with coupled rails).
+    pub rail: usize,
 }
 
 /// One wheel in contact, in global terms.
@@ -130,6 +144,7 @@ struct ContactWheel {
     /// `local` within the vehicles' block.
     dof: usize,
     local: usize,
+    rail: usize,
     start: f64,
     radius: f64,
     static_load: f64,
@@ -184,8 +199,10 @@ pub struct Simulation {
     exact_influences: bool,
     /// Whether any wheel's patch has extent (moment columns needed).
     moments_needed: bool,
-    /// The end of the track's leading block whose selected inverse holds
-    /// the wheels' compliances ([`Simulation::select_inverse`]).
+    /// The track's freedoms whose selected inverse holds the wheels'
+    /// compliances, in the leading block up to `inverse_end`
+    /// ([`Simulation::select_inverse`]).
+    inverse_start: usize,
     inverse_end: usize,
     /// The wheels that load each other within a step: each vehicle's (in
     /// the wheel order, vehicle by vehicle), or all of them with solved
@@ -220,23 +237,18 @@ struct Window {
     shifts: usize,
 }
 
-/// Copy a state from the old window to the new: freedoms present in both by
-/// identity ([`DofKey`]); the new rail span ahead from the rail one spacing
-/// behind it, the new tie from the tie before it (the track ahead of the
-/// vehicles is nearly at rest and, a tie spacing apart, alike) if
-/// `copy_new`, else zero (velocities and accelerations: a merged span starts
-/// at rest); vehicles as they are.
-#[allow(clippy::too_many_arguments)]
-fn carry_state(
+/// Where each freedom of the new window takes its state from in the old
+/// one: the freedom of the same identity ([`DofKey`]) if the old window has
+/// it, else (for displacements: `ahead`) the new rail span ahead from the
+/// rail one spacing behind it and the new tie from the tie before it (the
+/// track ahead of the vehicles is nearly at rest and, a tie spacing apart,
+/// alike); the second of each pair is that fallback.
+fn state_sources(
     old: &Track,
     old_first: i64,
     new: &Track,
     new_first: i64,
-    from: &[f64],
-    to: &mut [f64],
-    vehicle_dof: usize,
-    copy_new: bool,
-) {
+) -> Vec<(Option<usize>, Option<usize>)> {
     use crate::track::DofKey;
     use std::collections::HashMap;
     let old_keys: HashMap<DofKey, usize> = old
@@ -248,19 +260,36 @@ fn carry_state(
     let ties = new.spec.support.ties();
     let spacing = ties[ties.len() - 1].x - ties[ties.len() - 2].x;
     let spacing_nm = (spacing * 1e9).round() as i64;
-    for (g, key) in new.dof_keys(new_first).into_iter().enumerate() {
-        let Some(key) = key else { continue };
-        let behind = match key {
-            DofKey::Rail { x_nm, local } => DofKey::Rail {
-                x_nm: x_nm - spacing_nm,
-                local,
-            },
-            DofKey::Tie { tie, local } => DofKey::Tie { tie: tie - 1, local },
-        };
-        let source = old_keys
-            .get(&key)
-            .or_else(|| if copy_new { old_keys.get(&behind) } else { None });
-        to[g] = source.map_or(0.0, |&i| from[i]);
+    new.dof_keys(new_first)
+        .into_iter()
+        .map(|key| {
+            let Some(key) = key else { return (None, None) };
+            let behind = match key {
+                DofKey::Rail { rail, x_nm, local } => DofKey::Rail {
+                    rail,
+                    x_nm: x_nm - spacing_nm,
+                    local,
+                },
+                DofKey::Tie { tie, local } => DofKey::Tie { tie: tie - 1, local },
+            };
+            (old_keys.get(&key).copied(), old_keys.get(&behind).copied())
+        })
+        .collect()
+}
+
+/// Copy a state from the old window to the new by [`state_sources`]: with
+/// the fallback if `ahead` (displacements), else zero (velocities and
+/// accelerations: a merged span starts at rest); vehicles as they are.
+fn carry_state(
+    sources: &[(Option<usize>, Option<usize>)],
+    from: &[f64],
+    to: &mut [f64],
+    vehicle_dof: usize,
+    ahead: bool,
+) {
+    for (t, &(same, behind)) in to.iter_mut().zip(sources) {
+        let source = same.or(if ahead { behind } else { None });
+        *t = source.map_or(0.0, |i| from[i]);
     }
     let (old_n, new_n) = (from.len() - vehicle_dof, to.len() - vehicle_dof);
     to[new_n..].copy_from_slice(&from[old_n..]);
@@ -279,9 +308,15 @@ fn scatter_weights(x: &mut [f64], links: &[Link], weights: &[f64], scale: f64) {
 /// lengths `l = (E I dt^2 / m)^(1/4)` apart along the rail (module doc).
 fn wheels_apart(track: &Track, wheels: &[ContactWheel], dt: f64) -> bool {
     let decay = decay_length(track, dt);
-    let mut x: Vec<f64> = wheels.iter().map(|w| w.start).collect();
-    x.sort_by(f64::total_cmp);
-    x.windows(2).all(|p| p[1] - p[0] >= INFLUENCE_REACH * decay)
+    (0..track.rails.len()).all(|rail| {
+        let mut x: Vec<f64> = wheels
+            .iter()
+            .filter(|w| w.rail == rail)
+            .map(|w| w.start)
+            .collect();
+        x.sort_by(f64::total_cmp);
+        x.windows(2).all(|p| p[1] - p[0] >= INFLUENCE_REACH * decay)
+    })
 }
 
 /// The rail's decay length within a step, `l = (E I dt^2 / m)^(1/4)`
@@ -324,6 +359,13 @@ impl Simulation {
         if !(speed.is_finite() && speed >= 0.0) {
             return Err(SimError::BadSpeed(speed));
         }
+        let rails = track.rails.len();
+        if let Some(r) = riders.iter().find(|r| r.rail >= rails) {
+            return Err(SimError::NoSuchRail { rail: r.rail, rails });
+        }
+        // wheels are numbered rail by rail
+        let mut riders = riders;
+        riders.sort_by_key(|r| r.rail);
         let mut wheels = Vec::new();
         let mut offset = 0;
         for r in &riders {
@@ -332,6 +374,7 @@ impl Simulation {
                 wheels.push(ContactWheel {
                     dof: offset + w.dof,
                     local: offset + w.dof,
+                    rail: r.rail,
                     start: r.start + w.offset,
                     radius: w.radius,
                     static_load: w.static_load,
@@ -373,6 +416,7 @@ impl Simulation {
             solved_influences: false,
             exact_influences: false,
             moments_needed: wheels.iter().any(|w| w.extended),
+            inverse_start: 0,
             inverse_end: 0,
             groups: Vec::new(),
             links: vec![[None; 9]; nw],
@@ -471,36 +515,10 @@ impl Simulation {
         let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
-            carry_state(
-                old,
-                old_first,
-                track,
-                new_first,
-                &self.u,
-                &mut u,
-                self.vehicle_dof,
-                true,
-            );
-            carry_state(
-                old,
-                old_first,
-                track,
-                new_first,
-                &self.v,
-                &mut v,
-                self.vehicle_dof,
-                false,
-            );
-            carry_state(
-                old,
-                old_first,
-                track,
-                new_first,
-                &self.a,
-                &mut a,
-                self.vehicle_dof,
-                false,
-            );
+            let sources = state_sources(old, old_first, track, new_first);
+            carry_state(&sources, &self.u, &mut u, self.vehicle_dof, true);
+            carry_state(&sources, &self.v, &mut v, self.vehicle_dof, false);
+            carry_state(&sources, &self.a, &mut a, self.vehicle_dof, false);
             // support states travel with their ties; a merged tie takes the
             // state of the tie behind it, as its displacements do
             let shift = (new_first - old_first) as usize;
@@ -547,11 +565,11 @@ impl Simulation {
         if self.solved_influences {
             return Ok(());
         }
-        let rail = &self.track.rail;
         let (mut rear, mut front) = (usize::MAX, f64::NEG_INFINITY);
         for w in 0..self.wheels.len() {
             let x = self.wheel_x(w);
             front = front.max(x);
+            let rail = &self.track.rails[self.wheels[w].rail];
             let (e, _) = rail.locate(x).ok_or_else(|| self.off_track(w))?;
             rear = rear.min(rail.element_links(e).iter().flatten().copied().min().unwrap_or(0));
         }
@@ -560,18 +578,51 @@ impl Simulation {
             [a, b, ..] => b.x - a.x,
             _ => 0.0,
         };
-        let (_, last_x) = self.track.rail_extent();
-        let reach = (front + INVERSE_REACH * self.decay_length() + spacing).min(last_x);
-        let (e, _) = rail.locate(reach).expect("inside the rail");
-        self.inverse_end = rail.element_links(e).iter().flatten().copied().max().unwrap_or(0) + 1;
+        let reach = front + INVERSE_REACH * self.decay_length() + spacing;
+        self.inverse_end = self.rail_dofs_to(reach);
+        self.inverse_start = rear.min(self.inverse_end);
         self.k_eff
-            .select_inverse(rear.min(self.inverse_end)..self.inverse_end);
+            .select_inverse(self.inverse_start..self.inverse_end, self.inverse_end);
         let mut first = self.track.dof();
         for r in &self.riders {
-            self.k_eff.select_inverse(first..first + r.vehicle.dof());
+            let block = first..first + r.vehicle.dof();
+            self.k_eff.select_inverse(block.clone(), block.end);
             first += r.vehicle.dof();
         }
         Ok(())
+    }
+
+    /// After supports between `from` and `to` (m) changed, the selected
+    /// inverse anew where the change reaches: [`INVERSE_REACH`] decay
+    /// lengths either side. The factor changes beyond, and so does the
+    /// inverse, but by less than `exp(-30)` of the (already small) change a
+    /// pad makes to `K_eff`: below rounding.
+    fn update_inverse(&mut self, from: f64, to: f64) {
+        let reach = INVERSE_REACH * self.decay_length();
+        let (first_x, _) = self.track.rail_extent();
+        let start = if from - reach <= first_x {
+            0
+        } else {
+            self.rail_dofs_to(from - reach)
+        };
+        let end = self.rail_dofs_to(to + reach).min(self.inverse_end);
+        let start = start.max(self.inverse_start);
+        if start < end {
+            self.k_eff.select_inverse(start..end, self.inverse_end);
+        }
+    }
+
+    /// The freedoms numbered up to the rail element at `x` (clamped to the
+    /// rails), that element's included on every rail: the track's numbering
+    /// runs along it.
+    fn rail_dofs_to(&self, x: f64) -> usize {
+        let (first, last) = self.track.rail_extent();
+        let x = x.clamp(first, last);
+        let last_dof = |rail: &crate::assembly::BeamMesh| {
+            let (e, _) = rail.locate(x).expect("inside the rail");
+            rail.element_links(e).iter().flatten().copied().max().unwrap_or(0)
+        };
+        self.track.rails.iter().map(last_dof).max().unwrap_or(0) + 1
     }
 
     /// The rail's decay length within a step, `l = (E I dt^2 / m)^(1/4)`.
@@ -627,6 +678,12 @@ impl Simulation {
         let first = self.window.as_ref().map_or(0, |w| w.first);
         self.install_track(Some((&previous, first, first)))?;
         Ok(self)
+    }
+
+    /// Entries of the factor of `K_eff` below its diagonal (the work of a
+    /// solve).
+    pub fn factor_entries(&self) -> usize {
+        self.k_eff.envelope_size()
     }
 
     /// Solves of `K_eff` a step (without lift-off's repeats): two with the
@@ -833,7 +890,7 @@ impl Simulation {
     /// wheel's current position.
     fn contact_vector(&mut self, w: usize) -> Result<(), SimError> {
         let x = self.wheel_x(w);
-        let rail = &self.track.rail;
+        let rail = &self.track.rails[self.wheels[w].rail];
         let Some((e, xi)) = rail.locate_near(x, self.element[w]) else {
             return Err(self.off_track(w));
         };
@@ -876,16 +933,7 @@ impl Simulation {
 
     /// `u_n+1` into `self.trial` for the current support states.
     fn trial_step(&mut self, c: &Newmark) -> Result<(), SimError> {
-        // r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)
-        self.rhs.copy_from_slice(&self.load);
-        for (i, w) in self.work.iter_mut().enumerate() {
-            *w = c.a0 * self.u[i] + c.a2 * self.v[i] + c.a3 * self.a[i];
-        }
-        add_product(&mut self.rhs, &self.mass, &self.work);
-        for (i, w) in self.work.iter_mut().enumerate() {
-            *w = c.a1 * self.u[i] + c.a4 * self.v[i] + c.a5 * self.a[i];
-        }
-        add_product(&mut self.rhs, &self.damping, &self.work);
+        self.newmark_rhs(c);
         self.k_eff.solve_in_place(&mut self.rhs); // u*
         for w in 0..self.wheels.len() {
             self.contact_vector(w)?;
@@ -912,6 +960,26 @@ impl Simulation {
             *t = r + d;
         }
         Ok(())
+    }
+
+    /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)` into
+    /// `self.rhs`, column by column of `M` and `C` in one pass.
+    fn newmark_rhs(&mut self, c: &Newmark) {
+        self.rhs.copy_from_slice(&self.load);
+        let (m, d) = (self.mass.as_ref(), self.damping.as_ref());
+        let (m_ptr, m_row, m_val) = (m.symbolic().col_ptr(), m.symbolic().row_idx(), m.val());
+        let (d_ptr, d_row, d_val) = (d.symbolic().col_ptr(), d.symbolic().row_idx(), d.val());
+        for j in 0..self.u.len() {
+            let (u, v, a) = (self.u[j], self.v[j], self.a[j]);
+            let inertial = c.a0 * u + c.a2 * v + c.a3 * a;
+            let viscous = c.a1 * u + c.a4 * v + c.a5 * a;
+            for p in m_ptr[j]..m_ptr[j + 1] {
+                self.rhs[m_row[p]] += m_val[p] * inertial;
+            }
+            for p in d_ptr[j]..d_ptr[j + 1] {
+                self.rhs[d_row[p]] += d_val[p] * viscous;
+            }
+        }
     }
 
     /// Each wheel's `g_w = K_eff^-1 b_w` in column `w`, and its
@@ -1018,7 +1086,7 @@ impl Simulation {
         let mut candidates = std::mem::take(&mut self.supports.candidates);
         candidates.clear();
         for i in 0..n {
-            if self.track.spec.support.ties()[i].pad.stiffness > 0.0 {
+            if self.track.support_tie(i).pad.stiffness > 0.0 {
                 let active = self.supports.pad_active[i];
                 let force = self.track.pad_force(i, &self.trial, velocity);
                 candidates.push((violation(force, active), i));
@@ -1061,13 +1129,13 @@ impl Simulation {
 
     /// Take the open supports out of `K_eff` and `C` and refactorise.
     fn apply_support_states(&mut self) -> Result<(), SimError> {
-        let Some(first) = self.supports.first_changed_dof() else {
+        let Some((first, from, to)) = self.supports.first_change(&self.track) else {
             return Ok(());
         };
         self.supports.apply(&mut self.damping);
         self.k_eff.refactorise_from(&self.supports.k_eff, first)?;
-        if first < self.inverse_end {
-            self.select_inverse()?;
+        if first < self.inverse_end && !self.solved_influences {
+            self.update_inverse(from, to);
         }
         Ok(())
     }
@@ -1144,9 +1212,7 @@ impl Simulation {
                 let s = self.wheels[w].patch.offsets[i];
                 self.tread[w][i] = self.tread_at(w, s);
                 self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
-                let rail = self
-                    .track
-                    .rail
+                let rail = self.track.rails[self.wheels[w].rail]
                     .displacement_near(x + s, self.element[w], &self.rhs)
                     .unwrap_or(f64::NAN);
                 self.free[w][i] = rail - wheel_u - self.gap[w][i];
@@ -1353,9 +1419,96 @@ impl Simulation {
         self.wheels.len()
     }
 
+    /// Rail `rail` of the track and the wheels on it, as its observers see
+    /// them.
+    pub fn rail(&self, rail: usize) -> RailView<'_> {
+        let first = self
+            .wheels
+            .iter()
+            .position(|w| w.rail >= rail)
+            .unwrap_or(self.wheels.len());
+        let count = self.wheels[first..].iter().take_while(|w| w.rail == rail).count();
+        RailView {
+            sim: self,
+            rail,
+            wheels: first..first + count,
+        }
+    }
+
     /// Number of freedoms.
     pub fn dof(&self) -> usize {
         self.u.len()
+    }
+}
+
+/// One rail of a [`Simulation`] and the wheels on it (numbered from 0 on
+/// the rail): what an observer of the rail reads. A track of independent
+/// rails has one rail, and its view shows every wheel.
+pub struct RailView<'a> {
+    sim: &'a Simulation,
+    rail: usize,
+    wheels: std::ops::Range<usize>,
+}
+
+impl RailView<'_> {
+    /// The rail's index in the track.
+    pub fn index(&self) -> usize {
+        self.rail
+    }
+
+    /// Time since the start (s).
+    pub fn time(&self) -> f64 {
+        self.sim.time
+    }
+
+    /// The track being run over (read the rail with [`Self::index`]).
+    pub fn track(&self) -> &Track {
+        &self.sim.track
+    }
+
+    /// Displacements, velocities and accelerations of every freedom.
+    pub fn state(&self) -> (&[f64], &[f64], &[f64]) {
+        self.sim.state()
+    }
+
+    /// Number of wheels on the rail.
+    pub fn wheel_count(&self) -> usize {
+        self.wheels.len()
+    }
+
+    /// Contact position of the rail's wheel `w`.
+    pub fn wheel_x(&self, w: usize) -> f64 {
+        self.sim.wheel_x(self.wheels.start + w)
+    }
+
+    /// Contact force of each of the rail's wheels (N).
+    pub fn contact_forces(&self) -> &[f64] {
+        &self.sim.forces[self.wheels.clone()]
+    }
+
+    /// Geometric longitudinal force of each of the rail's wheels (N).
+    pub fn longitudinal_forces(&self) -> &[f64] {
+        &self.sim.longitudinal[self.wheels.clone()]
+    }
+
+    /// Work each of the rail's wheels' longitudinal force has consumed (J).
+    pub fn longitudinal_work(&self) -> &[f64] {
+        &self.sim.work_done[self.wheels.clone()]
+    }
+
+    /// The global freedom of the rail's wheel `w`.
+    pub fn wheel_dof(&self, w: usize) -> usize {
+        self.sim.wheel_dof(self.wheels.start + w)
+    }
+
+    /// Bearing force on the rail's wheel `w` ([`Simulation::bearing_force`]).
+    pub fn bearing_force(&self, w: usize) -> f64 {
+        self.sim.bearing_force(self.wheels.start + w)
+    }
+
+    /// Rail displacement field at `x` (m), or `None` off the rail.
+    pub fn rail_field(&self, x: f64, u: &[f64]) -> Option<crate::beam::BeamField> {
+        self.sim.track.rail_field(self.rail, x, u)
     }
 }
 
@@ -1427,8 +1580,8 @@ struct Placed {
     first_dof: usize,
 }
 
-/// The liftable supports: their states and entries, and `K_eff` and `C`
-/// with all of them in contact.
+/// The liftable supports: their states and entries, and `K_eff` with the
+/// open ones taken out.
 struct Supports {
     /// Passes made in the current step (or static solution).
     passes: usize,
@@ -1438,8 +1591,6 @@ struct Supports {
     ballast_active: Vec<bool>,
     pads: Vec<Placed>,
     ballast: Vec<Option<Placed>>,
-    k_eff_all: Vec<f64>,
-    damping_all: Vec<f64>,
     k_eff: SparseColMat<usize, f64>,
     /// The states `k_eff` was last built with.
     built_pad_active: Vec<bool>,
@@ -1456,8 +1607,6 @@ impl Supports {
             ballast_active: Vec::new(),
             pads: Vec::new(),
             ballast: Vec::new(),
-            k_eff_all: Vec::new(),
-            damping_all: Vec::new(),
             k_eff: empty,
             built_pad_active: Vec::new(),
             built_ballast_active: Vec::new(),
@@ -1500,58 +1649,62 @@ impl Supports {
                 .iter()
                 .map(|s| s.ballast.as_ref().map(place))
                 .collect(),
-            k_eff_all: k_eff.val().to_vec(),
-            damping_all: damping.val().to_vec(),
             k_eff,
             built_pad_active: vec![true; n],
             built_ballast_active: vec![true; n],
         }
     }
 
-    /// The first freedom whose row of `K_eff` differs between the present
-    /// states and those `k_eff` was last built with, if any.
-    fn first_changed_dof(&self) -> Option<usize> {
-        let pads = (self.pads.iter().zip(&self.pad_active).zip(&self.built_pad_active))
-            .filter(|((_, now), built)| now != built)
-            .map(|((p, _), _)| p.first_dof);
-        let ballast = (self
-            .ballast
-            .iter()
-            .zip(&self.ballast_active)
-            .zip(&self.built_ballast_active))
-        .filter(|((_, now), built)| now != built)
-        .filter_map(|((p, _), _)| p.as_ref().map(|p| p.first_dof));
-        pads.chain(ballast).min()
+    /// Where the present states differ from those `k_eff` was last built
+    /// with, if anywhere: the first freedom whose row of `K_eff` differs,
+    /// and the first and last position (m) of the supports changed.
+    fn first_change(&self, track: &Track) -> Option<(usize, f64, f64)> {
+        let changed = |now: &[bool], built: &[bool], i: usize| now[i] != built[i];
+        let pads = (0..self.pads.len())
+            .filter(|&i| changed(&self.pad_active, &self.built_pad_active, i))
+            .map(|i| (i, self.pads[i].first_dof));
+        let ballast = (0..self.ballast.len())
+            .filter(|&i| changed(&self.ballast_active, &self.built_ballast_active, i))
+            .filter_map(|i| self.ballast[i].as_ref().map(|p| (i, p.first_dof)));
+        pads.chain(ballast).fold(None, |change, (i, dof)| {
+            let x = track.ties[i].x;
+            Some(match change {
+                None => (dof, x, x),
+                Some((first, from, to)) => (first.min(dof), from.min(x), to.max(x)),
+            })
+        })
     }
 
-    /// Rebuild `K_eff` and `damping` with the open supports taken out.
+    /// Take out of `K_eff` and `damping` the entries of the supports that
+    /// opened since they were last built, and put back those of the
+    /// supports that closed (the rest are as they were: rounding apart, the
+    /// matrices with every open support taken out).
     fn apply(&mut self, damping: &mut SparseColMat<usize, f64>) {
-        self.built_pad_active.copy_from_slice(&self.pad_active);
-        self.built_ballast_active.copy_from_slice(&self.ballast_active);
-        let k = self.k_eff.val_mut();
-        k.copy_from_slice(&self.k_eff_all);
-        let c = damping.val_mut();
-        c.copy_from_slice(&self.damping_all);
-        let open = self
-            .pads
-            .iter()
-            .zip(&self.pad_active)
-            .chain(
-                self.ballast
-                    .iter()
-                    .zip(&self.ballast_active)
-                    .filter_map(|(b, a)| b.as_ref().map(|b| (b, a))),
-            )
-            .filter(|(_, active)| !**active)
-            .map(|(p, _)| p);
-        for p in open {
+        let (k, c) = (self.k_eff.val_mut(), damping.val_mut());
+        let mut update = |p: &Placed, now: bool| {
+            let sign = if now { 1.0 } else { -1.0 };
             for &(i, v) in &p.k_eff {
-                k[i] -= v;
+                k[i] += sign * v;
             }
             for &(i, v) in &p.damping {
-                c[i] -= v;
+                c[i] += sign * v;
+            }
+        };
+        for (i, p) in self.pads.iter().enumerate() {
+            if self.pad_active[i] != self.built_pad_active[i] {
+                update(p, self.pad_active[i]);
             }
         }
+        for (i, p) in self.ballast.iter().enumerate() {
+            if let Some(p) = p
+                .as_ref()
+                .filter(|_| self.ballast_active[i] != self.built_ballast_active[i])
+            {
+                update(p, self.ballast_active[i]);
+            }
+        }
+        self.built_pad_active.copy_from_slice(&self.pad_active);
+        self.built_ballast_active.copy_from_slice(&self.ballast_active);
     }
 }
 

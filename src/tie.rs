@@ -198,6 +198,35 @@ impl TieBeam {
         (nodes, elements)
     }
 
+    /// Nodes and elements of the whole tie under both rails (y from `-L/2`
+    /// to `L/2`), on the ballast foundation `k_f`, `c_f`: the half mesh of
+    /// [`Self::half_mesh`] and its mirror image, so that the two models
+    /// agree node for node.
+    pub fn whole_mesh(&self, k_f: f64, c_f: f64) -> WholeTieMesh {
+        let half = self.half_mesh(k_f, c_f);
+        let centre_node = half.nodes.len() - 1;
+        let nodes: Vec<f64> = half
+            .nodes
+            .iter()
+            .rev()
+            .map(|y| -y)
+            .chain(half.nodes[1..].iter().copied())
+            .collect();
+        let elements = half
+            .elements
+            .iter()
+            .rev()
+            .chain(&half.elements)
+            .copied()
+            .collect();
+        WholeTieMesh {
+            nodes,
+            elements,
+            seat_nodes: [centre_node - half.seat_node, centre_node + half.seat_node],
+            centre_node,
+        }
+    }
+
     /// Nodes and elements of the half tie under one rail (y from 0 at the
     /// centre to L/2), with node `seat_node` at the rail seat.
     pub fn half_mesh(&self, k_f: f64, c_f: f64) -> HalfTieMesh {
@@ -215,6 +244,18 @@ impl TieBeam {
             seat_node,
         }
     }
+}
+
+/// The mesh of a whole tie on its ballast, from its left end, with the
+/// nodes under the rails and at the centre.
+#[derive(Clone, Debug)]
+pub struct WholeTieMesh {
+    pub nodes: Vec<f64>,
+    pub elements: Vec<ElementProperties>,
+    /// The nodes under the left and the right rail.
+    pub seat_nodes: [usize; 2],
+    /// The node at the centre: elements before it are the left half.
+    pub centre_node: usize,
 }
 
 /// The mesh of a half tie and the node under the rail.

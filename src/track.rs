@@ -26,6 +26,12 @@
 //! Freedoms are numbered along the track, each tie's freedoms right after
 //! the rail node at (or just past) its centre, so the matrices stay banded.
 //!
+//! With coupled rails ([`Rails::Coupled`]) the track has two rails on the
+//! same nodes, numbered node by node, and every tie two supports (a pad,
+//! a seat and a pitch under each rail): a beam tie is one beam from end to
+//! end, each half of it owned by the support under its rail, its rail seats
+//! nodes; a rigid tie is a rigid half tie under each rail.
+//!
 //! A support-height offset (a void or hard spot, section 6.6) raises (`> 0`)
 //! or lowers (`< 0`) the ballast bed under a tie by `d`: the ballast force is
 //! `K_b (U_T - d)`, which enters the linear equations as the load `K_b d`
@@ -158,19 +164,76 @@ pub struct TrackSpec {
     pub rail: RailSpec,
     pub support: Support,
     pub boundary: Boundary,
+    pub rails: Rails,
 }
 
-/// The freedoms of one assembled tie.
+/// How the track's two rails are modelled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Rails {
+    /// One rail, the other its mirror image: the thesis's symmetric
+    /// single-rail model (section 2.7), each tie's half under the rail, with
+    /// its own wheels on each rail run on a track of its own.
+    #[default]
+    Independent,
+    /// Both rails on one track, coupled through the ties: a beam tie is one
+    /// beam under both rails, free at both ends (the thesis's
+    /// recommendation for a three-dimensional model, section 7.2), each
+    /// rail's half pitching on its own as in the single-rail model (the tie
+    /// carries no torsion); a rigid tie stays a rigid half tie under each
+    /// rail, so rigid ties do not couple the rails.
+    Coupled,
+}
+
+impl Rails {
+    /// The names of the site file and the command line.
+    pub const NAMES: [&'static str; 2] = ["independent", "coupled"];
+
+    /// The model of a name in [`Self::NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "independent" => Some(Rails::Independent),
+            "coupled" => Some(Rails::Coupled),
+            _ => None,
+        }
+    }
+
+    /// Its name in [`Self::NAMES`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Rails::Independent => "independent",
+            Rails::Coupled => "coupled",
+        }
+    }
+
+    /// Rails on one track: 1 or 2.
+    pub fn count(self) -> usize {
+        match self {
+            Rails::Independent => 1,
+            Rails::Coupled => 2,
+        }
+    }
+}
+
+/// The freedoms of one assembled tie under one rail (a support): with
+/// coupled rails, two per tie.
 #[derive(Clone, Debug)]
 pub struct TieDofs {
+    /// The tie (index into the track's ties) and the rail it supports.
+    pub tie: usize,
+    pub rail: usize,
     pub x: f64,
     /// The tie's vertical freedom under the rail (a rigid tie's bounce or a
     /// beam tie's rail-seat node).
     pub seat: usize,
     /// Pitch, if modelled (distributed pad or a fastener's rotational spring).
     pub pitch: Option<usize>,
-    /// The half-tie beam, for a beam tie (coordinates from the tie centre).
+    /// The tie's beam, for a beam tie: the half under the rail
+    /// (coordinates from the tie centre), or with coupled rails the whole
+    /// tie (from its left end), shared by its two supports.
     pub beam: Option<BeamMesh>,
+    /// The elements of `beam` this support owns: all of a half tie, or the
+    /// half of a whole tie under its rail.
+    pub beam_elements: std::ops::Range<usize>,
 }
 
 /// The stiffness and damping entries one support element adds to the
@@ -204,16 +267,18 @@ pub struct SupportBlocks {
 #[derive(Clone, Debug)]
 pub struct Track {
     pub spec: TrackSpec,
-    pub rail: BeamMesh,
+    /// The rails: one, or with coupled rails the left and the right.
+    pub rails: Vec<BeamMesh>,
+    /// The supports, tie by tie and within a tie rail by rail.
     pub ties: Vec<TieDofs>,
     pub matrices: SystemMatrices,
     /// Consistent gravity load (N), positive up.
     pub gravity: Vec<f64>,
     /// Load from support-height offsets (N).
     pub support_offset_load: Vec<f64>,
-    /// Per tie, the entries of its pad and ballast.
+    /// Per support, the entries of its pad and ballast.
     pub supports: Vec<SupportBlocks>,
-    /// Per tie, the pad's mean compression `-(u_r - U_T - (x - x_c) theta)`
+    /// Per support, the pad's mean compression `-(u_r - U_T - (x - x_c) theta)`
     /// over its integration points, as weights on freedoms.
     pad_compression: Vec<Vec<(usize, f64)>>,
 }
@@ -221,20 +286,30 @@ pub struct Track {
 impl Track {
     /// Mesh, number and assemble the track once.
     pub fn build(spec: TrackSpec) -> Self {
-        let mut rail = rail_mesh(&spec);
+        let mut rails = vec![rail_mesh(&spec); spec.rails.count()];
         let mut counter = DofCounter::default();
-        let ties = number(&mut rail, spec.support.ties(), &mut counter);
+        let ties = number(&mut rails, spec.support.ties(), &mut counter);
         let n = counter.count();
         Track {
-            matrices: assemble(&spec, &rail, &ties, n),
-            supports: support_blocks(&spec, &rail, &ties),
-            pad_compression: pad_compressions(&spec, &rail, &ties),
-            gravity: gravity_load(&spec, &rail, &ties, n),
+            matrices: assemble(&spec, &rails, &ties, n),
+            supports: support_blocks(&spec, &rails, &ties),
+            pad_compression: pad_compressions(&spec, &rails, &ties),
+            gravity: gravity_load(&spec, &rails, &ties, n),
             support_offset_load: offset_load(&spec, &ties, n),
-            rail,
+            rails,
             ties,
             spec,
         }
+    }
+
+    /// The support of tie `tie` under rail `rail`.
+    pub fn support_index(&self, tie: usize, rail: usize) -> usize {
+        tie * self.rails.len() + rail
+    }
+
+    /// The tie of support `i`.
+    pub fn support_tie(&self, i: usize) -> &TieSupport {
+        &self.spec.support.ties()[self.ties[i].tie]
     }
 
     /// Number of freedoms.
@@ -242,9 +317,9 @@ impl Track {
         self.matrices.dof()
     }
 
-    /// Rail field at `x` (m along the track), or `None` off the rail.
-    pub fn rail_field(&self, x: f64, u: &[f64]) -> Option<BeamField> {
-        self.rail.field(x, u)
+    /// Rail `rail`'s field at `x` (m along the track), or `None` off the rail.
+    pub fn rail_field(&self, rail: usize, x: f64, u: &[f64]) -> Option<BeamField> {
+        self.rails[rail].field(x, u)
     }
 
     /// Axial strain `N / (E A)` of the rail (eq 2.21's second term).
@@ -255,30 +330,34 @@ impl Track {
 
     /// Rail bending strain at height `y` above the neutral axis, with the
     /// axial strain (eq 2.21), tension positive.
-    pub fn rail_normal_strain(&self, x: f64, y: f64, u: &[f64]) -> Option<f64> {
-        Some(self.rail_field(x, u)?.normal_strain(y, self.rail_axial_strain()))
+    pub fn rail_normal_strain(&self, rail: usize, x: f64, y: f64, u: &[f64]) -> Option<f64> {
+        Some(
+            self.rail_field(rail, x, u)?
+                .normal_strain(y, self.rail_axial_strain()),
+        )
     }
 
     /// Rail-web shear strain at the neutral axis (eq 2.22).
-    pub fn rail_shear_strain(&self, x: f64, u: &[f64]) -> Option<f64> {
-        Some(self.rail_field(x, u)?.shear_strain())
+    pub fn rail_shear_strain(&self, rail: usize, x: f64, u: &[f64]) -> Option<f64> {
+        Some(self.rail_field(rail, x, u)?.shear_strain())
     }
 
-    /// Consistent load vector of a vertical point force on the rail at `x`
-    /// (eq 2.18), positive up.
-    pub fn rail_point_load(&self, x: f64, force: f64) -> Option<Vec<f64>> {
-        let (e, xi) = self.rail.locate(x)?;
+    /// Consistent load vector of a vertical point force on rail `rail` at
+    /// `x` (eq 2.18), positive up.
+    pub fn rail_point_load(&self, rail: usize, x: f64, force: f64) -> Option<Vec<f64>> {
+        let mesh = &self.rails[rail];
+        let (e, xi) = mesh.locate(x)?;
         let mut f = vec![0.0; self.dof()];
-        let local = beam::point_load(force, xi, self.rail.element_length(e));
-        scatter(&mut f, &self.rail.element_links(e), &local);
+        let local = beam::point_load(force, xi, mesh.element_length(e));
+        scatter(&mut f, &mesh.element_links(e), &local);
         Some(f)
     }
 
-    /// Pad force at tie `i` for displacements `u` and velocities `v`,
+    /// Pad force at support `i` for displacements `u` and velocities `v`,
     /// positive in compression: `-int k_p (u_r - u_t) + c_p (v_r - v_t) dx`
     /// over the pad (eq 2.27's `F_T` with the sign of a load).
     pub fn pad_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
-        let pad = &self.spec.support.ties()[i].pad;
+        let pad = &self.support_tie(i).pad;
         let (mut delta, mut rate) = (0.0, 0.0);
         for &(g, w) in &self.pad_compression[i] {
             delta += w * u[g];
@@ -287,15 +366,18 @@ impl Track {
         pad.stiffness * delta + pad.damping * rate
     }
 
-    /// Ballast force under tie `i`, positive in compression:
+    /// Ballast force under support `i`, positive in compression:
     /// `-(K_b (U_T - d) + C_b V_T)`, over the half tie for a beam tie.
     pub fn ballast_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
-        let (s, d) = (&self.spec.support.ties()[i], &self.ties[i]);
+        let (s, d) = (self.support_tie(i), &self.ties[i]);
         let (mean_u, mean_v) = match &d.beam {
             None => (u[d.seat], v[d.seat]),
             Some(mesh) => {
+                let length: f64 = d.beam_elements.clone().map(|e| mesh.element_length(e)).sum();
                 let mean = |q: &[f64]| {
-                    let total: f64 = (0..mesh.elements.len())
+                    let total: f64 = d
+                        .beam_elements
+                        .clone()
                         .map(|e| {
                             let w = beam::distributed_load(|_| 1.0, mesh.element_length(e));
                             mesh.element_values(e, q)
@@ -305,7 +387,7 @@ impl Track {
                                 .sum::<f64>()
                         })
                         .sum();
-                    total / mesh.length()
+                    total / length
                 };
                 (mean(u), mean(v))
             }
@@ -333,9 +415,10 @@ impl Track {
         k
     }
 
-    /// The first and last rail coordinates.
+    /// The first and last rail coordinates (the same for both rails).
     pub fn rail_extent(&self) -> (f64, f64) {
-        (self.rail.nodes[0], self.rail.nodes[self.rail.nodes.len() - 1])
+        let nodes = &self.rails[0].nodes;
+        (nodes[0], nodes[nodes.len() - 1])
     }
 }
 
@@ -431,38 +514,43 @@ impl Support {
     }
 }
 
-/// Number rail nodes in order, each tie's freedoms after the first rail
-/// node at or beyond its centre.
-fn number(rail: &mut BeamMesh, supports: &[TieSupport], counter: &mut DofCounter) -> Vec<TieDofs> {
-    let last = rail.nodes.len() - 1;
-    let mut ties = Vec::with_capacity(supports.len());
+/// Number rail nodes in order (at each node, every rail's), each tie's
+/// freedoms after the first rail node at or beyond its centre.
+fn number(rails: &mut [BeamMesh], supports: &[TieSupport], counter: &mut DofCounter) -> Vec<TieDofs> {
+    let last = rails[0].nodes.len() - 1;
+    let mut ties = Vec::with_capacity(supports.len() * rails.len());
+    let mut next = 0;
     for i in 0..=last {
-        rail.number_node(i, counter, EndCondition::Natural);
-        while ties.len() < supports.len() && (supports[ties.len()].x <= rail.nodes[i] + 1e-9 || i == last) {
-            ties.push(number_tie(&supports[ties.len()], counter));
+        for rail in rails.iter_mut() {
+            rail.number_node(i, counter, EndCondition::Natural);
+        }
+        while next < supports.len() && (supports[next].x <= rails[0].nodes[i] + 1e-9 || i == last) {
+            ties.extend(number_tie(next, &supports[next], rails.len(), counter));
+            next += 1;
         }
     }
     ties
 }
 
-fn assemble(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> SystemMatrices {
+fn assemble(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs], dof: usize) -> SystemMatrices {
     let mut asm = Assembler::default();
-    rail.assemble_into(&mut asm);
-    for (support, dofs) in spec.support.ties().iter().zip(ties) {
-        assemble_tie(&mut asm, support, dofs);
-        assemble_pad(&mut asm, rail, support, dofs);
-        assemble_fastener(&mut asm, rail, support, dofs);
+    for rail in rails {
+        rail.assemble_into(&mut asm);
+        assemble_boundary(&mut asm, &spec.boundary, rail);
     }
-    assemble_boundary(&mut asm, &spec.boundary, rail);
+    for d in ties {
+        let (support, rail) = (&spec.support.ties()[d.tie], &rails[d.rail]);
+        assemble_tie(&mut asm, support, d);
+        assemble_pad(&mut asm, rail, support, d);
+        assemble_fastener(&mut asm, rail, support, d);
+    }
     asm.finish(dof)
 }
 
-fn support_blocks(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<SupportBlocks> {
-    spec.support
-        .ties()
-        .iter()
-        .zip(ties)
-        .map(|(s, d)| {
+fn support_blocks(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs]) -> Vec<SupportBlocks> {
+    ties.iter()
+        .map(|d| {
+            let (s, rail) = (&spec.support.ties()[d.tie], &rails[d.rail]);
             let mut pad = Assembler::default();
             assemble_pad(&mut pad, rail, s, d);
             let ballast = matches!(s.tie, TieBody::Rigid { .. }).then(|| {
@@ -480,12 +568,10 @@ fn support_blocks(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<Su
 
 /// Each pad's compression as weights on freedoms: the relative displacement
 /// of [`pad_weights`] averaged over [`for_pad_points`], negated.
-fn pad_compressions(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs]) -> Vec<Vec<(usize, f64)>> {
-    spec.support
-        .ties()
-        .iter()
-        .zip(ties)
-        .map(|(s, d)| {
+fn pad_compressions(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs]) -> Vec<Vec<(usize, f64)>> {
+    ties.iter()
+        .map(|d| {
+            let (s, rail) = (&spec.support.ties()[d.tie], &rails[d.rail]);
             let mut weights: Vec<(usize, f64)> = Vec::new();
             for_pad_points(rail, s, |e, xi, share| {
                 let links = coupling_links(rail, e, d);
@@ -518,19 +604,21 @@ fn assemble_boundary(asm: &mut Assembler, b: &Boundary, rail: &BeamMesh) {
 /// and the preload of the boundary springs: they stand for the track beyond
 /// the ends, which sags under its own weight, so they are neutral at that
 /// far-field deflection ([`far_field_deflection`]) rather than at zero.
-fn gravity_load(spec: &TrackSpec, rail: &BeamMesh, ties: &[TieDofs], dof: usize) -> Vec<f64> {
+fn gravity_load(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs], dof: usize) -> Vec<f64> {
     let mut g = vec![0.0; dof];
     let rail_weight = -(spec.rail.section.mass_per_length() + spec.support.added_mass_per_length()) * GRAVITY;
-    rail.add_distributed_load(&mut g, |_| rail_weight);
-    for (support, dofs) in spec.support.ties().iter().zip(ties) {
-        add_tie_gravity(&mut g, support, dofs);
-    }
-    let ends = [0, rail.nodes.len() - 1];
     let supports = spec.support.ties();
-    for (end, tie) in ends.into_iter().zip([supports.first(), supports.last()]) {
-        if let Some(u) = rail.links[end][dof::U] {
-            g[u] += spec.boundary.vertical_stiffness * far_field_deflection(spec, tie);
+    for rail in rails {
+        rail.add_distributed_load(&mut g, |_| rail_weight);
+        let ends = [0, rail.nodes.len() - 1];
+        for (end, tie) in ends.into_iter().zip([supports.first(), supports.last()]) {
+            if let Some(u) = rail.links[end][dof::U] {
+                g[u] += spec.boundary.vertical_stiffness * far_field_deflection(spec, tie);
+            }
         }
+    }
+    for d in ties {
+        add_tie_gravity(&mut g, &supports[d.tie], d);
     }
     g
 }
@@ -563,8 +651,8 @@ pub fn far_field_deflection(spec: &TrackSpec, tie: Option<&TieSupport>) -> f64 {
 
 fn offset_load(spec: &TrackSpec, ties: &[TieDofs], dof: usize) -> Vec<f64> {
     let mut f = vec![0.0; dof];
-    for (support, dofs) in spec.support.ties().iter().zip(ties) {
-        add_offset_load(&mut f, support, dofs);
+    for d in ties {
+        add_offset_load(&mut f, &spec.support.ties()[d.tie], d);
     }
     f
 }
@@ -574,26 +662,55 @@ fn has_pitch(s: &TieSupport) -> bool {
         || s.fastener.is_some_and(|f| f.rotational_stiffness > 0.0)
 }
 
-fn number_tie(s: &TieSupport, counter: &mut DofCounter) -> TieDofs {
-    let (seat, beam) = match &s.tie {
-        TieBody::Rigid { .. } => (counter.next_dof(), None),
+/// The supports of tie `tie` under `rails` rails: a rigid half tie under
+/// each; a half-tie beam (symmetric at the centre, free at its end) under
+/// one rail, or one whole-tie beam (free at both ends) under two; each
+/// support with its pitch if modelled.
+fn number_tie(tie: usize, s: &TieSupport, rails: usize, counter: &mut DofCounter) -> Vec<TieDofs> {
+    let support = |rail: usize, seat: usize, beam: Option<BeamMesh>, beam_elements| TieDofs {
+        tie,
+        rail,
+        x: s.x,
+        seat,
+        pitch: None,
+        beam,
+        beam_elements,
+    };
+    let mut supports = match &s.tie {
+        TieBody::Rigid { .. } => (0..rails)
+            .map(|rail| support(rail, counter.next_dof(), None, 0..0))
+            .collect(),
         TieBody::Beam(tb) => {
             let k_f = s.ballast.stiffness / (tb.length / 2.0);
             let c_f = s.ballast.damping / (tb.length / 2.0);
-            let half = tb.half_mesh(k_f, c_f);
-            let mut mesh = BeamMesh::new(half.nodes, half.elements);
-            mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
-            let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
-            (seat, Some(mesh))
+            if rails == 1 {
+                let half = tb.half_mesh(k_f, c_f);
+                let mut mesh = BeamMesh::new(half.nodes, half.elements);
+                mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
+                let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
+                let elements = 0..mesh.elements.len();
+                vec![support(0, seat, Some(mesh), elements)]
+            } else {
+                let whole = tb.whole_mesh(k_f, c_f);
+                let mut mesh = BeamMesh::new(whole.nodes, whole.elements);
+                mesh.number_all(counter, EndCondition::Free, EndCondition::Free);
+                let seat = |node: usize| mesh.links[node][dof::U].expect("seat node has a free u");
+                let (left, right) = (seat(whole.seat_nodes[0]), seat(whole.seat_nodes[1]));
+                let halves = [0..whole.centre_node, whole.centre_node..mesh.elements.len()];
+                let [l, r] = halves;
+                vec![
+                    support(0, left, Some(mesh.clone()), l),
+                    support(1, right, Some(mesh), r),
+                ]
+            }
         }
     };
-    let pitch = has_pitch(s).then(|| counter.next_dof());
-    TieDofs {
-        x: s.x,
-        seat,
-        pitch,
-        beam,
+    if has_pitch(s) {
+        for d in &mut supports {
+            d.pitch = Some(counter.next_dof());
+        }
     }
+    supports
 }
 
 /// Tie inertia and ballast: rigid bounce and pitch, or the half-tie beam on
@@ -609,7 +726,7 @@ fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
             d.beam
                 .as_ref()
                 .expect("beam ties are numbered with a mesh")
-                .assemble_into(asm);
+                .assemble_elements_into(asm, d.beam_elements.clone());
             if let Some(p) = d.pitch {
                 add_ballast_pitch(asm, s, p);
             }
@@ -725,9 +842,9 @@ fn assemble_fastener(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &T
 fn add_tie_gravity(g: &mut [f64], s: &TieSupport, d: &TieDofs) {
     match (&s.tie, &d.beam) {
         (TieBody::Rigid { mass, .. }, _) => g[d.seat] -= mass * GRAVITY,
-        (TieBody::Beam(_), Some(mesh)) => {
-            mesh.add_distributed_load(g, |e| -mesh.elements[e].section.mass_per_length() * GRAVITY)
-        }
+        (TieBody::Beam(_), Some(mesh)) => mesh.add_distributed_load_over(g, d.beam_elements.clone(), |e| {
+            -mesh.elements[e].section.mass_per_length() * GRAVITY
+        }),
         (TieBody::Beam(_), None) => unreachable!("beam ties are numbered with a mesh"),
     }
 }
@@ -739,7 +856,7 @@ fn add_offset_load(f: &mut [f64], s: &TieSupport, d: &TieDofs) {
     match (&s.tie, &d.beam) {
         (TieBody::Beam(tb), Some(mesh)) => {
             let q = s.ballast.stiffness / (tb.length / 2.0) * s.height_offset;
-            mesh.add_distributed_load(f, |_| q);
+            mesh.add_distributed_load_over(f, d.beam_elements.clone(), |_| q);
         }
         _ => f[d.seat] += s.ballast.stiffness * s.height_offset,
     }
@@ -787,6 +904,7 @@ mod tests {
                 elements_per_span: per_span,
             },
             boundary: Boundary::default(),
+            rails: Rails::Independent,
         })
     }
 
@@ -801,7 +919,7 @@ mod tests {
     /// A rigid translation of the rail alone: u = 1 at every rail node.
     fn rail_translation(t: &Track) -> Vec<f64> {
         let mut v = vec![0.0; t.dof()];
-        for l in &t.rail.links {
+        for l in &t.rails[0].links {
             v[l[dof::U].unwrap()] = 1.0;
         }
         v
@@ -894,6 +1012,9 @@ impl Approach {
 pub struct Line {
     pub site: TrackSpec,
     pub approach: Approach,
+    /// The rigid ties that stand for the site's first and last beam ties
+    /// on rigid approaches (their integrals taken once).
+    rigid_ends: [Option<TieBody>; 2],
 }
 
 impl Line {
@@ -902,12 +1023,26 @@ impl Line {
         (site.support.ties().len() >= 2).then_some(Self {
             site,
             approach: Approach::AsSite,
+            rigid_ends: [None, None],
         })
     }
 
     /// The line with approach ties of model `approach`.
     pub fn with_approach(self, approach: Approach) -> Self {
-        Self { approach, ..self }
+        let ties = self.site.support.ties();
+        let rigid = |t: &TieSupport| match (&t.tie, approach) {
+            (TieBody::Beam(b), Approach::Rigid) => Some(TieBody::Rigid {
+                mass: b.mass() / 2.0,
+                pitch_inertia: b.half_pitch_inertia(),
+            }),
+            _ => None,
+        };
+        let rigid_ends = [rigid(&ties[0]), rigid(&ties[ties.len() - 1])];
+        Self {
+            approach,
+            rigid_ends,
+            ..self
+        }
     }
 
     /// Tie `i` of the line (0 is the site's first), at its position.
@@ -917,19 +1052,15 @@ impl Line {
         if (0..n).contains(&i) {
             return ties[i as usize].clone();
         }
-        let (template, anchor, spacing, steps) = if i < 0 {
-            (&ties[0], ties[0].x, ties[1].x - ties[0].x, i)
+        let (template, anchor, spacing, steps, end) = if i < 0 {
+            (&ties[0], ties[0].x, ties[1].x - ties[0].x, i, 0)
         } else {
             let last = &ties[n as usize - 1];
-            (last, last.x, last.x - ties[n as usize - 2].x, i - (n - 1))
+            (last, last.x, last.x - ties[n as usize - 2].x, i - (n - 1), 1)
         };
-        let tie = match (&template.tie, self.approach) {
-            (TieBody::Beam(b), Approach::Rigid) => TieBody::Rigid {
-                mass: b.mass() / 2.0,
-                pitch_inertia: b.half_pitch_inertia(),
-            },
-            (t, _) => t.clone(),
-        };
+        let tie = self.rigid_ends[end]
+            .clone()
+            .unwrap_or_else(|| template.tie.clone());
         TieSupport {
             x: anchor + steps as f64 * spacing,
             span_elements: None,
@@ -960,6 +1091,7 @@ impl Line {
                 elements_per_span: *elements_per_span,
             },
             boundary: self.window_boundary(),
+            rails: self.site.rails,
         }
     }
 
@@ -1014,7 +1146,7 @@ impl Line {
 /// (nanometres) or a freedom of a tie of the line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum DofKey {
-    Rail { x_nm: i64, local: usize },
+    Rail { rail: usize, x_nm: i64, local: usize },
     Tie { tie: i64, local: usize },
 }
 
@@ -1028,19 +1160,33 @@ impl Track {
                 keys[g] = Some(k);
             }
         };
-        for (node, links) in self.rail.links.iter().enumerate() {
-            let x_nm = (self.rail.nodes[node] * 1e9).round() as i64;
-            for (local, l) in links.iter().enumerate() {
-                if let Some(g) = l {
-                    set(*g, DofKey::Rail { x_nm, local });
+        for (rail, mesh) in self.rails.iter().enumerate() {
+            for (node, links) in mesh.links.iter().enumerate() {
+                let x_nm = (mesh.nodes[node] * 1e9).round() as i64;
+                for (local, l) in links.iter().enumerate() {
+                    if let Some(g) = l {
+                        set(*g, DofKey::Rail { rail, x_nm, local });
+                    }
                 }
             }
         }
-        for (t, d) in self.ties.iter().enumerate() {
-            let tie = first + t as i64;
-            set(d.seat, DofKey::Tie { tie, local: 0 });
+        for d in &self.ties {
+            let tie = first + d.tie as i64;
+            set(
+                d.seat,
+                DofKey::Tie {
+                    tie,
+                    local: 2 * d.rail,
+                },
+            );
             if let Some(p) = d.pitch {
-                set(p, DofKey::Tie { tie, local: 1 });
+                set(
+                    p,
+                    DofKey::Tie {
+                        tie,
+                        local: 2 * d.rail + 1,
+                    },
+                );
             }
             if let Some(mesh) = &d.beam {
                 for (j, links) in mesh.links.iter().enumerate() {
@@ -1050,7 +1196,7 @@ impl Track {
                                 *g,
                                 DofKey::Tie {
                                     tie,
-                                    local: 2 + 4 * j + k,
+                                    local: 4 + 4 * j + k,
                                 },
                             );
                         }

@@ -4,14 +4,18 @@
 //! side is the 5-DOF Model III of eq 2.3 ([`Vehicle::bogie_side`]) with its
 //! own share of the body, so every wheel carries its own static load and
 //! tread. The thesis models one rail under symmetric vehicles; a train runs
-//! on two rails, each an FE track of its own (the site's single-rail model:
-//! the tie's share under one rail, rigid or a half-tie beam on its symmetry
-//! plane) with its truck sides on it. Left and right are independent, as
-//! that model assumes, and run on two threads; the carbody's roll and a tie
-//! beam under both rails (the thesis's 3-D recommendation), which would
-//! couple them, are not modelled. Wheels of one rail interact through that
-//! rail: the across-wheel force of section 4.6 reaches the next wheel with
-//! the rail wave delay.
+//! on two rails, as the site's track says ([`Rails`]):
+//! - independent (the default): each rail an FE track of its own (the
+//!   site's single-rail model: the tie's share under one rail, rigid or a
+//!   half-tie beam on its symmetry plane) with its truck sides on it, as the
+//!   thesis's validated model assumes; the two run on two threads;
+//! - coupled: both rails and all truck sides on one track whose beam ties
+//!   are whole beams under both rails (the thesis's 3-D recommendation), so
+//!   an impact on one rail reaches the other through the ties; one thread.
+//!
+//! The carbody's roll, which would also couple the rails, is not modelled.
+//! Wheels of one rail interact through that rail: the across-wheel force
+//! of section 4.6 reaches the next wheel with the rail wave delay.
 //!
 //! Geometry, from the front of the train (x decreasing towards the rear):
 //! car `k`'s front coupler at `-sum_{j<k} L_j`; its leading truck centre
@@ -24,8 +28,8 @@
 
 use crate::contact::{ContactLaw, ContactModel};
 use crate::irregularity::{RailDefect, WheelDefect};
-use crate::sim::{Rider, SimError, Simulation};
-use crate::track::Line;
+use crate::sim::{RailView, Rider, SimError, Simulation};
+use crate::track::{Line, Rails};
 use crate::truth::Observer;
 use crate::vehicle::{BogieSide, Vehicle, VehicleError};
 
@@ -305,10 +309,12 @@ impl Train {
     }
 
     /// The vehicles of one rail with the leading axle at `lead_x`: the
-    /// riders (one per truck side, in train order) and their wheels.
+    /// riders (one per truck side, in train order, on track rail `rail`)
+    /// and their wheels.
     pub fn riders(
         &self,
         side: Side,
+        rail: usize,
         lead_x: f64,
     ) -> Result<(Vec<Rider>, Vec<PlacedWheel>), (WheelId, VehicleError)> {
         let Some(&first) = self.axle_offsets().first() else {
@@ -347,6 +353,7 @@ impl Train {
                 start: centre,
                 contact: self.contact_for(load),
                 defects,
+                rail,
             });
         }
         Ok((riders, wheels))
@@ -435,8 +442,9 @@ impl Pass {
         })
     }
 
-    /// Both rails' simulations of `train` on `line` (built in parallel,
-    /// each settled in static equilibrium), at `speed` with step `dt`.
+    /// Both rails' simulations of `train` on `line`, each settled in
+    /// static equilibrium, at `speed` with step `dt`: one per rail, built in
+    /// parallel (independent rails), or one for both (coupled rails).
     pub fn build(
         &self,
         train: &Train,
@@ -444,76 +452,127 @@ impl Pass {
         rail_defects: &[RailDefect],
         speed: f64,
         dt: f64,
-    ) -> Result<Vec<RailRun>, TrainError> {
+    ) -> Result<TrainRun, TrainError> {
         if line.site.support.ties().len() < 2 {
             return Err(TrainError::NotDiscrete);
         }
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = Side::BOTH
-                .into_iter()
-                .map(|side| {
-                    scope.spawn(move || {
-                        let (riders, wheels) = train
-                            .riders(side, self.lead_x)
-                            .map_err(|(id, source)| TrainError::Vehicle { id, source })?;
-                        let sim = Simulation::on_line(
-                            line.clone(),
-                            self.window_ties,
-                            riders,
-                            rail_defects.to_vec(),
-                            speed,
-                            dt,
-                        )
-                        .map_err(|source| TrainError::Sim { side, source })?;
-                        Ok(RailRun { side, sim, wheels })
+        let riders = |side: Side, rail: usize| {
+            train
+                .riders(side, rail, self.lead_x)
+                .map_err(|(id, source)| TrainError::Vehicle { id, source })
+        };
+        let simulate = |riders: Vec<Rider>, side: Side| {
+            Simulation::on_line(
+                line.clone(),
+                self.window_ties,
+                riders,
+                rail_defects.to_vec(),
+                speed,
+                dt,
+            )
+            .map_err(|source| TrainError::Sim { side, source })
+        };
+        match line.site.rails {
+            Rails::Independent => std::thread::scope(|scope| {
+                let handles: Vec<_> = Side::BOTH
+                    .into_iter()
+                    .map(|side| {
+                        scope.spawn(move || {
+                            let (riders, wheels) = riders(side, 0)?;
+                            Ok((simulate(riders, side)?, wheels))
+                        })
                     })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("building a rail does not panic"))
-                .collect()
-        })
+                    .collect();
+                let mut run = TrainRun::default();
+                for (k, (h, side)) in handles.into_iter().zip(Side::BOTH).enumerate() {
+                    let (sim, wheels) = h.join().expect("building a rail does not panic")?;
+                    run.sims.push(sim);
+                    run.rails.push(RailRun {
+                        side,
+                        wheels,
+                        sim: k,
+                        rail: 0,
+                    });
+                }
+                Ok(run)
+            }),
+            Rails::Coupled => {
+                let mut all = Vec::new();
+                let mut run = TrainRun::default();
+                for (rail, side) in Side::BOTH.into_iter().enumerate() {
+                    let (riders, wheels) = riders(side, rail)?;
+                    all.extend(riders);
+                    run.rails.push(RailRun {
+                        side,
+                        wheels,
+                        sim: 0,
+                        rail,
+                    });
+                }
+                run.sims.push(simulate(all, Side::Left)?);
+                Ok(run)
+            }
+        }
     }
 }
 
-/// One rail's simulation and the identity of its wheels, in the
-/// simulation's wheel order.
+/// A train's simulations: one per rail (independent rails) or one for both
+/// (coupled), and each rail's side and wheels.
+#[derive(Default)]
+pub struct TrainRun {
+    pub sims: Vec<Simulation>,
+    /// Left, then right.
+    pub rails: Vec<RailRun>,
+}
+
+/// One rail of a train: its side, its wheels in its simulation's order, and
+/// which simulation and which rail of its track it is.
 pub struct RailRun {
     pub side: Side,
-    pub sim: Simulation,
     pub wheels: Vec<PlacedWheel>,
+    pub sim: usize,
+    pub rail: usize,
+}
+
+impl TrainRun {
+    /// Rail `r` as its observer sees it.
+    pub fn view(&self, r: usize) -> RailView<'_> {
+        let rail = &self.rails[r];
+        self.sims[rail.sim].rail(rail.rail)
+    }
 }
 
 /// Let each rail's observer see its simulation's present state (the
 /// settled start, before [`run_rails`]).
-pub fn observe_rails<O: Observer>(rails: &[RailRun], observers: &mut [O]) {
-    for (rail, observer) in rails.iter().zip(observers) {
-        observer.observe(&rail.sim);
+pub fn observe_rails<O: Observer>(run: &TrainRun, observers: &mut [O]) {
+    for (r, observer) in observers.iter_mut().enumerate().take(run.rails.len()) {
+        observer.observe(&run.view(r));
     }
 }
 
-/// Advance every rail's simulation by `steps`, each on its own thread
-/// (the rails are independent, so the result does not depend on the
-/// threads), calling its observer after each step; `progress` counts the
-/// steps done over all rails. The first error of any rail is returned.
+/// Advance every simulation of the train by `steps`, each on its own
+/// thread (they are independent, so the result does not depend on the
+/// threads), calling its rails' observers after each step; `progress`
+/// counts the steps done over all rails. The first error of any
+/// simulation is returned.
 pub fn run_rails<O: Observer + Send>(
-    rails: &mut [RailRun],
+    run: &mut TrainRun,
     observers: &mut [O],
     steps: usize,
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
-    assert_eq!(rails.len(), observers.len(), "one observer per rail");
+    assert_eq!(run.rails.len(), observers.len(), "one observer per rail");
     let failed = AtomicBool::new(false);
+    let rails_of = rails_per_sim(run);
     std::thread::scope(|scope| {
-        let handles: Vec<_> = rails
-            .iter_mut()
-            .zip(observers.iter_mut())
-            .map(|(rail, observer)| {
-                let failed = &failed;
-                scope.spawn(move || advance(rail, observer, steps, progress, failed))
-            })
-            .collect();
+        let mut rest = observers;
+        let mut handles = Vec::new();
+        for (sim, rails) in run.sims.iter_mut().zip(rails_of) {
+            let (mine, others) = rest.split_at_mut(rails.len());
+            rest = others;
+            let failed = &failed;
+            handles.push(scope.spawn(move || advance(sim, &rails, mine, steps, progress, failed)));
+        }
         handles
             .into_iter()
             .map(|h| h.join().expect("a rail's thread does not panic"))
@@ -522,27 +581,43 @@ pub fn run_rails<O: Observer + Send>(
     })
 }
 
-/// [`run_rails`] on the caller's thread, one rail after the other (the
-/// same result: the rails are independent).
+/// [`run_rails`] on the caller's thread, one simulation after the other
+/// (the same result: they are independent).
 pub fn run_rails_in_turn<O: Observer>(
-    rails: &mut [RailRun],
+    run: &mut TrainRun,
     observers: &mut [O],
     steps: usize,
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
-    assert_eq!(rails.len(), observers.len(), "one observer per rail");
+    assert_eq!(run.rails.len(), observers.len(), "one observer per rail");
     let never = AtomicBool::new(false);
-    for (rail, observer) in rails.iter_mut().zip(observers.iter_mut()) {
-        advance(rail, observer, steps, progress, &never)?;
+    let rails_of = rails_per_sim(run);
+    let mut rest = observers;
+    for (sim, rails) in run.sims.iter_mut().zip(rails_of) {
+        let (mine, others) = rest.split_at_mut(rails.len());
+        rest = others;
+        advance(sim, &rails, mine, steps, progress, &never)?;
     }
     Ok(())
 }
 
-/// Step one rail `steps` times, observing each step, unless `failed` is
-/// set (by another rail); an error of this rail sets it.
+/// The track rails of each simulation, in the order of the train's rails
+/// (which list a simulation's rails together).
+fn rails_per_sim(run: &TrainRun) -> Vec<Vec<usize>> {
+    let mut of = vec![Vec::new(); run.sims.len()];
+    for r in &run.rails {
+        of[r.sim].push(r.rail);
+    }
+    of
+}
+
+/// Step one simulation `steps` times, showing each of its `rails` to its
+/// observer after each step, unless `failed` is set (by another
+/// simulation); an error of this one sets it.
 fn advance<O: Observer>(
-    rail: &mut RailRun,
-    observer: &mut O,
+    sim: &mut Simulation,
+    rails: &[usize],
+    observers: &mut [O],
     steps: usize,
     progress: &AtomicUsize,
     failed: &AtomicBool,
@@ -551,12 +626,14 @@ fn advance<O: Observer>(
         if failed.load(Ordering::Relaxed) {
             break;
         }
-        if let Err(e) = rail.sim.step() {
+        if let Err(e) = sim.step() {
             failed.store(true, Ordering::Relaxed);
             return Err(e);
         }
-        observer.observe(&rail.sim);
-        progress.fetch_add(1, Ordering::Relaxed);
+        for (&rail, observer) in rails.iter().zip(observers.iter_mut()) {
+            observer.observe(&sim.rail(rail));
+        }
+        progress.fetch_add(rails.len(), Ordering::Relaxed);
     }
     Ok(())
 }
@@ -595,7 +672,7 @@ mod tests {
     #[test]
     fn wheels_are_placed_by_car_geometry() {
         let t = train(2);
-        let (riders, wheels) = t.riders(Side::Left, 100.0).unwrap();
+        let (riders, wheels) = t.riders(Side::Left, 0, 100.0).unwrap();
         assert_eq!(riders.len(), 4);
         let xs: Vec<f64> = wheels.iter().map(|w| w.x).collect();
         // car 1: trucks 2 m and 14 m behind its front, axles 0.89 m either side

@@ -8,19 +8,19 @@
 //! minimum, for long runs of many wheels. The engine does not know who
 //! listens: anything implementing [`Observer`] can be driven by [`run`].
 
-use crate::sim::{SimError, Simulation};
+use crate::sim::{RailView, SimError, Simulation};
 
 /// Something that watches a simulation step by step.
 pub trait Observer {
-    fn observe(&mut self, sim: &Simulation);
+    fn observe(&mut self, sim: &RailView);
 }
 
 /// Advance `sim` by `steps`, calling `observer` after each.
 pub fn run(sim: &mut Simulation, steps: usize, observer: &mut dyn Observer) -> Result<(), SimError> {
-    observer.observe(sim);
+    observer.observe(&sim.rail(0));
     for _ in 0..steps {
         sim.step()?;
-        observer.observe(sim);
+        observer.observe(&sim.rail(0));
     }
     Ok(())
 }
@@ -48,7 +48,7 @@ pub struct WheelExtremes {
 
 /// Update each wheel's extremes with the simulation's present contact
 /// forces; the first observation sets the static loads.
-fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &Simulation) {
+fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView) {
     let t = sim.time();
     for (w, &p) in sim.contact_forces().iter().enumerate() {
         let x = sim.wheel_x(w);
@@ -78,7 +78,7 @@ pub struct Extremes {
 }
 
 impl Observer for Extremes {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         record_extremes(&mut self.wheels, sim);
     }
 }
@@ -126,7 +126,7 @@ impl GroundTruth {
 }
 
 impl Observer for GroundTruth {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         let (u, v, a) = sim.state();
         let track = sim.track();
         let t = sim.time();
@@ -135,14 +135,14 @@ impl Observer for GroundTruth {
         for w in 0..sim.wheel_count() {
             let x = sim.wheel_x(w);
             let p = sim.contact_forces()[w];
-            let field = track.rail_field(x, u);
+            let field = sim.rail_field(x, u);
             row.extend([
                 x,
                 p,
                 sim.longitudinal_forces()[w],
                 field.map_or(f64::NAN, |f| f.displacement),
                 field.map_or(f64::NAN, |f| f.shear_strain()),
-                track.rail_field(x, a).map_or(f64::NAN, |f| f.displacement),
+                sim.rail_field(x, a).map_or(f64::NAN, |f| f.displacement),
                 sim.bearing_force(w),
             ]);
         }
@@ -152,7 +152,7 @@ impl Observer for GroundTruth {
             row.push(track.ballast_force(i, u, v));
         }
         for &x in &self.gauges {
-            row.push(track.rail_shear_strain(x, u).unwrap_or(f64::NAN));
+            row.push(track.rail_shear_strain(sim.index(), x, u).unwrap_or(f64::NAN));
         }
         debug_assert_eq!(row.len(), self.columns.len(), "a value for every column");
         self.rows.push(row);
@@ -227,9 +227,8 @@ impl Trace {
 }
 
 impl Observer for Trace {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         let (u, _, _) = sim.state();
-        let track = sim.track();
         let b = &mut self.block;
         b.wheels = sim.wheel_count();
         b.times.push(sim.time());
@@ -238,14 +237,14 @@ impl Observer for Trace {
             b.contact.push(sim.contact_forces()[w]);
             b.x.push(x);
             b.rail_u
-                .push(track.rail_field(x, u).map_or(f64::NAN, |f| f.displacement));
+                .push(sim.rail_field(x, u).map_or(f64::NAN, |f| f.displacement));
             b.wheel_u.push(u[sim.wheel_dof(w)]);
         }
         if self.shape_every > 0 && self.steps.is_multiple_of(self.shape_every) {
             let shape = self
                 .stations
                 .iter()
-                .map(|&x| track.rail_field(x, u).map_or(0.0, |f| f.displacement))
+                .map(|&x| sim.rail_field(x, u).map_or(0.0, |f| f.displacement))
                 .collect();
             b.shapes.push((sim.time(), shape));
         }
@@ -256,7 +255,7 @@ impl Observer for Trace {
 
 /// Two observers watching the same run.
 impl<A: Observer, B: Observer> Observer for (A, B) {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         self.0.observe(sim);
         self.1.observe(sim);
     }

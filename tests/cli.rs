@@ -501,6 +501,48 @@ fn simulate_runs_a_consist_on_both_rails_with_wheel_identities() {
 }
 
 #[test]
+fn simulate_runs_a_consist_on_coupled_rails() {
+    let o = wildtwin(&[
+        "simulate",
+        "--site",
+        "sites/cp-mountain-sub.toml",
+        "--consist",
+        "consists/cp-test-car-loaded.toml",
+        "--rails",
+        "coupled",
+        "--distance-m",
+        "0.2",
+        "--dt",
+        "5e-5",
+        "--no-recording",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["run"]["rails"], "coupled");
+    let wheels = v["wheels"].as_array().unwrap();
+    assert_eq!(wheels.len(), 8, "1 car, 4 axles, 2 sides");
+    for w in wheels {
+        let (p, s) = (
+            w["peak_contact_n"].as_f64().unwrap(),
+            w["static_load_n"].as_f64().unwrap(),
+        );
+        assert!(p.is_finite() && p > 0.5 * s, "{w}");
+    }
+}
+
+#[test]
+fn an_unknown_rail_model_is_refused() {
+    let (path, o) = bad_site("rails", "[track]\n", "[track]\nrails = \"both\"\n");
+    assert_refused(
+        &o,
+        &path,
+        "track.rails",
+        "must be one of [\"independent\", \"coupled\"] (got \"both\")",
+    );
+}
+
+#[test]
 fn bad_consists_are_refused_naming_file_and_entry() {
     let head = "[consist]\nname = \"x\"\n";
     let cases = [

@@ -6,9 +6,9 @@ use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use wildtwin::calibration::{self, StaticTrack};
 use wildtwin::instrument::{Chain, Daq, Sensor};
-use wildtwin::sim::Simulation;
+use wildtwin::sim::RailView;
 use wildtwin::site::Site;
-use wildtwin::train::{Pass, RailRun, Side, observe_rails, run_rails};
+use wildtwin::train::{Pass, Side, observe_rails, run_rails};
 use wildtwin::truth::Observer;
 
 fn site(file: &str) -> Site {
@@ -86,12 +86,15 @@ struct Physical {
 }
 
 impl Observer for Physical {
-    fn observe(&mut self, sim: &Simulation) {
+    fn observe(&mut self, sim: &RailView) {
         let (u, _, a) = sim.state();
         let row = self
             .sensors
             .iter()
-            .map(|s| s.read(sim.track(), u, a).expect("the sensors lie in the window"))
+            .map(|s| {
+                s.read(sim.track(), sim.index(), u, a)
+                    .expect("the sensors lie in the window")
+            })
             .collect();
         self.rows.push(row);
     }
@@ -104,8 +107,9 @@ fn with_every_stage_off_a_channel_is_the_physical_signal() {
     let train = test_wheels(&[146.8]);
     let dt = 2e-5;
     let pass = Pass::over_site(&train, &line, Some(3.5), Some(1.0), Some(40)).unwrap();
-    let mut rails: Vec<RailRun> = pass.build(&train, &line, &[], 24.6, dt).unwrap();
-    rails.truncate(1);
+    let mut rails = pass.build(&train, &line, &[], 24.6, dt).unwrap();
+    rails.rails.truncate(1);
+    rails.sims.truncate(1);
     let sensors = s.instruments.on(Side::Left);
     let zero = vec![0.0; sensors.len()];
     let daq = Daq::new(sensors.clone(), &zero, &Chain::off(10_000.0), dt, 0).unwrap();
@@ -165,7 +169,8 @@ fn a_quasi_static_pass_reads_each_static_load_within_2_percent_in_the_windows() 
     let distance = 3.2;
     let pass = Pass::over_site(&train, &line, Some(lead), Some(distance), None).unwrap();
     let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
-    rails.truncate(1);
+    rails.rails.truncate(1);
+    rails.sims.truncate(1);
     let mut statics = StaticTrack::for_instruments(&line, &s.instruments).unwrap();
     let circuits = calibration::calibrate(&mut statics, &s.instruments).unwrap();
     let sensors = s.instruments.on(Side::Left);
@@ -177,7 +182,7 @@ fn a_quasi_static_pass_reads_each_static_load_within_2_percent_in_the_windows() 
     observe_rails(&rails, &mut observers);
     run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
     let samples = observers[0].take();
-    let starts: Vec<f64> = rails[0].wheels.iter().map(|w| w.x).collect();
+    let starts: Vec<f64> = rails.rails[0].wheels.iter().map(|w| w.x).collect();
     // each sample in a window within the window's tolerance (5%, with the
     // noise), and each wheel's mean reading over each window within 2%
     let mut worst_mean = 0.0_f64;

@@ -59,6 +59,7 @@ fn table_6_1_wheel(speed_km_h: f64) -> InteractionCase {
     InteractionCase {
         description: "perfect 1-DOF wheel on the Table 6.1 track".into(),
         riders: vec![Rider {
+            rail: 0,
             vehicle: Vehicle::loaded_wheel(500.0, 85e3, 0.4572).unwrap(),
             start,
             contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
@@ -116,6 +117,7 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
     let bogie = presets::table_7_1_bogie();
     let centre = site.track.support.ties()[10].x;
     let rider = Rider {
+        rail: 0,
         vehicle: Vehicle::bogie_side(&bogie).unwrap(),
         start: centre,
         contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
@@ -131,6 +133,7 @@ fn a_bogie_side_carries_its_static_load_on_each_wheel() {
     uneven.load_imbalance = 10e3;
     let site = presets::builtin_site("table-7-1-corrugation.toml").unwrap();
     let rider2 = Rider {
+        rail: 0,
         vehicle: Vehicle::bogie_side(&uneven).unwrap(),
         start: centre,
         contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),
@@ -389,6 +392,7 @@ fn two_wheel_case(lead: bool, trail: bool) -> InteractionCase {
     InteractionCase {
         description: "two-wheel interaction".into(),
         riders: vec![Rider {
+            rail: 0,
             vehicle,
             start,
             contact: ContactModel::Point(ContactLaw::Hertz { constant: 1.0e11 }),

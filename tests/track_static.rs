@@ -14,9 +14,9 @@ fn static_solution(track: &Track, f: &[f64]) -> Vec<f64> {
 
 /// Deflection of the rail under a downward point load `p` at `x`.
 fn deflection_under(track: &Track, x: f64, p: f64) -> f64 {
-    let f = track.rail_point_load(x, -p).unwrap();
+    let f = track.rail_point_load(0, x, -p).unwrap();
     let u = static_solution(track, &f);
-    -track.rail_field(x, &u).unwrap().displacement
+    -track.rail_field(0, x, &u).unwrap().displacement
 }
 
 /// Track effective stiffness of eq 3.9 with k_f from eqs 3.11-3.12.
@@ -112,24 +112,24 @@ fn euler_beam_on_continuous_foundation_is_exact() {
     let w = deflection_under(&track, 15.0, p);
     assert!(((w - exact) / exact).abs() < 1e-3, "{w} vs {exact}");
     // and at 1 m away: w = w0 e^-bx (cos bx + sin bx)
-    let f = track.rail_point_load(15.0, -p).unwrap();
+    let f = track.rail_point_load(0, 15.0, -p).unwrap();
     let u = static_solution(&track, &f);
     let bx = beta * 1.0;
     let exact_1m = exact * (-bx).exp() * (bx.cos() + bx.sin());
-    let w1 = -track.rail_field(16.0, &u).unwrap().displacement;
+    let w1 = -track.rail_field(0, 16.0, &u).unwrap().displacement;
     assert!(((w1 - exact_1m) / exact).abs() < 1e-3, "{w1} vs {exact_1m}");
     // eq 2.21: under the load the beam sags with M0 = P / (4 beta), so the
     // rail foot 80 mm below the neutral axis is in tension, M0 y / EI; the
     // moment's cusp under the load is rounded over an element, which costs
     // 0.5% with these 50 mm elements
-    let foot = track.rail_normal_strain(15.0, -0.08, &u).unwrap();
+    let foot = track.rail_normal_strain(0, 15.0, -0.08, &u).unwrap();
     let expected = p / (4.0 * beta) * 0.08 / ei;
     assert!(
         ((foot - expected) / expected).abs() < 1e-2,
         "{foot} vs {expected}"
     );
     assert!(
-        track.rail_normal_strain(15.0, 0.08, &u).unwrap() < 0.0,
+        track.rail_normal_strain(0, 15.0, 0.08, &u).unwrap() < 0.0,
         "the head is compressed"
     );
 }
@@ -150,9 +150,10 @@ fn shear_strain_steps_by_the_load_across_a_loaded_crib() {
         let s = spec.rail.section;
         let centre = (track.ties[10].x + track.ties[11].x) / 2.0;
         let p = 1e5;
-        let u = static_solution(&track, &track.rail_point_load(centre, -p).unwrap());
-        let v =
-            |x: f64| s.shear_coefficient * s.shear_modulus * s.area * track.rail_shear_strain(x, &u).unwrap();
+        let u = static_solution(&track, &track.rail_point_load(0, centre, -p).unwrap());
+        let v = |x: f64| {
+            s.shear_coefficient * s.shear_modulus * s.area * track.rail_shear_strain(0, x, &u).unwrap()
+        };
         (v(centre - half_gap) - v(centre + half_gap)) / -p
     };
     let fine = step_at(32, 0.15);
@@ -172,8 +173,7 @@ fn gravity_load_carries_the_track_weight() {
     let rail = 56.0 * (x1 - x0);
     let ties = 143.0 * track.ties.len() as f64;
     // the vertical (u) components sum to the weight; moments cancel in pairs
-    let total: f64 = track
-        .rail
+    let total: f64 = track.rails[0]
         .links
         .iter()
         .filter_map(|l| l[0])

@@ -1,13 +1,15 @@
 //! Whole consists on both rails: the example consists load and run, the
-//! shared influence solves agree with one solve per wheel, perfect wheels
-//! read their static loads while defective ones strike, and bad consists
-//! are refused with the file and the entry.
+//! influences read from the selected inverse agree with one solve per
+//! wheel, perfect wheels read their static loads while defective ones
+//! strike, coupled rails reduce to the single-rail model under a symmetric
+//! train and carry an impact across otherwise, and bad consists are
+//! refused with the file and the entry.
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use wildtwin::site::Site;
 use wildtwin::track::Line;
-use wildtwin::train::{Pass, RailRun, Side, observe_rails, run_rails};
+use wildtwin::train::{Pass, Side, TrainRun, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
 
 fn line(site: &str) -> Line {
@@ -15,7 +17,7 @@ fn line(site: &str) -> Line {
 }
 
 /// Run a consist `distance` metres at 88.5 km/h from the start of a pass.
-fn run(consist: &str, site: &str, distance: f64, dt: f64) -> (Vec<RailRun>, Vec<Extremes>) {
+fn run(consist: &str, site: &str, distance: f64, dt: f64) -> (TrainRun, Vec<Extremes>) {
     let train = wildtwin::consist::load(Path::new(consist)).unwrap();
     let line = line(site);
     let pass = Pass::over_site(&train, &line, None, Some(distance), None).unwrap();
@@ -48,8 +50,8 @@ fn every_example_consist_loads_and_runs() {
         };
         let (rails, obs) = run(path.to_str().unwrap(), site, 0.01, 5e-5);
         let train = wildtwin::consist::load(&path).unwrap();
-        assert_eq!(rails[0].wheels.len(), train.axles(), "{name}");
-        for (rail, o) in rails.iter().zip(&obs) {
+        assert_eq!(rails.rails[0].wheels.len(), train.axles(), "{name}");
+        for (rail, o) in rails.rails.iter().zip(&obs) {
             for (w, e) in rail.wheels.iter().zip(&o.wheels) {
                 // settled: every wheel starts on its static load
                 assert!(
@@ -98,7 +100,7 @@ fn cp_consist_perfect_wheels_read_static_and_flats_strike() {
         1.5,
         5e-5,
     );
-    for (rail, o) in rails.iter().zip(&obs) {
+    for (rail, o) in rails.rails.iter().zip(&obs) {
         for (w, e) in rail.wheels.iter().zip(&o.wheels) {
             if rail.side == Side::Right {
                 let ratio = e.peak / e.static_load;
@@ -108,7 +110,7 @@ fn cp_consist_perfect_wheels_read_static_and_flats_strike() {
         }
     }
     let left = &obs[0].wheels;
-    assert_eq!(rails[0].side, Side::Left);
+    assert_eq!(rails.rails[0].side, Side::Left);
     assert!(
         left[0].peak > 1.5 * left[0].static_load,
         "flat peak {}",
@@ -133,8 +135,8 @@ fn selected_inverse_influences_match_one_solve_per_wheel() {
     let build = || {
         pass.build(&train, &line, &[], 88.5 / 3.6, 5e-5)
             .unwrap()
+            .sims
             .remove(0)
-            .sim
     };
     let mut selected = build();
     let mut exact = build().with_one_solve_per_wheel().unwrap();
@@ -182,7 +184,7 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         let steps = (distance / speed / dt).ceil() as usize;
         run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
         (
-            rails[0].sim.dof(),
+            rails.sims[0].dof(),
             observers.into_iter().map(|mut o| o.take()).collect::<Vec<_>>(),
         )
     };
@@ -234,4 +236,149 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         worst * 100.0,
         worst_peak * 100.0
     );
+}
+
+/// The contact forces of every step, per rail, of `train` running
+/// `distance` on `line` from the start of its pass at 88.5 km/h.
+fn contact_histories(train: &wildtwin::train::Train, line: &Line, distance: f64, dt: f64) -> Vec<Vec<f64>> {
+    use wildtwin::truth::Trace;
+    let pass = Pass::over_site(train, line, None, Some(distance), None).unwrap();
+    let speed = 88.5 / 3.6;
+    let mut rails = pass.build(train, line, &[], speed, dt).unwrap();
+    let mut observers = vec![Trace::default(), Trace::default()];
+    observe_rails(&rails, &mut observers);
+    let steps = (distance / speed / dt).ceil() as usize;
+    run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
+    observers.into_iter().map(|mut o| o.take().contact).collect()
+}
+
+/// `line` with its rails coupled through whole beam ties.
+fn coupled(mut line: Line) -> Line {
+    line.site.rails = wildtwin::track::Rails::Coupled;
+    line
+}
+
+/// Largest difference of two histories, as a share of `scale`.
+fn worst_difference(a: &[f64], b: &[f64], scale: f64) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
+/// Under a train symmetric side to side (no side imbalance, the left
+/// rail's flats mirrored on the right) whole beam ties bend symmetrically,
+/// their centres level and flat: the coupled track is the single-rail
+/// model, step by step, and its two rails agree.
+#[test]
+fn coupled_rails_under_a_symmetric_train_are_the_single_rail_model() {
+    let mut train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    for car in &mut train.cars {
+        car.side_imbalance = 0.0;
+    }
+    let left: Vec<_> = train
+        .treads
+        .iter()
+        .filter(|(id, _)| id.side == Side::Left)
+        .map(|(id, t)| (*id, t.clone()))
+        .collect();
+    for (id, t) in left {
+        train.treads.insert(
+            wildtwin::train::WheelId {
+                side: Side::Right,
+                ..id
+            },
+            t,
+        );
+    }
+    let line = line("sites/cp-mountain-sub.toml");
+    let (distance, dt) = (1.2, 5e-5);
+    let independent = contact_histories(&train, &line, distance, dt);
+    let both = contact_histories(&train, &coupled(line), distance, dt);
+    let peak = independent[0].iter().fold(0.0, |m: f64, p| m.max(*p));
+    assert!(peak > 1.5 * 146.8e3, "a flat strikes: {peak}");
+    // measured: 7.0e-11 and 5.1e-11 of the static load (the contact
+    // Newton's tolerance)
+    let to_single = worst_difference(&both[0], &independent[0], 146.8e3);
+    let side_to_side = worst_difference(&both[0], &both[1], 146.8e3);
+    assert!(
+        to_single < 1e-8,
+        "coupled against single rail: {to_single:e} of the static load"
+    );
+    assert!(
+        side_to_side < 1e-8,
+        "left against right: {side_to_side:e} of the static load"
+    );
+}
+
+/// The most any wheel's contact force strays from its start (its static
+/// load) in a history of `wheels` wheels, as a share of that load.
+fn swing(history: &[f64], wheels: usize) -> f64 {
+    (0..wheels)
+        .map(|w| {
+            let start = history[w];
+            history
+                .iter()
+                .skip(w)
+                .step_by(wheels)
+                .map(|p| (p - start).abs() / start)
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// With the flats on the left rail only (the consist as filed), the ties
+/// carry the impacts across: the right rail's perfect wheels, within 3% of
+/// their static loads on independent rails (measured 2.6%), swing by more
+/// than 10% on coupled rails (measured 22%: the first flat's strike rings
+/// the tie under the wheelset at about 400 Hz, and the right wheel of the
+/// same axle follows it). The struck wheel's own peak moves little
+/// (measured 0.5%).
+#[test]
+fn coupled_rails_carry_an_impact_across_the_ties() {
+    let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    let line = line("sites/cp-mountain-sub.toml");
+    let (distance, dt) = (1.2, 5e-5);
+    let independent = contact_histories(&train, &line, distance, dt);
+    let both = contact_histories(&train, &coupled(line), distance, dt);
+    let wheels = train.axles();
+    let (alone, across) = (swing(&independent[1], wheels), swing(&both[1], wheels));
+    assert!(alone < 0.03, "right rail on its own: {alone}");
+    assert!(across > 0.10, "right rail coupled: {across}");
+    let peak = |h: &[f64]| h.iter().fold(0.0, |m: f64, p| m.max(*p));
+    let (p_both, p_alone) = (peak(&both[0]), peak(&independent[0]));
+    assert!((p_both / p_alone - 1.0).abs() < 0.05, "{p_both} vs {p_alone}");
+}
+
+/// On coupled rails too, the influences read from the selected inverse
+/// (which neglect the load of one rail's wheels on the other's within a
+/// step, through pads and a mass-dominated tie) give the contact forces of
+/// one solve per wheel.
+#[test]
+fn coupled_rails_selected_inverse_influences_match_one_solve_per_wheel() {
+    let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    let line = coupled(line("sites/cp-mountain-sub.toml"));
+    let pass = Pass::over_site(&train, &line, None, Some(1.0), None).unwrap();
+    let build = || {
+        pass.build(&train, &line, &[], 88.5 / 3.6, 5e-5)
+            .unwrap()
+            .sims
+            .remove(0)
+    };
+    let mut selected = build();
+    let mut exact = build().with_one_solve_per_wheel().unwrap();
+    assert_eq!(selected.wheel_count(), 40, "both rails' wheels in one simulation");
+    let mut worst = 0.0_f64;
+    for _ in 0..300 {
+        selected.step().unwrap();
+        exact.step().unwrap();
+        worst = worst.max(worst_difference(
+            selected.contact_forces(),
+            exact.contact_forces(),
+            146.8e3,
+        ));
+    }
+    // measured: 2.7e-10 of the static load over 300 steps
+    assert!(worst < 1e-8, "worst difference {worst:e} of the static load");
 }

@@ -10,7 +10,7 @@ use crate::instrument::{Daq, DaqSamples, RateTooHigh};
 use crate::sim::SimError;
 use crate::site::Site;
 use crate::track::Line;
-use crate::train::{self, RailRun, Side, Train, WheelId};
+use crate::train::{self, RailRun, Side, Train, TrainRun, WheelId};
 use crate::truth::{Trace, TraceBlock};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -201,7 +201,7 @@ pub enum RailThreads {
 /// done.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
-    rails: &mut [RailRun],
+    rails: &mut TrainRun,
     observers: &mut [RailObserver],
     steps: usize,
     dt: f64,

@@ -18,7 +18,10 @@
 //!              boundary_vertical_stiffness_n_per_m, boundary_rotational_stiffness_n_m_per_rad,
 //!              end_damping_n_s_per_m2, end_damping_length_m,
 //!              approach_ties = "as-site" | "rigid" (the ties a run lays beyond the site:
-//!              its end ties repeated, or those with a beam tie as its rigid half tie)
+//!              its end ties repeated, or those with a beam tie as its rigid half tie),
+//!              rails = "independent" | "coupled" (each rail on its own half ties, the
+//!              thesis's symmetric model, the default; or both rails on whole beam ties,
+//!              see `track::Rails`; a continuous foundation has one rail)
 //! [pad]        model = "point" | "distributed", length_m, stiffness_n_per_m, damping_n_s_per_m
 //! [tie]        model = "rigid": mass_kg, pitch_inertia_kg_m2
 //!              model = "beam": length_m, young_pa, shear_pa, shear_coefficient, density_kg_per_m3,
@@ -45,8 +48,8 @@ use crate::beam::{BeamTheory, Section};
 use crate::instrument::Instrumentation;
 use crate::tie::{Profile, Station, TieBeam};
 use crate::track::{
-    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Support, TieBody, TieSupport,
-    TrackSpec,
+    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Rails, Support, TieBody,
+    TieSupport, TrackSpec,
 };
 use serde::Deserialize;
 use std::path::Path;
@@ -190,6 +193,7 @@ struct TrackFile {
     end_damping_n_s_per_m2: Option<f64>,
     end_damping_length_m: Option<f64>,
     approach_ties: Option<String>,
+    rails: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -416,6 +420,20 @@ impl Validator<'_> {
             &Approach::NAMES,
         )?)
         .expect("choice returns one of the names");
+        let rails = Rails::from_name(self.choice(
+            "track.rails",
+            track.rails.as_deref(),
+            Some("independent"),
+            &Rails::NAMES,
+        )?)
+        .expect("choice returns one of the names");
+        if rails == Rails::Coupled && support.ties().is_empty() {
+            return Err(self.invalid(
+                "track.rails",
+                "\"coupled\" needs discrete ties to couple the rails (the track is a continuous foundation)"
+                    .to_string(),
+            ));
+        }
         Ok(Site {
             name,
             source,
@@ -423,6 +441,7 @@ impl Validator<'_> {
                 rail,
                 support,
                 boundary,
+                rails,
             },
             instruments,
             approach,

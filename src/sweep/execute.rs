@@ -155,7 +155,7 @@ fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, 
         &site,
         &line,
         &train,
-        &rails,
+        &rails.rails,
         &calibration,
         scenario_meta,
         Vec::new(),
@@ -193,7 +193,7 @@ fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, 
     let (daq, truth) = memory;
     let stats = RunStats {
         steps,
-        dof_per_rail: rails[0].sim.dof(),
+        dof_per_rail: rails.sims[0].dof(),
         simulated_s: steps as f64 * dt,
     };
     Ok(Simulated {

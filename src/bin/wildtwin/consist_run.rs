@@ -18,8 +18,8 @@ use wildtwin::record::pass::{self as pass_run, PassError, tread_label};
 use wildtwin::record::{InputFile, Recorder};
 use wildtwin::sim::SimError;
 use wildtwin::site::Site;
-use wildtwin::track::{Approach, Line};
-use wildtwin::train::{self, Pass, RailRun, Train, TrainError};
+use wildtwin::track::{Approach, Line, Rails};
+use wildtwin::train::{self, Pass, Train, TrainError, TrainRun};
 use wildtwin::truth::WheelExtremes;
 
 /// The speed of a consist run unless given: 88.5 km/h (55 mph), the CP
@@ -110,6 +110,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(n) = args.elements_per_span {
         super::set_elements_per_span(&mut track, n)?;
     }
+    if let Some(rails) = args.rails.as_deref().and_then(Rails::from_name) {
+        track.rails = rails;
+    }
     let approach = args
         .approach_ties
         .as_deref()
@@ -194,7 +197,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     let inputs = vec![site_in.attachment("site"), consist_in.attachment("consist")];
-    let setup = pass_run::setup(&site, &line, &train, &rails, &calibration, scenario, inputs);
+    let setup = pass_run::setup(&site, &line, &train, &rails.rails, &calibration, scenario, inputs);
     let mut memory = args.detect.then(DaqMemory::default);
     let mut recorder = match &out {
         Some(path) => Some(Recorder::create(path, setup.clone()).map_err(|e| input_error(e.to_string()))?),
@@ -206,7 +209,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let result = std::thread::scope(|scope| {
         if let Some(always) = show_progress(args) {
             let (done, finished) = (&done, &finished);
-            let total = steps * rails.len();
+            let total = steps * rails.rails.len();
             scope.spawn(move || progress_bar(done, finished, total, pass.distance, args.dt, steps, always));
         }
         let r = pass_run::run(
@@ -381,16 +384,20 @@ struct RunFacts<'a> {
 fn report(
     args: &SimulateArgs,
     train: &Train,
-    rails: &[RailRun],
+    rails: &TrainRun,
     extremes: &[Vec<WheelExtremes>],
     run: &RunFacts,
 ) -> Result<()> {
     let mut rows = Vec::new();
-    for (rail, ext) in rails.iter().zip(extremes) {
+    for (r, (rail, ext)) in rails.rails.iter().zip(extremes).enumerate() {
+        let work = rails.view(r).longitudinal_work().to_vec();
         for (w, (placed, e)) in rail.wheels.iter().zip(ext).enumerate() {
-            rows.push((placed, e, rail.sim.longitudinal_work()[w]));
+            rows.push((placed, e, work[w]));
         }
     }
+    let first = &rails.sims[0];
+    let model = first.track().spec.rails;
+    let dof_per_rail = first.dof() / first.track().rails.len();
     rows.sort_by_key(|(p, _, _)| p.id);
     let tread = |id: &train::WheelId| tread_label(train, id);
     let simulated = run.steps as f64 * args.dt;
@@ -420,12 +427,13 @@ fn report(
             "consist": train.name,
             "cars": train.cars.len(),
             "axles": train.axles(),
-            "speed_m_s": rails[0].sim.speed_at(0.0),
+            "speed_m_s": first.speed_at(0.0),
             "wheels": wheels,
             "recording": run.recording.map(|p| p.display().to_string()),
             "detector": run.detected,
             "run": {
-                "dof_per_rail": rails[0].sim.dof(),
+                "rails": model.name(),
+                "dof_per_rail": dof_per_rail,
                 "window_ties": run.pass.window_ties,
                 "steps": run.steps,
                 "dt_s": args.dt,
@@ -433,19 +441,19 @@ fn report(
                 "simulated_s": simulated,
                 "wall_s": run.wall,
                 "wall_per_simulated": run.wall / simulated.max(1e-12),
-                "window_shifts": rails[0].sim.window_shifts(),
+                "window_shifts": first.window_shifts(),
             },
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
     println!(
-        "{} on {site}: {} cars, {} axles, {:.1} km/h, both rails; {} dof per rail in a {}-tie window",
+        "{} on {site}: {} cars, {} axles, {:.1} km/h, both rails ({}); {dof_per_rail} dof per rail in a {}-tie window",
         train.name,
         train.cars.len(),
         train.axles(),
-        rails[0].sim.speed_at(0.0) * 3.6,
-        rails[0].sim.dof(),
+        first.speed_at(0.0) * 3.6,
+        model.name(),
         run.pass.window_ties
     );
     println!(

@@ -14,7 +14,7 @@ use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::sim::Rider;
 use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
-use wildtwin::track::{Approach, Line, Support, TieBody, Track};
+use wildtwin::track::{Approach, Line, Rails, Support, TieBody, Track};
 use wildtwin::treads::Tread;
 use wildtwin::truth::{self, GroundTruth};
 
@@ -140,6 +140,11 @@ struct SimulateArgs {
     /// site file's `track.approach_ties`.
     #[arg(long, value_parser = Approach::NAMES)]
     approach_ties: Option<String>,
+    /// The rails: independent (each on its own half ties, the thesis's
+    /// symmetric model) or coupled (both on whole beam ties); default: the
+    /// site file's `track.rails`.
+    #[arg(long, value_parser = Rails::NAMES)]
+    rails: Option<String>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
@@ -547,6 +552,7 @@ fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
             start,
             contact,
             defects,
+            rail: 0,
         });
     }
     let end = ties.len().saturating_sub(5);
