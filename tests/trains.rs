@@ -123,37 +123,44 @@ fn cp_consist_perfect_wheels_read_static_and_flats_strike() {
     );
 }
 
-/// The influences read from the selected inverse (module doc of `sim`)
-/// give the contact forces of one solve per wheel: 20 wheels a rail,
-/// adaptive contact, dt = 5e-5 s (a bogie's axles 13.5 decay lengths
-/// apart).
-#[test]
-fn selected_inverse_influences_match_one_solve_per_wheel() {
+/// The CP consist's first simulation on `line` twice, with the influences
+/// read from the selected inverse and with one solve per wheel, both run
+/// `steps` steps at 88.5 km/h and dt = 5e-5 s: their solves a step and
+/// their largest difference of contact force, as a share of the static
+/// load.
+fn selected_against_exact(line: &Line, steps: usize) -> ((usize, usize), f64) {
     let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
-    let line = line("sites/cp-mountain-sub.toml");
-    let pass = Pass::over_site(&train, &line, None, None, None).unwrap();
+    let pass = Pass::over_site(&train, line, None, None, None).unwrap();
     let build = || {
-        pass.build(&train, &line, &[], 88.5 / 3.6, 5e-5)
+        pass.build(&train, line, &[], 88.5 / 3.6, 5e-5)
             .unwrap()
             .sims
             .remove(0)
     };
     let mut selected = build();
     let mut exact = build().with_one_solve_per_wheel().unwrap();
-    assert_eq!(selected.solves_per_step(), 2);
-    assert_eq!(
-        exact.solves_per_step(),
-        41,
-        "u* and 20 wheels' forces and moments"
-    );
+    let solves = (selected.solves_per_step(), exact.solves_per_step());
     let mut worst = 0.0_f64;
-    for _ in 0..600 {
+    for _ in 0..steps {
         selected.step().unwrap();
         exact.step().unwrap();
-        for (a, b) in selected.contact_forces().iter().zip(exact.contact_forces()) {
-            worst = worst.max((a - b).abs() / 146.8e3);
-        }
+        worst = worst.max(worst_difference(
+            selected.contact_forces(),
+            exact.contact_forces(),
+            146.8e3,
+        ));
     }
+    (solves, worst)
+}
+
+/// The influences read from the selected inverse (module doc of `sim`)
+/// give the contact forces of one solve per wheel: 20 wheels a rail,
+/// adaptive contact, dt = 5e-5 s (a bogie's axles 13.5 decay lengths
+/// apart).
+#[test]
+fn selected_inverse_influences_match_one_solve_per_wheel() {
+    let (solves, worst) = selected_against_exact(&line("sites/cp-mountain-sub.toml"), 600);
+    assert_eq!(solves, (2, 41), "u* and 20 wheels' forces and moments");
     // measured: 2.7e-10 of the static load (40 mN) over 0.74 m (600
     // steps): the contact Newton's 1e-10 tolerance, not the influences
     // neglected between wheels or the track clamped 30 decay lengths ahead
@@ -354,31 +361,11 @@ fn coupled_rails_carry_an_impact_across_the_ties() {
 /// On coupled rails too, the influences read from the selected inverse
 /// (which neglect the load of one rail's wheels on the other's within a
 /// step, through pads and a mass-dominated tie) give the contact forces of
-/// one solve per wheel.
+/// one solve per wheel: 40 wheels in one simulation.
 #[test]
 fn coupled_rails_selected_inverse_influences_match_one_solve_per_wheel() {
-    let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
-    let line = coupled(line("sites/cp-mountain-sub.toml"));
-    let pass = Pass::over_site(&train, &line, None, Some(1.0), None).unwrap();
-    let build = || {
-        pass.build(&train, &line, &[], 88.5 / 3.6, 5e-5)
-            .unwrap()
-            .sims
-            .remove(0)
-    };
-    let mut selected = build();
-    let mut exact = build().with_one_solve_per_wheel().unwrap();
-    assert_eq!(selected.wheel_count(), 40, "both rails' wheels in one simulation");
-    let mut worst = 0.0_f64;
-    for _ in 0..300 {
-        selected.step().unwrap();
-        exact.step().unwrap();
-        worst = worst.max(worst_difference(
-            selected.contact_forces(),
-            exact.contact_forces(),
-            146.8e3,
-        ));
-    }
+    let (solves, worst) = selected_against_exact(&coupled(line("sites/cp-mountain-sub.toml")), 300);
+    assert_eq!(solves, (2, 81), "u* and 40 wheels' forces and moments");
     // measured: 2.7e-10 of the static load over 300 steps
     assert!(worst < 1e-8, "worst difference {worst:e} of the static load");
 }
