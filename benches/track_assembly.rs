@@ -1,12 +1,15 @@
 //! Benchmark: assemble a 200-tie track (elements a quarter of the tie
 //! spacing) and factorise its Newmark effective stiffness, and time one
-//! solve with the factor (the per-step cost the time integrator will pay).
+//! solve with the factor: faer's sparse Cholesky (fill-reducing order, the
+//! static solutions') and the envelope `L D L^T` in the track's order with
+//! its selected inverse (the time integrator's, two solves a step).
 //!
 //! Run with `cargo bench --bench track_assembly`. Prints the median of
 //! repeated runs; no timing is asserted anywhere.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use wildtwin::envelope::Envelope;
 use wildtwin::presets::builtin_site;
 use wildtwin::solver::{SparseCholesky, effective_stiffness};
 use wildtwin::track::{Support, TieSupport, Track, TrackSpec};
@@ -100,10 +103,37 @@ fn main() {
         let mut chol = chol;
         let mut rhs = track.gravity.clone();
         report(
-            "one solve with the factor (per time step)",
+            "one solve with the Cholesky factor",
             median(budget, || {
                 rhs.copy_from_slice(&track.gravity);
                 chol.solve_in_place(black_box(&mut rhs));
+            }),
+            Some((n, "dof")),
+        );
+        let mut envelope = Envelope::factorise(&k_eff, &[]).unwrap();
+        println!(
+            "envelope: {} entries below the diagonal",
+            envelope.envelope_size()
+        );
+        report(
+            "factorise K_eff in its envelope (L D L^T)",
+            median(budget, || {
+                envelope.refactorise(black_box(&k_eff)).unwrap();
+            }),
+            Some((n, "dof")),
+        );
+        report(
+            "one solve with the envelope factor (per time step: two)",
+            median(budget, || {
+                rhs.copy_from_slice(&track.gravity);
+                envelope.solve_in_place(black_box(&mut rhs));
+            }),
+            Some((n, "dof")),
+        );
+        report(
+            "the selected inverse over the whole envelope",
+            median(budget, || {
+                envelope.select_inverse(0..n, n);
             }),
             Some((n, "dof")),
         );

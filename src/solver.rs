@@ -9,11 +9,12 @@
 //! K_eff = K + M / (beta dt^2) + gamma C / (beta dt)
 //! ```
 //!
-//! `K_eff` is symmetric positive definite for a supported track, so it is
-//! factorised once by sparse Cholesky (faer, fill-reducing ordering) and each
-//! step costs one forward and one backward substitution. The scratch memory
-//! of the solve is allocated once with the factor, so a solve allocates
-//! nothing.
+//! `K_eff` is symmetric positive definite for a supported track. The time
+//! integration factorises it in the track's own order ([`crate::envelope`],
+//! for its selected inverse); the static solutions (equilibrium,
+//! calibration, modes) use the sparse Cholesky factor here (faer,
+//! fill-reducing ordering), whose solve scratch is allocated once with the
+//! factor, so a solve allocates nothing.
 
 use crate::assembly::{Assembler, SystemMatrices, Target};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -42,8 +43,6 @@ pub struct SparseCholesky {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
     scratch: MemBuffer,
-    /// Right-hand sides the solve scratch holds.
-    columns: usize,
     factor_scratch: MemBuffer,
 }
 
@@ -67,7 +66,6 @@ impl SparseCholesky {
             values: vec![0.0; symbolic.len_val()],
             symbolic,
             scratch,
-            columns: 1,
             factor_scratch,
         };
         chol.refactorise(a)?;
@@ -111,41 +109,13 @@ impl SparseCholesky {
     }
 
     /// Overwrite `rhs` with `A^-1 rhs`; allocates nothing.
-    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
-        self.solve_columns_in_place(rhs, 1);
-    }
-
-    /// Size the solve scratch for `columns` right-hand sides at once (at
-    /// set-up: this allocates).
-    pub fn reserve_columns(&mut self, columns: usize) -> Result<(), SolverError> {
-        let columns = columns.max(1);
-        if columns > self.columns {
-            self.scratch = MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(columns, Par::Seq))
-                .map_err(|_| SolverError::OutOfMemory)?;
-            self.columns = columns;
-        }
-        Ok(())
-    }
-
-    /// Overwrite the `columns` right-hand sides stored one after the other
-    /// in `rhs` with their solutions, in one blocked pass over the factor
-    /// (much cheaper than one solve per column); allocates nothing once
-    /// [`Self::reserve_columns`] has sized the scratch.
     ///
     /// # Panics
-    /// If `rhs` is not `columns` vectors of the matrix's order, or the scratch
-    /// was not reserved for that many columns: both are programming errors.
-    pub fn solve_columns_in_place(&mut self, rhs: &mut [f64], columns: usize) {
+    /// If `rhs` is not of the matrix's order: a programming error.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         let n = self.dim();
-        assert_eq!(rhs.len(), n * columns, "right-hand sides of the wrong size");
-        assert!(
-            columns <= self.columns,
-            "solve scratch reserved for fewer columns"
-        );
-        if columns == 0 {
-            return;
-        }
-        let rhs = MatMut::from_column_major_slice_mut(rhs, n, columns);
+        assert_eq!(rhs.len(), n, "right-hand side of the wrong size");
+        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,
             rhs,
@@ -169,9 +139,4 @@ pub fn effective_stiffness(m: &SystemMatrices, dt: f64) -> Result<SparseColMat<u
     asm.add_scaled_matrix(Target::Stiffness, &m.mass, 1.0 / (NEWMARK_BETA * dt * dt));
     asm.add_scaled_matrix(Target::Stiffness, &m.damping, NEWMARK_GAMMA / (NEWMARK_BETA * dt));
     Ok(asm.finish(m.dof()).stiffness)
-}
-
-/// The factorised Newmark effective stiffness of a structure for step `dt`.
-pub fn factorise_effective_stiffness(m: &SystemMatrices, dt: f64) -> Result<SparseCholesky, SolverError> {
-    SparseCholesky::factorise(&effective_stiffness(m, dt)?)
 }
