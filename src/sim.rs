@@ -204,6 +204,8 @@ pub struct Simulation {
     /// ([`Simulation::select_inverse`]).
     inverse_start: usize,
     inverse_end: usize,
+    /// How far the leading wheel may run with the present inverse (m).
+    inverse_covers: f64,
     /// The wheels that load each other within a step: each vehicle's (in
     /// the wheel order, vehicle by vehicle), or all of them with solved
     /// influences.
@@ -418,6 +420,7 @@ impl Simulation {
             moments_needed: wheels.iter().any(|w| w.extended),
             inverse_start: 0,
             inverse_end: 0,
+            inverse_covers: f64::INFINITY,
             groups: Vec::new(),
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
@@ -557,10 +560,13 @@ impl Simulation {
 
     /// The selected inverse the compliances are read from (module doc):
     /// each vehicle's block, and the track's from the rearmost wheel's
-    /// element to [`INVERSE_REACH`] decay lengths and a tie spacing (the
-    /// most the vehicles run between window shifts) ahead of the leading
-    /// wheel, with the track beyond clamped: its effect on the compliances
-    /// is below `exp(-30)`.
+    /// element to [`INVERSE_REACH`] decay lengths and a margin ahead of the
+    /// leading wheel, with the track beyond clamped: its effect on the
+    /// compliances is below `exp(-30)`. The margin is a tie spacing (the
+    /// most the vehicles run between window shifts, which take the inverse
+    /// anew) or 10 decay lengths if more; on a track that does not move
+    /// with them, the step takes the inverse anew once the leading wheel
+    /// has run through the margin.
     fn select_inverse(&mut self) -> Result<(), SimError> {
         if self.solved_influences {
             return Ok(());
@@ -578,7 +584,9 @@ impl Simulation {
             [a, b, ..] => b.x - a.x,
             _ => 0.0,
         };
-        let reach = front + INVERSE_REACH * self.decay_length() + spacing;
+        let margin = spacing.max(10.0 * self.decay_length());
+        self.inverse_covers = front + margin;
+        let reach = front + INVERSE_REACH * self.decay_length() + margin;
         self.inverse_end = self.rail_dofs_to(reach);
         self.inverse_start = rear.min(self.inverse_end);
         self.k_eff
@@ -919,6 +927,9 @@ impl Simulation {
         self.speed = self.speed_at(self.time);
         self.distance += 0.5 * (v0 + self.speed) * self.dt;
         self.follow_vehicles()?;
+        if !self.solved_influences && (0..self.wheels.len()).any(|w| self.wheel_x(w) > self.inverse_covers) {
+            self.select_inverse()?;
+        }
         self.supports.passes = 0;
         for _ in 0..MAX_SUPPORT_PASSES {
             self.trial_step(&c)?;

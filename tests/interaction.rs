@@ -86,6 +86,31 @@ fn steady_state_at_20_km_h_stays_within_1_percent_of_the_static_load() {
     assert!(w.peak - w.min > 1.0, "{w:?}");
 }
 
+/// On a track that does not move with the wheel, the selected inverse is
+/// taken anew as the wheel runs on: over 12 ties of the Table 6.1 track at
+/// 100 km/h (a 1-DOF wheel, dt = 5e-5 s) the contact force is that of one
+/// solve per wheel (measured: 1e-12 of the static load; 0.9% if the
+/// inverse stayed where the wheel started).
+#[test]
+fn on_a_fixed_track_the_selected_inverse_follows_the_wheel() {
+    let case = table_6_1_wheel(100.0);
+    let build = || {
+        let track = Track::build(case.track.clone());
+        Simulation::new(track, case.riders.clone(), vec![], case.speed, 5e-5).unwrap()
+    };
+    let mut selected = build();
+    let mut exact = build().with_one_solve_per_wheel().unwrap();
+    assert_eq!(selected.solves_per_step(), 2);
+    let steps = (case.distance / case.speed / 5e-5) as usize;
+    let mut worst = 0.0_f64;
+    for _ in 0..steps {
+        selected.step().unwrap();
+        exact.step().unwrap();
+        worst = worst.max((selected.contact_forces()[0] - exact.contact_forces()[0]).abs() / 85e3);
+    }
+    assert!(worst < 1e-8, "{worst:e} of the static load");
+}
+
 #[test]
 fn at_rest_the_static_equilibrium_holds() {
     let mut case = table_6_1_wheel(0.0);
