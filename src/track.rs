@@ -177,7 +177,7 @@ pub enum Rails {
     Independent,
     /// Both rails on one track, coupled through the ties: a beam tie is one
     /// beam under both rails, free at both ends (the thesis's
-    /// recommendation for a three-dimensional model, section 7.2), each
+    /// recommendation for a three-dimensional model, section 8.3), each
     /// rail's half pitching on its own as in the single-rail model (the tie
     /// carries no torsion); a rigid tie stays a rigid half tie under each
     /// rail, so rigid ties do not couple the rails.

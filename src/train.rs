@@ -10,10 +10,11 @@
 //!   half-tie beam on its symmetry plane) with its truck sides on it, as the
 //!   thesis's validated model assumes; the two run on two threads;
 //! - coupled: both rails and all truck sides on one track whose beam ties
-//!   are whole beams under both rails (the thesis's 3-D recommendation), so
+//!   are whole beams under both rails (the thesis's 3-D recommendation, section 8.3), so
 //!   an impact on one rail reaches the other through the ties; one thread.
 //!
-//! The carbody's roll, which would also couple the rails, is not modelled.
+//! The carbody's roll and the wheelset's axle, which would also couple the
+//! rails, are not modelled.
 //! Wheels of one rail interact through that rail: the across-wheel force
 //! of section 4.6 reaches the next wheel with the rail wave delay.
 //!
@@ -390,8 +391,18 @@ pub enum TrainError {
     NotDiscrete,
     #[error("{id}: {source}")]
     Vehicle { id: WheelId, source: VehicleError },
-    #[error("{side} rail: {source}", side = side.name())]
-    Sim { side: Side, source: SimError },
+    /// A simulation failed: of one side's rail, or (`None`) of both rails
+    /// coupled.
+    #[error("{}: {source}", rails_label(*side))]
+    Sim { side: Option<Side>, source: SimError },
+}
+
+/// "left rail", "right rail", or "both rails" (`None`: coupled).
+fn rails_label(side: Option<Side>) -> String {
+    match side {
+        Some(s) => format!("{} rail", s.name()),
+        None => "both rails".to_string(),
+    }
 }
 
 /// A train's pass over a site: where its leading axle starts, how far it
@@ -461,7 +472,7 @@ impl Pass {
                 .riders(side, rail, self.lead_x)
                 .map_err(|(id, source)| TrainError::Vehicle { id, source })
         };
-        let simulate = |riders: Vec<Rider>, side: Side| {
+        let simulate = |riders: Vec<Rider>, side: Option<Side>| {
             Simulation::on_line(
                 line.clone(),
                 self.window_ties,
@@ -479,7 +490,7 @@ impl Pass {
                     .map(|side| {
                         scope.spawn(move || {
                             let (riders, wheels) = riders(side, 0)?;
-                            Ok((simulate(riders, side)?, wheels))
+                            Ok((simulate(riders, Some(side))?, wheels))
                         })
                     })
                     .collect();
@@ -509,7 +520,7 @@ impl Pass {
                         rail,
                     });
                 }
-                run.sims.push(simulate(all, Side::Left)?);
+                run.sims.push(simulate(all, None)?);
                 Ok(run)
             }
         }
