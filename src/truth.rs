@@ -148,8 +148,9 @@ impl Observer for GroundTruth {
         }
         record_extremes(&mut self.wheels, sim);
         for &i in &self.ties {
-            row.push(track.pad_force(i, u, v));
-            row.push(track.ballast_force(i, u, v));
+            let support = track.support_index(i, sim.index());
+            row.push(track.pad_force(support, u, v));
+            row.push(track.ballast_force(support, u, v));
         }
         for &x in &self.gauges {
             row.push(track.rail_shear_strain(sim.index(), x, u).unwrap_or(f64::NAN));

@@ -738,10 +738,11 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         }
     }
     let track = Track::build(case.track.clone());
-    if let Some(&bad) = args.ties.iter().find(|&&t| t >= track.ties.len()) {
+    let ties = track.spec.support.ties().len();
+    if let Some(&bad) = args.ties.iter().find(|&&t| t >= ties) {
         return Err(input_error(format!(
             "--tie {bad}: the track has ties 0 to {}",
-            track.ties.len() - 1
+            ties.saturating_sub(1)
         )));
     }
     let started = std::time::Instant::now();
