@@ -543,6 +543,28 @@ fn an_unknown_rail_model_is_refused() {
 }
 
 #[test]
+fn coupled_rails_on_a_continuous_foundation_are_refused() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/sites/fig-3-9-car-wheel-track.toml"
+    ))
+    .unwrap();
+    let path = scratch("coupled-continuous").join("site.toml");
+    std::fs::write(
+        &path,
+        text.replacen("[track]\n", "[track]\nrails = \"coupled\"\n", 1),
+    )
+    .unwrap();
+    let o = wildtwin(&["modes", "--site", path.to_str().unwrap()]);
+    assert_refused(
+        &o,
+        &path,
+        "track.rails",
+        "needs discrete ties to couple the rails",
+    );
+}
+
+#[test]
 fn bad_consists_are_refused_naming_file_and_entry() {
     let head = "[consist]\nname = \"x\"\n";
     let cases = [
