@@ -147,6 +147,8 @@ fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, 
         ("consist_file", consist_name.clone()),
         ("speed_m_s", speed.to_string()),
         ("dt_s", dt.to_string()),
+        ("rails", line.site.rails.name().to_string()),
+        ("approach_ties", line.approach.name().to_string()),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))

@@ -192,6 +192,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         ("consist_file", consist_in.name.clone()),
         ("speed_m_s", speed.to_string()),
         ("dt_s", args.dt.to_string()),
+        ("rails", line.site.rails.name().to_string()),
+        ("approach_ties", line.approach.name().to_string()),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
