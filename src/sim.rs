@@ -306,6 +306,15 @@ fn scatter_weights(x: &mut [f64], links: &[Link], weights: &[f64], scale: f64) {
     }
 }
 
+/// Each rider's vehicle freedoms, counted from `offset` (the track's
+/// freedoms).
+fn vehicle_ranges(riders: &[Rider], offset: usize) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+    riders.iter().scan(offset, |at, r| {
+        *at += r.vehicle.dof();
+        Some(*at - r.vehicle.dof()..*at)
+    })
+}
+
 /// Whether every two wheels stand at least [`INFLUENCE_REACH`] decay
 /// lengths `l = (E I dt^2 / m)^(1/4)` apart along the rail (module doc).
 fn wheels_apart(track: &Track, wheels: &[ContactWheel], dt: f64) -> bool {
@@ -514,7 +523,10 @@ impl Simulation {
         }
         let matrices = asm.finish(n);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
-        self.k_eff = Envelope::factorise(&k_eff_matrix, &self.vehicle_ranges(n_track))?;
+        self.k_eff = Envelope::factorise(
+            &k_eff_matrix,
+            &vehicle_ranges(&self.riders, n_track).collect::<Vec<_>>(),
+        )?;
         let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
@@ -546,8 +558,7 @@ impl Simulation {
         self.groups = if self.solved_influences {
             std::iter::once(0..self.wheels.len()).collect()
         } else {
-            self.vehicle_ranges(0)
-                .into_iter()
+            vehicle_ranges(&self.riders, 0)
                 .map(|r| self.wheel_range(r))
                 .collect()
         };
@@ -591,11 +602,8 @@ impl Simulation {
         self.inverse_start = rear.min(self.inverse_end);
         self.k_eff
             .select_inverse(self.inverse_start..self.inverse_end, self.inverse_end);
-        let mut first = self.track.dof();
-        for r in &self.riders {
-            let block = first..first + r.vehicle.dof();
+        for block in vehicle_ranges(&self.riders, self.track.dof()) {
             self.k_eff.select_inverse(block.clone(), block.end);
-            first += r.vehicle.dof();
         }
         Ok(())
     }
@@ -636,18 +644,6 @@ impl Simulation {
     /// The rail's decay length within a step, `l = (E I dt^2 / m)^(1/4)`.
     fn decay_length(&self) -> f64 {
         decay_length(&self.track, self.dt)
-    }
-
-    /// Each vehicle's freedoms, counted from `offset` (the track's freedoms).
-    fn vehicle_ranges(&self, offset: usize) -> Vec<std::ops::Range<usize>> {
-        let mut at = offset;
-        self.riders
-            .iter()
-            .map(|r| {
-                at += r.vehicle.dof();
-                at - r.vehicle.dof()..at
-            })
-            .collect()
     }
 
     /// The wheels (in the simulation's order) whose freedoms lie in the

@@ -572,18 +572,15 @@ pub fn run_rails<O: Observer + Send>(
     steps: usize,
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
-    assert_eq!(run.rails.len(), observers.len(), "one observer per rail");
     let failed = AtomicBool::new(false);
-    let rails_of = rails_per_sim(run);
     std::thread::scope(|scope| {
-        let mut rest = observers;
-        let mut handles = Vec::new();
-        for (sim, rails) in run.sims.iter_mut().zip(rails_of) {
-            let (mine, others) = rest.split_at_mut(rails.len());
-            rest = others;
-            let failed = &failed;
-            handles.push(scope.spawn(move || advance(sim, &rails, mine, steps, progress, failed)));
-        }
+        let handles: Vec<_> = per_simulation(run, observers)
+            .into_iter()
+            .map(|(sim, rails, mine)| {
+                let failed = &failed;
+                scope.spawn(move || advance(sim, &rails, mine, steps, progress, failed))
+            })
+            .collect();
         handles
             .into_iter()
             .map(|h| h.join().expect("a rail's thread does not panic"))
@@ -600,16 +597,32 @@ pub fn run_rails_in_turn<O: Observer>(
     steps: usize,
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
-    assert_eq!(run.rails.len(), observers.len(), "one observer per rail");
     let never = AtomicBool::new(false);
-    let rails_of = rails_per_sim(run);
-    let mut rest = observers;
-    for (sim, rails) in run.sims.iter_mut().zip(rails_of) {
-        let (mine, others) = rest.split_at_mut(rails.len());
-        rest = others;
+    for (sim, rails, mine) in per_simulation(run, observers) {
         advance(sim, &rails, mine, steps, progress, &never)?;
     }
     Ok(())
+}
+
+/// Each simulation with its track rails and their observers (the train's
+/// rails list a simulation's rails together, and `observers` follow them).
+type SimulationWork<'a, O> = (&'a mut Simulation, Vec<usize>, &'a mut [O]);
+
+/// The train's simulations, each with the work of its rails
+/// ([`SimulationWork`]).
+fn per_simulation<'a, O>(run: &'a mut TrainRun, observers: &'a mut [O]) -> Vec<SimulationWork<'a, O>> {
+    assert_eq!(run.rails.len(), observers.len(), "one observer per rail");
+    let rails_of = rails_per_sim(run);
+    let mut rest = observers;
+    run.sims
+        .iter_mut()
+        .zip(rails_of)
+        .map(|(sim, rails)| {
+            let (mine, others) = std::mem::take(&mut rest).split_at_mut(rails.len());
+            rest = others;
+            (sim, rails, mine)
+        })
+        .collect()
 }
 
 /// The track rails of each simulation, in the order of the train's rails

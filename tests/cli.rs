@@ -112,11 +112,13 @@ fn shapes_are_written_as_csv() {
 }
 
 fn bad_site(name: &str, from: &str, to: &str) -> (PathBuf, Output) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/sites/table-6-1-steady-state.toml"
-    ))
-    .unwrap();
+    bad_site_from("table-6-1-steady-state.toml", name, from, to)
+}
+
+/// Shipped site `site` with `from` replaced by `to`, analysed by `modes`.
+fn bad_site_from(site: &str, name: &str, from: &str, to: &str) -> (PathBuf, Output) {
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("sites").join(site);
+    let text = std::fs::read_to_string(fixture).unwrap();
     assert!(text.contains(from), "fixture edit `{from}` applies");
     let path = scratch(name).join("site.toml");
     std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
@@ -459,23 +461,29 @@ fn consist_file(name: &str, text: &str) -> PathBuf {
     path
 }
 
-#[test]
-fn simulate_runs_a_consist_on_both_rails_with_wheel_identities() {
-    let o = wildtwin(&[
+/// `simulate --json` of `consist` over the first 0.2 m of its pass on the
+/// CP site at dt = 5e-5 s, without a recording, with `extra` arguments.
+fn simulate_briefly(consist: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
         "simulate",
         "--site",
         "sites/cp-mountain-sub.toml",
         "--consist",
-        "consists/cp-1988-test-empty.toml",
+        consist,
         "--distance-m",
         "0.2",
         "--dt",
         "5e-5",
         "--no-recording",
         "--json",
-        "--progress",
-        "always",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    wildtwin(&args)
+}
+
+#[test]
+fn simulate_runs_a_consist_on_both_rails_with_wheel_identities() {
+    let o = simulate_briefly("consists/cp-1988-test-empty.toml", &["--progress", "always"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let wheels = v["wheels"].as_array().unwrap();
@@ -502,21 +510,7 @@ fn simulate_runs_a_consist_on_both_rails_with_wheel_identities() {
 
 #[test]
 fn simulate_runs_a_consist_on_coupled_rails() {
-    let o = wildtwin(&[
-        "simulate",
-        "--site",
-        "sites/cp-mountain-sub.toml",
-        "--consist",
-        "consists/cp-test-car-loaded.toml",
-        "--rails",
-        "coupled",
-        "--distance-m",
-        "0.2",
-        "--dt",
-        "5e-5",
-        "--no-recording",
-        "--json",
-    ]);
+    let o = simulate_briefly("consists/cp-test-car-loaded.toml", &["--rails", "coupled"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["run"]["rails"], "coupled");
@@ -544,18 +538,12 @@ fn an_unknown_rail_model_is_refused() {
 
 #[test]
 fn coupled_rails_on_a_continuous_foundation_are_refused() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/sites/fig-3-9-car-wheel-track.toml"
-    ))
-    .unwrap();
-    let path = scratch("coupled-continuous").join("site.toml");
-    std::fs::write(
-        &path,
-        text.replacen("[track]\n", "[track]\nrails = \"coupled\"\n", 1),
-    )
-    .unwrap();
-    let o = wildtwin(&["modes", "--site", path.to_str().unwrap()]);
+    let (path, o) = bad_site_from(
+        "fig-3-9-car-wheel-track.toml",
+        "coupled-continuous",
+        "[track]\n",
+        "[track]\nrails = \"coupled\"\n",
+    );
     assert_refused(
         &o,
         &path,
