@@ -14,11 +14,11 @@
 //! `cargo bench --bench recording`; nothing is asserted.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
-use wildtwin::calibration;
-use wildtwin::record::Recorder;
-use wildtwin::record::pass;
+use wildtwin::record::memory::DaqMemory;
+use wildtwin::run::{self, RunControl};
+use wildtwin::scenario::{RunLength, Scenario};
 use wildtwin::site::Site;
 use wildtwin::train::{Pass, observe_rails, run_rails};
 use wildtwin::truth::Extremes;
@@ -28,61 +28,34 @@ fn main() {
     let line = site.line().expect("discrete");
     let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).expect("consist");
     let (speed, dt, stretch) = (88.5 / 3.6, 2e-5, 6.0);
+    let scenario = Scenario::default()
+        .with_start_m(2.0)
+        .with_length(RunLength::Distance(stretch))
+        .with_dt_s(dt)
+        .with_speed_km_h(speed * 3.6);
     let pass = Pass::over_site(&train, &line, Some(2.0), Some(stretch), None).expect("pass");
-    let steps = (stretch / speed / dt).ceil() as usize;
+    let steps = run::steps_for(stretch, speed, dt);
     let simulated = steps as f64 * dt;
-    let build = || pass.build(&train, &line, &[], speed, dt).expect("build");
 
-    let mut rails = build();
+    let mut rails = pass.build(&train, &line, &[], speed, dt).expect("build");
     let mut obs = vec![Extremes::default(); 2];
     let start = Instant::now();
     observe_rails(&rails, &mut obs);
     run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");
     let bare = start.elapsed().as_secs_f64();
 
-    let mut statics = calibration::StaticTrack::for_instruments(&line, &site.instruments).expect("statics");
-    let calibration = calibration::calibrate(&mut statics, &site.instruments).expect("calibration");
-    let mut timed = |record: bool| {
-        let mut rails = build();
-        let mut observers = pass::observers(&site, &line, &mut statics, dt).expect("observers");
+    let timed = |record: bool| {
+        let mut prepared = run::prepare(&scenario).expect("prepare");
         let path = std::env::temp_dir().join("wildtwin-bench.mcap");
-        let mut recorder = record.then(|| {
-            let setup = pass::setup(
-                &site,
-                &line,
-                &train,
-                &rails.rails,
-                &calibration,
-                Default::default(),
-                vec![],
-            );
-            Recorder::create(&path, setup).expect("recorder")
-        });
         let start = Instant::now();
-        let stop = AtomicBool::new(false);
-        let done = pass::run(
-            &mut rails,
-            &mut observers,
-            steps,
-            dt,
-            &mut recorder,
-            &stop,
-            &AtomicUsize::new(0),
-            pass::RailThreads::OnePerRail,
-        )
-        .expect("run");
-        let extremes: Vec<_> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
-        let bytes = recorder.map(|r| {
-            let p = r
-                .finish(
-                    &extremes,
-                    done as f64 * dt,
-                    site.instruments.chain.sample_rate,
-                    false,
-                )
-                .expect("finish");
-            std::fs::metadata(p).expect("file").len()
-        });
+        let (_, written) = prepared
+            .record(
+                record.then_some(path.as_path()),
+                &mut None::<DaqMemory>,
+                &RunControl::default(),
+            )
+            .expect("run");
+        let bytes = written.map(|p| std::fs::metadata(p).expect("file").len());
         (start.elapsed().as_secs_f64(), bytes)
     };
     let (instrumented, _) = timed(false);

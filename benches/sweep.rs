@@ -7,8 +7,9 @@
 
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
+use wildtwin::scenario::OnDisk;
 use wildtwin::sweep::runner::{self, Manifest};
-use wildtwin::sweep::spec::{OnDisk, Spec};
+use wildtwin::sweep::spec::Spec;
 
 fn main() {
     let text = std::fs::read_to_string("sweeps/flats-example.toml").expect("the example sweep");

@@ -24,7 +24,7 @@
 //! from a run kept in memory ([`TruthMemory`], for sweeps).
 
 use crate::instrument::DaqSamples;
-use crate::record::pass::Sink;
+use crate::record::Sink;
 use crate::record::read::{Content, Contents, doubles};
 use crate::record::{RecordError, Setup, wheel_field};
 use crate::truth::{TraceBlock, WheelExtremes};

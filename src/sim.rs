@@ -83,6 +83,7 @@ use crate::beam;
 use crate::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::envelope::Envelope;
 use crate::irregularity::{RailDefect, WheelDefect};
+use crate::numerics::dense;
 use crate::solver::{NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness};
 use crate::track::{Line, Track};
 use crate::vehicle::Vehicle;
@@ -119,6 +120,8 @@ pub enum SimError {
     BadSpeedProfile,
     #[error("speed must be a finite number >= 0 m/s (got {0})")]
     BadSpeed(f64),
+    #[error("a vehicle's suspension leaves a freedom unrestrained with its wheels held: {0}")]
+    Unrestrained(dense::Singular),
     #[error("a vehicle runs on rail {rail}, but the track has {rails} rail(s)")]
     NoSuchRail { rail: usize, rails: usize },
 }
@@ -802,7 +805,7 @@ impl Simulation {
             }
             let mut offset = n_track;
             for r in riders {
-                settle_vehicle(&r.vehicle, &mut self.u[offset..offset + r.vehicle.dof()]);
+                settle_vehicle(&r.vehicle, &mut self.u[offset..offset + r.vehicle.dof()])?;
                 offset += r.vehicle.dof();
             }
             // wheel equilibrium: the contact force the vehicle needs
@@ -1195,11 +1198,15 @@ impl Simulation {
             if worst <= 1e-10 * scale {
                 return Ok(());
             }
-            solve_dense(
+            dense::solve(
                 &mut self.newton.jacobian[..size * size],
                 &mut self.newton.step[..size],
                 size,
-            );
+            )
+            .map_err(|e| SimError::Diverged {
+                time: self.time,
+                what: format!("the contact Newton's Jacobian: {e}"),
+            })?;
             for (i, w) in group.clone().enumerate() {
                 self.forces[w] = (self.forces[w] + self.newton.step[2 * i]).max(0.0);
                 self.moments[w] += self.newton.step[2 * i + 1];
@@ -1742,15 +1749,16 @@ fn check_time_step(track: &Track, wheels: &[ContactWheel], dt: f64) -> Result<()
     Ok(())
 }
 
-/// Settle a vehicle's non-wheel freedoms on their springs, wheels held.
-fn settle_vehicle(v: &Vehicle, u: &mut [f64]) {
+/// Settle a vehicle's non-wheel freedoms on their springs, wheels held; a
+/// vehicle whose springs leave a freedom unrestrained is refused.
+fn settle_vehicle(v: &Vehicle, u: &mut [f64]) -> Result<(), SimError> {
     let wheel: Vec<bool> = (0..v.dof())
         .map(|i| v.wheels.iter().any(|w| w.dof == i))
         .collect();
     let rest: Vec<usize> = (0..v.dof()).filter(|&i| !wheel[i]).collect();
     let n = rest.len();
     if n == 0 {
-        return;
+        return Ok(());
     }
     let mut a = vec![0.0; n * n];
     let mut b = vec![0.0; n];
@@ -1765,10 +1773,11 @@ fn settle_vehicle(v: &Vehicle, u: &mut [f64]) {
             a[r * n + c] = v.stiffness[i][j];
         }
     }
-    solve_dense(&mut a, &mut b, n);
+    dense::solve(&mut a, &mut b, n).map_err(SimError::Unrestrained)?;
     for (r, &i) in rest.iter().enumerate() {
         u[i] = b[r];
     }
+    Ok(())
 }
 
 /// `(K u)_row` for a complete symmetric sparse K (column `row` = row `row`).
@@ -1798,33 +1807,5 @@ fn add_product(y: &mut [f64], a: &SparseColMat<usize, f64>, x: &[f64]) {
                 y[idx[p]] += val[p] * xj;
             }
         }
-    }
-}
-
-/// Solve the dense `n x n` system `a x = b` in place (Gaussian elimination
-/// with partial pivoting); `b` becomes `x`.
-fn solve_dense(a: &mut [f64], b: &mut [f64], n: usize) {
-    for k in 0..n {
-        let p = (k..n)
-            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
-            .unwrap_or(k);
-        if p != k {
-            for c in 0..n {
-                a.swap(k * n + c, p * n + c);
-            }
-            b.swap(k, p);
-        }
-        let pivot = a[k * n + k];
-        for i in k + 1..n {
-            let f = a[i * n + k] / pivot;
-            for c in k..n {
-                a[i * n + c] -= f * a[k * n + c];
-            }
-            b[i] -= f * b[k];
-        }
-    }
-    for k in (0..n).rev() {
-        let s: f64 = (k + 1..n).map(|c| a[k * n + c] * b[c]).sum();
-        b[k] = (b[k] - s) / a[k * n + k];
     }
 }

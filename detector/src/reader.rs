@@ -32,19 +32,23 @@ pub struct ReadError {
     pub what: String,
 }
 
-/// The block message of `/daq/{rail}/block`.
+/// The block message of `/daq/{rail}/block`: the one encoding of it, for
+/// the simulator's recorder and this reader. The scalars have explicit
+/// presence (proto3 `optional`), so a block starting at 0 s still carries
+/// its start.
 #[derive(Clone, PartialEq, prost::Message)]
-struct DaqBlock {
-    #[prost(double, tag = "1")]
-    start_time_s: f64,
-    #[prost(double, tag = "2")]
-    sample_rate_hz: f64,
+pub struct DaqBlock {
+    #[prost(double, optional, tag = "1")]
+    pub start_time_s: Option<f64>,
+    #[prost(double, optional, tag = "2")]
+    pub sample_rate_hz: Option<f64>,
     #[prost(string, repeated, tag = "3")]
-    channels: Vec<String>,
-    #[prost(uint32, tag = "4")]
-    samples_per_channel: u32,
+    pub channels: Vec<String>,
+    #[prost(uint32, optional, tag = "4")]
+    pub samples_per_channel: Option<u32>,
+    /// Channel-major: each channel's samples in turn.
     #[prost(double, repeated, tag = "5")]
-    samples: Vec<f64>,
+    pub samples: Vec<f64>,
 }
 
 /// A DAQ channel as the `channels` metadata lists it.
@@ -433,15 +437,16 @@ fn rail_series(
             malformed += 1;
             continue;
         };
-        let n = b.samples_per_channel as usize;
-        if b.samples.len() != n * b.channels.len() || (b.sample_rate_hz - rate).abs() > 1e-9 * rate {
+        let n = b.samples_per_channel.unwrap_or_default() as usize;
+        let block_rate = b.sample_rate_hz.unwrap_or_default();
+        if b.samples.len() != n * b.channels.len() || (block_rate - rate).abs() > 1e-9 * rate {
             malformed += 1;
             continue;
         }
         for (i, name) in b.channels.iter().enumerate() {
             out.entry(name.clone())
                 .or_insert_with(|| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate))
-                .push(b.start_time_s, &b.samples[i * n..(i + 1) * n]);
+                .push(b.start_time_s.unwrap_or_default(), &b.samples[i * n..(i + 1) * n]);
         }
     }
     if malformed > 0 {

@@ -3,7 +3,7 @@
 //! with the setup's channel layout and calibration, the same numbers
 //! `detector::read_mcap` reads back from the recording.
 
-use super::pass::Sink;
+use super::Sink;
 use super::{RecordError, Setup};
 use crate::instrument::{DaqSamples, SensorKind};
 use crate::truth::TraceBlock;

@@ -29,7 +29,8 @@
 
 pub mod append;
 pub mod memory;
-pub mod pass;
+mod sink;
+pub use sink::Sink;
 pub mod read;
 #[cfg(feature = "rerun")]
 pub mod rrd;
@@ -166,7 +167,12 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
         path: p.display().to_string(),
         source,
     };
-    std::fs::write(&partial, bytes).map_err(|e| {
+    let write = || -> std::io::Result<()> {
+        let mut file = std::fs::File::create(&partial)?;
+        std::io::Write::write_all(&mut file, bytes)?;
+        file.sync_all()
+    };
+    write().map_err(|e| {
         let _ = std::fs::remove_file(&partial);
         io(&partial, e)
     })?;
@@ -265,14 +271,6 @@ impl Wire {
         self.varint(u64::from(number) << 3 | 2);
         self.varint(b.len() as u64);
         self.0.extend_from_slice(b);
-    }
-
-    fn packed_doubles(&mut self, number: u32, vs: impl ExactSizeIterator<Item = f64>) {
-        self.varint(u64::from(number) << 3 | 2);
-        self.varint(8 * vs.len() as u64);
-        for v in vs {
-            self.0.extend_from_slice(&v.to_le_bytes());
-        }
     }
 
     /// `time_s` and the values as fields 2...
@@ -833,17 +831,19 @@ impl Recorder {
         }
         let n = rows.len() / channels;
         let start = first as f64 / rate;
-        let mut wire = Wire(Vec::with_capacity(8 * rows.len() + 256));
-        wire.double(1, start);
-        wire.double(2, rate);
-        for s in &self.setup.rails[r].sensors {
-            wire.bytes(3, s.name.as_bytes());
-        }
-        wire.uint32(4, n as u32);
         let channel_major = (0..channels).flat_map(|c| (0..n).map(move |k| (c, k)));
-        let values: Vec<f64> = channel_major.map(|(c, k)| rows[k * channels + c]).collect();
-        wire.packed_doubles(5, values.into_iter());
-        self.raw(self.rails[r].block, start, &wire.0)
+        let block = detector::DaqBlock {
+            start_time_s: Some(start),
+            sample_rate_hz: Some(rate),
+            channels: self.setup.rails[r]
+                .sensors
+                .iter()
+                .map(|s| s.name.clone())
+                .collect(),
+            samples_per_channel: Some(n as u32),
+            samples: channel_major.map(|(c, k)| rows[k * channels + c]).collect(),
+        };
+        self.raw(self.rails[r].block, start, &block.encode_to_vec())
     }
 
     /// Finish the recording: the last blocks, the wheels' truth summary (as
@@ -966,8 +966,23 @@ mod tests {
         let mut wire = Wire(Vec::new());
         wire.varint(300);
         assert_eq!(wire.0, [0xac, 0x02]);
-        wire.0.clear();
-        wire.uint32(4, 1000);
-        assert_eq!(wire.0, [4 << 3, 0xe8, 0x07]);
+    }
+
+    #[test]
+    fn a_block_at_zero_carries_its_start() {
+        let block = detector::DaqBlock {
+            start_time_s: Some(0.0),
+            sample_rate_hz: Some(1e4),
+            channels: vec!["A1".into()],
+            samples_per_channel: Some(1000),
+            samples: vec![0.5; 1000],
+        };
+        let bytes = block.encode_to_vec();
+        // field 1, 64-bit: the tag and eight zero bytes, as proto3 without
+        // presence would have left out
+        assert_eq!(bytes[..9], [1 << 3 | 1, 0, 0, 0, 0, 0, 0, 0, 0]);
+        // field 4, varint 1000
+        let at = 9 + 9 + 4;
+        assert_eq!(bytes[at..at + 3], [4 << 3, 0xe8, 0x07]);
     }
 }

@@ -6,20 +6,14 @@
 //! the detector's readings. A detection that matches no simulated wheel
 //! gets a row of its own, with no truth.
 
-use super::spec::Scenario;
-use crate::calibration::{self, StaticTrack};
 use crate::evaluate::{self, Evaluation, Truth, TruthMemory, instrumented_zone, peak_inside};
-use crate::record::memory::{DaqMemory, detector_recording};
-use crate::record::pass::{self as pass_run, RailThreads, tread_label};
-use crate::record::{Recorder, Setup, wheel_field};
-use crate::site::Site;
-use crate::track::Line;
-use crate::train::{Pass, Train};
-use crate::truth::WheelExtremes;
+use crate::record::memory::DaqMemory;
+use crate::record::wheel_field;
+use crate::run::observers::tread_label;
+use crate::run::{PreparedPass, RailThreads, RunControl};
+use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
@@ -99,119 +93,29 @@ fn finite(x: f64) -> Option<f64> {
 
 /// Run `scenario`, writing its recording to `recording` if given.
 pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRow>, RunStats), RunError> {
-    let config = scenario.detector_config().map_err(failed)?;
-    let pass = simulate(scenario, recording)?;
-    let input = detector_recording(&pass.setup, &pass.daq);
-    let report = detector::detect(&input, &config).map_err(failed)?;
-    let truth = pass.truth.truth(&pass.setup, &pass.extremes);
-    let scores = evaluate::evaluate(&input, &report, &truth, &config.rules);
-    Ok((rows(&pass, &input, &report, &truth, &scores), pass.stats.clone()))
-}
-
-/// A simulated pass: what the rows are made of.
-struct Simulated {
-    train: Train,
-    setup: Setup,
-    daq: DaqMemory,
-    truth: TruthMemory,
-    extremes: Vec<Vec<WheelExtremes>>,
-    stats: RunStats,
-}
-
-/// The scenario's train over its site from a settled state, the DAQ and
-/// the truth kept in memory (and recorded to `recording`).
-fn simulate(scenario: &Scenario, recording: Option<&Path>) -> Result<Simulated, RunError> {
-    let site = Site::parse(&scenario.site.1, &scenario.site.0).map_err(failed)?;
-    let (consist_name, consist_text, consist_dir) = &scenario.consist;
-    let train = crate::consist::parse(consist_text, consist_name, consist_dir).map_err(failed)?;
-    let approach = scenario.approach_ties.unwrap_or(site.approach);
-    let line = Line::new(site.track.clone())
-        .ok_or_else(|| RunError(format!("{}: a train runs on discrete ties", scenario.site.0)))?
-        .with_approach(approach);
-    let (speed, dt) = (scenario.speed_km_h / 3.6, scenario.dt_s);
-    let pass = Pass::over_site(
-        &train,
-        &line,
-        scenario.start_m,
-        scenario.distance_m,
-        scenario.window_ties,
-    )
-    .map_err(failed)?;
-    let steps = (pass.distance / speed / dt).ceil() as usize;
-    let mut statics = StaticTrack::for_instruments(&line, &site.instruments).map_err(failed)?;
-    let calibration = calibration::calibrate(&mut statics, &site.instruments).map_err(failed)?;
-    let mut observers = pass_run::observers(&site, &line, &mut statics, dt).map_err(failed)?;
-    let mut rails = pass.build(&train, &line, &[], speed, dt).map_err(failed)?;
-    let scenario_meta: BTreeMap<String, String> = [
-        ("site_file", scenario.site.0.clone()),
-        ("consist_file", consist_name.clone()),
-        ("speed_m_s", speed.to_string()),
-        ("dt_s", dt.to_string()),
-        ("rails", line.site.rails.name().to_string()),
-        ("approach_ties", line.approach.name().to_string()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
-    let setup = pass_run::setup(
-        &site,
-        &line,
-        &train,
-        &rails.rails,
-        &calibration,
-        scenario_meta,
-        Vec::new(),
-    );
-    let mut recorder = match recording {
-        Some(path) => Some(Recorder::create(path, setup.clone()).map_err(failed)?),
-        None => None,
-    };
+    let mut prepared = crate::run::prepare(scenario).map_err(failed)?;
     let mut memory = (DaqMemory::default(), TruthMemory::default());
-    let outcome = pass_run::run(
-        &mut rails,
-        &mut observers,
-        steps,
-        dt,
-        &mut (&mut recorder, &mut memory),
-        &AtomicBool::new(false),
-        &AtomicUsize::new(0),
-        RailThreads::Caller,
-    );
-    let extremes: Vec<Vec<WheelExtremes>> = observers.iter().map(|(_, t)| t.extremes.clone()).collect();
-    match (outcome, recorder) {
-        (Err(e), r) => {
-            if let Some(r) = r {
-                r.abandon();
-            }
-            return Err(failed(e));
-        }
-        (Ok(_), Some(r)) => {
-            let rate = site.instruments.chain.sample_rate;
-            r.finish(&extremes, steps as f64 * dt, rate, false)
-                .map_err(failed)?;
-        }
-        (Ok(_), None) => {}
-    }
+    let control = RunControl::new(RailThreads::Caller);
+    let (outcome, _) = prepared
+        .record(recording, &mut memory, &control)
+        .map_err(failed)?;
     let (daq, truth) = memory;
+    let input = prepared.detector_input(&daq);
+    let report = detector::detect(&input, &prepared.parsed.detector).map_err(failed)?;
+    let truth = truth.truth(&prepared.setup, &outcome.extremes);
+    let scores = evaluate::evaluate(&input, &report, &truth, &prepared.parsed.detector.rules);
     let stats = RunStats {
-        steps,
-        dof_per_rail: rails.sims[0].dof(),
-        simulated_s: steps as f64 * dt,
+        steps: outcome.steps,
+        dof_per_rail: prepared.dof_per_rail(),
+        simulated_s: outcome.simulated_s,
     };
-    Ok(Simulated {
-        train,
-        setup,
-        daq,
-        truth,
-        extremes,
-        stats,
-    })
+    Ok((rows(&prepared, &input, &report, &truth, &scores), stats))
 }
 
 /// A row for every simulated wheel, with the detector's reading of it if
 /// any, then one for every detection of no simulated wheel.
 fn rows(
-    pass: &Simulated,
+    pass: &PreparedPass,
     input: &detector::Recording,
     report: &detector::Report,
     truth: &Truth,
@@ -230,7 +134,7 @@ fn rows(
             });
             let site_peak = peak_inside(&rail_truth.force[&name], &rail_truth.x[&name], &[zone]);
             let mut row = WheelRow::unread(wheel.id.car, wheel.id.truck, wheel.id.axle, rail.side.name());
-            row.tread = tread_label(&pass.train, &wheel.id);
+            row.tread = tread_label(&pass.parsed.train, &wheel.id);
             row.static_load_n = rail_truth.static_load.get(&name).copied().and_then(finite);
             row.true_peak_n = finite(site_peak);
             if let Some((k, score)) = found {

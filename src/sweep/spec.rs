@@ -34,10 +34,13 @@
 //! uniform = [1.0e8, 3.0e8] # or log_uniform = [a, b], or choice = [...]
 //! ```
 //!
-//! A key is a dotted path into one of the base documents, `site.`,
-//! `consist.` or `detector.` (a number steps into an array:
-//! `consist.wheel.0`), or one of the run's own keys: `speed_km_h`, `dt_s`,
-//! `approach_ties`, `window_ties`, `start_m`, `distance_m`. Every run's documents are parsed and
+//! The base is a scenario file ([`crate::scenario`]): a missing run key
+//! takes its default. A key is a dotted path into one of the base
+//! documents, `site.`, `consist.` or `detector.` (a number steps into an
+//! array: `consist.wheel.0`), or one of the scenario's own keys
+//! ([`crate::scenario::Key`]: `speed_km_h`, `dt_s`, `approach_ties`,
+//! `rails`, `window_ties`, `elements_per_span`, `start_m`, `distance_m`,
+//! `duration_s`, `rail_defects`, `contact`, `springs`). Every run's documents are parsed and
 //! validated when the sweep is planned, so a bad value is found before any
 //! run starts, and named with its dimension.
 //!
@@ -47,55 +50,20 @@
 //! the same at every grid point: the grid points are compared on common
 //! random numbers.
 //!
-//! A run's identity is the CRC-64/XZ of its scenario's canonical form:
-//! every document after its overrides, keys sorted, numbers in Rust's
-//! shortest round-trip form, then the run's keys. The same scenario has
-//! the same identity in any sweep, whatever its file names or its order.
+//! A run's identity is its scenario's ([`Scenario::identity`]): the
+//! CRC-64/XZ of every document after its overrides, keys sorted, numbers
+//! in Rust's shortest round-trip form, then the run's keys. The same
+//! scenario has the same identity in any sweep, whatever its file names or
+//! its order.
 
 use crate::irregularity::SplitMix64;
-use crate::site::Site;
-use crate::track::Approach;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use crate::scenario::{DOCUMENTS, Files, Key, Scenario, Source};
+use std::path::PathBuf;
 
-/// The base's documents.
-pub const DOCUMENT_KEYS: [&str; 3] = ["site", "consist", "detector"];
-
-/// The run keys a dimension may set besides the documents' keys.
-pub const RUN_KEYS: [&str; 6] = [
-    "speed_km_h",
-    "dt_s",
-    "approach_ties",
-    "window_ties",
-    "start_m",
-    "distance_m",
-];
-
-/// Columns of the results that a dimension's name may not take.
-pub const RESERVED_NAMES: [&str; 22] = [
-    "run_id",
-    "run",
-    "speed_km_h",
-    "car",
-    "truck",
-    "axle",
-    "side",
-    "tread",
-    "static_load_n",
-    "true_peak_n",
-    "true_peak_windows_n",
-    "detected",
-    "matched",
-    "average_n",
-    "maximum_n",
-    "dynamic_n",
-    "ratio",
-    "acceleration_m_s2",
-    "cribs",
-    "coverage",
-    "alarms",
-    "draw",
-];
+/// The scenario keys a dimension may set besides the documents' keys.
+fn run_keys() -> Vec<&'static str> {
+    Key::ALL.iter().map(|k| k.name()).collect()
+}
 
 /// A sweep specification that breaks a rule.
 #[derive(Debug, thiserror::Error)]
@@ -113,25 +81,6 @@ pub struct Document {
     pub table: toml::Table,
     /// Where the document's relative paths (wheel profiles) start.
     pub dir: PathBuf,
-}
-
-/// Where a spec's base documents are found.
-pub trait Files {
-    /// The text of `path` (as written in the spec) and the name and
-    /// directory to report and resolve it by.
-    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String>;
-}
-
-/// Files on disk, relative to the spec's folder.
-pub struct OnDisk(pub PathBuf);
-
-impl Files for OnDisk {
-    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String> {
-        let full = self.0.join(path);
-        let text = std::fs::read_to_string(&full).map_err(|e| format!("{}: {e}", full.display()))?;
-        let dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
-        Ok((full.display().to_string(), text, dir))
-    }
 }
 
 /// A value of a result column.
@@ -230,23 +179,6 @@ pub struct Spec {
     random: Vec<RandomDimension>,
 }
 
-/// The scenario of one run: its documents as TOML text, and the run keys.
-#[derive(Clone, Debug)]
-pub struct Scenario {
-    pub site: (String, String),
-    pub consist: (String, String, PathBuf),
-    /// The detector configuration (name, text).
-    pub detector: (String, String),
-    pub speed_km_h: f64,
-    pub dt_s: f64,
-    pub approach_ties: Option<Approach>,
-    pub window_ties: Option<usize>,
-    /// Where the leading axle starts (m), and how far it runs; default: the
-    /// pass over the whole site ([`crate::train::Pass::over_site`]).
-    pub start_m: Option<f64>,
-    pub distance_m: Option<f64>,
-}
-
 /// One run of a sweep.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -268,9 +200,6 @@ impl Run {
     }
 }
 
-/// The CRC-64 of run identities.
-const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
-
 impl Spec {
     /// Parse a spec; `files` finds its base documents.
     pub fn parse(text: &str, file: &str, files: &dyn Files) -> Result<Self, SpecError> {
@@ -291,20 +220,25 @@ impl Spec {
         let seed = integer(sweep, "sweep.seed", "seed", Some(0)).map_err(err)? as u64;
         let draws = integer(sweep, "sweep.draws", "draws", Some(0)).map_err(err)? as usize;
         let base = table(&root, "base").map_err(err)?;
-        let base_keys: Vec<&str> = DOCUMENT_KEYS.iter().chain(&RUN_KEYS).copied().collect();
+        let base_keys: Vec<&str> = DOCUMENTS.into_iter().chain(run_keys()).collect();
         check_keys(base, "base.", &base_keys).map_err(err)?;
         let document = |key: &str| -> Result<Option<Document>, SpecError> {
             let Some(v) = base.get(key) else { return Ok(None) };
             let path = v
                 .as_str()
                 .ok_or_else(|| err(format!("key `base.{key}`: must be a file path (string)")))?;
-            let (name, text, dir) = files
+            let source = files
                 .read(path)
-                .map_err(|e| err(format!("key `base.{key}`: cannot read {e}")))?;
-            let table = text
+                .map_err(|e| err(format!("key `base.{key}`: {e}")))?;
+            let table = source
+                .text
                 .parse::<toml::Table>()
-                .map_err(|e| err(format!("key `base.{key}`: {name}: {}", e.message())))?;
-            Ok(Some(Document { name, table, dir }))
+                .map_err(|e| err(format!("key `base.{key}`: {}: {}", source.name, e.message())))?;
+            Ok(Some(Document {
+                name: source.name,
+                table,
+                dir: source.dir,
+            }))
         };
         let required =
             |key: &str| document(key)?.ok_or_else(|| err(format!("key `base.{key}`: missing (a file path)")));
@@ -314,17 +248,18 @@ impl Spec {
         // dimension may set any of its keys
         let detector = match document("detector")? {
             Some(d) => d,
-            None => Document {
-                name: "the built-in detector configuration".into(),
-                table: detector::DEFAULT_TOML
-                    .parse()
-                    .expect("the built-in configuration is TOML"),
-                dir: PathBuf::new(),
-            },
+            None => {
+                let built_in = Source::default_detector();
+                Document {
+                    name: built_in.name,
+                    table: built_in.text.parse().expect("the built-in configuration is TOML"),
+                    dir: built_in.dir,
+                }
+            }
         };
         let run: toml::Table = base
             .iter()
-            .filter(|(k, _)| RUN_KEYS.contains(&k.as_str()))
+            .filter(|(k, _)| Key::from_name(k).is_some())
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
         let grid = dimensions(&root, "grid", grid_dimension).map_err(err)?;
@@ -442,7 +377,7 @@ impl Spec {
                     sets.push((r.name.as_str(), r.key.clone(), v));
                 }
                 let scenario = self.resolve(&sets).map_err(err)?;
-                let id = CRC64.checksum(canonical(&scenario).as_bytes());
+                let id = scenario.identity();
                 runs.push(Run {
                     index: runs.len(),
                     id,
@@ -492,168 +427,42 @@ impl Spec {
                 "site" => set(&mut site, path, value.clone()),
                 "consist" => set(&mut consist, path, value.clone()),
                 "detector" => set(&mut detector, path, value.clone()),
-                k if RUN_KEYS.contains(&k) && path.is_empty() => {
+                k if Key::from_name(k).is_some() && path.is_empty() => {
                     run.insert(k.to_string(), value.clone());
                     Ok(())
                 }
                 _ => Err(format!(
                     "a key starts with `site.`, `consist.` or `detector.`, or is one of {}",
-                    RUN_KEYS.join(", ")
+                    run_keys().join(", ")
                 )),
             }
             .map_err(context)?;
         }
-        let scenario = Scenario {
-            site: (
-                self.site.name.clone(),
-                toml::to_string(&site).map_err(|e| e.to_string())?,
-            ),
-            consist: (
-                self.consist.name.clone(),
-                toml::to_string(&consist).map_err(|e| e.to_string())?,
-                self.consist.dir.clone(),
-            ),
-            detector: (
-                self.detector.name.clone(),
-                toml::to_string(&detector).map_err(|e| e.to_string())?,
-            ),
-            speed_km_h: run_number(&run, "speed_km_h")?.ok_or("key `base.speed_km_h`: missing")?,
-            dt_s: run_number(&run, "dt_s")?.ok_or("key `base.dt_s`: missing")?,
-            approach_ties: match run.get("approach_ties") {
-                None => None,
-                Some(v) => match v.as_str().and_then(Approach::from_name) {
-                    Some(a) => Some(a),
-                    None => {
-                        return Err(format!(
-                            "key `approach_ties`: must be one of {:?} (got {v})",
-                            Approach::NAMES
-                        ));
-                    }
-                },
-            },
-            window_ties: match run.get("window_ties") {
-                None => None,
-                Some(toml::Value::Integer(n)) if *n > 0 => Some(*n as usize),
-                Some(v) => return Err(format!("key `window_ties`: must be an integer > 0 (got {v})")),
-            },
-            start_m: run_number(&run, "start_m")?,
-            distance_m: run_number(&run, "distance_m")?,
+        let source = |document: &Document, table: &toml::Table| -> Result<Source, String> {
+            let text = toml::to_string(table).map_err(|e| e.to_string())?;
+            Ok(Source::text(&document.name, &text, &document.dir))
         };
-        scenario.validate(sets)?;
+        let mut scenario = Scenario::new(source(&self.site, &site)?, source(&self.consist, &consist)?)
+            .with_detector(source(&self.detector, &detector)?);
+        for (key, value) in &run {
+            scenario.set(key, value).map_err(|e| e.to_string())?;
+        }
+        validate(&scenario, sets)?;
         Ok(scenario)
     }
 }
 
-impl Scenario {
-    /// Parse every document, so a bad value stops the plan: the error
-    /// names the dimensions that set anything.
-    fn validate(&self, sets: &[(&str, String, toml::Value)]) -> Result<(), String> {
-        let context = |e: String| {
-            if sets.is_empty() {
-                e
-            } else {
-                let set: Vec<String> = sets.iter().map(|(_, k, v)| format!("{k} = {v}")).collect();
-                format!("the run with {}: {e}", set.join(", "))
-            }
-        };
-        if !(self.speed_km_h.is_finite() && self.speed_km_h > 0.0) {
-            return Err(context(format!(
-                "key `speed_km_h`: must be > 0 (got {})",
-                self.speed_km_h
-            )));
+/// Check every rule of a run's scenario, so a bad value stops the plan:
+/// the error names the dimensions that set anything.
+fn validate(scenario: &Scenario, sets: &[(&str, String, toml::Value)]) -> Result<(), String> {
+    scenario.validate().map_err(|e| {
+        if sets.is_empty() {
+            e.to_string()
+        } else {
+            let set: Vec<String> = sets.iter().map(|(_, k, v)| format!("{k} = {v}")).collect();
+            format!("the run with {}: {e}", set.join(", "))
         }
-        if let Some(x) = self.start_m.filter(|x| !x.is_finite()) {
-            return Err(context(format!(
-                "key `start_m`: must be a finite number (got {x})"
-            )));
-        }
-        if let Some(d) = self.distance_m.filter(|d| !(d.is_finite() && *d > 0.0)) {
-            return Err(context(format!("key `distance_m`: must be > 0 (got {d})")));
-        }
-        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s < 1e-2) {
-            return Err(context(format!(
-                "key `dt_s`: must be > 0 and < 0.01 (got {})",
-                self.dt_s
-            )));
-        }
-        Site::parse(&self.site.1, &self.site.0).map_err(|e| context(e.to_string()))?;
-        crate::consist::parse(&self.consist.1, &self.consist.0, &self.consist.2)
-            .map_err(|e| context(e.to_string()))?;
-        self.detector_config().map_err(|e| context(e.to_string()))?;
-        Ok(())
-    }
-
-    /// The detector configuration of this run.
-    pub fn detector_config(&self) -> Result<detector::Config, detector::ConfigError> {
-        detector::Config::from_toml(&self.detector.0, &self.detector.1)
-    }
-}
-
-/// The canonical form of a scenario, hashed for its identity.
-pub fn canonical(s: &Scenario) -> String {
-    let mut out = String::new();
-    let doc = |out: &mut String, name: &str, text: &str| {
-        let table: toml::Table = text.parse().expect("a scenario's documents are valid TOML");
-        out.push_str(name);
-        out.push('=');
-        canonical_value(out, &toml::Value::Table(table));
-        out.push('\n');
-    };
-    doc(&mut out, "site", &s.site.1);
-    doc(&mut out, "consist", &s.consist.1);
-    doc(&mut out, "detector", &s.detector.1);
-    let _ = write!(
-        out,
-        "speed_km_h={:?}\ndt_s={:?}\napproach_ties={:?}\nwindow_ties={:?}\nstart_m={:?}\ndistance_m={:?}\n",
-        s.speed_km_h,
-        s.dt_s,
-        s.approach_ties.map(Approach::name),
-        s.window_ties,
-        s.start_m,
-        s.distance_m
-    );
-    out
-}
-
-/// `value` with its tables' keys sorted, whatever the map's own order.
-fn canonical_value(out: &mut String, value: &toml::Value) {
-    match value {
-        toml::Value::Table(t) => {
-            let mut keys: Vec<&String> = t.keys().collect();
-            keys.sort();
-            out.push('{');
-            for (i, k) in keys.into_iter().enumerate() {
-                if i > 0 {
-                    out.push(',');
-                }
-                let _ = write!(out, "{k:?}:");
-                canonical_value(out, &t[k]);
-            }
-            out.push('}');
-        }
-        toml::Value::Array(a) => {
-            out.push('[');
-            for (i, v) in a.iter().enumerate() {
-                if i > 0 {
-                    out.push(',');
-                }
-                canonical_value(out, v);
-            }
-            out.push(']');
-        }
-        toml::Value::Float(f) => {
-            let _ = write!(out, "{f:?}");
-        }
-        toml::Value::Integer(i) => {
-            let _ = write!(out, "{i}");
-        }
-        toml::Value::String(s) => {
-            let _ = write!(out, "{s:?}");
-        }
-        other => {
-            let _ = write!(out, "{other}");
-        }
-    }
+    })
 }
 
 /// Set the dotted `path` in `table` to `value`; a number steps into an
@@ -703,15 +512,6 @@ fn set_in(here: &mut toml::Value, steps: &[&str], at: usize, value: toml::Value)
         _ => return Err(format!("`{}` is a value, not a table", steps[..at].join("."))),
     };
     set_in(next, steps, at + 1, value)
-}
-
-fn run_number(run: &toml::Table, key: &str) -> Result<Option<f64>, String> {
-    match run.get(key) {
-        None => Ok(None),
-        Some(toml::Value::Float(f)) => Ok(Some(*f)),
-        Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-        Some(v) => Err(format!("key `{key}`: must be a number (got {v})")),
-    }
 }
 
 fn check_keys(t: &toml::Table, prefix: &str, allowed: &[&str]) -> Result<(), String> {
@@ -781,7 +581,7 @@ fn dimension_name(t: &toml::Table, at: &str) -> Result<String, String> {
         }
     };
     let speed_dimension = name == "speed_km_h" && t.get("key").and_then(|k| k.as_str()) == Some("speed_km_h");
-    if RESERVED_NAMES.contains(&name.as_str()) && !speed_dimension {
+    if super::table::reserved_names().any(|r| r == name) && !speed_dimension {
         return Err(format!(
             "key `{at}.name`: `{name}` is a column of the results already; choose another name"
         ));

@@ -42,18 +42,82 @@ enum Column {
     Flag(Vec<bool>),
 }
 
+/// How a column of the results' own reads a row.
+#[derive(Clone, Copy)]
+enum Field {
+    Text(fn(&Row) -> String),
+    Integer(fn(&Row) -> i64),
+    Count(fn(&Row) -> Option<i64>),
+    Number(fn(&Row) -> Option<f64>),
+    Flag(fn(&Row) -> bool),
+}
+
+impl Field {
+    fn column(self, rows: &[Row]) -> Column {
+        match self {
+            Field::Text(f) => Column::Text(rows.iter().map(f).collect()),
+            Field::Integer(f) => Column::Integer(rows.iter().map(f).collect()),
+            Field::Count(f) => Column::Count(rows.iter().map(f).collect()),
+            Field::Number(f) => Column::Number(rows.iter().map(f).collect()),
+            Field::Flag(f) => Column::Flag(rows.iter().map(f).collect()),
+        }
+    }
+}
+
+/// The results' columns before the dimensions': the run.
+const RUN_COLUMNS: [(&str, Field); 2] = [
+    ("run_id", Field::Text(|r| r.run_id.clone())),
+    ("run", Field::Integer(|r| r.run as i64)),
+];
+
+/// The results' columns after the dimensions': the speed and the wheel's
+/// [`WheelRow`].
+const WHEEL_COLUMNS: [(&str, Field); 19] = [
+    ("speed_km_h", Field::Number(|r| Some(r.speed_km_h))),
+    ("car", Field::Integer(|r| r.wheel.car as i64)),
+    ("truck", Field::Integer(|r| r.wheel.truck as i64)),
+    ("axle", Field::Integer(|r| r.wheel.axle as i64)),
+    ("side", Field::Text(|r| r.wheel.side.clone())),
+    ("tread", Field::Text(|r| r.wheel.tread.clone())),
+    ("static_load_n", Field::Number(|r| r.wheel.static_load_n)),
+    ("true_peak_n", Field::Number(|r| r.wheel.true_peak_n)),
+    (
+        "true_peak_windows_n",
+        Field::Number(|r| r.wheel.true_peak_windows_n),
+    ),
+    ("detected", Field::Flag(|r| r.wheel.detected)),
+    ("matched", Field::Flag(|r| r.wheel.matched)),
+    ("average_n", Field::Number(|r| r.wheel.average_n)),
+    ("maximum_n", Field::Number(|r| r.wheel.maximum_n)),
+    ("dynamic_n", Field::Number(|r| r.wheel.dynamic_n)),
+    ("ratio", Field::Number(|r| r.wheel.ratio)),
+    ("acceleration_m_s2", Field::Number(|r| r.wheel.acceleration_m_s2)),
+    ("cribs", Field::Count(|r| r.wheel.cribs.map(|c| c as i64))),
+    ("coverage", Field::Number(|r| r.wheel.coverage)),
+    ("alarms", Field::Text(|r| r.wheel.alarms.clone())),
+];
+
+/// The names a dimension may not take: the results' own columns, and
+/// `draw` (a run record's).
+pub fn reserved_names() -> impl Iterator<Item = &'static str> {
+    RUN_COLUMNS
+        .iter()
+        .chain(&WHEEL_COLUMNS)
+        .map(|(name, _)| *name)
+        .chain(["draw"])
+}
+
 impl Table {
     /// Every column with its name, in the table's order.
     fn columns(&self) -> Vec<(String, Column)> {
-        let r = &self.rows;
-        let text = |f: fn(&Row) -> String| Column::Text(r.iter().map(f).collect());
-        let int = |f: fn(&Row) -> i64| Column::Integer(r.iter().map(f).collect());
-        let num = |f: fn(&Row) -> Option<f64>| Column::Number(r.iter().map(f).collect());
-        let mut out = vec![
-            ("run_id".to_string(), text(|r| r.run_id.clone())),
-            ("run".to_string(), int(|r| r.run as i64)),
-        ];
+        let own = |list: &[(&str, Field)]| -> Vec<(String, Column)> {
+            list.iter()
+                .map(|(name, f)| (name.to_string(), f.column(&self.rows)))
+                .collect()
+        };
+        let mut out = own(&RUN_COLUMNS);
         for (k, (name, numeric)) in self.dimensions.iter().enumerate() {
+            let r = &self.rows;
             let column = if *numeric {
                 Column::Number(r.iter().map(|row| row.values[k].number()).collect())
             } else {
@@ -61,42 +125,7 @@ impl Table {
             };
             out.push((name.clone(), column));
         }
-        out.extend([
-            ("speed_km_h".to_string(), num(|r| Some(r.speed_km_h))),
-            ("car".to_string(), int(|r| r.wheel.car as i64)),
-            ("truck".to_string(), int(|r| r.wheel.truck as i64)),
-            ("axle".to_string(), int(|r| r.wheel.axle as i64)),
-            ("side".to_string(), text(|r| r.wheel.side.clone())),
-            ("tread".to_string(), text(|r| r.wheel.tread.clone())),
-            ("static_load_n".to_string(), num(|r| r.wheel.static_load_n)),
-            ("true_peak_n".to_string(), num(|r| r.wheel.true_peak_n)),
-            (
-                "true_peak_windows_n".to_string(),
-                num(|r| r.wheel.true_peak_windows_n),
-            ),
-            (
-                "detected".to_string(),
-                Column::Flag(r.iter().map(|r| r.wheel.detected).collect()),
-            ),
-            (
-                "matched".to_string(),
-                Column::Flag(r.iter().map(|r| r.wheel.matched).collect()),
-            ),
-            ("average_n".to_string(), num(|r| r.wheel.average_n)),
-            ("maximum_n".to_string(), num(|r| r.wheel.maximum_n)),
-            ("dynamic_n".to_string(), num(|r| r.wheel.dynamic_n)),
-            ("ratio".to_string(), num(|r| r.wheel.ratio)),
-            (
-                "acceleration_m_s2".to_string(),
-                num(|r| r.wheel.acceleration_m_s2),
-            ),
-            (
-                "cribs".to_string(),
-                Column::Count(r.iter().map(|r| r.wheel.cribs.map(|c| c as i64)).collect()),
-            ),
-            ("coverage".to_string(), num(|r| r.wheel.coverage)),
-            ("alarms".to_string(), text(|r| r.wheel.alarms.clone())),
-        ]);
+        out.extend(own(&WHEEL_COLUMNS));
         out
     }
 

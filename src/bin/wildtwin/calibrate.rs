@@ -20,7 +20,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     let line = site.line().ok_or_else(|| {
         super::input_error(format!(
             "{}: a site's circuits sit in the cribs of discrete ties; this track is continuous",
-            input.name()
+            input.name
         ))
     })?;
     let mut statics = calibration::StaticTrack::for_instruments(&line, &site.instruments)?;

@@ -6,11 +6,10 @@ use clap::{Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use wildtwin::contact::{ContactLaw, ContactModel};
-use wildtwin::irregularity::{RailDefect, Roughness, WheelDefect};
 use wildtwin::modal::{self, AttachedWheel, ModalModel, Mode};
 use wildtwin::presets::InteractionCase;
 use wildtwin::presets::{self, MODAL_PRESETS, ModalSubject};
+use wildtwin::scenario::grammar;
 use wildtwin::sim::Rider;
 use wildtwin::sim::{SimError, Simulation};
 use wildtwin::site::{Site, SiteError};
@@ -567,114 +566,27 @@ fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
     })
 }
 
-/// `WHEEL:haversine:LENGTH_MM[:START_M]`, `WHEEL:chord:...` or `WHEEL:FILE[:START_M]`.
+/// A `--tread` defect on its wheel of `case`.
 fn apply_tread(spec: &str, case: &mut InteractionCase) -> Result<()> {
-    let bad = |why: String| input_error(format!("--tread {spec}: {why}"));
-    let parts: Vec<&str> = spec.split(':').collect();
-    let number = |s: &str, what: &str| -> Result<f64> {
-        s.parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| bad(format!("{what} `{s}` is not a finite number")))
-    };
-    let wheel: usize = parts[0]
-        .parse()
-        .map_err(|_| bad("WHEEL must be a wheel number from 0".into()))?;
+    let wheel = grammar::tread_wheel(spec).map_err(spec_error)?;
     let count = case.riders.iter().map(|r| r.vehicle.wheels.len()).sum::<usize>();
     let mut slots = case.riders.iter_mut().flat_map(|r| {
         let radii: Vec<f64> = r.vehicle.wheels.iter().map(|w| w.radius).collect();
         r.defects.iter_mut().zip(radii)
     });
-    let (defects, radius) = slots
-        .nth(wheel)
-        .ok_or_else(|| bad(format!("there are wheels 0 to {}", count - 1)))?;
-    let defect = match parts.get(1).copied() {
-        Some(kind @ ("haversine" | "chord")) => {
-            let length = number(parts.get(2).copied().unwrap_or(""), "LENGTH_MM")? / 1000.0;
-            if !(length > 0.0 && length < radius) {
-                return Err(bad(format!(
-                    "LENGTH_MM must be > 0 and below the wheel radius ({radius} m)"
-                )));
-            }
-            let start = parts
-                .get(3)
-                .map(|s| number(s, "START_M"))
-                .transpose()?
-                .unwrap_or(0.0);
-            if kind == "haversine" {
-                WheelDefect::Haversine {
-                    start,
-                    length,
-                    depth: WheelDefect::haversine_depth(length, radius),
-                }
-            } else {
-                WheelDefect::Chord { start, length }
-            }
-        }
-        Some(file) => {
-            let profile = wildtwin::profile::load(Path::new(file)).map_err(|e| input_error(e.to_string()))?;
-            let start = parts
-                .get(2)
-                .map(|s| number(s, "START_M"))
-                .transpose()?
-                .unwrap_or(0.0);
-            WheelDefect::Measured {
-                start,
-                profile: std::sync::Arc::new(profile.profile),
-            }
-        }
-        None => return Err(bad("expected WHEEL:KIND...".into())),
-    };
-    defects.push(defect);
+    let (defects, radius) = slots.nth(wheel).ok_or_else(|| {
+        input_error(format!(
+            "--tread {spec}: there are wheels 0 to {}",
+            count.saturating_sub(1)
+        ))
+    })?;
+    defects.push(grammar::tread_defect(spec, radius).map_err(spec_error)?);
     Ok(())
 }
 
-/// A `--rail` defect.
-fn rail_defect(spec: &str) -> Result<RailDefect> {
-    let bad = |why: &str| input_error(format!("--rail {spec}: {why}"));
-    let mut parts = spec.split(':');
-    let kind = parts.next().unwrap_or("");
-    let v: Vec<f64> = parts
-        .map(|p| p.parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect::<Option<_>>()
-        .ok_or_else(|| bad("every field after the kind must be a finite number"))?;
-    let positive = |i: usize| v[i] > 0.0;
-    let defect = match (kind, v.len()) {
-        ("dip", 3) if positive(1) && positive(2) => RailDefect::HaversineDip {
-            start: v[0],
-            length: v[1] / 1e3,
-            depth: v[2] / 1e3,
-        },
-        ("joint", 6) if positive(2) && v[1] >= 0.0 && v[3] >= 0.0 && v[4] >= 0.0 && v[5] >= 0.0 => {
-            RailDefect::DippedJoint {
-                joint: v[0],
-                d1: v[1] / 1e3,
-                l1: v[2],
-                d2: v[3] / 1e3,
-                l2: v[4],
-                gap: v[5] / 1e3,
-            }
-        }
-        ("corrugation", 4) if positive(1) && positive(2) && positive(3) => RailDefect::Corrugation {
-            start: v[0],
-            length: v[1],
-            wavelength: v[2] / 1e3,
-            peak_to_peak: v[3] / 1e3,
-        },
-        ("roughness", 4)
-            if (1.0..=6.0).contains(&v[0]) && v[0].fract() == 0.0 && positive(2) && v[3] >= 0.0 =>
-        {
-            let r = Roughness::fra(v[0] as usize, v[1], v[2], 1.0, 30.0, 300, v[3] as u64);
-            RailDefect::Random(std::sync::Arc::new(r))
-        }
-        ("dip" | "joint" | "corrugation" | "roughness", _) => {
-            return Err(bad(
-                "wrong number of fields, or a length, depth or class out of range",
-            ));
-        }
-        _ => return Err(bad("the kind must be dip, joint, corrugation or roughness")),
-    };
-    Ok(defect)
+/// A flag's spec that breaks its grammar: exit status 2.
+fn spec_error(e: grammar::GrammarError) -> anyhow::Error {
+    input_error(e.to_string())
 }
 
 fn run_simulate(args: &SimulateArgs) -> Result<()> {
@@ -704,7 +616,8 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         apply_tread(t, &mut case)?;
     }
     for r in &args.rail {
-        case.rail_defects.push(rail_defect(r)?);
+        case.rail_defects
+            .push(grammar::rail_defect(r).map_err(spec_error)?);
     }
     if let Some(t) = args.duration_s
         && !(t.is_finite() && t > 0.0)
@@ -734,7 +647,9 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
     }
     if let Some(name) = &args.contact {
         for r in &mut case.riders {
-            r.contact = contact_model(name, &r.contact, r.vehicle.wheels[0].static_load, args.springs)?;
+            let static_load = r.vehicle.wheels[0].static_load;
+            r.contact =
+                grammar::contact_model(name, &r.contact, static_load, args.springs).map_err(spec_error)?;
         }
     }
     let track = Track::build(case.track.clone());
@@ -775,20 +690,9 @@ fn run_simulate(args: &SimulateArgs) -> Result<()> {
         e => e.into(),
     })?;
     if let Some(text) = &args.speed_profile {
-        let bad = || {
-            input_error(format!(
-                "--speed-profile {text}: expected T_S:KM_H,... with increasing times and speeds >= 0"
-            ))
-        };
-        let points = text
-            .split(',')
-            .map(|p| {
-                let (t, v) = p.split_once(':')?;
-                Some((t.trim().parse::<f64>().ok()?, v.trim().parse::<f64>().ok()? / 3.6))
-            })
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(bad)?;
-        sim.set_speed_profile(points).map_err(|_| bad())?;
+        let points = grammar::speed_profile(text).map_err(spec_error)?;
+        sim.set_speed_profile(points)
+            .map_err(|_| input_error(format!("--speed-profile {text}: {}", grammar::SPEED_PROFILE_RULE)))?;
     }
     let duration = if let Some(t) = args.duration_s {
         t
@@ -917,7 +821,6 @@ fn time_to_run(sim: &Simulation, distance: f64) -> f64 {
     t
 }
 
-/// The contact model named on the command line, with the case's Hertz constant.
 /// `--elements-per-span`: at least 1, on a discretely supported track.
 fn set_elements_per_span(track: &mut wildtwin::track::TrackSpec, n: usize) -> Result<()> {
     match &mut track.support {
@@ -933,30 +836,6 @@ fn set_elements_per_span(track: &mut wildtwin::track::TrackSpec, n: usize) -> Re
     }
 }
 
-fn contact_model(
-    name: &str,
-    current: &ContactModel,
-    static_load: f64,
-    springs: usize,
-) -> Result<ContactModel> {
-    let constant = current.hertz_constant();
-    match name {
-        "hertz" => Ok(ContactModel::Point(ContactLaw::Hertz { constant })),
-        "linear-hertz" => Ok(ContactModel::Point(ContactLaw::LinearHertz {
-            constant,
-            static_load,
-        })),
-        "tunna" => Ok(ContactModel::Tunna { constant }),
-        "adaptive" if springs >= 2 => Ok(ContactModel::Adaptive { constant, springs }),
-        "adaptive" => Err(input_error(format!(
-            "--springs must be at least 2 (got {springs})"
-        ))),
-        _ => Err(input_error(format!(
-            "--contact {name}: must be one of hertz, linear-hertz, tunna, adaptive"
-        ))),
-    }
-}
-
 fn truth_csv(truth: &GroundTruth) -> String {
     let mut text = truth.columns.join(",");
     text.push('\n');
@@ -968,20 +847,10 @@ fn truth_csv(truth: &GroundTruth) -> String {
     text
 }
 
-/// Write `text` to `path` through a temporary file and a rename, so a
-/// failure never leaves half a file.
+/// Write `text` to `path` whole or not at all: a failure is the user's
+/// path (exit status 2).
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("partial");
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        input_error(format!("{}: cannot write: {e}", path.display()))
-    })
+    wildtwin::record::write_atomically(path, text.as_bytes()).map_err(|e| input_error(e.to_string()))
 }
 
 fn run_wheel_profile(args: &WheelProfileArgs) -> Result<()> {

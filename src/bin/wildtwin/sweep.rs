@@ -9,9 +9,9 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use wildtwin::presets;
+use wildtwin::scenario::{BuiltIn, OnDisk};
 use wildtwin::sweep::runner::{self, Manifest, Shard};
-use wildtwin::sweep::spec::{Files, OnDisk, Run, Spec};
+use wildtwin::sweep::spec::{Run, Spec};
 use wildtwin::sweep::tune::{self, Results};
 use wildtwin::sweep::{EXAMPLE, report};
 
@@ -97,36 +97,6 @@ pub struct TuneArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
-}
-
-/// The built-in files a built-in sweep names, by file name.
-struct BuiltIn;
-
-impl Files for BuiltIn {
-    fn read(&self, path: &str) -> Result<(String, String, PathBuf), String> {
-        let file = Path::new(path)
-            .file_name()
-            .map(|f| f.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let folder = Path::new(path)
-            .parent()
-            .and_then(|p| p.file_name())
-            .map(|f| f.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let text = match folder.as_str() {
-            "sites" => presets::builtin_site_text(&file),
-            "consists" => presets::builtin_consist_text(&file),
-            _ => None,
-        };
-        text.map(|t| {
-            (
-                format!("{folder}/{file} (built in)"),
-                t.to_string(),
-                PathBuf::from(&folder),
-            )
-        })
-        .ok_or_else(|| format!("{path}: not a built-in file"))
-    }
 }
 
 /// The spec and its plan.

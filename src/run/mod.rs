@@ -1,0 +1,327 @@
+//! A scenario run: [`prepare`] turns a [`Scenario`] into a [`PreparedPass`]
+//! (the line, the static calibration, each rail's observers, the train's
+//! simulations settled in static equilibrium, the recording's setup), and
+//! [`PreparedPass::run`] steps it to the end (Newmark, section 2.6) in
+//! stretches handed to a [`Sink`]: a recording, memory for the detector, or
+//! both. Every caller (the command line, the sweep runner, the benches,
+//! the tests) runs a pass this way.
+//!
+//! The number of steps is `ceil(distance / speed / dt)`, the distance
+//! being the pass over the site ([`Pass::over_site`]), the scenario's, or
+//! its duration times its speed.
+
+pub mod observers;
+pub mod stretches;
+
+pub use stretches::{RailThreads, STRETCH_S};
+
+use crate::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
+use crate::instrument::RateTooHigh;
+use crate::record::memory::{DaqMemory, detector_recording};
+use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
+use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError};
+use crate::sim::SimError;
+use crate::train::{Pass, TrainError, TrainRun, WheelId};
+use crate::truth::WheelExtremes;
+use observers::RailObserver;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+
+/// Errors of a pass once prepared.
+#[derive(Debug, thiserror::Error)]
+pub enum PassError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    #[error(transparent)]
+    Rate(#[from] RateTooHigh),
+}
+
+/// Why a scenario could not be run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The train does not fit its pass: its window, its time step, or a
+    /// vehicle of it that does not settle.
+    #[error("{file}: {source}")]
+    Train { file: String, source: TrainError },
+    #[error("{file}: key `chain.sample_rate_hz`: {source}")]
+    SampleRate { file: String, source: RateTooHigh },
+    /// The recording could not be started where asked.
+    #[error(transparent)]
+    Create(RecordError),
+    #[error(transparent)]
+    Pass(#[from] PassError),
+}
+
+impl RunError {
+    /// Whether the scenario's inputs are at fault (and not the run).
+    pub fn is_input(&self) -> bool {
+        match self {
+            RunError::Scenario(_) | RunError::SampleRate { .. } | RunError::Create(_) => true,
+            RunError::Train { source, .. } => match source {
+                TrainError::Sim { source, .. } => matches!(
+                    source,
+                    SimError::TimeStepTooCoarse { .. } | SimError::Solver(_) | SimError::BadSpeed(_)
+                ),
+                _ => true,
+            },
+            RunError::Pass(_) => false,
+        }
+    }
+}
+
+/// How a run is driven: an interrupt it checks between stretches, a
+/// count of the steps done on all rails, and where its rails run.
+#[derive(Clone, Debug)]
+pub struct RunControl {
+    pub interrupt: Arc<AtomicBool>,
+    pub progress: Arc<AtomicUsize>,
+    pub threads: RailThreads,
+}
+
+impl RunControl {
+    pub fn new(threads: RailThreads) -> Self {
+        Self {
+            interrupt: Arc::default(),
+            progress: Arc::default(),
+            threads,
+        }
+    }
+}
+
+impl Default for RunControl {
+    /// A lone pass: each rail on a thread of its own.
+    fn default() -> Self {
+        Self::new(RailThreads::OnePerRail)
+    }
+}
+
+/// What a run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassOutcome {
+    /// Steps done (fewer than planned if interrupted).
+    pub steps: usize,
+    pub planned_steps: usize,
+    pub simulated_s: f64,
+    pub interrupted: bool,
+    /// Each wheel's extremes, per rail in the order of the setup.
+    pub extremes: Vec<Vec<WheelExtremes>>,
+}
+
+/// One wheel's result, for reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WheelResult {
+    pub id: WheelId,
+    pub tread: String,
+    /// Where it started (m).
+    pub start_x: f64,
+    pub extremes: WheelExtremes,
+    /// Work done by the longitudinal contact force (J).
+    pub longitudinal_work: f64,
+}
+
+/// A scenario ready to run.
+pub struct PreparedPass {
+    pub scenario: Scenario,
+    pub parsed: Parsed,
+    pub pass: Pass,
+    pub steps: usize,
+    pub calibration: Vec<CircuitCalibration>,
+    pub setup: Setup,
+    rails: TrainRun,
+    observers: Vec<RailObserver>,
+}
+
+/// Steps of `dt` for `distance` at `speed`.
+pub fn steps_for(distance: f64, speed: f64, dt: f64) -> usize {
+    (distance / speed / dt).ceil() as usize
+}
+
+/// Prepare `scenario`: validate it, lay its line, calibrate the site's
+/// circuits statically, zero its sensors, settle its train.
+pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
+    let parsed = scenario.parse()?;
+    let (speed, dt) = (scenario.speed_m_s(), scenario.dt_s);
+    let consist_error = |source| RunError::Train {
+        file: scenario.consist.name.clone(),
+        source,
+    };
+    let distance = match scenario.length {
+        RunLength::OverSite => None,
+        RunLength::Distance(d) => Some(d),
+        RunLength::Duration(t) => Some(t * speed),
+    };
+    let Parsed {
+        site, line, train, ..
+    } = &parsed;
+    let pass = Pass::over_site(train, line, scenario.start_m, distance, scenario.window_ties)
+        .map_err(consist_error)?;
+    let steps = steps_for(pass.distance, speed, dt);
+    let mut statics = StaticTrack::for_instruments(line, &site.instruments).map_err(PassError::from)?;
+    let calibration = calibration::calibrate(&mut statics, &site.instruments).map_err(PassError::from)?;
+    let observers = observers::observers(site, line, &mut statics, dt).map_err(|e| match e {
+        PassError::Rate(source) => RunError::SampleRate {
+            file: scenario.site.name.clone(),
+            source,
+        },
+        e => e.into(),
+    })?;
+    let rails = pass
+        .build(train, line, &parsed.rail_defects, speed, dt)
+        .map_err(consist_error)?;
+    let setup = observers::setup(
+        site,
+        line,
+        train,
+        &rails.rails,
+        &calibration,
+        metadata(scenario, &parsed),
+        attachments(scenario),
+    );
+    Ok(PreparedPass {
+        scenario: scenario.clone(),
+        parsed,
+        pass,
+        steps,
+        calibration,
+        setup,
+        rails,
+        observers,
+    })
+}
+
+/// The scenario as the recording's `scenario` metadata gives it.
+fn metadata(scenario: &Scenario, parsed: &Parsed) -> BTreeMap<String, String> {
+    [
+        ("site_file", scenario.site.name.clone()),
+        ("consist_file", scenario.consist.name.clone()),
+        ("speed_m_s", scenario.speed_m_s().to_string()),
+        ("dt_s", scenario.dt_s.to_string()),
+        ("rails", parsed.line.site.rails.name().to_string()),
+        ("approach_ties", parsed.line.approach.name().to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// The site and consist files, attached to the recording as
+/// `site/STEM.toml` and `consist/STEM.toml`.
+fn attachments(scenario: &Scenario) -> Vec<InputFile> {
+    [("site", &scenario.site), ("consist", &scenario.consist)]
+        .into_iter()
+        .map(|(kind, source)| InputFile {
+            name: format!("{kind}/{}.toml", source.stem),
+            data: source.text.clone().into_bytes(),
+        })
+        .collect()
+}
+
+impl PreparedPass {
+    /// Run to the end (or the interrupt), each stretch to `sink`.
+    pub fn run(&mut self, sink: &mut impl Sink, control: &RunControl) -> Result<PassOutcome, RunError> {
+        let dt = self.scenario.dt_s;
+        let done = stretches::run(
+            &mut self.rails,
+            &mut self.observers,
+            self.steps,
+            dt,
+            sink,
+            &control.interrupt,
+            &control.progress,
+            control.threads,
+        )?;
+        Ok(PassOutcome {
+            steps: done,
+            planned_steps: self.steps,
+            simulated_s: done as f64 * dt,
+            interrupted: done < self.steps,
+            extremes: self.observers.iter().map(|(_, t)| t.extremes.clone()).collect(),
+        })
+    }
+
+    /// Run into `sink` and, with `path`, into a recording there, finished
+    /// with what was simulated (or removed if the run fails). Returns the
+    /// outcome and the recording's path.
+    pub fn record(
+        &mut self,
+        path: Option<&Path>,
+        sink: &mut impl Sink,
+        control: &RunControl,
+    ) -> Result<(PassOutcome, Option<PathBuf>), RunError> {
+        let mut recorder = match path {
+            Some(p) => Some(Recorder::create(p, self.setup.clone()).map_err(RunError::Create)?),
+            None => None,
+        };
+        let outcome = match self.run(&mut (&mut recorder, sink), control) {
+            Ok(o) => o,
+            Err(e) => {
+                if let Some(r) = recorder {
+                    r.abandon();
+                }
+                return Err(e);
+            }
+        };
+        let rate = self.setup.chain.sample_rate;
+        let written = match recorder {
+            Some(r) => Some(
+                r.finish(&outcome.extremes, outcome.simulated_s, rate, outcome.interrupted)
+                    .map_err(PassError::from)?,
+            ),
+            None => None,
+        };
+        Ok((outcome, written))
+    }
+
+    /// The detector's input from the DAQ samples `memory` kept of this run.
+    pub fn detector_input(&self, memory: &DaqMemory) -> detector::Recording {
+        detector_recording(&self.setup, memory)
+    }
+
+    /// The steps of all rails, as [`RunControl::progress`] counts them.
+    pub fn progress_total(&self) -> usize {
+        self.steps * self.rails.rails.len()
+    }
+
+    /// Freedoms per rail of the first simulation's window (now).
+    pub fn dof_per_rail(&self) -> usize {
+        let first = &self.rails.sims[0];
+        first.dof() / first.track().rails.len()
+    }
+
+    /// How often the first simulation's window has moved.
+    pub fn window_shifts(&self) -> usize {
+        self.rails.sims[0].window_shifts()
+    }
+
+    /// The train's speed at the start (m/s).
+    pub fn start_speed(&self) -> f64 {
+        self.rails.sims[0].speed_at(0.0)
+    }
+
+    /// Every wheel's result after `outcome`, by wheel.
+    pub fn wheel_results(&self, outcome: &PassOutcome) -> Vec<WheelResult> {
+        let mut out = Vec::new();
+        for (r, (rail, extremes)) in self.rails.rails.iter().zip(&outcome.extremes).enumerate() {
+            let work = self.rails.view(r).longitudinal_work().to_vec();
+            for (w, (placed, e)) in rail.wheels.iter().zip(extremes).enumerate() {
+                out.push(WheelResult {
+                    id: placed.id,
+                    tread: observers::tread_label(&self.parsed.train, &placed.id),
+                    start_x: placed.x,
+                    extremes: *e,
+                    longitudinal_work: work[w],
+                });
+            }
+        }
+        out.sort_by_key(|w| w.id);
+        out
+    }
+}
