@@ -11,10 +11,10 @@
 
 use std::hint::black_box;
 use std::time::Instant;
-use wildtwin::contact::ContactModel;
-use wildtwin::presets;
+use wildtwin::model::contact::ContactModel;
+use wildtwin::model::track::{Line, Track};
+use wildtwin::scenario::presets;
 use wildtwin::sim::{Rider, Simulation};
-use wildtwin::track::{Line, Track};
 
 fn report(name: &str, sim: &Simulation, steps: usize, seconds: f64) {
     let per_step = seconds / steps as f64;
@@ -62,7 +62,7 @@ fn main() {
     for (label, contact) in [
         (
             "5-DOF bogie, 40-tie window, Hertz (Table 6.1)",
-            ContactModel::Point(wildtwin::contact::ContactLaw::Hertz { constant: 1e11 }),
+            ContactModel::Point(wildtwin::model::contact::ContactLaw::Hertz { constant: 1e11 }),
         ),
         (
             "5-DOF bogie, 40-tie window, adaptive (Table 6.1)",

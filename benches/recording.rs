@@ -18,15 +18,16 @@ use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, RunControl};
+use wildtwin::scenario::site::Site;
 use wildtwin::scenario::{RunLength, Scenario};
-use wildtwin::site::Site;
-use wildtwin::train::{Pass, observe_rails, run_rails};
-use wildtwin::truth::Extremes;
+use wildtwin::sim::train::{Pass, observe_rails, run_rails};
+use wildtwin::sim::truth::Extremes;
 
 fn main() {
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
     let line = site.line().expect("discrete");
-    let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).expect("consist");
+    let train =
+        wildtwin::scenario::consist::load(Path::new("consists/cp-test-car-loaded.toml")).expect("consist");
     let (speed, dt, stretch) = (88.5 / 3.6, 2e-5, 6.0);
     let scenario = Scenario::default()
         .with_start_m(2.0)

@@ -9,10 +9,10 @@
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use wildtwin::envelope::Envelope;
-use wildtwin::presets::builtin_site;
-use wildtwin::solver::{SparseCholesky, effective_stiffness};
-use wildtwin::track::{Support, TieSupport, Track, TrackSpec};
+use wildtwin::model::track::{Support, TieSupport, Track, TrackSpec};
+use wildtwin::numerics::envelope::Envelope;
+use wildtwin::numerics::solver::{SparseCholesky, effective_stiffness};
+use wildtwin::scenario::presets::builtin_site;
 
 /// Median wall time of `f` over enough runs to fill about `budget`.
 fn median(budget: Duration, mut f: impl FnMut()) -> Duration {

@@ -21,10 +21,10 @@
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
-use wildtwin::site::Site;
-use wildtwin::track::{Approach, Line, Rails};
-use wildtwin::train::{Pass, Train, observe_rails, run_rails};
-use wildtwin::truth::Extremes;
+use wildtwin::model::track::{Approach, Line, Rails};
+use wildtwin::scenario::site::Site;
+use wildtwin::sim::train::{Pass, Train, observe_rails, run_rails};
+use wildtwin::sim::truth::Extremes;
 
 /// Length of track the whole pass crosses (m).
 const STRETCH_M: f64 = 20.0;
@@ -32,7 +32,8 @@ const STRETCH_M: f64 = 20.0;
 fn main() {
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).expect("site");
     let site_line = site.line().expect("discrete");
-    let five = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).expect("consist");
+    let five =
+        wildtwin::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).expect("consist");
     let mut twenty = five.clone();
     twenty.cars = (0..4).flat_map(|_| five.cars.clone()).collect();
     let speed = 88.5 / 3.6;

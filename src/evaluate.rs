@@ -27,7 +27,7 @@ use crate::instrument::DaqSamples;
 use crate::record::Sink;
 use crate::record::read::{Content, Contents, doubles};
 use crate::record::{RecordError, Setup, wheel_field};
-use crate::truth::{TraceBlock, WheelExtremes};
+use crate::sim::truth::{TraceBlock, WheelExtremes};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
 use serde::Serialize;
 use std::collections::BTreeMap;

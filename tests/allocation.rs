@@ -8,9 +8,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use wildtwin::presets;
+use wildtwin::model::track::Track;
+use wildtwin::scenario::presets;
 use wildtwin::sim::Simulation;
-use wildtwin::track::Track;
 
 struct Counting;
 
@@ -47,8 +47,10 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn stepping_allocates_nothing() {
     for model in [
-        wildtwin::contact::ContactModel::Point(wildtwin::contact::ContactLaw::Hertz { constant: 1e11 }),
-        wildtwin::contact::ContactModel::Adaptive {
+        wildtwin::model::contact::ContactModel::Point(wildtwin::model::contact::ContactLaw::Hertz {
+            constant: 1e11,
+        }),
+        wildtwin::model::contact::ContactModel::Adaptive {
             constant: 1e11,
             springs: 20,
         },

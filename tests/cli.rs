@@ -349,10 +349,10 @@ fn every_simulate_preset_runs() {
 fn simulate_runs_named_vehicles_over_a_site_on_a_moving_window() {
     let dir = scratch("tread");
     let profile = dir.join("flat.csv");
-    let text = wildtwin::profile::write(1.0, "synthetic 40 mm haversine flat", 0.5, |a| {
+    let text = wildtwin::scenario::profile::write(1.0, "synthetic 40 mm haversine flat", 0.5, |a| {
         let s = a * 0.5; // arc on a 0.5 m radius
         if s < 0.04 {
-            wildtwin::irregularity::WheelDefect::haversine_depth(0.04, 0.5)
+            wildtwin::model::irregularity::WheelDefect::haversine_depth(0.04, 0.5)
                 * 0.5
                 * (1.0 - (2.0 * std::f64::consts::PI * s / 0.04).cos())
         } else {

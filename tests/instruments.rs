@@ -4,19 +4,19 @@
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
-use wildtwin::calibration::{self, StaticTrack};
+use wildtwin::instrument::calibration::{self, StaticTrack};
 use wildtwin::instrument::{Chain, Daq, Sensor};
+use wildtwin::scenario::site::Site;
 use wildtwin::sim::RailView;
-use wildtwin::site::Site;
-use wildtwin::train::{Pass, Side, observe_rails, run_rails};
-use wildtwin::truth::Observer;
+use wildtwin::sim::train::{Pass, Side, observe_rails, run_rails};
+use wildtwin::sim::truth::Observer;
 
 fn site(file: &str) -> Site {
     Site::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("sites").join(file)).expect("site loads")
 }
 
 /// Test wheels (Model I, eq 2.1) of the given loads (kN), 2 m apart.
-fn test_wheels(loads_kn: &[f64]) -> wildtwin::train::Train {
+fn test_wheels(loads_kn: &[f64]) -> wildtwin::sim::train::Train {
     let mut text = String::from(
         r#"
 [consist]
@@ -40,7 +40,7 @@ type = "w{i}"
 "#
         );
     }
-    wildtwin::consist::parse(&text, "test wheels", Path::new(".")).expect("consist parses")
+    wildtwin::scenario::consist::parse(&text, "test wheels", Path::new(".")).expect("consist parses")
 }
 
 #[test]

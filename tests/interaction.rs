@@ -1,12 +1,12 @@
 //! Vehicle-track interaction in the time domain (Dong 1994, chapters 2, 4, 6).
 
-use wildtwin::contact::{ContactLaw, ContactModel};
-use wildtwin::irregularity::WheelDefect;
-use wildtwin::presets::{self, InteractionCase};
+use wildtwin::model::contact::{ContactLaw, ContactModel};
+use wildtwin::model::irregularity::WheelDefect;
+use wildtwin::model::track::{Support, Track};
+use wildtwin::model::vehicle::Vehicle;
+use wildtwin::scenario::presets::{self, InteractionCase};
+use wildtwin::sim::truth::{self, GroundTruth};
 use wildtwin::sim::{Rider, SimError, Simulation};
-use wildtwin::track::{Support, Track};
-use wildtwin::truth::{self, GroundTruth};
-use wildtwin::vehicle::Vehicle;
 
 fn run_case(case: &InteractionCase, dt: f64) -> GroundTruth {
     let track = Track::build(case.track.clone());
@@ -309,13 +309,13 @@ fn long_br(ties: usize) -> (InteractionCase, f64) {
     };
     let template = t[0].clone();
     *t = (0..ties)
-        .map(|i| wildtwin::track::TieSupport {
+        .map(|i| wildtwin::model::track::TieSupport {
             x: i as f64 * 0.79,
             ..template.clone()
         })
         .collect();
     let dip = 100.0 * 0.79 + 0.395;
-    case.rail_defects = vec![wildtwin::irregularity::RailDefect::HaversineDip {
+    case.rail_defects = vec![wildtwin::model::irregularity::RailDefect::HaversineDip {
         start: dip - 0.075,
         length: 0.15,
         depth: 2.15e-3,
@@ -351,7 +351,7 @@ fn a_moving_window_matches_a_long_fixed_track() {
     )
     .unwrap();
     let (fixed, _) = run_recorded(fixed, &case, dt);
-    let line = wildtwin::track::Line::new(long_br(21).0.track).unwrap();
+    let line = wildtwin::model::track::Line::new(long_br(21).0.track).unwrap();
     let moving = Simulation::on_line(
         line,
         21,

@@ -1,11 +1,11 @@
 //! Mesh convergence: halving the element length changes the first ten
 //! natural frequencies by under 0.5%.
 
-use wildtwin::assembly::EndCondition;
-use wildtwin::modal::ModalModel;
-use wildtwin::presets;
-use wildtwin::site::Site;
-use wildtwin::track::{Support, Track};
+use wildtwin::model::assembly::EndCondition;
+use wildtwin::model::modal::ModalModel;
+use wildtwin::model::track::{Support, Track};
+use wildtwin::scenario::presets;
+use wildtwin::scenario::site::Site;
 
 const TOLERANCE: f64 = 0.005;
 

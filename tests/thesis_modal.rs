@@ -1,13 +1,13 @@
 //! Modal validation against the thesis (Dong 1994, chapter 3): Tables 3.1,
 //! 3.2 and 3.4, and the pinned-pinned frequency of eq 7.1.
 
-use wildtwin::assembly::EndCondition;
-use wildtwin::beam::BeamTheory;
-use wildtwin::modal::{self, ModalModel};
-use wildtwin::presets::{self, CT3_TBEF_FOUNDATION_N_PER_M2};
-use wildtwin::site::Site;
-use wildtwin::tie::TieBeam;
-use wildtwin::track::{PadModel, Support, Track};
+use wildtwin::model::assembly::EndCondition;
+use wildtwin::model::beam::BeamTheory;
+use wildtwin::model::modal::{self, ModalModel};
+use wildtwin::model::tie::TieBeam;
+use wildtwin::model::track::{PadModel, Support, Track};
+use wildtwin::scenario::presets::{self, CT3_TBEF_FOUNDATION_N_PER_M2};
+use wildtwin::scenario::site::Site;
 
 fn free_free(beam: &TieBeam, foundation: f64, count: usize) -> Vec<f64> {
     let (nodes, elements) = beam.full_mesh(foundation);
@@ -104,7 +104,7 @@ fn with_tie_count(site: &mut Site, n: usize) {
     let template = ties[0].clone();
     let spacing = ties[1].x - ties[0].x;
     *ties = (0..n)
-        .map(|i| wildtwin::track::TieSupport {
+        .map(|i| wildtwin::model::track::TieSupport {
             x: i as f64 * spacing,
             ..template.clone()
         })

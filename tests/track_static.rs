@@ -1,9 +1,9 @@
 //! Static checks of the assembled track against closed-form results.
 
-use wildtwin::beam::BeamTheory;
-use wildtwin::presets;
-use wildtwin::solver::SparseCholesky;
-use wildtwin::track::{Support, Track, TrackSpec};
+use wildtwin::model::beam::BeamTheory;
+use wildtwin::model::track::{Support, Track, TrackSpec};
+use wildtwin::numerics::solver::SparseCholesky;
+use wildtwin::scenario::presets;
 
 fn static_solution(track: &Track, f: &[f64]) -> Vec<f64> {
     let mut chol = SparseCholesky::factorise(&track.matrices.stiffness).unwrap();
@@ -180,7 +180,7 @@ fn gravity_load_carries_the_track_weight() {
         .chain(track.ties.iter().map(|t| t.seat))
         .map(|g| track.gravity[g])
         .sum();
-    let weight = (rail + ties) * wildtwin::track::GRAVITY;
+    let weight = (rail + ties) * wildtwin::model::track::GRAVITY;
     assert!(((total + weight) / weight).abs() < 1e-12, "{total} vs -{weight}");
 }
 

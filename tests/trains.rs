@@ -7,10 +7,10 @@
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
-use wildtwin::site::Site;
-use wildtwin::track::Line;
-use wildtwin::train::{Pass, Side, TrainRun, observe_rails, run_rails};
-use wildtwin::truth::Extremes;
+use wildtwin::model::track::Line;
+use wildtwin::scenario::site::Site;
+use wildtwin::sim::train::{Pass, Side, TrainRun, observe_rails, run_rails};
+use wildtwin::sim::truth::Extremes;
 
 fn line(site: &str) -> Line {
     Site::load(Path::new(site)).unwrap().line().unwrap()
@@ -18,7 +18,7 @@ fn line(site: &str) -> Line {
 
 /// Run a consist `distance` metres at 88.5 km/h from the start of a pass.
 fn run(consist: &str, site: &str, distance: f64, dt: f64) -> (TrainRun, Vec<Extremes>) {
-    let train = wildtwin::consist::load(Path::new(consist)).unwrap();
+    let train = wildtwin::scenario::consist::load(Path::new(consist)).unwrap();
     let line = line(site);
     let pass = Pass::over_site(&train, &line, None, Some(distance), None).unwrap();
     let speed = 88.5 / 3.6;
@@ -49,7 +49,7 @@ fn every_example_consist_loads_and_runs() {
             "sites/cp-mountain-sub.toml"
         };
         let (rails, obs) = run(path.to_str().unwrap(), site, 0.01, 5e-5);
-        let train = wildtwin::consist::load(&path).unwrap();
+        let train = wildtwin::scenario::consist::load(&path).unwrap();
         assert_eq!(rails.rails[0].wheels.len(), train.axles(), "{name}");
         for (rail, o) in rails.rails.iter().zip(&obs) {
             for (w, e) in rail.wheels.iter().zip(&o.wheels) {
@@ -68,8 +68,8 @@ fn every_example_consist_loads_and_runs() {
 
 #[test]
 fn the_130_car_train_has_seeded_defects_of_a_realistic_share() {
-    let t = wildtwin::consist::load(Path::new("consists/unit-coal-130-loaded.toml")).unwrap();
-    let again = wildtwin::consist::load(Path::new("consists/unit-coal-130-loaded.toml")).unwrap();
+    let t = wildtwin::scenario::consist::load(Path::new("consists/unit-coal-130-loaded.toml")).unwrap();
+    let again = wildtwin::scenario::consist::load(Path::new("consists/unit-coal-130-loaded.toml")).unwrap();
     let wheels = 2 * t.axles();
     assert_eq!(t.axles(), 532);
     // 3.3% of the wheels drawn: 1064 wheels, so 35 expected
@@ -83,7 +83,7 @@ fn the_130_car_train_has_seeded_defects_of_a_realistic_share() {
         again.treads.keys().collect::<Vec<_>>()
     );
     assert!(t.treads.len() < wheels / 10);
-    let empty = wildtwin::consist::load(Path::new("consists/unit-coal-130-empty.toml")).unwrap();
+    let empty = wildtwin::scenario::consist::load(Path::new("consists/unit-coal-130-empty.toml")).unwrap();
     assert!((empty.cars[5].wheel_load - 23.2e3).abs() < 1e-6);
     assert!((t.cars[5].wheel_load - 159.0e3).abs() < 1e-6);
 }
@@ -129,7 +129,7 @@ fn cp_consist_perfect_wheels_read_static_and_flats_strike() {
 /// their largest difference of contact force, as a share of the static
 /// load.
 fn selected_against_exact(line: &Line, steps: usize) -> ((usize, usize), f64) {
-    let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    let train = wildtwin::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
     let pass = Pass::over_site(&train, line, None, None, None).unwrap();
     let build = || {
         pass.build(&train, line, &[], 88.5 / 3.6, 5e-5)
@@ -177,9 +177,9 @@ fn selected_inverse_influences_match_one_solve_per_wheel() {
 /// largest force on the site agrees within 3%.
 #[test]
 fn rigid_approach_ties_leave_the_site_as_it_was() {
-    use wildtwin::track::Approach;
-    use wildtwin::truth::Trace;
-    let train = wildtwin::consist::load(Path::new("consists/cp-test-car-loaded.toml")).unwrap();
+    use wildtwin::model::track::Approach;
+    use wildtwin::sim::truth::Trace;
+    let train = wildtwin::scenario::consist::load(Path::new("consists/cp-test-car-loaded.toml")).unwrap();
     let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).unwrap();
     let (speed, dt, distance) = (88.5 / 3.6, 5e-5, 16.0);
     let forces = |approach: Approach| {
@@ -199,7 +199,7 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
     let (rigid_dof, rigid) = forces(Approach::Rigid);
     assert!(3 * rigid_dof < 2 * beam_dof, "{rigid_dof} vs {beam_dof} freedoms");
     let site_x = 0.0..=site.track.support.ties().last().unwrap().x;
-    let on_site = |t: &wildtwin::truth::TraceBlock| {
+    let on_site = |t: &wildtwin::sim::truth::TraceBlock| {
         (0..t.contact.len())
             .filter(|&i| site_x.contains(&t.x[i]))
             .collect::<Vec<_>>()
@@ -219,7 +219,7 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
     );
     // the left rail, each wheel's largest force on the site
     let (a, b) = (&beam[0], &rigid[0]);
-    let peak = |t: &wildtwin::truth::TraceBlock, w: usize| {
+    let peak = |t: &wildtwin::sim::truth::TraceBlock, w: usize| {
         on_site(t)
             .into_iter()
             .filter(|i| i % t.wheels == w)
@@ -247,8 +247,13 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
 
 /// The contact forces of every step, per rail, of `train` running
 /// `distance` on `line` from the start of its pass at 88.5 km/h.
-fn contact_histories(train: &wildtwin::train::Train, line: &Line, distance: f64, dt: f64) -> Vec<Vec<f64>> {
-    use wildtwin::truth::Trace;
+fn contact_histories(
+    train: &wildtwin::sim::train::Train,
+    line: &Line,
+    distance: f64,
+    dt: f64,
+) -> Vec<Vec<f64>> {
+    use wildtwin::sim::truth::Trace;
     let pass = Pass::over_site(train, line, None, Some(distance), None).unwrap();
     let speed = 88.5 / 3.6;
     let mut rails = pass.build(train, line, &[], speed, dt).unwrap();
@@ -261,7 +266,7 @@ fn contact_histories(train: &wildtwin::train::Train, line: &Line, distance: f64,
 
 /// `line` with its rails coupled through whole beam ties.
 fn coupled(mut line: Line) -> Line {
-    line.site.rails = wildtwin::track::Rails::Coupled;
+    line.site.rails = wildtwin::model::track::Rails::Coupled;
     line
 }
 
@@ -280,7 +285,8 @@ fn worst_difference(a: &[f64], b: &[f64], scale: f64) -> f64 {
 /// model, step by step, and its two rails agree.
 #[test]
 fn coupled_rails_under_a_symmetric_train_are_the_single_rail_model() {
-    let mut train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    let mut train =
+        wildtwin::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
     for car in &mut train.cars {
         car.side_imbalance = 0.0;
     }
@@ -292,7 +298,7 @@ fn coupled_rails_under_a_symmetric_train_are_the_single_rail_model() {
         .collect();
     for (id, t) in left {
         train.treads.insert(
-            wildtwin::train::WheelId {
+            wildtwin::sim::train::WheelId {
                 side: Side::Right,
                 ..id
             },
@@ -344,7 +350,7 @@ fn swing(history: &[f64], wheels: usize) -> f64 {
 /// (measured 0.5%).
 #[test]
 fn coupled_rails_carry_an_impact_across_the_ties() {
-    let train = wildtwin::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+    let train = wildtwin::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
     let line = line("sites/cp-mountain-sub.toml");
     let (distance, dt) = (1.2, 5e-5);
     let independent = contact_histories(&train, &line, distance, dt);

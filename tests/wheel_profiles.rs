@@ -82,12 +82,12 @@ fn every_library_profile_loads_and_says_it_is_synthetic() {
         .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "csv"));
     assert_eq!(csvs.count(), LIBRARY.len(), "every file is in the table");
     for (file, _) in LIBRARY {
-        let p = wildtwin::profile::load(&library(file)).unwrap();
+        let p = wildtwin::scenario::profile::load(&library(file)).unwrap();
         assert_eq!(p.diameter, 0.9144, "{file}");
         assert!(p.source.starts_with("synthetic"), "{file}: {}", p.source);
     }
     // the flats are as deep as eq 4.4 says
-    let flat = wildtwin::profile::load(&library("haversine-flat-100mm.csv")).unwrap();
+    let flat = wildtwin::scenario::profile::load(&library("haversine-flat-100mm.csv")).unwrap();
     let deepest = flat.profile.depths.iter().cloned().fold(0.0, f64::max);
     let expected = 0.1f64.powi(2) / (16.0 * 0.4572);
     assert!(

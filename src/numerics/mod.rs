@@ -1,4 +1,8 @@
-//! The numerical kernels under the model: small dense systems with a
-//! pivot check.
+//! The numerical kernels under the model: the sparse Cholesky of the
+//! static solutions and the Newmark constants, the envelope factor with its
+//! selected inverse that the time step solves with, and small dense
+//! systems with a pivot check.
 
 pub mod dense;
+pub mod envelope;
+pub mod solver;

@@ -6,7 +6,7 @@
 use super::Sink;
 use super::{RecordError, Setup};
 use crate::instrument::{DaqSamples, SensorKind};
-use crate::truth::TraceBlock;
+use crate::sim::truth::TraceBlock;
 use detector::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
 
 /// Each rail's DAQ samples, stretch by stretch, in the order of the

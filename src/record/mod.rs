@@ -35,10 +35,10 @@ pub mod read;
 #[cfg(feature = "rerun")]
 pub mod rrd;
 
-use crate::calibration::CircuitCalibration;
+use crate::instrument::calibration::CircuitCalibration;
 use crate::instrument::{Chain, DaqSamples, Sensor};
-use crate::train::{Side, WheelId};
-use crate::truth::{TraceBlock, WheelExtremes};
+use crate::sim::train::{Side, WheelId};
+use crate::sim::truth::{TraceBlock, WheelExtremes};
 use foxglove::Encode;
 use foxglove::messages as fg;
 use prost::Message as _;

@@ -3,7 +3,7 @@
 
 use super::{RecordError, Recorder};
 use crate::instrument::DaqSamples;
-use crate::truth::TraceBlock;
+use crate::sim::truth::TraceBlock;
 
 /// Where each stretch of a run goes: per rail (in the order of the setup)
 /// its DAQ samples (at `rate`) and its truth.

@@ -15,14 +15,14 @@ pub mod stretches;
 
 pub use stretches::{RailThreads, STRETCH_S};
 
-use crate::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
 use crate::instrument::RateTooHigh;
+use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
 use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
 use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError};
 use crate::sim::SimError;
-use crate::train::{Pass, TrainError, TrainRun, WheelId};
-use crate::truth::WheelExtremes;
+use crate::sim::train::{Pass, TrainError, TrainRun, WheelId};
+use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -4,13 +4,13 @@
 //! scenario's metadata, the sensors, the wheels, the scene's cars).
 
 use super::PassError;
-use crate::calibration::{self, CircuitCalibration, StaticTrack};
 use crate::instrument::Daq;
+use crate::instrument::calibration::{self, CircuitCalibration, StaticTrack};
+use crate::model::track::Line;
 use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup};
-use crate::site::Site;
-use crate::track::Line;
-use crate::train::{RailRun, Side, Train, WheelId};
-use crate::truth::Trace;
+use crate::scenario::site::Site;
+use crate::sim::train::{RailRun, Side, Train, WheelId};
+use crate::sim::truth::Trace;
 use std::collections::BTreeMap;
 
 /// Scene frames (transforms and the rail's shape) per simulated second.

@@ -6,8 +6,8 @@ use super::PassError;
 use super::observers::RailObserver;
 use crate::instrument::DaqSamples;
 use crate::record::Sink;
-use crate::train::{self, TrainRun};
-use crate::truth::TraceBlock;
+use crate::sim::train::{self, TrainRun};
+use crate::sim::truth::TraceBlock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Simulated time per stretch between writes (s): short, so that an

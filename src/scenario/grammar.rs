@@ -14,8 +14,8 @@
 //!   section 2.5, with its number of springs);
 //! - a speed profile: `T_S:KM_H,T_S:KM_H,...` (piecewise linear).
 
-use crate::contact::{ContactLaw, ContactModel};
-use crate::irregularity::{RailDefect, Roughness, WheelDefect};
+use crate::model::contact::{ContactLaw, ContactModel};
+use crate::model::irregularity::{RailDefect, Roughness, WheelDefect};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -135,7 +135,7 @@ pub fn tread_defect(spec: &str, radius: f64) -> Result<WheelDefect, GrammarError
             })
         }
         Some(file) => {
-            let profile = crate::profile::load(Path::new(file)).map_err(|e| bad(e.to_string()))?;
+            let profile = crate::scenario::profile::load(Path::new(file)).map_err(|e| bad(e.to_string()))?;
             Ok(WheelDefect::Measured {
                 start: start_at(2)?,
                 profile: Arc::new(profile.profile),

@@ -30,16 +30,18 @@
 //! its canonical form ([`Scenario::canonical`]): every document's keys
 //! sorted, numbers in Rust's shortest round-trip form, then the run keys.
 
+pub mod consist;
 pub mod defaults;
 pub mod grammar;
+pub mod presets;
+pub mod profile;
+pub mod site;
 
-use crate::consist;
-use crate::irregularity::RailDefect;
-use crate::presets;
-use crate::site::{FileError, Site};
-use crate::track::{Approach, Line, Rails, Support};
-use crate::train::Train;
+use crate::model::irregularity::RailDefect;
+use crate::model::track::{Approach, Line, Rails, Support};
+use crate::sim::train::Train;
 use grammar::GrammarError;
+use site::{FileError, Site};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -106,6 +108,11 @@ impl Source {
         Self::built_in("consists", presets::DEFAULT_CONSIST)
     }
 
+    /// A built-in consist file by name ([`presets::CONSISTS`]).
+    pub fn built_in_consist(file: &str) -> Option<Self> {
+        presets::builtin_consist_text(file).map(|text| Self::built_in("consists", (file, text)))
+    }
+
     /// The detector's built-in configuration.
     pub fn default_detector() -> Self {
         Self {
@@ -131,7 +138,7 @@ fn stem(path: &Path) -> String {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum RunLength {
     /// Until the trailing axle has left the site
-    /// ([`crate::train::Pass::over_site`]).
+    /// ([`crate::sim::train::Pass::over_site`]).
     #[default]
     OverSite,
     /// The leading axle runs this far (m).
@@ -795,7 +802,7 @@ fn built_in(name: &str) -> Option<Source> {
     let (folder, file) = name.strip_suffix(BUILT_IN)?.split_once('/')?;
     match folder {
         "sites" => presets::builtin_site_text(file).map(|t| Source::built_in("sites", (file, t))),
-        "consists" => presets::builtin_consist_text(file).map(|t| Source::built_in("consists", (file, t))),
+        "consists" => Source::built_in_consist(file),
         _ => None,
     }
 }

@@ -56,7 +56,7 @@
 //! scenario has the same identity in any sweep, whatever its file names or
 //! its order.
 
-use crate::irregularity::SplitMix64;
+use crate::model::irregularity::SplitMix64;
 use crate::scenario::{DOCUMENTS, Files, Key, Scenario, Source};
 use std::path::PathBuf;
 

@@ -1,10 +1,10 @@
 //! `wildtwin calibrate [SITE]`: the static calibration of a site's load
-//! circuits ([`wildtwin::calibration`]).
+//! circuits ([`wildtwin::instrument::calibration`]).
 
-use super::consist_run::site_input;
+use super::simulate::site_input;
 use anyhow::Result;
 use std::path::PathBuf;
-use wildtwin::calibration;
+use wildtwin::instrument::calibration;
 
 #[derive(clap::Args)]
 pub struct CalibrateArgs {

@@ -311,7 +311,7 @@ fn progress(done: &AtomicUsize, over: &AtomicBool, total: usize, always: bool) {
                 "#".repeat(filled),
                 ".".repeat(width - filled),
                 rate * 60.0,
-                super::consist_run::clock(left)
+                super::simulate::clock(left)
             );
             shown = true;
         }

@@ -16,7 +16,7 @@
 //! - Built-up tread: material welded on by sliding, a haversine bump of a
 //!   given height and length standing proud of the tread.
 
-use crate::irregularity::{SplitMix64, WheelDefect, WheelProfile, haversine};
+use crate::model::irregularity::{SplitMix64, WheelDefect, WheelProfile, haversine};
 use std::f64::consts::PI;
 
 /// A synthetic tread shape on a wheel of radius `radius` (m).

@@ -16,7 +16,7 @@
 //!   The body share is taken from the static wheel load:
 //!   `M_c = 2 P_0 / g - 2 M_w - M_b`.
 
-use crate::track::GRAVITY;
+use crate::model::track::GRAVITY;
 
 /// A wheel of a vehicle.
 #[derive(Clone, Debug, PartialEq)]
@@ -263,7 +263,7 @@ mod tests {
     use super::*;
 
     fn cp_bogie() -> BogieSide {
-        crate::presets::cp_bogie(146.8e3) // Table 4.2, loaded car
+        crate::scenario::presets::cp_bogie(146.8e3) // Table 4.2, loaded car
     }
 
     #[test]

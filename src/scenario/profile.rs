@@ -19,7 +19,7 @@
 //! nominal circle (a flat), positive where material stands proud (built-up
 //! tread, which the contact sees as a negative depth).
 
-use crate::irregularity::WheelProfile;
+use crate::model::irregularity::WheelProfile;
 use std::f64::consts::PI;
 use std::path::Path;
 

@@ -24,11 +24,13 @@
 //! and the ADC's range and resolution. With every stage off the channel is
 //! the physical signal sampled at the DAQ instants.
 
-use crate::irregularity::SplitMix64;
+pub mod calibration;
+
+use crate::model::irregularity::SplitMix64;
+use crate::model::track::Track;
 use crate::sim::RailView;
-use crate::track::Track;
-use crate::train::Side;
-use crate::truth::Observer;
+use crate::sim::train::Side;
+use crate::sim::truth::Observer;
 use std::f64::consts::PI;
 
 /// What a sensor measures, at fixed positions along the track (m).
@@ -207,7 +209,7 @@ impl Chain {
     }
 }
 
-/// How the site's circuits are calibrated (see [`crate::calibration`]).
+/// How the site's circuits are calibrated (see [`crate::instrument::calibration`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CalibrationSpec {
     /// The static load applied at each crib centre (N).

@@ -2,7 +2,7 @@
 //! solves, and the selected inverse: the entries of `A^-1` inside the
 //! envelope.
 //!
-//! A track numbered along its length ([`crate::track`]: each rail node, then
+//! A track numbered along its length ([`crate::model::track`]: each rail node, then
 //! the ties at it) is a band of a few tens of freedoms with a wider row at
 //! each beam tie. Row `i` of the envelope holds the columns from the first
 //! structural non-zero `f_i` of row `i` of `A` up to the diagonal; the factor
@@ -32,7 +32,7 @@
 //! Ranges of freedoms may be declared dense, so that the inverse covers all
 //! their pairs (a vehicle's freedoms, coupled through its body).
 
-use crate::solver::SolverError;
+use crate::numerics::solver::SolverError;
 use faer::sparse::SparseColMat;
 use std::ops::Range;
 

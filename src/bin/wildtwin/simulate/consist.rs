@@ -3,18 +3,19 @@
 //! channels, ground truth, scene), with a progress bar and the per-wheel
 //! table. Without arguments: the default train over the default site.
 
-use super::{SimulateArgs, input_error};
+use super::SimulateArgs;
+use crate::input_error;
 use anyhow::Result;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use wildtwin::calibration::CircuitCalibration;
+use wildtwin::instrument::calibration::CircuitCalibration;
+use wildtwin::model::track::{Approach, Rails};
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
+use wildtwin::scenario::site::Site;
 use wildtwin::scenario::{RunLength, Scenario, ScenarioError, Source};
-use wildtwin::site::Site;
-use wildtwin::track::{Approach, Rails};
 
 /// Runs expected to take longer than this show a progress bar.
 const PROGRESS_AFTER: Duration = Duration::from_secs(2);
@@ -80,7 +81,7 @@ fn run_error(e: RunError) -> anyhow::Error {
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(rrd) = &args.rerun {
-        super::export::check_available(rrd)?;
+        crate::export::check_available(rrd)?;
     }
     let scenario = scenario(args)?;
     scenario.validate().map_err(|e| run_error(e.into()))?;
@@ -110,7 +111,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     });
     let (outcome, written) = result.map_err(run_error)?;
     if let (Some(rrd), Some(mcap)) = (&args.rerun, &written) {
-        super::export::export_file(mcap, rrd)?;
+        crate::export::export_file(mcap, rrd)?;
     }
     let detected = match &memory {
         Some(memory) => {
@@ -356,7 +357,7 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
     }
     if let Some(report) = run.detected {
         println!("the detector, on the channels in memory:");
-        print!("{}", super::detect::table(report));
+        print!("{}", crate::detect::table(report));
     }
     if let Some(path) = run.recording {
         println!("recording: {}", path.display());

@@ -18,7 +18,7 @@
 //! bottom and top width), the shape of a prestressed concrete tie that is
 //! thinner at the centre than at the rail seats (Fig 3.4).
 
-use crate::beam::{BeamTheory, ElementProperties, Section};
+use crate::model::beam::{BeamTheory, ElementProperties, Section};
 
 /// A station of a trapezoidal tie profile.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -25,19 +25,19 @@
 //! Errors name the file, the entry and the rule: `consists/x.toml: key
 //! `car[3].type`: unknown car type "hoper"; the types are ...`.
 
-use crate::contact::{ContactLaw, ContactModel};
-use crate::irregularity::{SplitMix64, WheelDefect};
-use crate::site::{FileError, Rule, Validator, location};
-use crate::train::{Car, CarType, Placement, RunningGear, Side, Train, TreadDefect, WheelId};
-use crate::treads::{Tread, TreadParams};
-use crate::vehicle::BogieSide;
+use crate::model::contact::{ContactLaw, ContactModel};
+use crate::model::irregularity::{SplitMix64, WheelDefect};
+use crate::model::treads::{Tread, TreadParams};
+use crate::model::vehicle::BogieSide;
+use crate::scenario::site::{FileError, Rule, Validator, location};
+use crate::sim::train::{Car, CarType, Placement, RunningGear, Side, Train, TreadDefect, WheelId};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// The car-type library (`consists/car-types.toml`), built in.
-pub const CAR_TYPES: &str = include_str!("../consists/car-types.toml");
+pub const CAR_TYPES: &str = include_str!("../../consists/car-types.toml");
 
 /// The Hertz constant of a freight wheel on rail (N/m^1.5, Table 4.2).
 pub const DEFAULT_HERTZ_CONSTANT: f64 = 1.15e11;
@@ -474,7 +474,7 @@ impl Reader<'_> {
         if kind == "profile" {
             let name = v.required(&format!("{key}.file"), sizes.file.clone())?;
             let path: PathBuf = self.dir.join(&name);
-            let profile = crate::profile::load(&path)
+            let profile = crate::scenario::profile::load(&path)
                 .map_err(|e| v.invalid(&format!("{key}.file"), format!("profile \"{name}\": {e}")))?;
             let described = format!("profile {name} ({})", profile.source);
             return Ok(Some((

@@ -11,7 +11,7 @@
 //! The global matrices are stored complete (both triangles) in faer's
 //! compressed sparse column format.
 
-use crate::beam::{self, BeamField, ELEMENT_DOF, ElementProperties, NODE_DOF};
+use crate::model::beam::{self, BeamField, ELEMENT_DOF, ElementProperties, NODE_DOF};
 use faer::sparse::{SparseColMat, Triplet};
 
 /// Where a local freedom sits in the global vector (`None`: held at zero).

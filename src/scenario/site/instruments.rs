@@ -33,8 +33,8 @@ use super::{FileError, Rule, Validator};
 use crate::instrument::{
     Adc, Butterworth, CalibrationSpec, Chain, Instrumentation, Measurand, Sensor, Stages,
 };
-use crate::track::TieSupport;
-use crate::train::Side;
+use crate::model::track::TieSupport;
+use crate::sim::train::Side;
 use serde::Deserialize;
 
 /// Rail elements in an instrumented span unless the site says: fine enough

@@ -4,40 +4,40 @@
 //! The site presets are the files in `sites/`, compiled in, so a preset and
 //! its file can never disagree.
 
-use crate::beam::BeamTheory;
-use crate::modal::AttachedWheel;
-use crate::site::{Site, SiteError};
-use crate::tie::{Profile, TieBeam};
-use crate::track::{Support, TieBody};
+use crate::model::beam::BeamTheory;
+use crate::model::modal::AttachedWheel;
+use crate::model::tie::{Profile, TieBeam};
+use crate::model::track::{Support, TieBody};
+use crate::scenario::site::{Site, SiteError};
 
 /// Built-in site files: (file name, contents).
 pub const SITES: [(&str, &str); 5] = [
     (
         "br-newton-clark.toml",
-        include_str!("../sites/br-newton-clark.toml"),
+        include_str!("../../sites/br-newton-clark.toml"),
     ),
     (
         "cp-mountain-sub.toml",
-        include_str!("../sites/cp-mountain-sub.toml"),
+        include_str!("../../sites/cp-mountain-sub.toml"),
     ),
     (
         "table-6-1-steady-state.toml",
-        include_str!("../sites/table-6-1-steady-state.toml"),
+        include_str!("../../sites/table-6-1-steady-state.toml"),
     ),
     (
         "table-7-1-corrugation.toml",
-        include_str!("../sites/table-7-1-corrugation.toml"),
+        include_str!("../../sites/table-7-1-corrugation.toml"),
     ),
     (
         "fig-3-9-car-wheel-track.toml",
-        include_str!("../sites/fig-3-9-car-wheel-track.toml"),
+        include_str!("../../sites/fig-3-9-car-wheel-track.toml"),
     ),
 ];
 
 /// The default train of `wildtwin simulate`: (file name, contents).
 pub const DEFAULT_CONSIST: (&str, &str) = (
     "cp-test-car-loaded.toml",
-    include_str!("../consists/cp-test-car-loaded.toml"),
+    include_str!("../../consists/cp-test-car-loaded.toml"),
 );
 
 /// Consist files built into the binary: the default train and the train
@@ -46,7 +46,7 @@ pub const CONSISTS: [(&str, &str); 2] = [
     DEFAULT_CONSIST,
     (
         "cp-test-wheelset.toml",
-        include_str!("../consists/cp-test-wheelset.toml"),
+        include_str!("../../consists/cp-test-wheelset.toml"),
     ),
 ];
 
@@ -260,9 +260,9 @@ pub fn modal_preset(name: &str) -> Result<Option<ModalPreset>, SiteError> {
 #[derive(Clone, Debug)]
 pub struct InteractionCase {
     pub description: String,
-    pub track: crate::track::TrackSpec,
+    pub track: crate::model::track::TrackSpec,
     pub riders: Vec<crate::sim::Rider>,
-    pub rail_defects: Vec<crate::irregularity::RailDefect>,
+    pub rail_defects: Vec<crate::model::irregularity::RailDefect>,
     pub speed: f64,
     pub distance: f64,
 }
@@ -290,8 +290,8 @@ pub fn interaction_preset(name: &str) -> Result<Option<InteractionCase>, SiteErr
 
 /// The CP Rail test car's bogie side (Table 4.2): 146.8 kN loaded, 31.1 kN
 /// empty per wheel; Table 4.2 gives no pitch stiffness.
-pub fn cp_bogie(static_load: f64) -> crate::vehicle::BogieSide {
-    crate::vehicle::BogieSide {
+pub fn cp_bogie(static_load: f64) -> crate::model::vehicle::BogieSide {
+    crate::model::vehicle::BogieSide {
         wheel_mass: 650.0,
         bogie_mass: 500.0,
         bogie_pitch_inertia: 176.0,
@@ -308,8 +308,8 @@ pub fn cp_bogie(static_load: f64) -> crate::vehicle::BogieSide {
 }
 
 /// Table 6.1's Model III bogie side (3000 kg bogie, axles 2.6 m apart, 85 kN).
-pub fn table_6_1_bogie() -> crate::vehicle::BogieSide {
-    crate::vehicle::BogieSide {
+pub fn table_6_1_bogie() -> crate::model::vehicle::BogieSide {
+    crate::model::vehicle::BogieSide {
         wheel_mass: 500.0,
         bogie_mass: 3000.0,
         bogie_pitch_inertia: 2800.0,
@@ -326,8 +326,8 @@ pub fn table_6_1_bogie() -> crate::vehicle::BogieSide {
 }
 
 /// Table 7.1's bogie side (85 kN, axles 2.4 m apart).
-pub fn table_7_1_bogie() -> crate::vehicle::BogieSide {
-    crate::vehicle::BogieSide {
+pub fn table_7_1_bogie() -> crate::model::vehicle::BogieSide {
+    crate::model::vehicle::BogieSide {
         wheel_mass: 650.0,
         bogie_mass: 2400.0,
         bogie_pitch_inertia: 2000.0,
@@ -347,9 +347,14 @@ pub fn table_7_1_bogie() -> crate::vehicle::BogieSide {
 pub const VEHICLES: [&str; 5] = ["br-wheel", "cp-loaded", "cp-empty", "table-6.1", "table-7.1"];
 
 /// A built-in vehicle and the contact model it runs with.
-pub fn vehicle(name: &str) -> Option<(crate::vehicle::Vehicle, crate::contact::ContactModel)> {
-    use crate::contact::{ContactLaw, ContactModel};
-    use crate::vehicle::Vehicle;
+pub fn vehicle(
+    name: &str,
+) -> Option<(
+    crate::model::vehicle::Vehicle,
+    crate::model::contact::ContactModel,
+)> {
+    use crate::model::contact::{ContactLaw, ContactModel};
+    use crate::model::vehicle::Vehicle;
     let adaptive = |constant| ContactModel::Adaptive {
         constant,
         springs: 20,
@@ -388,10 +393,10 @@ pub fn vehicle(name: &str) -> Option<(crate::vehicle::Vehicle, crate::contact::C
 /// one, placed to strike near the site's middle ties. `static_load`:
 /// 146.8 kN loaded, 31.1 kN empty.
 pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteError> {
-    use crate::contact::ContactModel;
-    use crate::irregularity::WheelDefect;
+    use crate::model::contact::ContactModel;
+    use crate::model::irregularity::WheelDefect;
+    use crate::model::vehicle::Vehicle;
     use crate::sim::Rider;
-    use crate::vehicle::Vehicle;
     let site = builtin_site("cp-mountain-sub.toml")?;
     let ties = site.track.support.ties();
     let radius = 0.4572;
@@ -430,9 +435,9 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
 /// tie-passing resonance of section 6.2 (52 Hz against the first coupled
 /// frequency of 51 Hz). Perfect wheels and rail.
 pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
-    use crate::contact::{ContactLaw, ContactModel};
+    use crate::model::contact::{ContactLaw, ContactModel};
+    use crate::model::vehicle::Vehicle;
     use crate::sim::Rider;
-    use crate::vehicle::Vehicle;
     let site = builtin_site("table-6-1-steady-state.toml")?;
     let ties = site.track.support.ties();
     let bogie = table_6_1_bogie();
@@ -457,10 +462,10 @@ pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
 /// 60 mm wavelength over the whole track, the Table 7.1 bogie side at
 /// 252 km/h (the pinned-pinned resonance the thesis reports), adaptive contact.
 pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
-    use crate::contact::ContactModel;
-    use crate::irregularity::RailDefect;
+    use crate::model::contact::ContactModel;
+    use crate::model::irregularity::RailDefect;
+    use crate::model::vehicle::Vehicle;
     use crate::sim::Rider;
-    use crate::vehicle::Vehicle;
     let site = builtin_site("table-7-1-corrugation.toml")?;
     let ties = site.track.support.ties();
     let bogie = table_7_1_bogie();
@@ -497,10 +502,10 @@ pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
 /// tie 10 of the 21-tie track. The wheel radius, not in Table 4.1, is 0.5 m
 /// (Fig 2.8's contact length, README). Pad and ballast damping: the site's.
 pub fn br_haversine() -> Result<InteractionCase, SiteError> {
-    use crate::contact::{ContactLaw, ContactModel};
-    use crate::irregularity::RailDefect;
+    use crate::model::contact::{ContactLaw, ContactModel};
+    use crate::model::irregularity::RailDefect;
+    use crate::model::vehicle::Vehicle;
     use crate::sim::Rider;
-    use crate::vehicle::Vehicle;
     let site = builtin_site("br-newton-clark.toml")?;
     let ties = site.track.support.ties();
     let midspan = (ties[10].x + ties[11].x) / 2.0;

@@ -19,9 +19,9 @@
 //!   tolerance of 1 (section 4.3.2: about 280 mm at the CP site).
 
 use crate::instrument::{Instrumentation, Measurand, Sensor};
-use crate::solver::{SolverError, SparseCholesky};
-use crate::track::{Line, Rails, Track};
-use crate::train::Side;
+use crate::model::track::{Line, Rails, Track};
+use crate::numerics::solver::{SolverError, SparseCholesky};
+use crate::sim::train::Side;
 
 /// Passes of the lift-off iteration before it is declared unsettled.
 const MAX_PASSES: usize = 200;

@@ -44,10 +44,10 @@ mod instruments;
 
 pub use instruments::{DEFAULT_SAMPLE_RATE_HZ, INSTRUMENTED_ELEMENTS_PER_SPAN};
 
-use crate::beam::{BeamTheory, Section};
 use crate::instrument::Instrumentation;
-use crate::tie::{Profile, Station, TieBeam};
-use crate::track::{
+use crate::model::beam::{BeamTheory, Section};
+use crate::model::tie::{Profile, Station, TieBeam};
+use crate::model::track::{
     Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Rails, Support, TieBody,
     TieSupport, TrackSpec,
 };
@@ -846,7 +846,7 @@ struct DiscreteParts {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::Side;
+    use crate::sim::train::Side;
 
     const MINIMAL: &str = r#"
 [site]

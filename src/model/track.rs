@@ -1,11 +1,11 @@
 //! The finite-element track (Dong 1994, sections 2.3-2.4).
 //!
-//! The rail is a chain of Thomas-Abbas Timoshenko elements ([`crate::beam`]).
+//! The rail is a chain of Thomas-Abbas Timoshenko elements ([`crate::model::beam`]).
 //! It rests either
 //! - on discrete supports, one per tie: a rail pad (a point spring-damper at
 //!   the tie centre, or spread uniformly over the pad length `L_p` along the
 //!   rail, eqs 2.24-2.32), an optional fastener (vertical and rotational
-//!   springs, section 2.3.5), the tie (rigid body or beam, [`crate::tie`]),
+//!   springs, section 2.3.5), the tie (rigid body or beam, [`crate::model::tie`]),
 //!   and the ballast spread over the tie bottom width `L_s` (eq 2.33); or
 //! - on a continuous elastic foundation (beam on elastic foundation: stiffness,
 //!   damping and added track mass per length), the models the thesis compares
@@ -38,11 +38,11 @@
 //! ([`Track::support_offset_load`]); lift-off (eqs 2.35-2.36) is the time
 //! integrator's business.
 
-use crate::assembly::{
+use crate::model::assembly::{
     Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter, value_index,
 };
-use crate::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
-use crate::tie::TieBeam;
+use crate::model::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
+use crate::model::tie::TieBeam;
 use faer::sparse::SparseColMat;
 use std::sync::Arc;
 
@@ -97,7 +97,7 @@ pub struct Fastener {
 pub enum TieBody {
     /// Lumped mass with pitch inertia (the share under one rail).
     Rigid { mass: f64, pitch_inertia: f64 },
-    /// A beam along the tie (half of it under one rail, see [`crate::tie`]).
+    /// A beam along the tie (half of it under one rail, see [`crate::model::tie`]).
     Beam(Arc<TieBeam>),
 }
 

@@ -14,9 +14,9 @@
 //! A dense solver is used: modal models here have up to a few thousand
 //! freedoms, where a dense symmetric eigensolver is exact and quick.
 
-use crate::assembly::{Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target};
-use crate::beam;
-use crate::track::Track;
+use crate::model::assembly::{Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target};
+use crate::model::beam;
+use crate::model::track::Track;
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::{Mat, Par, Side};
 
@@ -307,7 +307,7 @@ pub fn pinned_pinned_hz(track: &Track, modes: &[Mode]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::beam::{BeamTheory, ElementProperties, Section};
+    use crate::model::beam::{BeamTheory, ElementProperties, Section};
 
     /// Guided-guided Euler beam (slope and shear force zero at both ends):
     /// modes cos(n pi x / L) exactly, with an axial force N (tension
@@ -319,7 +319,7 @@ mod tests {
     fn axial_force_shifts_the_frequencies_as_the_closed_form() {
         let section = Section {
             density: 7850.0,
-            ..crate::beam::TABLE_4_1_RAIL
+            ..crate::model::beam::TABLE_4_1_RAIL
         };
         let (length, n_el) = (6.0, 60);
         let m = section.mass_per_length();

@@ -10,13 +10,13 @@
 //! ```
 //!
 //! `K_eff` is symmetric positive definite for a supported track. The time
-//! integration factorises it in the track's own order ([`crate::envelope`],
+//! integration factorises it in the track's own order ([`crate::numerics::envelope`],
 //! for its selected inverse); the static solutions (equilibrium,
 //! calibration, modes) use the sparse Cholesky factor here (faer,
 //! fill-reducing ordering), whose solve scratch is allocated once with the
 //! factor, so a solve allocates nothing.
 
-use crate::assembly::{Assembler, SystemMatrices, Target};
+use crate::model::assembly::{Assembler, SystemMatrices, Target};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::SparseColMat;

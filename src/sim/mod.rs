@@ -9,7 +9,7 @@
 //! step, `K_eff u_n+1 = r_n + sum_w (P_w b_w + M_w m_w)` with `K_eff`
 //! factorised once. A wheel's contact acts on the rail through its resultant
 //! `P_w` at the point below the axle and, for the models that look along the
-//! patch ([`crate::contact::ContactModel`]), its first moment `M_w` about
+//! patch ([`crate::model::contact::ContactModel`]), its first moment `M_w` about
 //! that point (`m_w = -alpha'(x_w)` on the rail element): the consistent load
 //! `sum P_i alpha(x_w + s_i)` of eq 2.18, to first order in `s_i / h` (a 20 mm
 //! patch on 150-200 mm elements). Writing `u* = K_eff^-1 r_n`,
@@ -24,7 +24,7 @@
 //! The influences need no solves. The track and the vehicles meet only at
 //! the contacts, so `K_eff` is block diagonal: the track's block, then each
 //! vehicle's. `K_eff` is factorised in the track's own order (numbered
-//! along it) by [`crate::envelope`], whose selected inverse `Z` holds
+//! along it) by [`crate::numerics::envelope`], whose selected inverse `Z` holds
 //! `K_eff^-1` inside the envelope: every pair of one rail element's
 //! freedoms, and every pair of one vehicle's. Wheel `w`'s rise and tilt per
 //! unit `P_w` and `M_w` are then `b_w^T Z b_w`, `b_w^T Z m_w` and
@@ -39,7 +39,7 @@
 //! as not loading each other through the rail within the step; their
 //! coupling runs through `u*` from the next step on, exactly. So are
 //! wheels on the two rails of a track with coupled rails
-//! ([`crate::track::Rails`]), whose loads meet only through two pads and a
+//! ([`crate::model::track::Rails`]), whose loads meet only through two pads and a
 //! tie, mass-dominated within a step. The inverse is taken of the track up
 //! to [`INVERSE_REACH`] decay lengths ahead of the leading wheel, the rest
 //! clamped, and after a change of supports renewed within that reach of it
@@ -78,15 +78,20 @@
 //! kinetic energy exceeds the vehicles' forward kinetic energy, its only
 //! source.
 
-use crate::assembly::{Assembler, Link, Target, value_index};
-use crate::beam;
-use crate::contact::{ContactModel, ContactPatch, circle_rise};
-use crate::envelope::Envelope;
-use crate::irregularity::{RailDefect, WheelDefect};
+pub mod train;
+pub mod truth;
+
+use crate::model::assembly::{Assembler, Link, Target, value_index};
+use crate::model::beam;
+use crate::model::contact::{ContactModel, ContactPatch, circle_rise};
+use crate::model::irregularity::{RailDefect, WheelDefect};
+use crate::model::track::{Line, Track};
+use crate::model::vehicle::Vehicle;
 use crate::numerics::dense;
-use crate::solver::{NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness};
-use crate::track::{Line, Track};
-use crate::vehicle::Vehicle;
+use crate::numerics::envelope::Envelope;
+use crate::numerics::solver::{
+    NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness,
+};
 use faer::sparse::SparseColMat;
 
 /// Errors of a simulation.
@@ -254,7 +259,7 @@ fn state_sources(
     new: &Track,
     new_first: i64,
 ) -> Vec<(Option<usize>, Option<usize>)> {
-    use crate::track::DofKey;
+    use crate::model::track::DofKey;
     use std::collections::HashMap;
     let old_keys: HashMap<DofKey, usize> = old
         .dof_keys(old_first)
@@ -637,7 +642,7 @@ impl Simulation {
     fn rail_dofs_to(&self, x: f64) -> usize {
         let (first, last) = self.track.rail_extent();
         let x = x.clamp(first, last);
-        let last_dof = |rail: &crate::assembly::BeamMesh| {
+        let last_dof = |rail: &crate::model::assembly::BeamMesh| {
             let (e, _) = rail.locate(x).expect("inside the rail");
             rail.element_links(e).iter().flatten().copied().max().unwrap_or(0)
         };
@@ -1294,7 +1299,11 @@ impl Simulation {
 
     /// Patch forces of wheel `w` for the current `(P, M)` of its group,
     /// leaving the overlaps in `self.overlap[w]`.
-    fn patch_forces(&mut self, w: usize, group: std::ops::Range<usize>) -> crate::contact::PatchForces {
+    fn patch_forces(
+        &mut self,
+        w: usize,
+        group: std::ops::Range<usize>,
+    ) -> crate::model::contact::PatchForces {
         let nw = self.wheels.len();
         let (mut rise, mut tilt) = (0.0, 0.0);
         for v in group {
@@ -1425,7 +1434,7 @@ impl Simulation {
     pub fn bearing_force(&self, w: usize) -> f64 {
         let d = self.wheels[w].dof;
         let elastic = row_dot(&self.stiffness, d, &self.u) + row_dot(&self.damping, d, &self.v);
-        elastic - (self.load[d] + diagonal(&self.mass, d) * crate::track::GRAVITY)
+        elastic - (self.load[d] + diagonal(&self.mass, d) * crate::model::track::GRAVITY)
     }
 
     /// Number of wheels in contact.
@@ -1521,7 +1530,7 @@ impl RailView<'_> {
     }
 
     /// Rail displacement field at `x` (m), or `None` off the rail.
-    pub fn rail_field(&self, x: f64, u: &[f64]) -> Option<crate::beam::BeamField> {
+    pub fn rail_field(&self, x: f64, u: &[f64]) -> Option<crate::model::beam::BeamField> {
         self.sim.track.rail_field(self.rail, x, u)
     }
 }
@@ -1634,7 +1643,7 @@ impl Supports {
         dt: f64,
     ) -> Self {
         let a1 = Newmark::new(dt).a1;
-        let place = |b: &crate::track::Block| {
+        let place = |b: &crate::model::track::Block| {
             let mut p = Placed {
                 first_dof: usize::MAX,
                 ..Placed::default()
@@ -1733,7 +1742,7 @@ fn check_time_step(track: &Track, wheels: &[ContactWheel], dt: f64) -> Result<()
     let rail = &track.spec.rail.section;
     for (i, w) in wheels.iter().enumerate() {
         let c_h = w.patch.model.hertz_constant();
-        let k_h = 1.5 * c_h * crate::contact::static_overlap(c_h, w.static_load).sqrt(); // eq 1.2
+        let k_h = 1.5 * c_h * crate::model::contact::static_overlap(c_h, w.static_load).sqrt(); // eq 1.2
         let m_eq = 3.0 * rail.mass_per_length() * (rail.bending_rigidity() / k_h).cbrt();
         let frequency = (k_h / m_eq).sqrt() / (2.0 * std::f64::consts::PI);
         let limit = 0.1 / frequency;

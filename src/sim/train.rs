@@ -27,12 +27,12 @@
 //! side-to-side imbalance `S` (left less right, per wheel) gives truck side
 //! loads `W +- E/2 +- S/2`.
 
-use crate::contact::{ContactLaw, ContactModel};
-use crate::irregularity::{RailDefect, WheelDefect};
+use crate::model::contact::{ContactLaw, ContactModel};
+use crate::model::irregularity::{RailDefect, WheelDefect};
+use crate::model::track::{Line, Rails};
+use crate::model::vehicle::{BogieSide, Vehicle, VehicleError};
+use crate::sim::truth::Observer;
 use crate::sim::{RailView, Rider, SimError, Simulation};
-use crate::track::{Line, Rails};
-use crate::truth::Observer;
-use crate::vehicle::{BogieSide, Vehicle, VehicleError};
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -672,7 +672,7 @@ mod tests {
                 name: "test".into(),
                 length_over_couplers: 16.0,
                 truck_centres: 12.0,
-                gear: RunningGear::Trucks(crate::presets::cp_bogie(load)),
+                gear: RunningGear::Trucks(crate::scenario::presets::cp_bogie(load)),
                 loaded_wheel_load: load,
                 empty_wheel_load: load,
             },
