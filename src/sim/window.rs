@@ -1,0 +1,173 @@
+//! The moving window (section 2.4.2): the window on its line, moved with the
+//! vehicles by whole ties, the state carried across a shift by freedom
+//! identity.
+
+use super::*;
+
+/// The FE window on a line.
+pub(super) struct Window {
+    pub(super) line: Line,
+    pub(super) first: i64,
+    pub(super) count: usize,
+    pub(super) shifts: usize,
+}
+
+/// Where each freedom of the new window takes its state from in the old
+/// one: the freedom of the same identity ([`DofKey`]) if the old window has
+/// it, else (for displacements: `ahead`) the new rail span ahead from the
+/// rail one spacing behind it and the new tie from the tie before it (the
+/// track ahead of the vehicles is nearly at rest and, a tie spacing apart,
+/// alike); the second of each pair is that fallback.
+pub(super) fn state_sources(
+    old: &Track,
+    old_first: i64,
+    new: &Track,
+    new_first: i64,
+) -> Vec<(Option<usize>, Option<usize>)> {
+    use crate::model::track::DofKey;
+    use std::collections::HashMap;
+    let old_keys: HashMap<DofKey, usize> = old
+        .dof_keys(old_first)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(g, k)| k.map(|k| (k, g)))
+        .collect();
+    let ties = new.spec.support.ties();
+    let spacing = ties[ties.len() - 1].x - ties[ties.len() - 2].x;
+    let spacing_nm = (spacing * 1e9).round() as i64;
+    new.dof_keys(new_first)
+        .into_iter()
+        .map(|key| {
+            let Some(key) = key else { return (None, None) };
+            let behind = match key {
+                DofKey::Rail { rail, x_nm, local } => DofKey::Rail {
+                    rail,
+                    x_nm: x_nm - spacing_nm,
+                    local,
+                },
+                DofKey::Tie { tie, local } => DofKey::Tie { tie: tie - 1, local },
+            };
+            (old_keys.get(&key).copied(), old_keys.get(&behind).copied())
+        })
+        .collect()
+}
+
+/// Copy a state from the old window to the new by [`state_sources`]: with
+/// the fallback if `ahead` (displacements), else zero (velocities and
+/// accelerations: a merged span starts at rest); vehicles as they are.
+pub(super) fn carry_state(
+    sources: &[(Option<usize>, Option<usize>)],
+    from: &[f64],
+    to: &mut [f64],
+    vehicle_dof: usize,
+    ahead: bool,
+) {
+    for (t, &(same, behind)) in to.iter_mut().zip(sources) {
+        let source = same.or(if ahead { behind } else { None });
+        *t = source.map_or(0.0, |i| from[i]);
+    }
+    let (old_n, new_n) = (from.len() - vehicle_dof, to.len() - vehicle_dof);
+    to[new_n..].copy_from_slice(&from[old_n..]);
+}
+
+impl Simulation {
+    /// Assemble the coupled system on `self.track`, factorise `K_eff`, size
+    /// the buffers; with `previous` (the old window's track and first tie),
+    /// carry the state across by freedom identity (module doc of the window).
+    pub(super) fn install_track(&mut self, previous: Option<(&Track, i64, i64)>) -> Result<(), SimError> {
+        let track = &self.track;
+        let n_track = track.dof();
+        let n = n_track + self.vehicle_dof;
+        let mut asm = Assembler::default();
+        asm.add_matrix(Target::Mass, &track.matrices.mass);
+        asm.add_matrix(Target::Damping, &track.matrices.damping);
+        asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
+        let mut load = vec![0.0; n];
+        for (l, (g, o)) in load
+            .iter_mut()
+            .zip(track.gravity.iter().zip(&track.support_offset_load))
+        {
+            *l = g + o;
+        }
+        let mut offset = n_track;
+        for r in &self.riders {
+            let v = &r.vehicle;
+            let links: Vec<Link> = (0..v.dof()).map(|i| Some(offset + i)).collect();
+            for i in 0..v.dof() {
+                asm.add_diagonal(Target::Mass, offset + i, v.mass[i]);
+                load[offset + i] += v.load[i];
+            }
+            asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
+            asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
+            offset += v.dof();
+        }
+        for w in &mut self.wheels {
+            w.dof = n_track + w.local;
+        }
+        let matrices = asm.finish(n);
+        let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
+        self.k_eff = Envelope::factorise(
+            &k_eff_matrix,
+            &vehicle_ranges(&self.riders, n_track).collect::<Vec<_>>(),
+        )?;
+        let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
+        let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        if let Some((old, old_first, new_first)) = previous {
+            let sources = state_sources(old, old_first, track, new_first);
+            carry_state(&sources, &self.u, &mut u, self.vehicle_dof, true);
+            carry_state(&sources, &self.v, &mut v, self.vehicle_dof, false);
+            carry_state(&sources, &self.a, &mut a, self.vehicle_dof, false);
+            // support states travel with their ties; a merged tie takes the
+            // state of the tie behind it, as its displacements do
+            let shift = (new_first - old_first) as usize;
+            let old_n = self.supports.pad_active.len();
+            for i in 0..supports.pad_active.len() {
+                let j = (i + shift).min(old_n - 1);
+                supports.pad_active[i] = self.supports.pad_active[j];
+                supports.ballast_active[i] = self.supports.ballast_active[j];
+            }
+        }
+        self.mass = matrices.mass;
+        self.damping = matrices.damping;
+        self.stiffness = matrices.stiffness;
+        self.load = load;
+        self.supports = supports;
+        (self.u, self.v, self.a) = (u, v, a);
+        for buffer in [&mut self.rhs, &mut self.work, &mut self.trial, &mut self.zeros] {
+            buffer.clear();
+            buffer.resize(n, 0.0);
+        }
+        self.solved_influences = self.exact_influences || !wheels_apart(&self.track, &self.wheels, self.dt);
+        self.groups = if self.solved_influences {
+            std::iter::once(0..self.wheels.len()).collect()
+        } else {
+            vehicle_ranges(&self.riders, 0)
+                .map(|r| self.wheel_range(r))
+                .collect()
+        };
+        let count = self.column_count();
+        self.columns.clear();
+        self.columns.resize(n * count, 0.0);
+        self.select_inverse()?;
+        self.apply_support_states()
+    }
+
+    /// Move the window forward if the vehicles have passed its middle.
+    pub(super) fn follow_vehicles(&mut self) -> Result<(), SimError> {
+        let Some(window) = &self.window else { return Ok(()) };
+        let nw = self.wheels.len().max(1);
+        let mean = (0..self.wheels.len()).map(|w| self.wheel_x(w)).sum::<f64>() / nw as f64;
+        let target = window.line.tie_near(mean) - (window.count / 2) as i64;
+        if target <= window.first {
+            return Ok(());
+        }
+        let (old_first, count) = (window.first, window.count);
+        let spec = window.line.window(target, count);
+        let old = std::mem::replace(&mut self.track, Track::build(spec));
+        self.install_track(Some((&old, old_first, target)))?;
+        let window = self.window.as_mut().expect("checked above");
+        window.first = target;
+        window.shifts += 1;
+        Ok(())
+    }
+}
