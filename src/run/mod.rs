@@ -10,6 +10,7 @@
 //! being the pass over the site ([`Pass::over_site`]), the scenario's, or
 //! its duration times its speed.
 
+pub mod case;
 pub mod observers;
 pub mod stretches;
 

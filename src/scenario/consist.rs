@@ -29,7 +29,7 @@ use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{SplitMix64, WheelDefect};
 use crate::model::treads::{Tread, TreadParams};
 use crate::model::vehicle::BogieSide;
-use crate::scenario::site::{FileError, Rule, Validator, location};
+use crate::scenario::file::{FileError, Rule, Validator, location};
 use crate::sim::train::{Car, CarType, Placement, RunningGear, Side, Train, TreadDefect, WheelId};
 use serde::Deserialize;
 use std::collections::BTreeMap;

@@ -32,6 +32,7 @@
 
 pub mod consist;
 pub mod defaults;
+pub mod file;
 pub mod grammar;
 pub mod presets;
 pub mod profile;
@@ -40,8 +41,9 @@ pub mod site;
 use crate::model::irregularity::RailDefect;
 use crate::model::track::{Approach, Line, Rails, Support};
 use crate::sim::train::Train;
+use file::FileError;
 use grammar::GrammarError;
-use site::{FileError, Site};
+use site::Site;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -5,7 +5,8 @@
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::record::read::{Content, Contents, doubles};
+use wildtwin::evaluate::{self, EvaluateError};
+use wildtwin::record::read::{Content, Contents};
 
 #[derive(clap::Args)]
 pub struct InspectArgs {
@@ -33,6 +34,36 @@ struct WheelTruth {
     min: f64,
 }
 
+/// A message's time as its MCAP log time stamps it: on the nanosecond.
+fn log_time_s(t: f64) -> f64 {
+    (t.max(0.0) * 1e9).round() * 1e-9
+}
+
+/// Every wheel's contact force extremes from the truth as
+/// [`evaluate::read_truth`] reads it, by `RAIL/WHEEL`.
+fn wheel_truths(bytes: &[u8], name: &str) -> Result<BTreeMap<String, WheelTruth>, EvaluateError> {
+    let mut out = BTreeMap::new();
+    for (rail, truth) in evaluate::read_truth(bytes, name)? {
+        for (wheel, force) in &truth.force {
+            let Some(&first) = force.first() else { continue };
+            let mut w = WheelTruth {
+                first,
+                peak: first,
+                peak_time: log_time_s(truth.time[0]),
+                min: first,
+            };
+            for (&f, &t) in force.iter().zip(&truth.time) {
+                if f > w.peak {
+                    (w.peak, w.peak_time) = (f, log_time_s(t));
+                }
+                w.min = w.min.min(f);
+            }
+            out.insert(format!("{}/{wheel}", rail.name()), w);
+        }
+    }
+    Ok(out)
+}
+
 pub fn run(args: &InspectArgs) -> Result<()> {
     let name = args.recording.display().to_string();
     let bad = |why: String| super::input_error(format!("{name}: {why}"));
@@ -41,7 +72,6 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?
         .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
-    let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
     for content in Contents::new(&bytes) {
         let Content::Message(m) = content.map_err(|e| bad(format!("a damaged record: {e}")))? else {
             continue;
@@ -57,32 +87,8 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         facts.count += 1;
         facts.first = facts.first.min(log_time);
         facts.last = facts.last.max(log_time);
-        if let Some(side) = topic
-            .strip_prefix("/truth/")
-            .and_then(|t| t.strip_suffix("/contact_force"))
-        {
-            let names = &m.channel.fields;
-            let t = log_time as f64 * 1e-9;
-            for (number, value) in doubles(&m.data) {
-                let Some(field) = names.get(number as usize) else {
-                    continue;
-                };
-                if number == 1 {
-                    continue; // time_s
-                }
-                let w = truth.entry(format!("{side}/{field}")).or_insert(WheelTruth {
-                    first: value,
-                    peak: value,
-                    peak_time: t,
-                    min: value,
-                });
-                if value > w.peak {
-                    (w.peak, w.peak_time) = (value, t);
-                }
-                w.min = w.min.min(value);
-            }
-        }
     }
+    let truth = wheel_truths(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
     let mut metadata = BTreeMap::new();
     for index in &summary.metadata_indexes {
         let m = mcap::read::metadata(&bytes, index).map_err(|e| bad(format!("damaged metadata: {e}")))?;

@@ -12,6 +12,7 @@ mod detect;
 mod export;
 mod inspect;
 mod modes;
+mod progress;
 mod simulate;
 mod sweep;
 mod wheel_profile;

@@ -2,13 +2,11 @@
 //! results table, on one machine or as shards of an array job, and the
 //! alarm thresholds tuned on the table.
 
-use super::input_error;
+use super::{input_error, progress};
 use anyhow::Result;
 use std::fmt::Write as _;
-use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
 use wildtwin::scenario::{BuiltIn, OnDisk};
 use wildtwin::sweep::runner::{self, Manifest, Shard};
 use wildtwin::sweep::spec::{Run, Spec};
@@ -220,9 +218,19 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
     let done = AtomicUsize::new(0);
     let over = AtomicBool::new(false);
     let summary = std::thread::scope(|scope| {
-        if let Some(always) = show(&args.progress) {
-            let (done, over) = (&done, &over);
-            scope.spawn(move || progress(done, over, total, always));
+        if let Some(always) = progress::mode(&args.progress) {
+            let bar = progress::Bar {
+                done: &done,
+                finished: &over,
+                total,
+                what: |n, seconds| {
+                    format!(
+                        "{n}/{total} runs, {:.2} runs/min",
+                        n as f64 / seconds.max(1e-9) * 60.0
+                    )
+                },
+            };
+            scope.spawn(move || bar.draw(always));
         }
         let r = runner::run(
             &out,
@@ -276,53 +284,6 @@ fn merge(args: &MergeArgs) -> Result<()> {
         args.out.join("results.csv").display()
     );
     Ok(())
-}
-
-/// Whether to draw the progress bar, and whether at once.
-fn show(mode: &str) -> Option<bool> {
-    match mode {
-        "always" => Some(true),
-        "never" => None,
-        _ => std::io::stderr().is_terminal().then_some(false),
-    }
-}
-
-/// Runs done, the rate and the time left, on stderr about once a second.
-fn progress(done: &AtomicUsize, over: &AtomicBool, total: usize, always: bool) {
-    let start = Instant::now();
-    let mut stderr = std::io::stderr();
-    let mut shown = false;
-    loop {
-        let finished = over.load(Ordering::Relaxed);
-        let elapsed = start.elapsed().as_secs_f64();
-        if (always || elapsed >= 2.0) && total > 0 {
-            let n = done.load(Ordering::Relaxed);
-            let rate = n as f64 / elapsed.max(1e-9);
-            let left = if n > 0 {
-                (total - n) as f64 / rate
-            } else {
-                f64::NAN
-            };
-            let width = 30;
-            let filled = (n * width / total).min(width);
-            let _ = write!(
-                stderr,
-                "\r[{}{}] {n}/{total} runs, {:.2} runs/min, {} left ",
-                "#".repeat(filled),
-                ".".repeat(width - filled),
-                rate * 60.0,
-                super::simulate::clock(left)
-            );
-            shown = true;
-        }
-        if finished {
-            if shown {
-                let _ = writeln!(stderr);
-            }
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(500));
-    }
 }
 
 pub fn tune(args: &TuneArgs) -> Result<()> {

@@ -59,19 +59,10 @@ use std::sync::Arc;
 /// steel (AREMA Manual for Railway Engineering, ch. 4; 11.5e-6 /K).
 pub const RAIL_THERMAL_EXPANSION_PER_K: f64 = 11.5e-6;
 
-/// An input file (a site, a consist) that breaks a rule.
-#[derive(Debug, thiserror::Error)]
-pub enum FileError {
-    #[error("{file}: cannot read the file: {source}")]
-    Read { file: String, source: std::io::Error },
-    #[error("{file}: {message}")]
-    Syntax { file: String, message: String },
-    #[error("{file}: key `{key}`: {rule}")]
-    Invalid { file: String, key: String, rule: String },
-}
-
 /// Errors of site files.
 pub type SiteError = FileError;
+
+use crate::scenario::file::{FileError, Rule, Validator, location};
 
 /// A validated site.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,17 +108,6 @@ impl Site {
 /// A length rounded to the nanometre, for messages (0.6, not 0.5999999999999996).
 fn round_nm(v: f64) -> f64 {
     (v * 1e9).round() / 1e9
-}
-
-/// " (line N)" for an error span, if known.
-pub(crate) fn location(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    span.map(|s| {
-        format!(
-            " (line {})",
-            text[..s.start.min(text.len())].lines().count().max(1)
-        )
-    })
-    .unwrap_or_default()
 }
 
 #[derive(Deserialize)]
@@ -272,86 +252,9 @@ struct OverrideFile {
     height_offset_m: Option<f64>,
 }
 
-/// The rule a number must obey.
-#[derive(Clone, Copy)]
-pub(crate) enum Rule {
-    Positive,
-    NonNegative,
-    Finite,
-}
-
-/// Checks values of one file, naming the file and key in its errors.
-pub(crate) struct Validator<'a> {
-    pub(crate) file: &'a str,
-}
-
 type Result<T, E = SiteError> = std::result::Result<T, E>;
 
 impl Validator<'_> {
-    pub(crate) fn invalid(&self, key: &str, rule: impl Into<String>) -> SiteError {
-        SiteError::Invalid {
-            file: self.file.to_string(),
-            key: key.to_string(),
-            rule: rule.into(),
-        }
-    }
-
-    pub(crate) fn required<T>(&self, key: &str, v: Option<T>) -> Result<T> {
-        v.ok_or_else(|| self.invalid(key, "missing (required)"))
-    }
-
-    pub(crate) fn check(&self, key: &str, v: f64, rule: Rule) -> Result<f64> {
-        let ok = v.is_finite()
-            && match rule {
-                Rule::Positive => v > 0.0,
-                Rule::NonNegative => v >= 0.0,
-                Rule::Finite => true,
-            };
-        if ok {
-            return Ok(v);
-        }
-        let text = match rule {
-            Rule::Positive => "must be a finite number > 0",
-            Rule::NonNegative => "must be a finite number >= 0",
-            Rule::Finite => "must be a finite number",
-        };
-        Err(self.invalid(key, format!("{text} (got {v})")))
-    }
-
-    pub(crate) fn num(&self, key: &str, v: Option<f64>, rule: Rule) -> Result<f64> {
-        self.check(key, self.required(key, v)?, rule)
-    }
-
-    pub(crate) fn num_or(&self, key: &str, v: Option<f64>, default: f64, rule: Rule) -> Result<f64> {
-        self.check(key, v.unwrap_or(default), rule)
-    }
-
-    pub(crate) fn count(&self, key: &str, v: Option<i64>, default: Option<i64>, min: i64) -> Result<usize> {
-        let n = match v.or(default) {
-            Some(n) => n,
-            None => return Err(self.invalid(key, "missing (required)")),
-        };
-        if n < min {
-            return Err(self.invalid(key, format!("must be an integer >= {min} (got {n})")));
-        }
-        Ok(n as usize)
-    }
-
-    pub(crate) fn choice<'s>(
-        &self,
-        key: &str,
-        v: Option<&'s str>,
-        default: Option<&'s str>,
-        allowed: &[&str],
-    ) -> Result<&'s str> {
-        let s = self.required(key, v.or(default))?;
-        if allowed.contains(&s) {
-            Ok(s)
-        } else {
-            Err(self.invalid(key, format!("must be one of {allowed:?} (got \"{s}\")")))
-        }
-    }
-
     fn theory(&self, key: &str, v: Option<&str>) -> Result<BeamTheory> {
         Ok(
             match self.choice(key, v, Some("timoshenko"), &["timoshenko", "euler"])? {

@@ -4,21 +4,18 @@
 //! table. Without arguments: the default train over the default site.
 
 use super::SimulateArgs;
-use crate::input_error;
+use crate::{input_error, progress};
 use anyhow::Result;
-use std::io::{IsTerminal, Write};
+
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 use wildtwin::instrument::calibration::CircuitCalibration;
 use wildtwin::model::track::{Approach, Rails};
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
 use wildtwin::scenario::site::Site;
 use wildtwin::scenario::{RunLength, Scenario, ScenarioError, Source};
-
-/// Runs expected to take longer than this show a progress bar.
-const PROGRESS_AFTER: Duration = Duration::from_secs(2);
 
 /// The site to run on: the file given, or the default.
 pub fn site_input(path: Option<&Path>) -> Result<(Source, Site)> {
@@ -95,13 +92,21 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut memory = args.detect.then(DaqMemory::default);
     let finished = AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
-        if let Some(always) = show_progress(args) {
-            let bar = Progress {
+        if let Some(always) = progress::mode(&args.progress) {
+            let total = prepared.progress_total();
+            let (distance, simulated) = (prepared.pass.distance, prepared.steps as f64 * scenario.dt_s);
+            let bar = progress::Bar {
                 done: &control.progress,
                 finished: &finished,
-                total: prepared.progress_total(),
-                distance: prepared.pass.distance,
-                simulated: prepared.steps as f64 * scenario.dt_s,
+                total,
+                what: move |n: usize, seconds: f64| {
+                    let fraction = n as f64 / total as f64;
+                    format!(
+                        "{:6.2}/{distance:.2} m simulated, {:.3}x real time",
+                        fraction * distance,
+                        fraction * simulated / seconds.max(1e-9)
+                    )
+                },
             };
             scope.spawn(move || bar.draw(always));
         }
@@ -166,80 +171,6 @@ fn recording_path(args: &SimulateArgs, scenario: &Scenario) -> Result<Option<Pat
         )));
     }
     Ok(Some(path))
-}
-
-/// Whether to draw the progress bar, and whether at once (`always`) or
-/// after [`PROGRESS_AFTER`].
-fn show_progress(args: &SimulateArgs) -> Option<bool> {
-    match args.progress.as_str() {
-        "always" => Some(true),
-        "never" => None,
-        _ => std::io::stderr().is_terminal().then_some(false),
-    }
-}
-
-/// A run's progress as the bar shows it: steps done of all rails out of
-/// `total`, over `distance` (m) and `simulated` (s).
-struct Progress<'a> {
-    done: &'a AtomicUsize,
-    finished: &'a AtomicBool,
-    total: usize,
-    distance: f64,
-    simulated: f64,
-}
-
-impl Progress<'_> {
-    /// Redraw a progress line on stderr about four times a second:
-    /// simulated distance, simulation speed against real time, time left.
-    /// Shown once the run has taken [`PROGRESS_AFTER`] (at once with
-    /// `always`).
-    fn draw(&self, always: bool) {
-        let start = Instant::now();
-        let mut shown = false;
-        let mut stderr = std::io::stderr();
-        loop {
-            let over = self.finished.load(Ordering::Relaxed);
-            let elapsed = start.elapsed();
-            if (always || elapsed >= PROGRESS_AFTER) && self.total > 0 {
-                let fraction = self.done.load(Ordering::Relaxed) as f64 / self.total as f64;
-                let rate = fraction * self.simulated / elapsed.as_secs_f64().max(1e-9);
-                let left = if fraction > 0.0 {
-                    elapsed.as_secs_f64() * (1.0 - fraction) / fraction
-                } else {
-                    f64::NAN
-                };
-                let width = 30;
-                let filled = ((fraction * width as f64) as usize).min(width);
-                let _ = write!(
-                    stderr,
-                    "\r[{}{}] {:6.2}/{:.2} m simulated, {:.3}x real time, {} left ",
-                    "#".repeat(filled),
-                    ".".repeat(width - filled),
-                    fraction * self.distance,
-                    self.distance,
-                    rate,
-                    clock(left)
-                );
-                shown = true;
-            }
-            if over {
-                if shown {
-                    let _ = writeln!(stderr);
-                }
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(250));
-        }
-    }
-}
-
-/// Seconds as `1m05s`, or `?` when unknown.
-pub fn clock(seconds: f64) -> String {
-    if !seconds.is_finite() {
-        return "?".into();
-    }
-    let s = seconds.round() as u64;
-    format!("{}m{:02}s", s / 60, s % 60)
 }
 
 /// What the run did, for the report.

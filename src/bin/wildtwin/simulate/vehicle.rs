@@ -6,13 +6,13 @@ use super::SimulateArgs;
 use crate::modes::set_elements_per_span;
 use crate::{input_error, write_atomically};
 use anyhow::Result;
-use wildtwin::model::track::{Line, Track};
+use wildtwin::run::case::{self, CaseError, CaseOutcome, CaseRun};
 use wildtwin::scenario::defaults;
 use wildtwin::scenario::grammar;
 use wildtwin::scenario::presets::{self, InteractionCase};
 use wildtwin::scenario::site::Site;
-use wildtwin::sim::truth::{self, GroundTruth};
-use wildtwin::sim::{Rider, SimError, Simulation};
+use wildtwin::sim::truth::GroundTruth;
+use wildtwin::sim::{Rider, SimError};
 
 /// The case the arguments ask for: a preset, or vehicles on a site.
 fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
@@ -84,21 +84,6 @@ fn spec_error(e: grammar::GrammarError) -> anyhow::Error {
     input_error(e.to_string())
 }
 
-/// Time for the vehicles of `sim` to run `distance` under its speed profile
-/// (infinite if they stop short of it).
-fn time_to_run(sim: &Simulation, distance: f64) -> f64 {
-    let (mut t, mut d, dt) = (0.0, 0.0, 1e-4);
-    while d < distance {
-        let (v0, v1) = (sim.speed_at(t), sim.speed_at(t + dt));
-        if v0 == 0.0 && v1 == 0.0 && sim.speed_at(f64::MAX) == 0.0 {
-            return f64::INFINITY;
-        }
-        d += 0.5 * (v0 + v1) * dt;
-        t += dt;
-    }
-    t
-}
-
 fn truth_csv(truth: &GroundTruth) -> String {
     let mut text = truth.columns.join(",");
     text.push('\n');
@@ -153,71 +138,30 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 grammar::contact_model(name, &r.contact, static_load, args.springs).map_err(spec_error)?;
         }
     }
-    let track = Track::build(case.track.clone());
-    let ties = track.spec.support.ties().len();
-    if let Some(&bad) = args.ties.iter().find(|&&t| t >= ties) {
-        return Err(input_error(format!(
-            "--tie {bad}: the track has ties 0 to {}",
-            ties.saturating_sub(1)
-        )));
-    }
-    let started = std::time::Instant::now();
-    let built = match args.window {
-        None => Simulation::new(
-            track,
-            case.riders.clone(),
-            case.rail_defects.clone(),
-            case.speed,
-            args.dt,
-        ),
-        Some(n) => {
-            let line = Line::new(case.track.clone()).filter(|_| n >= 4).ok_or_else(|| {
-                input_error("--window needs a discretely supported site and at least 4 ties")
-            })?;
-            Simulation::on_line(
-                line,
-                n,
-                case.riders.clone(),
-                case.rail_defects.clone(),
-                case.speed,
-                args.dt,
-            )
-        }
+    let speed_profile = match &args.speed_profile {
+        Some(text) => Some(grammar::speed_profile(text).map_err(spec_error)?),
+        None => None,
     };
-    let mut sim = built.map_err(|e| match e {
-        SimError::TimeStepTooCoarse { .. } | SimError::BadSpeed(_) | SimError::Solver(_) => {
-            input_error(e.to_string())
-        }
+    let how = CaseRun {
+        dt: args.dt,
+        window: args.window,
+        speed_profile,
+        duration: args.duration_s,
+        ties: args.ties.clone(),
+        gauges: args.gauges.clone(),
+    };
+    let started = std::time::Instant::now();
+    let CaseOutcome { truth, steps, sim } = case::run(&case, &how).map_err(|e| match e {
+        CaseError::NoSuchTie { .. } | CaseError::GaugeOffRail { .. } => input_error(format!("--{e}")),
+        CaseError::BadWindow => input_error(format!("--window: {e}")),
+        CaseError::Setup(SimError::BadSpeedProfile) => input_error(format!(
+            "--speed-profile {}: {}",
+            args.speed_profile.as_deref().unwrap_or(""),
+            grammar::SPEED_PROFILE_RULE
+        )),
+        e if e.is_input() => input_error(e.to_string()),
         e => e.into(),
     })?;
-    if let Some(text) = &args.speed_profile {
-        let points = grammar::speed_profile(text).map_err(spec_error)?;
-        sim.set_speed_profile(points)
-            .map_err(|_| input_error(format!("--speed-profile {text}: {}", grammar::SPEED_PROFILE_RULE)))?;
-    }
-    let duration = if let Some(t) = args.duration_s {
-        t
-    } else if args.speed_profile.is_some() {
-        time_to_run(&sim, case.distance)
-    } else if case.speed > 0.0 {
-        case.distance / case.speed
-    } else {
-        0.0
-    };
-    if !duration.is_finite() {
-        return Err(input_error(
-            "the speed profile stops the vehicles before they run the distance",
-        ));
-    }
-    let steps = (duration / args.dt).ceil() as usize;
-    let (from, to) = sim.track().rail_extent();
-    if let Some(&bad) = args.gauges.iter().find(|&&x| !(from..=to).contains(&x)) {
-        return Err(input_error(format!(
-            "--gauge {bad}: the rail runs from {from} to {to} m"
-        )));
-    }
-    let mut truth = GroundTruth::new(sim.wheel_count(), args.ties.clone(), args.gauges.clone());
-    truth::run(&mut sim, steps, &mut truth)?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = &args.csv {
         write_atomically(path, &truth_csv(&truth))?;
