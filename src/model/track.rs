@@ -167,6 +167,22 @@ pub struct TrackSpec {
     pub rails: Rails,
 }
 
+impl TrackSpec {
+    /// Mesh each tie span with `n` rail elements; false (and unchanged) on
+    /// a continuous foundation or for `n = 0`.
+    pub fn set_elements_per_span(&mut self, n: usize) -> bool {
+        match &mut self.support {
+            Support::Discrete {
+                elements_per_span, ..
+            } if n > 0 => {
+                *elements_per_span = n;
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
 /// How the track's two rails are modelled.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rails {

@@ -37,6 +37,8 @@ pub enum CaseError {
     NoSuchTie { tie: usize, last: usize },
     #[error("a window needs a discretely supported track and at least 4 ties")]
     BadWindow,
+    #[error("a speed profile needs points of increasing time with finite speeds >= 0")]
+    BadSpeedProfile,
     #[error("the speed profile stops the vehicles before they run the distance")]
     StopsShort,
     #[error("gauge {x}: the rail runs from {from} to {to} m")]
@@ -91,7 +93,8 @@ pub fn run(case: &InteractionCase, how: &CaseRun) -> Result<CaseOutcome, CaseErr
         e => CaseError::Sim(e),
     })?;
     if let Some(points) = &how.speed_profile {
-        sim.set_speed_profile(points.clone()).map_err(CaseError::Setup)?;
+        sim.set_speed_profile(points.clone())
+            .map_err(|_| CaseError::BadSpeedProfile)?;
     }
     let duration = match how.duration {
         Some(t) => t,

@@ -11,6 +11,7 @@
 //! its duration times its speed.
 
 pub mod case;
+pub mod modes;
 pub mod observers;
 pub mod stretches;
 
@@ -20,6 +21,8 @@ use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
 use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
+use crate::scenario::file::FileError;
+use crate::scenario::site::Site;
 use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError};
 use crate::sim::SimError;
 use crate::sim::train::{Pass, TrainError, TrainRun, WheelId};
@@ -138,6 +141,21 @@ pub struct PreparedPass {
     pub setup: Setup,
     rails: TrainRun,
     observers: Vec<RailObserver>,
+}
+
+/// The static calibration of `site`'s load circuits (`file` names it), as a detector is
+/// calibrated before service (section 4.3.2): each circuit's constant,
+/// linearity and detecting window on the FE track with lift-off.
+pub fn calibrate(site: &Site, file: &str) -> Result<Vec<CircuitCalibration>, RunError> {
+    let line = site.line().ok_or_else(|| {
+        ScenarioError::File(FileError::Invalid {
+            file: file.to_string(),
+            key: "track.support".into(),
+            rule: "a site's circuits sit in the cribs of discrete ties; this track is continuous".into(),
+        })
+    })?;
+    let mut statics = StaticTrack::for_instruments(&line, &site.instruments).map_err(PassError::from)?;
+    Ok(calibration::calibrate(&mut statics, &site.instruments).map_err(PassError::from)?)
 }
 
 /// Steps of `dt` for `distance` at `speed`.

@@ -12,10 +12,13 @@
 //! - a contact model by name: `hertz` (eq 1.1), `linear-hertz` (eq 1.2),
 //!   `tunna` (maximum overlap) or `adaptive` (the multi-point model of
 //!   section 2.5, with its number of springs);
-//! - a speed profile: `T_S:KM_H,T_S:KM_H,...` (piecewise linear).
+//! - a speed profile: `T_S:KM_H,T_S:KM_H,...` (piecewise linear);
+//! - a wheel attached rigidly to the rail for the modes of a car-wheel-track
+//!   system (chapter 3, Fig 3.9): `X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M]`.
 
 use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{RailDefect, Roughness, WheelDefect};
+use crate::model::modal::AttachedWheel;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -185,6 +188,43 @@ pub fn speed_profile(text: &str) -> Result<Vec<(f64, f64)>, GrammarError> {
         })
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| bad("--speed-profile", text, SPEED_PROFILE_RULE))
+}
+
+/// A wheel for the modes of a car-wheel-track system, from
+/// `X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M]`.
+pub fn attached_wheel(spec: &str) -> Result<AttachedWheel, GrammarError> {
+    let bad = |why: &str| {
+        bad(
+            "--wheel",
+            spec,
+            format!("{why} (expected X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M])"),
+        )
+    };
+    let values = spec
+        .split(':')
+        .map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| bad("every field must be a finite number"))?;
+    let positive = |v: f64, name: &str| {
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(bad(&format!("{name} must be > 0")))
+        }
+    };
+    match values[..] {
+        [x, m] => Ok(AttachedWheel {
+            x,
+            mass: positive(m, "MASS_KG")?,
+            sprung: None,
+        }),
+        [x, m, ms, k] => Ok(AttachedWheel {
+            x,
+            mass: positive(m, "MASS_KG")?,
+            sprung: Some((positive(ms, "SPRUNG_KG")?, positive(k, "SPRING_N_PER_M")?)),
+        }),
+        _ => Err(bad("give 2 or 4 fields")),
+    }
 }
 
 #[cfg(test)]

@@ -39,7 +39,9 @@ pub mod profile;
 pub mod site;
 
 use crate::model::irregularity::RailDefect;
-use crate::model::track::{Approach, Line, Rails, Support};
+pub use crate::model::track::{Approach, Rails};
+
+use crate::model::track::Line;
 use crate::sim::train::Train;
 use file::FileError;
 use grammar::GrammarError;
@@ -492,13 +494,10 @@ impl Scenario {
             rule: "a train runs on discrete ties; this site is continuously supported".into(),
         };
         let mut track = site.track.clone();
-        if let Some(n) = self.elements_per_span {
-            match &mut track.support {
-                Support::Discrete {
-                    elements_per_span, ..
-                } => *elements_per_span = n,
-                Support::Continuous { .. } => return Err(not_discrete("track.support").into()),
-            }
+        if let Some(n) = self.elements_per_span
+            && !track.set_elements_per_span(n)
+        {
+            return Err(not_discrete("track.support").into());
         }
         if let Some(rails) = self.rails {
             track.rails = rails;

@@ -4,11 +4,14 @@
 //! The site presets are the files in `sites/`, compiled in, so a preset and
 //! its file can never disagree.
 
+use crate::model::assembly::EndCondition;
 use crate::model::beam::BeamTheory;
-use crate::model::modal::AttachedWheel;
+use crate::model::modal::{AttachedWheel, ModalError, ModalModel};
 use crate::model::tie::{Profile, TieBeam};
-use crate::model::track::{Support, TieBody};
+use crate::model::track::{Support, TieBody, Track};
+use crate::scenario::grammar::{self, GrammarError};
 use crate::scenario::site::{Site, SiteError};
+use crate::sim::Rider;
 
 /// Built-in site files: (file name, contents).
 pub const SITES: [(&str, &str); 5] = [
@@ -102,6 +105,52 @@ impl ModalSubject {
                 }
             }
         }
+    }
+
+    /// A site's tie alone, free-free, on an elastic foundation
+    /// `foundation` (N/m^2, 0 for none); `None` if the site's ties are not
+    /// beams.
+    pub fn tie_of(site: &Site, foundation: f64) -> Option<Self> {
+        match site.track.support.ties().first().map(|t| &t.tie) {
+            Some(TieBody::Beam(b)) => Some(ModalSubject::Beam {
+                beam: (**b).clone(),
+                foundation,
+            }),
+            _ => None,
+        }
+    }
+
+    /// Mesh with `n` elements (per tie span of a track, over a lone
+    /// beam); false (and unchanged) for `n = 0` or a continuous track.
+    pub fn set_elements(&mut self, n: usize) -> bool {
+        match self {
+            ModalSubject::Track { site, .. } => site.track.set_elements_per_span(n),
+            ModalSubject::Beam { .. } if n == 0 => false,
+            ModalSubject::Beam { beam, .. } => {
+                beam.elements = n;
+                true
+            }
+        }
+    }
+
+    /// The modal model (eq 3.1), and the track it is of if it is one.
+    pub fn model(&self) -> Result<(ModalModel, Option<Track>), ModalError> {
+        Ok(match self {
+            ModalSubject::Beam { beam, foundation } => {
+                let (nodes, elements) = beam.full_mesh(*foundation);
+                let end = EndCondition::Free; // eq 3.1
+                (ModalModel::beam(nodes, elements, end, end), None)
+            }
+            ModalSubject::Track { site, wheels } => {
+                let track = Track::build(site.track.clone());
+                let model = if wheels.is_empty() {
+                    ModalModel::track(&track)
+                } else {
+                    ModalModel::track_with_wheels(&track, wheels)?
+                };
+                (model, Some(track))
+            }
+        })
     }
 
     /// Switch every beam in the model to the Euler theory (after eq 2.22).
@@ -265,6 +314,80 @@ pub struct InteractionCase {
     pub rail_defects: Vec<crate::model::irregularity::RailDefect>,
     pub speed: f64,
     pub distance: f64,
+}
+
+/// A vehicle named that is not built in, or more starts than vehicles.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CaseError {
+    #[error("--vehicle {0}: the vehicles are: {vehicles}", vehicles = VEHICLES.join(", "))]
+    UnknownVehicle(String),
+    #[error("more --at than --vehicle")]
+    MoreStartsThanVehicles,
+    #[error("--tread {spec}: there are wheels 0 to {last}")]
+    NoSuchWheel { spec: String, last: usize },
+    #[error(transparent)]
+    Grammar(#[from] GrammarError),
+}
+
+impl InteractionCase {
+    /// Built-in `vehicles` on `site`'s track, each starting at its `at`
+    /// (default: tie 4), at [`crate::scenario::defaults::SINGLE_VEHICLE_SPEED_KM_H`],
+    /// running until tie 5 from the end.
+    pub fn on_site(site: Site, vehicles: &[String], at: &[f64]) -> Result<Self, CaseError> {
+        let ties = site.track.support.ties();
+        let default_start = ties.get(4.min(ties.len().saturating_sub(1))).map_or(0.0, |t| t.x);
+        if at.len() > vehicles.len() {
+            return Err(CaseError::MoreStartsThanVehicles);
+        }
+        let mut riders = Vec::new();
+        for (i, name) in vehicles.iter().enumerate() {
+            let (vehicle, contact) = vehicle(name).ok_or_else(|| CaseError::UnknownVehicle(name.clone()))?;
+            riders.push(Rider {
+                defects: vec![Vec::new(); vehicle.wheels.len()],
+                vehicle,
+                start: at.get(i).copied().unwrap_or(default_start),
+                contact,
+                rail: 0,
+            });
+        }
+        let end = ties.len().saturating_sub(5);
+        let distance = ties.get(end).map_or(1.0, |t| t.x) - default_start;
+        Ok(InteractionCase {
+            description: format!("{} on {}", vehicles.join(", "), site.name),
+            track: site.track,
+            riders,
+            rail_defects: vec![],
+            speed: crate::scenario::defaults::SINGLE_VEHICLE_SPEED_KM_H / 3.6,
+            distance: distance.max(1.0),
+        })
+    }
+
+    /// Add a tread defect in the grammar of [`grammar::tread_defect`] to its
+    /// wheel (counting every wheel of the case from 0).
+    pub fn add_tread(&mut self, spec: &str) -> Result<(), CaseError> {
+        let wheel = grammar::tread_wheel(spec)?;
+        let count = self.riders.iter().map(|r| r.vehicle.wheels.len()).sum::<usize>();
+        let mut slots = self.riders.iter_mut().flat_map(|r| {
+            let radii: Vec<f64> = r.vehicle.wheels.iter().map(|w| w.radius).collect();
+            r.defects.iter_mut().zip(radii)
+        });
+        let (defects, radius) = slots.nth(wheel).ok_or_else(|| CaseError::NoSuchWheel {
+            spec: spec.to_string(),
+            last: count.saturating_sub(1),
+        })?;
+        defects.push(grammar::tread_defect(spec, radius)?);
+        Ok(())
+    }
+
+    /// Every vehicle's contact model by name, linearised (`linear-hertz`)
+    /// at each vehicle's static wheel load.
+    pub fn set_contact(&mut self, name: &str, springs: usize) -> Result<(), GrammarError> {
+        for r in &mut self.riders {
+            let static_load = r.vehicle.wheels[0].static_load;
+            r.contact = grammar::contact_model(name, &r.contact, static_load, springs)?;
+        }
+        Ok(())
+    }
 }
 
 /// Names of the time-domain presets, the first being the default.

@@ -19,6 +19,8 @@
 //! nominal circle (a flat), positive where material stands proud (built-up
 //! tread, which the contact sees as a negative depth).
 
+pub use crate::model::treads::{Tread, TreadParams};
+
 use crate::model::irregularity::WheelProfile;
 use std::f64::consts::PI;
 use std::path::Path;

@@ -161,6 +161,18 @@ impl Observer for GroundTruth {
 }
 
 impl GroundTruth {
+    /// The time histories as CSV: the columns, then a row per step.
+    pub fn csv(&self) -> String {
+        let mut text = self.columns.join(",");
+        text.push('\n');
+        for row in &self.rows {
+            let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+            text += &cells.join(",");
+            text.push('\n');
+        }
+        text
+    }
+
     /// Largest value of a column, if it exists.
     pub fn column_peak(&self, name: &str, magnitude: bool) -> Option<f64> {
         let c = self.columns.iter().position(|n| n == name)?;

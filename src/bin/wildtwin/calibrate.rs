@@ -1,10 +1,10 @@
 //! `wildtwin calibrate [SITE]`: the static calibration of a site's load
-//! circuits ([`wildtwin::instrument::calibration`]).
+//! circuits ([`wildtwin::run::calibrate`]).
 
 use super::simulate::site_input;
 use anyhow::Result;
 use std::path::PathBuf;
-use wildtwin::instrument::calibration;
+use wildtwin::run;
 
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
@@ -17,14 +17,10 @@ pub struct CalibrateArgs {
 
 pub fn run(args: &CalibrateArgs) -> Result<()> {
     let (input, site) = site_input(args.site.as_deref())?;
-    let line = site.line().ok_or_else(|| {
-        super::input_error(format!(
-            "{}: a site's circuits sit in the cribs of discrete ties; this track is continuous",
-            input.name
-        ))
+    let circuits = run::calibrate(&site, &input.name).map_err(|e| match e {
+        e if e.is_input() => super::input_error(e.to_string()),
+        e => e.into(),
     })?;
-    let mut statics = calibration::StaticTrack::for_instruments(&line, &site.instruments)?;
-    let circuits = calibration::calibrate(&mut statics, &site.instruments)?;
     let rail = site.track.rail.section;
     let kga = rail.shear_coefficient * rail.shear_modulus * rail.area;
     let load = site.instruments.calibration.load;

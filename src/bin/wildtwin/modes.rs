@@ -4,8 +4,8 @@
 use super::{input_error, write_atomically};
 use anyhow::Result;
 use std::path::{Path, PathBuf};
-use wildtwin::model::modal::{self, AttachedWheel, ModalModel, Mode};
-use wildtwin::model::track::{Support, TieBody, Track};
+use wildtwin::run::modes::{self, ModalError};
+use wildtwin::scenario::grammar;
 use wildtwin::scenario::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::scenario::site::Site;
 
@@ -55,7 +55,11 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
         let site = Site::load(path)?;
         if !args.tie {
             let name = format!("{} ({})", site.name, path.display());
-            let wheels = args.wheel.iter().map(|w| parse_wheel(w)).collect::<Result<_>>()?;
+            let wheels = args
+                .wheel
+                .iter()
+                .map(|w| grammar::attached_wheel(w).map_err(|e| input_error(e.to_string())))
+                .collect::<Result<_>>()?;
             return Ok((
                 name,
                 ModalSubject::Track {
@@ -64,25 +68,19 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
                 },
             ));
         }
-        let beam = match site.track.support.ties().first().map(|t| &t.tie) {
-            Some(TieBody::Beam(b)) => (**b).clone(),
-            _ => {
-                return Err(input_error(format!(
-                    "{}: --tie needs a site whose [tie] has model = \"beam\"",
-                    path.display()
-                )));
-            }
-        };
         let foundation = args.tie_foundation_n_per_m2.unwrap_or(0.0);
         if !(foundation.is_finite() && foundation >= 0.0) {
             return Err(input_error(format!(
                 "--tie-foundation-n-per-m2 must be a finite number >= 0 (got {foundation})"
             )));
         }
-        return Ok((
-            format!("tie of {}", site.name),
-            ModalSubject::Beam { beam, foundation },
-        ));
+        let tie = ModalSubject::tie_of(&site, foundation).ok_or_else(|| {
+            input_error(format!(
+                "{}: --tie needs a site whose [tie] has model = \"beam\"",
+                path.display()
+            ))
+        })?;
+        return Ok((format!("tie of {}", site.name), tie));
     }
     let name = args.preset.as_deref().unwrap_or(MODAL_PRESETS[0]);
     match presets::modal_preset(name)? {
@@ -94,40 +92,6 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
     }
 }
 
-/// `X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M]`.
-fn parse_wheel(spec: &str) -> Result<AttachedWheel> {
-    let bad = |why: &str| {
-        input_error(format!(
-            "--wheel {spec}: {why} (expected X_M:MASS_KG[:SPRUNG_KG:SPRING_N_PER_M])"
-        ))
-    };
-    let values = spec
-        .split(':')
-        .map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
-        .collect::<Option<Vec<f64>>>()
-        .ok_or_else(|| bad("every field must be a finite number"))?;
-    let positive = |v: f64, name: &str| {
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(bad(&format!("{name} must be > 0")))
-        }
-    };
-    match values[..] {
-        [x, m] => Ok(AttachedWheel {
-            x,
-            mass: positive(m, "MASS_KG")?,
-            sprung: None,
-        }),
-        [x, m, ms, k] => Ok(AttachedWheel {
-            x,
-            mass: positive(m, "MASS_KG")?,
-            sprung: Some((positive(ms, "SPRUNG_KG")?, positive(k, "SPRING_N_PER_M")?)),
-        }),
-        _ => Err(bad("give 2 or 4 fields")),
-    }
-}
-
 pub fn run(args: &ModesArgs) -> Result<()> {
     if args.count == 0 {
         return Err(input_error("--count must be at least 1"));
@@ -136,68 +100,38 @@ pub fn run(args: &ModesArgs) -> Result<()> {
     if args.euler {
         subject.use_euler();
     }
-    if let Some(n) = args.elements_per_span {
-        set_modal_elements(&mut subject, n)?;
+    if let Some(n) = args.elements_per_span
+        && !subject.set_elements(n)
+    {
+        return Err(input_error(
+            "--elements-per-span must be at least 1, on a discretely supported track",
+        ));
     }
-    let (model, track) = build(&subject)?;
-    let mut pinned = None;
-    let frequencies: Vec<f64> = if track.is_some() || args.shapes.is_some() {
-        // a track needs every mode to find the pinned-pinned one; output is cut to --count
-        let wanted = if track.is_some() { model.dof() } else { args.count };
-        let mut modes = model.modes(wanted)?;
-        pinned = track.as_ref().and_then(|t| modal::pinned_pinned_hz(t, &modes));
-        modes.truncate(args.count);
-        if let Some(path) = &args.shapes {
-            write_shapes(path, &model, &modes)?;
-        }
-        modes.iter().map(|m| m.frequency_hz).collect()
-    } else {
-        model.frequencies(args.count)?
-    };
+    let outcome = modes::analyse(&subject, args.count, args.shapes.is_some()).map_err(|e| match e {
+        ModalError::WheelOffRail { .. } => input_error(format!("--wheel: {e}")),
+        e => e.into(),
+    })?;
+    if let (Some(path), Some(shapes)) = (&args.shapes, &outcome.shapes) {
+        write_shapes(path, &outcome.frequencies, shapes)?;
+    }
     let model_name = format!("{name}, {}", subject.theory_label());
     if args.json {
         let out = serde_json::json!({
             "model": model_name,
-            "dof": model.dof(),
-            "frequencies_hz": frequencies,
-            "pinned_pinned_hz": pinned,
+            "dof": outcome.dof,
+            "frequencies_hz": outcome.frequencies,
+            "pinned_pinned_hz": outcome.pinned_pinned,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        print_table(&model_name, model.dof(), &frequencies, pinned);
+        print_table(
+            &model_name,
+            outcome.dof,
+            &outcome.frequencies,
+            outcome.pinned_pinned,
+        );
     }
     Ok(())
-}
-
-fn set_modal_elements(subject: &mut ModalSubject, n: usize) -> Result<()> {
-    match subject {
-        ModalSubject::Track { site, .. } => set_elements_per_span(&mut site.track, n),
-        ModalSubject::Beam { .. } if n == 0 => Err(input_error("--elements-per-span must be at least 1")),
-        ModalSubject::Beam { beam, .. } => {
-            beam.elements = n;
-            Ok(())
-        }
-    }
-}
-
-fn build(subject: &ModalSubject) -> Result<(ModalModel, Option<Track>)> {
-    Ok(match subject {
-        ModalSubject::Beam { beam, foundation } => {
-            let (nodes, elements) = beam.full_mesh(*foundation);
-            let end = wildtwin::model::assembly::EndCondition::Free; // eq 3.1
-            (ModalModel::beam(nodes, elements, end, end), None)
-        }
-        ModalSubject::Track { site, wheels } => {
-            let track = Track::build(site.track.clone());
-            let model = if wheels.is_empty() {
-                ModalModel::track(&track)
-            } else {
-                ModalModel::track_with_wheels(&track, wheels)
-                    .map_err(|e| input_error(format!("--wheel: {e}")))?
-            };
-            (model, Some(track))
-        }
-    })
 }
 
 /// A frequency for display: rigid-body round-off shown as 0.
@@ -222,48 +156,23 @@ fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>
 }
 
 /// Mode shapes as CSV: x, then the main beam's deflection in each mode,
-/// scaled to a largest magnitude of 1. Written to a temporary file first and
-/// renamed, so a failure never leaves half a file.
-fn write_shapes(path: &Path, model: &ModalModel, modes: &[Mode]) -> Result<()> {
+/// scaled to a largest magnitude of 1; written whole or not at all.
+fn write_shapes(
+    path: &Path,
+    frequencies: &[f64],
+    (nodes, columns): &(Vec<f64>, Vec<Vec<f64>>),
+) -> Result<()> {
     let mut text = String::from("x_m");
-    for (i, m) in modes.iter().enumerate() {
-        text += &format!(",mode_{}_{:.2}_hz", i + 1, tidy(m.frequency_hz));
+    for (i, f) in frequencies.iter().enumerate() {
+        text += &format!(",mode_{}_{:.2}_hz", i + 1, tidy(*f));
     }
     text.push('\n');
-    let line = &model.line;
-    let deflection = |m: &Mode| -> Vec<f64> {
-        let u: Vec<f64> = line
-            .nodes
-            .iter()
-            .map(|&x| line.field(x, &m.shape).map_or(0.0, |f| f.displacement))
-            .collect();
-        let peak = u.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        u.iter()
-            .map(|v| if peak > 0.0 { v / peak } else { 0.0 })
-            .collect()
-    };
-    let columns: Vec<Vec<f64>> = modes.iter().map(deflection).collect();
-    for (i, x) in line.nodes.iter().enumerate() {
+    for (i, x) in nodes.iter().enumerate() {
         text += &format!("{x:.6}");
-        for c in &columns {
+        for c in columns {
             text += &format!(",{:.6}", c[i]);
         }
         text.push('\n');
     }
     write_atomically(path, &text)
-}
-
-/// `--elements-per-span`: at least 1, on a discretely supported track.
-pub fn set_elements_per_span(track: &mut wildtwin::model::track::TrackSpec, n: usize) -> Result<()> {
-    match &mut track.support {
-        Support::Discrete {
-            elements_per_span, ..
-        } if n > 0 => {
-            *elements_per_span = n;
-            Ok(())
-        }
-        _ => Err(input_error(
-            "--elements-per-span must be at least 1, on a discretely supported track",
-        )),
-    }
 }

@@ -5,7 +5,7 @@ use super::{input_error, write_atomically};
 use anyhow::Result;
 use std::io::Write;
 use std::path::PathBuf;
-use wildtwin::model::treads::Tread;
+use wildtwin::scenario::profile::{self, Tread, TreadParams};
 
 #[derive(clap::Args)]
 pub struct WheelProfileArgs {
@@ -54,10 +54,10 @@ pub fn run(args: &WheelProfileArgs) -> Result<()> {
     };
     let diameter = positive(args.diameter_m, "--diameter-m")?;
     let step = positive(args.step_deg, "--step-deg")?;
-    if step > wildtwin::scenario::profile::MAX_ANGLE_GAP_DEG {
+    if step > profile::MAX_ANGLE_GAP_DEG {
         return Err(input_error(format!(
             "--step-deg must not exceed {} degrees",
-            wildtwin::scenario::profile::MAX_ANGLE_GAP_DEG
+            profile::MAX_ANGLE_GAP_DEG
         )));
     }
     let list = |text: &str, what: &str| -> Result<Vec<f64>> {
@@ -66,7 +66,7 @@ pub fn run(args: &WheelProfileArgs) -> Result<()> {
             .collect::<Option<Vec<f64>>>()
             .ok_or_else(|| input_error(format!("{what} `{text}`: expected comma-separated numbers")))
     };
-    let params = wildtwin::model::treads::TreadParams {
+    let params = TreadParams {
         length_mm: args.length_mm,
         depth_mm: args.depth_mm,
         pits: Some(args.pits),
@@ -79,8 +79,7 @@ pub fn run(args: &WheelProfileArgs) -> Result<()> {
         param => input_error(format!("--{} {}", param.replace('_', "-"), e.rule)),
     })?;
     let radius = diameter / 2.0;
-    let text =
-        wildtwin::scenario::profile::write(diameter, &tread.describe(), step, |a| tread.depth(a, radius));
+    let text = profile::write(diameter, &tread.describe(), step, |a| tread.depth(a, radius));
     match &args.out {
         Some(path) => write_atomically(path, &text),
         None => match std::io::stdout().lock().write_all(text.as_bytes()) {

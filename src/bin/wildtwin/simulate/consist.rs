@@ -10,12 +10,10 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use wildtwin::instrument::calibration::CircuitCalibration;
-use wildtwin::model::track::{Approach, Rails};
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
 use wildtwin::scenario::site::Site;
-use wildtwin::scenario::{RunLength, Scenario, ScenarioError, Source};
+use wildtwin::scenario::{Approach, Rails, RunLength, Scenario, ScenarioError, Source};
 
 /// The site to run on: the file given, or the default.
 pub fn site_input(path: Option<&Path>) -> Result<(Source, Site)> {
@@ -131,7 +129,6 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         outcome: &outcome,
         wall: started.elapsed().as_secs_f64(),
         recording: written.as_deref(),
-        calibration: &prepared.calibration,
         detected: detected.as_ref(),
     };
     report(args, &prepared, &run)?;
@@ -178,7 +175,6 @@ struct RunFacts<'a> {
     outcome: &'a PassOutcome,
     wall: f64,
     recording: Option<&'a Path>,
-    calibration: &'a [CircuitCalibration],
     detected: Option<&'a detector::Report>,
 }
 
@@ -276,10 +272,10 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
             w.tread
         );
     }
-    if let Some(c) = run.calibration.first() {
+    if let Some(c) = prepared.calibration.first() {
         println!(
             "{} load circuits calibrated: constant {:.4e} N/strain, detecting window {:.0} mm (circuit {} {})",
-            run.calibration.len(),
+            prepared.calibration.len(),
             c.constant,
             c.window * 1e3,
             c.side.name(),

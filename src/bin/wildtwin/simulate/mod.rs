@@ -10,7 +10,7 @@ pub use consist::{Interrupted, site_input};
 use super::input_error;
 use anyhow::Result;
 use std::path::PathBuf;
-use wildtwin::model::track::{Approach, Rails};
+use wildtwin::scenario::{Approach, Rails};
 
 #[derive(clap::Args)]
 pub struct SimulateArgs {

@@ -3,16 +3,12 @@
 //! forces, rail shear at gauges) as a table, JSON or CSV.
 
 use super::SimulateArgs;
-use crate::modes::set_elements_per_span;
 use crate::{input_error, write_atomically};
 use anyhow::Result;
 use wildtwin::run::case::{self, CaseError, CaseOutcome, CaseRun};
-use wildtwin::scenario::defaults;
 use wildtwin::scenario::grammar;
 use wildtwin::scenario::presets::{self, InteractionCase};
 use wildtwin::scenario::site::Site;
-use wildtwin::sim::truth::GroundTruth;
-use wildtwin::sim::{Rider, SimError};
 
 /// The case the arguments ask for: a preset, or vehicles on a site.
 fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
@@ -25,81 +21,20 @@ fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
             ))
         });
     };
-    let site = Site::load(path)?;
-    let ties = site.track.support.ties();
-    let default_start = ties.get(4.min(ties.len().saturating_sub(1))).map_or(0.0, |t| t.x);
-    if args.at.len() > args.vehicle.len() {
-        return Err(input_error("more --at than --vehicle"));
-    }
-    let mut riders = Vec::new();
-    for (i, name) in args.vehicle.iter().enumerate() {
-        let (vehicle, contact) = presets::vehicle(name).ok_or_else(|| {
-            input_error(format!(
-                "--vehicle {name}: the vehicles are: {}",
-                presets::VEHICLES.join(", ")
-            ))
-        })?;
-        let defects = vec![Vec::new(); vehicle.wheels.len()];
-        let start = args.at.get(i).copied().unwrap_or(default_start);
-        riders.push(Rider {
-            vehicle,
-            start,
-            contact,
-            defects,
-            rail: 0,
-        });
-    }
-    let end = ties.len().saturating_sub(5);
-    let distance = ties.get(end).map_or(1.0, |t| t.x) - default_start;
-    Ok(InteractionCase {
-        description: format!("{} on {}", args.vehicle.join(", "), site.name),
-        track: site.track,
-        riders,
-        rail_defects: vec![],
-        speed: defaults::SINGLE_VEHICLE_SPEED_KM_H / 3.6,
-        distance: distance.max(1.0),
-    })
-}
-
-/// A `--tread` defect on its wheel of `case`.
-fn apply_tread(spec: &str, case: &mut InteractionCase) -> Result<()> {
-    let wheel = grammar::tread_wheel(spec).map_err(spec_error)?;
-    let count = case.riders.iter().map(|r| r.vehicle.wheels.len()).sum::<usize>();
-    let mut slots = case.riders.iter_mut().flat_map(|r| {
-        let radii: Vec<f64> = r.vehicle.wheels.iter().map(|w| w.radius).collect();
-        r.defects.iter_mut().zip(radii)
-    });
-    let (defects, radius) = slots.nth(wheel).ok_or_else(|| {
-        input_error(format!(
-            "--tread {spec}: there are wheels 0 to {}",
-            count.saturating_sub(1)
-        ))
-    })?;
-    defects.push(grammar::tread_defect(spec, radius).map_err(spec_error)?);
-    Ok(())
+    InteractionCase::on_site(Site::load(path)?, &args.vehicle, &args.at)
+        .map_err(|e| input_error(e.to_string()))
 }
 
 /// A flag's spec that breaks its grammar: exit status 2.
-fn spec_error(e: grammar::GrammarError) -> anyhow::Error {
+fn spec_error(e: impl std::fmt::Display) -> anyhow::Error {
     input_error(e.to_string())
-}
-
-fn truth_csv(truth: &GroundTruth) -> String {
-    let mut text = truth.columns.join(",");
-    text.push('\n');
-    for row in &truth.rows {
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
-        text += &cells.join(",");
-        text.push('\n');
-    }
-    text
 }
 
 /// Run the single vehicle the arguments describe and print its truth.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut case = interaction_case(args)?;
     for t in &args.tread {
-        apply_tread(t, &mut case)?;
+        case.add_tread(t).map_err(spec_error)?;
     }
     for r in &args.rail {
         case.rail_defects
@@ -128,15 +63,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
         case.distance = d;
     }
-    if let Some(n) = args.elements_per_span {
-        set_elements_per_span(&mut case.track, n)?;
+    if let Some(n) = args.elements_per_span
+        && !case.track.set_elements_per_span(n)
+    {
+        return Err(input_error(
+            "--elements-per-span must be at least 1, on a discretely supported track",
+        ));
     }
     if let Some(name) = &args.contact {
-        for r in &mut case.riders {
-            let static_load = r.vehicle.wheels[0].static_load;
-            r.contact =
-                grammar::contact_model(name, &r.contact, static_load, args.springs).map_err(spec_error)?;
-        }
+        case.set_contact(name, args.springs).map_err(spec_error)?;
     }
     let speed_profile = match &args.speed_profile {
         Some(text) => Some(grammar::speed_profile(text).map_err(spec_error)?),
@@ -154,7 +89,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let CaseOutcome { truth, steps, sim } = case::run(&case, &how).map_err(|e| match e {
         CaseError::NoSuchTie { .. } | CaseError::GaugeOffRail { .. } => input_error(format!("--{e}")),
         CaseError::BadWindow => input_error(format!("--window: {e}")),
-        CaseError::Setup(SimError::BadSpeedProfile) => input_error(format!(
+        CaseError::BadSpeedProfile => input_error(format!(
             "--speed-profile {}: {}",
             args.speed_profile.as_deref().unwrap_or(""),
             grammar::SPEED_PROFILE_RULE
@@ -164,7 +99,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     })?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = &args.csv {
-        write_atomically(path, &truth_csv(&truth))?;
+        write_atomically(path, &truth.csv())?;
     }
     let wheels: Vec<serde_json::Value> = truth
         .wheels
