@@ -29,6 +29,7 @@ use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{SplitMix64, WheelDefect};
 use crate::model::treads::{Tread, TreadParams};
 use crate::model::vehicle::BogieSide;
+use crate::scenario::Source;
 use crate::scenario::file::{FileError, Rule, Validator, location};
 use crate::sim::train::{Car, CarType, Placement, RunningGear, Side, Train, TreadDefect, WheelId};
 use serde::Deserialize;
@@ -185,12 +186,8 @@ struct RandomDefectFile {
 /// Read and validate a consist file; profile files are found relative to
 /// its directory.
 pub fn load(path: &Path) -> Result<Train> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
-        file: file.clone(),
-        source,
-    })?;
-    parse(&text, &file, path.parent().unwrap_or(Path::new(".")))
+    let source = Source::read(path)?;
+    parse(&source.text, &source.name, &source.dir)
 }
 
 /// Parse and validate consist TOML; `file` names it in errors and `dir` is

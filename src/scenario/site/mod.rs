@@ -62,6 +62,7 @@ pub const RAIL_THERMAL_EXPANSION_PER_K: f64 = 11.5e-6;
 /// Errors of site files.
 pub type SiteError = FileError;
 
+use crate::scenario::Source;
 use crate::scenario::file::{FileError, Rule, Validator, location};
 
 /// A validated site.
@@ -86,12 +87,8 @@ impl Site {
 
     /// Read and validate a site file.
     pub fn load(path: &Path) -> Result<Self, SiteError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SiteError::Read {
-            file: file.clone(),
-            source,
-        })?;
-        Self::parse(&text, &file)
+        let source = Source::read(path)?;
+        Self::parse(&source.text, &source.name)
     }
 
     /// Parse and validate site TOML; `file` names it in errors.
