@@ -75,7 +75,7 @@ fn stretch_of_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64, 
     let start = Instant::now();
     let mut rails = pass.build(train, line, &[], speed, dt).expect("build");
     let setup = start.elapsed().as_secs_f64();
-    let steps = (stretch / speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(stretch, speed, dt);
     let mut obs = vec![Extremes::default(); 2];
     let start = Instant::now();
     observe_rails(&rails, &mut obs);
@@ -100,7 +100,7 @@ fn whole_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64) {
     let start = Instant::now();
     let pass = Pass::over_site(train, line, None, Some(distance), None).expect("pass");
     let mut rails = pass.build(train, line, &[], speed, dt).expect("build");
-    let steps = (distance / speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(distance, speed, dt);
     let mut obs = vec![Extremes::default(); 2];
     observe_rails(&rails, &mut obs);
     run_rails(&mut rails, &mut obs, steps, &AtomicUsize::new(0)).expect("run");

@@ -18,7 +18,7 @@ fn run_case(case: &InteractionCase, dt: f64) -> GroundTruth {
         dt,
     )
     .unwrap();
-    let steps = (case.distance / case.speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(case.distance, case.speed, dt);
     let mut truth = GroundTruth::new(sim.wheel_count(), vec![], vec![]);
     truth::run(&mut sim, steps, &mut truth).unwrap();
     truth
@@ -326,7 +326,7 @@ fn long_br(ties: usize) -> (InteractionCase, f64) {
 }
 
 fn run_recorded(mut sim: Simulation, case: &InteractionCase, dt: f64) -> (GroundTruth, usize) {
-    let steps = (case.distance / case.speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(case.distance, case.speed, dt);
     let mut truth = GroundTruth::new(sim.wheel_count(), vec![], vec![]);
     truth::run(&mut sim, steps, &mut truth).unwrap();
     (truth, sim.window_shifts())

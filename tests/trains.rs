@@ -24,7 +24,7 @@ fn run(consist: &str, site: &str, distance: f64, dt: f64) -> (TrainRun, Vec<Extr
     let speed = 88.5 / 3.6;
     let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
     let mut observers = vec![Extremes::default(); 2];
-    let steps = (distance / speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(distance, speed, dt);
     observe_rails(&rails, &mut observers);
     run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
     (rails, observers)
@@ -188,7 +188,7 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
         let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
         let mut observers = vec![Trace::default(), Trace::default()];
         observe_rails(&rails, &mut observers);
-        let steps = (distance / speed / dt).ceil() as usize;
+        let steps = wildtwin::run::steps_for(distance, speed, dt);
         run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
         (
             rails.sims[0].dof(),
@@ -259,7 +259,7 @@ fn contact_histories(
     let mut rails = pass.build(train, line, &[], speed, dt).unwrap();
     let mut observers = vec![Trace::default(), Trace::default()];
     observe_rails(&rails, &mut observers);
-    let steps = (distance / speed / dt).ceil() as usize;
+    let steps = wildtwin::run::steps_for(distance, speed, dt);
     run_rails(&mut rails, &mut observers, steps, &AtomicUsize::new(0)).unwrap();
     observers.into_iter().map(|mut o| o.take().contact).collect()
 }

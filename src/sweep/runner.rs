@@ -19,7 +19,8 @@
 //! slow and fast scenarios evenly.
 
 use super::execute::{self, RunStats, WheelRow};
-use super::spec::{Cell, Run, Spec};
+use super::spec::{Run, Spec};
+use super::table::Cell;
 use super::table::{Row, Table};
 use crate::record::write_atomically;
 use rayon::prelude::*;

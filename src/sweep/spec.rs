@@ -56,6 +56,7 @@
 //! scenario has the same identity in any sweep, whatever its file names or
 //! its order.
 
+use super::table::{Cell, reserved_names};
 use crate::model::irregularity::SplitMix64;
 use crate::scenario::{DOCUMENTS, Files, Key, Scenario, Source};
 use std::path::PathBuf;
@@ -81,56 +82,6 @@ pub struct Document {
     pub table: toml::Table,
     /// Where the document's relative paths (wheel profiles) start.
     pub dir: PathBuf,
-}
-
-/// A value of a result column.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(untagged)]
-pub enum Cell {
-    Number(f64),
-    Text(String),
-}
-
-impl Cell {
-    fn of(value: &toml::Value) -> Self {
-        match value {
-            toml::Value::Float(f) => Cell::Number(*f),
-            toml::Value::Integer(i) => Cell::Number(*i as f64),
-            toml::Value::String(s) => Cell::Text(s.clone()),
-            other => Cell::Text(other.to_string()),
-        }
-    }
-
-    pub fn number(&self) -> Option<f64> {
-        match self {
-            Cell::Number(x) => Some(*x),
-            Cell::Text(_) => None,
-        }
-    }
-
-    pub fn text(&self) -> String {
-        match self {
-            Cell::Number(x) => format!("{x}"),
-            Cell::Text(s) => s.clone(),
-        }
-    }
-
-    /// The value to show in a table: numbers to 6 significant digits.
-    pub fn short(&self) -> String {
-        match self {
-            Cell::Number(x) if *x != 0.0 && !(1e-3..1e6).contains(&x.abs()) => format!("{x:.5e}"),
-            Cell::Number(x) => {
-                let digits = (5 - x.abs().log10().floor().max(0.0) as usize).min(5);
-                let s = format!("{x:.digits$}");
-                if s.contains('.') {
-                    s.trim_end_matches('0').trim_end_matches('.').to_string()
-                } else {
-                    s
-                }
-            }
-            Cell::Text(s) => s.clone(),
-        }
-    }
 }
 
 /// One setting of a dimension: its label in the results and the keys it
@@ -581,7 +532,7 @@ fn dimension_name(t: &toml::Table, at: &str) -> Result<String, String> {
         }
     };
     let speed_dimension = name == "speed_km_h" && t.get("key").and_then(|k| k.as_str()) == Some("speed_km_h");
-    if super::table::reserved_names().any(|r| r == name) && !speed_dimension {
+    if reserved_names().any(|r| r == name) && !speed_dimension {
         return Err(format!(
             "key `{at}.name`: `{name}` is a column of the results already; choose another name"
         ));

@@ -6,7 +6,6 @@
 //! nulls), which pandas, Polars and pyarrow read directly.
 
 use super::execute::WheelRow;
-use super::spec::Cell;
 use parquet::basic::{ConvertedType, Repetition, Type as Physical};
 use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::properties::WriterProperties;
@@ -14,6 +13,56 @@ use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
 use std::fmt::Write as _;
 use std::sync::Arc;
+
+/// A value of a result column.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Cell {
+    Number(f64),
+    Text(String),
+}
+
+impl Cell {
+    pub(super) fn of(value: &toml::Value) -> Self {
+        match value {
+            toml::Value::Float(f) => Cell::Number(*f),
+            toml::Value::Integer(i) => Cell::Number(*i as f64),
+            toml::Value::String(s) => Cell::Text(s.clone()),
+            other => Cell::Text(other.to_string()),
+        }
+    }
+
+    pub fn number(&self) -> Option<f64> {
+        match self {
+            Cell::Number(x) => Some(*x),
+            Cell::Text(_) => None,
+        }
+    }
+
+    pub fn text(&self) -> String {
+        match self {
+            Cell::Number(x) => format!("{x}"),
+            Cell::Text(s) => s.clone(),
+        }
+    }
+
+    /// The value to show in a table: numbers to 6 significant digits.
+    pub fn short(&self) -> String {
+        match self {
+            Cell::Number(x) if *x != 0.0 && !(1e-3..1e6).contains(&x.abs()) => format!("{x:.5e}"),
+            Cell::Number(x) => {
+                let digits = (5 - x.abs().log10().floor().max(0.0) as usize).min(5);
+                let s = format!("{x:.digits$}");
+                if s.contains('.') {
+                    s.trim_end_matches('0').trim_end_matches('.').to_string()
+                } else {
+                    s
+                }
+            }
+            Cell::Text(s) => s.clone(),
+        }
+    }
+}
 
 /// One row: the run, its dimension values and speed, and a wheel.
 #[derive(Clone, Debug, PartialEq)]
