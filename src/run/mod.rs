@@ -19,6 +19,7 @@ pub use stretches::{RailThreads, STRETCH_S};
 
 use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
+use crate::model::track::Line;
 use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
 use crate::scenario::file::FileError;
@@ -154,8 +155,18 @@ pub fn calibrate(site: &Site, file: &str) -> Result<Vec<CircuitCalibration>, Run
             rule: "a site's circuits sit in the cribs of discrete ties; this track is continuous".into(),
         })
     })?;
-    let mut statics = StaticTrack::for_instruments(&line, &site.instruments).map_err(PassError::from)?;
-    Ok(calibration::calibrate(&mut statics, &site.instruments).map_err(PassError::from)?)
+    Ok(statically_calibrated(&line, site)?.1)
+}
+
+/// The unloaded track of `site` on `line` (for the sensors' zeros) and its
+/// circuits' static calibration.
+fn statically_calibrated(
+    line: &Line,
+    site: &Site,
+) -> Result<(StaticTrack, Vec<CircuitCalibration>), PassError> {
+    let mut statics = StaticTrack::for_instruments(line, &site.instruments)?;
+    let calibration = calibration::calibrate(&mut statics, &site.instruments)?;
+    Ok((statics, calibration))
 }
 
 /// Steps of `dt` for `distance` at `speed`.
@@ -183,8 +194,7 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
     let pass = Pass::over_site(train, line, scenario.start_m, distance, scenario.window_ties)
         .map_err(consist_error)?;
     let steps = steps_for(pass.distance, speed, dt);
-    let mut statics = StaticTrack::for_instruments(line, &site.instruments).map_err(PassError::from)?;
-    let calibration = calibration::calibrate(&mut statics, &site.instruments).map_err(PassError::from)?;
+    let (mut statics, calibration) = statically_calibrated(line, site)?;
     let observers = observers::observers(site, line, &mut statics, dt).map_err(|e| match e {
         PassError::Rate(source) => RunError::SampleRate {
             file: scenario.site.name.clone(),

@@ -79,14 +79,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         crate::export::check_available(rrd)?;
     }
     let scenario = scenario(args)?;
-    scenario.validate().map_err(|e| run_error(e.into()))?;
+    let started = Instant::now();
+    let mut prepared = run::prepare(&scenario).map_err(run_error)?;
     let out = recording_path(args, &scenario)?;
     // from here Ctrl-C asks the run to stop at its next stretch and finish
     // the recording, never leaving a partial file
     let control = RunControl::default();
     signal_hook::flag::register(signal_hook::consts::SIGINT, control.interrupt.clone())?;
-    let started = Instant::now();
-    let mut prepared = run::prepare(&scenario).map_err(run_error)?;
     let mut memory = args.detect.then(DaqMemory::default);
     let finished = AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
