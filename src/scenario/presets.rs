@@ -519,7 +519,6 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
     use crate::model::contact::ContactModel;
     use crate::model::irregularity::WheelDefect;
     use crate::model::vehicle::Vehicle;
-    use crate::sim::Rider;
     let site = builtin_site("cp-mountain-sub.toml")?;
     let ties = site.track.support.ties();
     let radius = 0.4572;
@@ -560,7 +559,6 @@ pub fn cp_flats(static_load: f64, state: &str) -> Result<InteractionCase, SiteEr
 pub fn steady_table_6_1() -> Result<InteractionCase, SiteError> {
     use crate::model::contact::{ContactLaw, ContactModel};
     use crate::model::vehicle::Vehicle;
-    use crate::sim::Rider;
     let site = builtin_site("table-6-1-steady-state.toml")?;
     let ties = site.track.support.ties();
     let bogie = table_6_1_bogie();
@@ -588,7 +586,6 @@ pub fn corrugation_table_7_1() -> Result<InteractionCase, SiteError> {
     use crate::model::contact::ContactModel;
     use crate::model::irregularity::RailDefect;
     use crate::model::vehicle::Vehicle;
-    use crate::sim::Rider;
     let site = builtin_site("table-7-1-corrugation.toml")?;
     let ties = site.track.support.ties();
     let bogie = table_7_1_bogie();
@@ -628,7 +625,6 @@ pub fn br_haversine() -> Result<InteractionCase, SiteError> {
     use crate::model::contact::{ContactLaw, ContactModel};
     use crate::model::irregularity::RailDefect;
     use crate::model::vehicle::Vehicle;
-    use crate::sim::Rider;
     let site = builtin_site("br-newton-clark.toml")?;
     let ties = site.track.support.ties();
     let midspan = (ties[10].x + ties[11].x) / 2.0;
