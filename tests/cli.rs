@@ -270,9 +270,9 @@ fn simulate_reports_the_ground_truth_as_json() {
         "--preset",
         "br-haversine",
         "--json",
-        "--tie",
+        "--record-tie",
         "10",
-        "--gauge",
+        "--record-shear-at-m",
         "8.2",
         "--csv",
         csv.to_str().unwrap(),
@@ -311,7 +311,7 @@ fn simulate_reports_the_ground_truth_as_json() {
 fn simulate_refuses_bad_input_with_status_2() {
     for (args, message) in [
         (
-            vec!["simulate", "--preset", "br-haversine", "--dt", "1e-3"],
+            vec!["simulate", "--preset", "br-haversine", "--dt-s", "1e-3"],
             "too coarse for the contact resonance",
         ),
         (vec!["simulate", "--preset", "nope"], "unknown preset `nope`"),
@@ -320,8 +320,8 @@ fn simulate_refuses_bad_input_with_status_2() {
             "--contact magic: must be one of",
         ),
         (
-            vec!["simulate", "--preset", "br-haversine", "--tie", "99"],
-            "--tie 99: the track has ties 0 to 20",
+            vec!["simulate", "--preset", "br-haversine", "--record-tie", "99"],
+            "--record-tie 99: the track has ties 0 to 20",
         ),
         (
             vec!["simulate", "--preset", "br-haversine", "--speed-km-h=-5"],
@@ -369,7 +369,7 @@ fn simulate_runs_named_vehicles_over_a_site_on_a_moving_window() {
         "br-wheel",
         "--tread",
         &tread,
-        "--window",
+        "--window-ties",
         "15",
         "--distance-m",
         "25",
@@ -439,16 +439,22 @@ fn simulate_takes_rail_defects_and_a_duration() {
         )
     };
     let (smooth, steps) = run(&[]);
-    let (joint, _) = run(&["--rail", "joint:7.5:5:3.4:1:0.04:8"]);
+    let (joint, _) = run(&["--rail-defect", "joint:7.5:5:3.4:1:0.04:8"]);
     assert_eq!(steps, 8000);
     assert!(
         joint > 1.5 * smooth,
         "a dipped joint strikes: {joint} vs {smooth}"
     );
-    let o = wildtwin(&["simulate", "--preset", "br-haversine", "--rail", "dip:1:-150:2"]);
+    let o = wildtwin(&[
+        "simulate",
+        "--preset",
+        "br-haversine",
+        "--rail-defect",
+        "dip:1:-150:2",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("--rail dip:1:-150:2: wrong number of fields, or a length"),
+        stderr(&o).contains("--rail-defect dip:1:-150:2: wrong number of fields, or a length"),
         "{}",
         stderr(&o)
     );
@@ -472,7 +478,7 @@ fn simulate_briefly(consist: &str, extra: &[&str]) -> Output {
         consist,
         "--distance-m",
         "0.2",
-        "--dt",
+        "--dt-s",
         "5e-5",
         "--no-recording",
         "--json",
@@ -626,7 +632,7 @@ fn bad_consists_are_refused_naming_file_and_entry() {
         "sites/cp-mountain-sub.toml",
         "--consist",
         "consists/cp-1988-test-loaded.toml",
-        "--window",
+        "--window-ties",
         "60",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

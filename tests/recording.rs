@@ -3,15 +3,15 @@
 //! deterministic bytes, `inspect`, an interrupted run, and bad input.
 //!
 //! The reader checks need `python3` with the packages `mcap` and
-//! `mcap-protobuf-support`, and `rerun` (pip package `rerun-sdk`); `.ci/run`
-//! installs them.
+//! `mcap-protobuf-support`, and `rerun` (pip package `rerun-sdk`);
+//! `scripts/test` installs them.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{python_check, rerun, text, wildtwin, wildtwin_in};
+use common::{READERS, python_check, text, wildtwin, wildtwin_in};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -93,11 +93,11 @@ fn the_default_job_writes_a_recording_that_real_readers_accept() {
             > 0
     );
 
-    let check = Command::new(rerun())
+    let check = Command::new("rerun")
         .args(["mcap", "check"])
         .arg(&path)
         .output()
-        .expect("`rerun` runs (pip install rerun-sdk)");
+        .unwrap_or_else(|e| panic!("`rerun` runs: {e}; {READERS}"));
     assert!(
         check.status.success(),
         "rerun mcap check: {}{}",

@@ -7,14 +7,14 @@ use std::path::Path;
 use std::process::Command;
 
 mod common;
-use common::{rerun, text, wildtwin};
+use common::{READERS, text, wildtwin};
 
 fn verify(rrd: &Path) {
-    let o = Command::new(rerun())
+    let o = Command::new("rerun")
         .args(["rrd", "verify"])
         .arg(rrd)
         .output()
-        .expect("`rerun` runs (pip install rerun-sdk)");
+        .unwrap_or_else(|e| panic!("`rerun` runs: {e}; {READERS}"));
     assert!(
         o.status.success(),
         "rerun rrd verify {}: {}{}",

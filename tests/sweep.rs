@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{text, wildtwin};
+use common::{READERS, text, wildtwin};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -295,7 +295,7 @@ print(json.dumps({"kind": job["kind"], "mode": job["spec"]["completionMode"],
         .unwrap();
     assert!(
         o.status.success(),
-        "the manifest is YAML (pip install pyyaml): {}",
+        "the manifest is YAML: {} ({READERS})",
         text(&o.stderr)
     );
     let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
@@ -465,7 +465,7 @@ print(json.dumps({"rows": t.num_rows, "csv_rows": len(rows), "same": same, "type
         .unwrap();
     assert!(
         o.status.success(),
-        "pyarrow reads the table (pip install pyarrow): {}",
+        "pyarrow reads the table: {} ({READERS})",
         text(&o.stderr)
     );
     let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
@@ -557,7 +557,7 @@ fn tune_reports_every_rule_and_a_report_chromium_renders() {
                 .output()
                 .is_ok_and(|o| o.status.success())
         })
-        .expect("headless Chromium renders the report (apt-get install chromium)");
+        .expect("headless Chromium renders the report (scripts/test installs Debian's chromium)");
     let profile = dir.join("chromium-profile");
     let o = Command::new(chromium)
         .args([

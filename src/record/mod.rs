@@ -896,13 +896,16 @@ impl Recorder {
                     "wheel_radius_m": w.radius, "tread": w.tread,
                     "static_load_n": e.static_load, "peak_contact_n": e.peak, "peak_time_s": e.peak_time,
                     "peak_x_m": e.peak_x, "min_contact_n": e.min,
+                    "site_peak_contact_n": e.site_peak, "site_peak_time_s": e.site_peak_time,
+                    "site_peak_x_m": e.site_peak_x,
                 });
                 wheels.insert(key.clone(), value.to_string());
                 lines.push(format!(
-                    "{key}: static {:.1} kN, peak {:.1} kN at {:.3} m, min {:.1} kN ({})",
+                    "{key}: static {:.1} kN, peak {:.1} kN at {:.3} m (on the site {:.1} kN), min {:.1} kN ({})",
                     e.static_load / 1e3,
                     e.peak / 1e3,
                     e.peak_x,
+                    e.site_peak / 1e3,
                     e.min / 1e3,
                     w.tread
                 ));

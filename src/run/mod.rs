@@ -325,6 +325,20 @@ impl PreparedPass {
         first.dof() / first.track().rails.len()
     }
 
+    /// The fewest and the most freedoms per rail the first simulation's
+    /// window has had so far.
+    pub fn dof_per_rail_range(&self) -> (usize, usize) {
+        let first = &self.rails.sims[0];
+        let (lo, hi) = first.dof_range();
+        let rails = first.track().rails.len();
+        (lo / rails, hi / rails)
+    }
+
+    /// The distance the train has run so far (m).
+    pub fn distance_run(&self) -> f64 {
+        self.rails.sims[0].distance()
+    }
+
     /// How often the first simulation's window has moved.
     pub fn window_shifts(&self) -> usize {
         self.rails.sims[0].window_shifts()

@@ -4,13 +4,13 @@
 //! scenario's metadata, the sensors, the wheels, the scene's cars).
 
 use super::PassError;
-use crate::instrument::Daq;
 use crate::instrument::calibration::{self, CircuitCalibration, StaticTrack};
+use crate::instrument::{Daq, Measurand, Sensor};
 use crate::model::track::Line;
 use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup};
 use crate::scenario::site::Site;
 use crate::sim::train::{RailRun, Side, Train, WheelId};
-use crate::sim::truth::Trace;
+use crate::sim::truth::{Stretch, Trace};
 use std::collections::BTreeMap;
 
 /// Scene frames (transforms and the rail's shape) per simulated second.
@@ -50,10 +50,25 @@ pub fn observers(
     for (k, side) in Side::BOTH.into_iter().enumerate() {
         let sensors = site.instruments.on(side);
         let zero = calibration::baselines(statics, &sensors)?;
+        let stretch = instrumented_stretch(&sensors);
         let daq = Daq::new(sensors, &zero, &site.instruments.chain, dt, k as u64)?;
-        out.push((daq, Trace::new(stations.clone(), shape_every)));
+        out.push((daq, Trace::new(stations.clone(), shape_every, stretch)));
     }
     Ok(out)
+}
+
+/// A rail's instrumented stretch: from the first gauge of its load circuits
+/// to the last, as `evaluate` scores the site's true peak over it; none
+/// without circuits.
+fn instrumented_stretch(sensors: &[Sensor]) -> Stretch {
+    let gauges = sensors.iter().filter_map(|s| match s.measurand {
+        Measurand::ShearDifference { gauges } => Some(gauges),
+        _ => None,
+    });
+    gauges.flatten().fold(None, |z: Stretch, x| match z {
+        None => Some([x, x]),
+        Some([a, b]) => Some([a.min(x), b.max(x)]),
+    })
 }
 
 /// The treads of a wheel as reports and recordings name them.

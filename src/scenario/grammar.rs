@@ -45,7 +45,7 @@ fn bad(flag: &'static str, spec: &str, why: impl Into<String>) -> GrammarError {
 
 /// A rail defect from its spec (module docs).
 pub fn rail_defect(spec: &str) -> Result<RailDefect, GrammarError> {
-    let bad = |why: &str| bad("--rail", spec, why);
+    let bad = |why: &str| bad("--rail-defect", spec, why);
     let mut parts = spec.split(':');
     let kind = parts.next().unwrap_or("");
     let v: Vec<f64> = parts
@@ -246,7 +246,7 @@ mod tests {
         let e = rail_defect("dip:1:-150:2").unwrap_err();
         assert!(
             e.to_string()
-                .starts_with("--rail dip:1:-150:2: wrong number of fields"),
+                .starts_with("--rail-defect dip:1:-150:2: wrong number of fields"),
             "{e}"
         );
         assert!(

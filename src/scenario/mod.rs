@@ -242,15 +242,15 @@ impl Key {
     pub fn flag(self) -> &'static str {
         match self {
             Key::SpeedKmH => "--speed-km-h",
-            Key::DtS => "--dt",
+            Key::DtS => "--dt-s",
             Key::ApproachTies => "--approach-ties",
             Key::Rails => "--rails",
-            Key::WindowTies => "--window",
+            Key::WindowTies => "--window-ties",
             Key::ElementsPerSpan => "--elements-per-span",
-            Key::StartM => "--at",
+            Key::StartM => "--at-m",
             Key::DistanceM => "--distance-m",
             Key::DurationS => "--duration-s",
-            Key::RailDefects => "--rail",
+            Key::RailDefects => "--rail-defect",
             Key::Contact => "--contact",
             Key::Springs => "--springs",
         }
@@ -833,7 +833,8 @@ mod tests {
             .validate()
             .unwrap_err();
         assert!(
-            e.to_string().starts_with("key `rail_defects`: --rail dip:1:"),
+            e.to_string()
+                .starts_with("key `rail_defects`: --rail-defect dip:1:"),
             "{e}"
         );
         let e = Scenario::default()

@@ -404,11 +404,13 @@ impl Simulation {
         let first = line.tie_near(centre) - (window_ties / 2) as i64;
         let track = Track::build(line.window(first, window_ties));
         let mut sim = Self::new(track, riders, rail_defects, speed, dt)?;
+        let dof = sim.dof();
         sim.window = Some(Window {
             line,
             first,
             count: window_ties,
             shifts: 0,
+            dof_range: (dof, dof),
         });
         Ok(sim)
     }
@@ -488,6 +490,14 @@ impl Simulation {
     /// Distance the vehicles have run (m).
     pub fn distance(&self) -> f64 {
         self.distance
+    }
+
+    /// The fewest and the most freedoms the simulation has had: on a moving
+    /// window they change as finer spans enter and leave it.
+    pub fn dof_range(&self) -> (usize, usize) {
+        self.window
+            .as_ref()
+            .map_or((self.dof(), self.dof()), |w| w.dof_range)
     }
 
     /// How many times the window has moved.

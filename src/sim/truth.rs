@@ -36,7 +36,9 @@ const WHEEL_COLUMNS: [&str; 7] = [
     "bearing_n",
 ];
 
-/// Extremes of one wheel's contact force.
+/// Extremes of one wheel's contact force: over the whole run, and on the
+/// instrumented stretch alone (the `site_` fields: the truth a detector's
+/// reading is scored against; NaN while the wheel has not been on it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WheelExtremes {
     pub static_load: f64,
@@ -44,28 +46,41 @@ pub struct WheelExtremes {
     pub peak_time: f64,
     pub peak_x: f64,
     pub min: f64,
+    pub site_peak: f64,
+    pub site_peak_time: f64,
+    pub site_peak_x: f64,
 }
+
+/// The stretch `[from, to]` (m) along a rail whose peaks are kept apart:
+/// the instrumented one, from the first gauge to the last.
+pub type Stretch = Option<[f64; 2]>;
 
 /// Update each wheel's extremes with the simulation's present contact
 /// forces; the first observation sets the static loads.
-fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView) {
+fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView, stretch: Stretch) {
     let t = sim.time();
     for (w, &p) in sim.contact_forces().iter().enumerate() {
         let x = sim.wheel_x(w);
-        match wheels.get_mut(w) {
-            None => wheels.push(WheelExtremes {
+        if w == wheels.len() {
+            wheels.push(WheelExtremes {
                 static_load: p,
                 peak: p,
                 peak_time: t,
                 peak_x: x,
                 min: p,
-            }),
-            Some(e) => {
-                if p > e.peak {
-                    (e.peak, e.peak_time, e.peak_x) = (p, t, x);
-                }
-                e.min = e.min.min(p);
-            }
+                site_peak: f64::NAN,
+                site_peak_time: f64::NAN,
+                site_peak_x: f64::NAN,
+            });
+        }
+        let e = &mut wheels[w];
+        if p > e.peak {
+            (e.peak, e.peak_time, e.peak_x) = (p, t, x);
+        }
+        e.min = e.min.min(p);
+        let on_site = stretch.is_some_and(|[a, b]| (a..=b).contains(&x));
+        if on_site && (e.site_peak.is_nan() || p > e.site_peak) {
+            (e.site_peak, e.site_peak_time, e.site_peak_x) = (p, t, x);
         }
     }
 }
@@ -75,11 +90,12 @@ fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView) {
 #[derive(Clone, Debug, Default)]
 pub struct Extremes {
     pub wheels: Vec<WheelExtremes>,
+    pub stretch: Stretch,
 }
 
 impl Observer for Extremes {
     fn observe(&mut self, sim: &RailView) {
-        record_extremes(&mut self.wheels, sim);
+        record_extremes(&mut self.wheels, sim, self.stretch);
     }
 }
 
@@ -146,7 +162,7 @@ impl Observer for GroundTruth {
                 sim.bearing_force(w),
             ]);
         }
-        record_extremes(&mut self.wheels, sim);
+        record_extremes(&mut self.wheels, sim, None);
         for &i in &self.ties {
             let support = track.support_index(i, sim.index());
             row.push(track.pad_force(support, u, v));
@@ -213,15 +229,19 @@ pub struct Trace {
     steps: usize,
     pub block: TraceBlock,
     pub extremes: Vec<WheelExtremes>,
+    /// Where the extremes' site peaks are taken.
+    pub stretch: Stretch,
 }
 
 impl Trace {
     /// A trace that samples the rail's shape at `stations` every
-    /// `shape_every` steps (0: never).
-    pub fn new(stations: Vec<f64>, shape_every: usize) -> Self {
+    /// `shape_every` steps (0: never) and keeps the site peaks of the
+    /// wheels on `stretch`.
+    pub fn new(stations: Vec<f64>, shape_every: usize, stretch: Stretch) -> Self {
         Self {
             stations,
             shape_every,
+            stretch,
             ..Self::default()
         }
     }
@@ -262,7 +282,7 @@ impl Observer for Trace {
             b.shapes.push((sim.time(), shape));
         }
         self.steps += 1;
-        record_extremes(&mut self.extremes, sim);
+        record_extremes(&mut self.extremes, sim, self.stretch);
     }
 }
 

@@ -10,6 +10,9 @@ pub(super) struct Window {
     pub(super) first: i64,
     pub(super) count: usize,
     pub(super) shifts: usize,
+    /// The fewest and most freedoms the window has had (it has as many
+    /// ties throughout, but a site's finer spans enter and leave it).
+    pub(super) dof_range: (usize, usize),
 }
 
 /// Where each freedom of the new window takes its state from in the old
@@ -168,6 +171,8 @@ impl Simulation {
         let window = self.window.as_mut().expect("checked above");
         window.first = target;
         window.shifts += 1;
+        let dof = self.u.len();
+        window.dof_range = (window.dof_range.0.min(dof), window.dof_range.1.max(dof));
         Ok(())
     }
 }

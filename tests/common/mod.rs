@@ -1,6 +1,6 @@
 //! Helpers shared by the tests that run the readers of our recordings.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 /// Bytes of a child's output as text.
@@ -8,16 +8,11 @@ pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
-/// The `rerun` command (pip package rerun-sdk): where `pip install --user`
-/// puts it, or on the PATH.
-#[allow(dead_code)] // not every test crate runs `rerun`
-pub fn rerun() -> PathBuf {
-    let user = std::env::var("HOME").map(|h| PathBuf::from(h).join(".local/bin/rerun"));
-    match user {
-        Ok(p) if p.exists() => p,
-        _ => PathBuf::from("rerun"),
-    }
-}
+/// Where the reference readers come from, for the messages of a test that
+/// cannot start one.
+#[allow(dead_code)] // not every test crate runs a reader
+pub const READERS: &str =
+    "scripts/test installs the readers (tests/python/requirements.txt) and puts them on PATH";
 
 /// The Python reader's JSON summary of a recording
 /// (`tests/python/check_recording.py`: every CRC, every message decoded
@@ -31,10 +26,10 @@ pub fn python_check(path: &Path) -> serde_json::Value {
         ))
         .arg(path)
         .output()
-        .expect("python3 runs (the recording checks need it)");
+        .unwrap_or_else(|e| panic!("python3 runs: {e}; {READERS}"));
     assert!(
         o.status.success(),
-        "the Python mcap reader refused {}: {}\n(install: pip install mcap mcap-protobuf-support)",
+        "the Python mcap reader refused {}: {}\n({READERS})",
         path.display(),
         text(&o.stderr)
     );

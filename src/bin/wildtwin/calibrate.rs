@@ -7,8 +7,11 @@ use std::path::PathBuf;
 use wildtwin::run;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin calibrate                         # the default site's 16 circuits
+  wildtwin calibrate sites/sbb-checkpoint.toml --json")]
 pub struct CalibrateArgs {
-    /// The site file (default: the built-in sites/cp-mountain-sub.toml).
+    /// The site file [default: the built-in sites/cp-mountain-sub.toml].
     site: Option<PathBuf>,
     /// Print a JSON object with `circuits` instead of a table.
     #[arg(long)]

@@ -8,12 +8,18 @@ use detector::{Config, N_PER_KIP, Report};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin detect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap
+  wildtwin detect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --json --telegram pass.wild
+  wildtwin detect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --config detector/config/default.toml --append
+  wildtwin detect --print-config             # the built-in settings and rules, to copy and edit")]
 pub struct DetectArgs {
     /// The MCAP recording.
     #[arg(required_unless_present = "print_config")]
     recording: Option<PathBuf>,
     /// The detector's configuration (TOML): settings and alarm rules; keys
-    /// left out keep the built-in values (`--print-config`).
+    /// left out keep the built-in values [default: the built-in
+    /// detector/config/default.toml, `--print-config`].
     #[arg(long)]
     config: Option<PathBuf>,
     /// Print the built-in configuration, with the sources of its defaults.
@@ -26,7 +32,8 @@ pub struct DetectArgs {
     /// (replacing any from an earlier run).
     #[arg(long)]
     append: bool,
-    /// Write the per-train report as a framed binary telegram to this file.
+    /// Write the per-train report as a framed binary telegram to this file
+    /// [default: none].
     #[arg(long)]
     telegram: Option<PathBuf>,
 }
@@ -171,11 +178,19 @@ pub fn table(report: &Report) -> String {
         .iter()
         .map(|(l, n)| format!("{l} {n}"))
         .collect();
+    if report.wheels.is_empty() {
+        let _ = writeln!(
+            s,
+            "no wheel detected: no crib channel rose above the passage threshold for the time a wheel \
+             takes to cross its gauges (a recording that ends before the train reaches the site, or \
+             a train too light for the threshold, has none)"
+        );
+    }
     let _ = writeln!(
         s,
-        "{} axles, {} cars, {} km/h ({} mph), acceleration {} m/s^2; alarms: {}",
-        t.axles,
-        t.cars,
+        "{}, {}, {} km/h ({} mph), acceleration {} m/s^2; alarms: {}",
+        super::plural(t.axles, "axle"),
+        super::plural(t.cars, "car"),
         fixed(t.speed_m_s * 3.6, 1),
         fixed(t.speed_m_s * 3.6 / 1.609344, 1),
         fixed(t.acceleration_m_s2, 3),
@@ -192,10 +207,14 @@ pub fn table(report: &Report) -> String {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin evaluate recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap
+  wildtwin evaluate recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --json")]
 pub struct EvaluateArgs {
     /// The MCAP recording (with its truth topics).
     recording: PathBuf,
-    /// The detector's configuration (TOML), as for `detect`.
+    /// The detector's configuration (TOML), as for `detect` [default: the
+    /// built-in detector/config/default.toml].
     #[arg(long)]
     config: Option<PathBuf>,
     /// Print a JSON object instead of the tables.
@@ -231,7 +250,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>8} {:>6} {:>8} {:>6} {:>7} {:>7} {:>6} {:>5}  alarms / truth",
+        "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>7} {:>9} {:>12} {:>5}  alarms / truth",
         "car",
         "trk",
         "axl",
@@ -239,17 +258,17 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         "truth",
         "max kN",
         "win kN",
-        "err %",
+        "max-win %",
         "site kN",
-        "max/st",
+        "max/site",
         "avg kN",
-        "stat kN",
-        "err %",
+        "static kN",
+        "avg-static %",
         "cov %"
     );
     for s in &evaluation.wheels {
         println!(
-            "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>8} {:>6} {:>8} {:>6} {:>7} {:>7} {:>6} {:>5}  {} / {}{}",
+            "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>7} {:>9} {:>12} {:>5}  {} / {}{}",
             s.car,
             s.truck,
             s.axle,
@@ -281,6 +300,11 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             }
         );
     }
+    println!(
+        "win: the true peak while the wheel was inside the windows it was read in; site: on the \
+         instrumented stretch, the truth the alarms are labelled by (truth); max-win %, avg-static %: \
+         the detector's error against them"
+    );
     let a = &evaluation.aggregate;
     println!(
         "wheels: {} simulated crossed the site, {} detected, {} matched, {} numbered right; axles {} of {}",
@@ -299,8 +323,12 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     for l in &evaluation.alarms {
         if l.scored {
             println!(
-                "alarm {}: {} wheels labelled by the truth, {} raised, {} missed, {} false",
-                l.level, l.labelled, l.raised, l.missed, l.false_alarms
+                "alarm {}: {} labelled by the truth, {} raised, {} missed, {} false",
+                l.level,
+                super::plural(l.labelled, "wheel"),
+                l.raised,
+                l.missed,
+                l.false_alarms
             );
         } else {
             println!(

@@ -6,10 +6,13 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples (a build with the `rerun` feature):
+  wildtwin export-rrd recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap
+  wildtwin export-rrd recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --out pass.rrd")]
 pub struct ExportArgs {
     /// The MCAP recording.
     recording: PathBuf,
-    /// The .rrd to write (default: the recording's name with .rrd).
+    /// The .rrd to write [default: the recording's name with .rrd].
     #[arg(long)]
     out: Option<PathBuf>,
 }

@@ -9,6 +9,9 @@ use wildtwin::evaluate::{self, EvaluateError};
 use wildtwin::record::read::{Content, Contents};
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin inspect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap
+  wildtwin inspect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --json")]
 pub struct InspectArgs {
     /// The MCAP recording.
     recording: PathBuf,
@@ -150,14 +153,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         start as f64 * 1e-9,
         end as f64 * 1e-9
     );
-    if let Some(s) = metadata.get("scenario") {
-        for (k, v) in s {
-            println!("  {k}: {v}");
-        }
-    }
-    if let Some(r) = metadata.get("run") {
-        for (k, v) in r {
-            println!("  {k}: {v}");
+    for part in ["scenario", "run"] {
+        for (k, v) in metadata.get(part).into_iter().flatten() {
+            println!("  {k}: {}", tidy_number(v));
         }
     }
     println!("  attachments: {}", attachments.join(", "));
@@ -176,7 +174,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         );
     }
     if let Some(c) = metadata.get("calibration") {
-        println!("calibration: {} circuits", c.len());
+        println!("calibration: {}", super::plural(c.len(), "circuit"));
     }
     println!("true contact force per wheel (from the truth topics):");
     println!(
@@ -194,4 +192,23 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// A metadata value for reading: a decimal number to 9 significant digits
+/// (`24.5833333`, not `24.583333333333332`; the file keeps every digit),
+/// anything else as it is.
+fn tidy_number(v: &str) -> String {
+    match v.parse::<f64>() {
+        Ok(x) if x.is_finite() && v.contains('.') && !v.contains(['e', 'E']) => {
+            let magnitude = if x == 0.0 {
+                0
+            } else {
+                x.abs().log10().floor() as i32
+            };
+            let digits = (8 - magnitude).clamp(0, 15) as usize;
+            let s = format!("{x:.digits$}");
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        }
+        _ => v.to_string(),
+    }
 }

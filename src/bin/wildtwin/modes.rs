@@ -10,25 +10,31 @@ use wildtwin::scenario::presets::{self, MODAL_PRESETS, ModalSubject};
 use wildtwin::scenario::site::Site;
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin modes                             # the CN Type-A tie, free-free (Table 3.1)
+  wildtwin modes --preset fig-3.9-car-wheel-track --count 10
+  wildtwin modes --site sites/cp-mountain-sub.toml --tie --tie-foundation-n-per-m2 2.977e7 --json")]
 pub struct ModesArgs {
-    /// Built-in model (default: cn-type-a-tie). One of: cn-type-a-tie, ct3-tie,
-    /// ct3-tie-tbef, fig-3.9-car-wheel-track, br-track, cp-track,
-    /// table-6.1-track, table-7.1-track.
+    /// Built-in model, one of: cn-type-a-tie, ct3-tie, ct3-tie-tbef,
+    /// fig-3.9-car-wheel-track, br-track, cp-track, table-6.1-track,
+    /// table-7.1-track [default: cn-type-a-tie].
     #[arg(long, conflicts_with = "site")]
     preset: Option<String>,
-    /// A site file (sites/*.toml): analyse its track.
+    /// A site file (sites/*.toml): analyse its track [default: none, the
+    /// preset].
     #[arg(long)]
     site: Option<PathBuf>,
     /// With --site: attach a wheel rigidly to the rail (infinite contact
     /// stiffness), as X_M:MASS_KG, or with a sprung mass on a spring as
     /// X_M:MASS_KG:SPRUNG_KG:SPRING_N_PER_M. X is in the site's coordinates
-    /// (tie 0 at 0 m). Repeat for more wheels.
+    /// (tie 0 at 0 m). Repeat for more wheels [default: none].
     #[arg(long, requires = "site", conflicts_with = "tie", value_name = "SPEC")]
     wheel: Vec<String>,
     /// With --site: analyse the site's tie alone, free-free.
     #[arg(long, requires = "site")]
     tie: bool,
-    /// With --tie: put the tie on an elastic foundation (N/m^2).
+    /// With --tie: put the tie on an elastic foundation (N/m^2) [default:
+    /// none, free-free].
     #[arg(long, requires = "tie")]
     tie_foundation_n_per_m2: Option<f64>,
     /// Use Euler-Bernoulli beams (G = 2e13 Pa, no rotary inertia).
@@ -38,13 +44,14 @@ pub struct ModesArgs {
     #[arg(long, default_value_t = 20)]
     count: usize,
     /// Rail elements per tie span of a discrete track, or elements over a
-    /// lone beam, overriding the model's own.
+    /// lone beam [default: the model's own].
     #[arg(long)]
     elements_per_span: Option<usize>,
     /// Print a JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Write the mode shapes (beam deflection at every node) to this CSV file.
+    /// Write the mode shapes (beam deflection at every node) to this CSV file
+    /// [default: none].
     #[arg(long)]
     shapes: Option<PathBuf>,
 }

@@ -80,3 +80,18 @@ pub fn clock(seconds: f64) -> String {
     let s = seconds.round() as u64;
     format!("{}m{:02}s", s / 60, s % 60)
 }
+
+/// The one measure of a run's speed on the command line, in the report,
+/// the JSON (`wall_per_simulated`), the benches and the README: wall-clock
+/// seconds per simulated second (above 1: slower than real time).
+pub fn wall_per_simulated(wall_s: f64, simulated_s: f64) -> String {
+    let ratio = wall_s / simulated_s.max(1e-12);
+    let digits = if ratio >= 100.0 {
+        0
+    } else if ratio >= 1.0 {
+        1
+    } else {
+        3
+    };
+    format!("{ratio:.digits$} s wall per simulated s")
+}

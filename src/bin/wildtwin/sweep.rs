@@ -26,18 +26,21 @@ pub enum SweepCommand {
 
 #[derive(clap::Args)]
 pub struct SpecArgs {
-    /// The sweep file (sweeps/*.toml); default: the built-in
-    /// sweeps/flats-example.toml.
+    /// The sweep file (sweeps/*.toml) [default: the built-in
+    /// sweeps/flats-example.toml].
     spec: Option<PathBuf>,
     /// Run only shard I of N (0 <= I < N): the runs whose index is I
-    /// modulo N. Default: from SLURM_ARRAY_TASK_ID and
+    /// modulo N [default: from SLURM_ARRAY_TASK_ID and
     /// SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX and
-    /// WILDTWIN_SHARD_COUNT, else all runs.
+    /// WILDTWIN_SHARD_COUNT, else all runs].
     #[arg(long)]
     shard: Option<String>,
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin sweep plan                        # the built-in example's 288 runs
+  wildtwin sweep plan sweeps/track-and-sensors.toml --shard 0/4 --json")]
 pub struct PlanArgs {
     #[command(flatten)]
     spec: SpecArgs,
@@ -47,15 +50,20 @@ pub struct PlanArgs {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin sweep run sweeps/flats-quick.toml # two passes, to try the machinery
+  wildtwin sweep run --out sweep-results/flats --threads 2   # the example: about 20 min
+  wildtwin sweep run sweeps/flats-quick.toml --shard 1/2 --recordings")]
 pub struct RunArgs {
     #[command(flatten)]
     spec: SpecArgs,
-    /// The output folder (default: sweep-results/NAME, or
-    /// sweep-results/NAME-shard-I-of-N for a shard).
+    /// The output folder [default: sweep-results/NAME, or
+    /// sweep-results/NAME-shard-I-of-N for a shard].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Threads (default: one per core). The results do not depend on it.
-    #[arg(long, default_value_t = 0)]
+    /// Threads; 0 is one per core. The results do not depend on it
+    /// [default: one per core].
+    #[arg(long, default_value_t = 0, hide_default_value = true)]
     threads: usize,
     /// Also write each run's MCAP recording into OUT/recordings/.
     #[arg(long)]
@@ -63,12 +71,17 @@ pub struct RunArgs {
     /// Progress bar on stderr: auto (when stderr is a terminal), always or never.
     #[arg(long, default_value = "auto", value_parser = ["auto", "always", "never"])]
     progress: String,
-    /// Stop after this many runs (the folder resumes later).
+    /// Stop after this many runs (the folder resumes later) [default: none,
+    /// every run].
     #[arg(long)]
     limit: Option<usize>,
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin sweep run sweeps/flats-quick.toml --shard 0/2
+  wildtwin sweep run sweeps/flats-quick.toml --shard 1/2
+  wildtwin sweep merge sweep-results/flats-quick-shard-0-of-2 sweep-results/flats-quick-shard-1-of-2 --out sweep-results/flats-quick-merged")]
 pub struct MergeArgs {
     /// The shard folders.
     #[arg(required = true)]
@@ -79,17 +92,21 @@ pub struct MergeArgs {
 }
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin sweep run sweeps/flats-quick.toml
+  wildtwin tune sweep-results/flats-quick    # ROC, thresholds, report.html
+  wildtwin tune sweep-results/flats-quick/results.csv --miss-rate 0.01 --json")]
 pub struct TuneArgs {
     /// A sweep's output folder, or its results.csv.
     results: PathBuf,
-    /// The detector configuration whose alarm rules to tune (default: the
-    /// built-in rules).
+    /// The detector configuration whose alarm rules to tune [default: the
+    /// built-in rules].
     #[arg(long)]
     config: Option<PathBuf>,
     /// The share of labelled wheels the recommended threshold may miss.
     #[arg(long, default_value_t = 0.05)]
     miss_rate: f64,
-    /// The HTML report (default: report.html beside the results).
+    /// The HTML report [default: report.html beside the results].
     #[arg(long)]
     html: Option<PathBuf>,
     /// Print JSON instead of a table.

@@ -8,18 +8,22 @@ use std::path::PathBuf;
 use wildtwin::scenario::profile::{self, Tread, TreadParams};
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin wheel-profile haversine-flat --length-mm 63.5 --out flat.csv
+  wildtwin wheel-profile out-of-round --orders 3,6 --amplitudes-mm 0.1,0.05 --out oor.csv
+  wildtwin wheel-profile shelled --pits 6 --seed 7 --out shelled.csv")]
 pub struct WheelProfileArgs {
     /// haversine-flat, fresh-flat, shelled, spalled, out-of-round or built-up.
     kind: String,
     /// Wheel diameter (m); 0.9144 is the 36 in freight wheel.
     #[arg(long, default_value_t = 0.9144)]
     diameter_m: f64,
-    /// Length of the flat, pit, spall or build-up (mm); defaults by kind:
-    /// flats 50, shell pits 30, spall 60, build-up 40.
+    /// Length of the flat, pit, spall or build-up (mm) [default: by kind,
+    /// flats 50, shell pits 30, spall 60, build-up 40].
     #[arg(long)]
     length_mm: Option<f64>,
-    /// Depth of shell pits or spall, or height of build-up (mm); defaults
-    /// 0.5, 1.0 and 0.3.
+    /// Depth of shell pits or spall, or height of build-up (mm) [default: by
+    /// kind, 0.5, 1.0 and 0.3].
     #[arg(long)]
     depth_mm: Option<f64>,
     /// Number of shell pits.
@@ -37,7 +41,7 @@ pub struct WheelProfileArgs {
     /// Angle between samples (degrees).
     #[arg(long, default_value_t = 0.1)]
     step_deg: f64,
-    /// Output file (default: standard output).
+    /// Output file [default: standard output].
     #[arg(long)]
     out: Option<PathBuf>,
 }

@@ -7,6 +7,7 @@ use super::SimulateArgs;
 use crate::{input_error, progress};
 use anyhow::Result;
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -42,7 +43,7 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     }
     if args.at.len() > 1 {
         return Err(input_error(
-            "--at takes one position with --consist: the leading axle's",
+            "--at-m takes one position with --consist: the leading axle's",
         ));
     }
     s.start_m = args.at.first().copied();
@@ -99,9 +100,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 what: move |n: usize, seconds: f64| {
                     let fraction = n as f64 / total as f64;
                     format!(
-                        "{:6.2}/{distance:.2} m simulated, {:.3}x real time",
+                        "{:6.2}/{distance:.2} m simulated, {}",
                         fraction * distance,
-                        fraction * simulated / seconds.max(1e-9)
+                        progress::wall_per_simulated(seconds, fraction * simulated)
                     )
                 },
             };
@@ -179,86 +180,63 @@ struct RunFacts<'a> {
 
 /// The per-wheel table, or the JSON summary.
 fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Result<()> {
+    if args.json {
+        return crate::print_json(&summary_json(prepared, run));
+    }
     let rows = prepared.wheel_results(run.outcome);
     let train = &prepared.parsed.train;
-    let model = prepared.parsed.line.site.rails;
-    let dof_per_rail = prepared.dof_per_rail();
-    let dt = prepared.scenario.dt_s;
-    let simulated = run.outcome.simulated_s;
-    let site = &prepared.parsed.site.name;
     let pass = &prepared.pass;
-    if args.json {
-        let wheels: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|w| {
-                let e = &w.extremes;
-                serde_json::json!({
-                    "car": w.id.car,
-                    "truck": w.id.truck,
-                    "axle": w.id.axle,
-                    "side": w.id.side.name(),
-                    "tread": w.tread,
-                    "static_load_n": e.static_load,
-                    "peak_contact_n": e.peak,
-                    "min_contact_n": e.min,
-                    "peak_time_s": e.peak_time,
-                    "peak_x_m": e.peak_x,
-                    "start_x_m": w.start_x,
-                    "longitudinal_work_j": w.longitudinal_work,
-                })
-            })
-            .collect();
-        let out = serde_json::json!({
-            "model": format!("{} on {site}", train.name),
-            "consist": train.name,
-            "cars": train.cars.len(),
-            "axles": train.axles(),
-            "speed_m_s": prepared.start_speed(),
-            "wheels": wheels,
-            "recording": run.recording.map(|p| p.display().to_string()),
-            "detector": run.detected,
-            "run": {
-                "rails": model.name(),
-                "dof_per_rail": dof_per_rail,
-                "window_ties": pass.window_ties,
-                "steps": run.outcome.steps,
-                "dt_s": dt,
-                "distance_m": pass.distance,
-                "simulated_s": simulated,
-                "wall_s": run.wall,
-                "wall_per_simulated": run.wall / simulated.max(1e-12),
-                "window_shifts": prepared.window_shifts(),
-            },
-        });
-        println!("{}", serde_json::to_string_pretty(&out)?);
-        return Ok(());
-    }
-    println!(
-        "{} on {site}: {} cars, {} axles, {:.1} km/h, both rails ({}); {dof_per_rail} dof per rail in a {}-tie window",
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} on {}: {}, {}, {:.1} km/h, both rails ({}); {} dof per rail in a {}-tie window",
         train.name,
-        train.cars.len(),
-        train.axles(),
+        prepared.parsed.site.name,
+        crate::plural(train.cars.len(), "car"),
+        crate::plural(train.axles(), "axle"),
         prepared.start_speed() * 3.6,
-        model.name(),
+        prepared.parsed.line.site.rails.name(),
+        range_text(prepared.dof_per_rail_range()),
         pass.window_ties
     );
-    println!(
-        "{} steps of {:e} s ({:.3} s, {:.1} m) in {:.1} s wall: {:.1}x real time",
+    let simulated = run.outcome.simulated_s;
+    let _ = write!(
+        out,
+        "{} steps of {:e} s ({simulated:.3} s, {:.1} m) in {:.1} s wall: {}",
         run.outcome.steps,
-        dt,
-        simulated,
-        pass.distance,
+        prepared.scenario.dt_s,
+        prepared.distance_run(),
         run.wall,
-        run.wall / simulated.max(1e-12)
+        progress::wall_per_simulated(run.wall, simulated)
     );
-    println!(
-        "{:>4} {:>5} {:>4} {:>5} {:>10} {:>10} {:>10} {:>8} {:>10}  tread",
-        "car", "truck", "axle", "side", "static_kN", "peak_kN", "min_kN", "ratio", "peak_x_m"
+    if run.outcome.interrupted {
+        let _ = write!(
+            out,
+            "; interrupted, of {} steps ({:.1} m) planned",
+            run.outcome.planned_steps, pass.distance
+        );
+    }
+    out.push('\n');
+    let _ = writeln!(
+        out,
+        "{:>4} {:>5} {:>4} {:>5} {:>10} {:>10} {:>10} {:>8} {:>10} {:>12} {:>10}  tread",
+        "car",
+        "truck",
+        "axle",
+        "side",
+        "static_kN",
+        "peak_kN",
+        "min_kN",
+        "ratio",
+        "peak_x_m",
+        "site_peak_kN",
+        "site_ratio"
     );
     for w in &rows {
         let e = &w.extremes;
-        println!(
-            "{:>4} {:>5} {:>4} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>8.2} {:>10.3}  {}",
+        let _ = writeln!(
+            out,
+            "{:>4} {:>5} {:>4} {:>5} {:>10.1} {:>10.1} {:>10.1} {:>8.2} {:>10.3} {:>12.1} {:>10.2}  {}",
             w.id.car,
             w.id.truck,
             w.id.axle,
@@ -268,13 +246,21 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
             e.min / 1e3,
             e.peak / e.static_load,
             e.peak_x,
+            e.site_peak / 1e3,
+            e.site_peak / e.static_load,
             w.tread
         );
     }
+    out.push_str(
+        "peak, min, ratio, peak_x: over the whole run, run-in included; site_peak, site_ratio: on the \
+         instrumented stretch (first gauge to last) alone, the truth `evaluate` labels alarms by \
+         (NaN: the wheel never reached it)\n",
+    );
     if let Some(c) = prepared.calibration.first() {
-        println!(
-            "{} load circuits calibrated: constant {:.4e} N/strain, detecting window {:.0} mm (circuit {} {})",
-            prepared.calibration.len(),
+        let _ = writeln!(
+            out,
+            "{} calibrated: constant {:.4e} N/strain, detecting window {:.0} mm (circuit {} {})",
+            crate::plural(prepared.calibration.len(), "load circuit"),
             c.constant,
             c.window * 1e3,
             c.side.name(),
@@ -282,17 +268,90 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
         );
     }
     if let Some(report) = run.detected {
-        println!("the detector, on the channels in memory:");
-        print!("{}", crate::detect::table(report));
+        out.push_str("the detector, on the channels in memory:\n");
+        out.push_str(&crate::detect::table(report));
     }
     if let Some(path) = run.recording {
-        println!("recording: {}", path.display());
+        let path = crate::shell_word(&path.display().to_string());
+        let _ = writeln!(out, "recording: {path}");
         if let Some(rrd) = &args.rerun {
-            println!("  Rerun .rrd with a blueprint: {}", rrd.display());
+            let _ = writeln!(out, "  Rerun .rrd with a blueprint: {}", rrd.display());
         }
-        println!("  Foxglove: open https://app.foxglove.dev, then \"Open local file\" and choose it");
-        println!("  Rerun:    rerun {}   (pip install rerun-sdk)", path.display());
-        println!("  summary:  wildtwin inspect {}", path.display());
+        let _ = writeln!(
+            out,
+            "  Foxglove: open https://app.foxglove.dev, \"Open local file\", choose it; \
+             import the layout foxglove/wildtwin-layout.json"
+        );
+        let _ = writeln!(out, "  Rerun:    rerun {path}   (pip install rerun-sdk==0.41.0)");
+        let _ = writeln!(out, "  summary:  {} inspect {path}", crate::own_command());
     }
-    Ok(())
+    crate::print_text(&out)
+}
+
+/// The JSON summary: the keys of earlier releases kept, new ones beside them.
+fn summary_json(prepared: &PreparedPass, run: &RunFacts) -> serde_json::Value {
+    let rows = prepared.wheel_results(run.outcome);
+    let train = &prepared.parsed.train;
+    let pass = &prepared.pass;
+    let simulated = run.outcome.simulated_s;
+    let (dof_min, dof_max) = prepared.dof_per_rail_range();
+    let wheels: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|w| {
+            let e = &w.extremes;
+            serde_json::json!({
+                "car": w.id.car,
+                "truck": w.id.truck,
+                "axle": w.id.axle,
+                "side": w.id.side.name(),
+                "tread": w.tread,
+                "static_load_n": e.static_load,
+                "peak_contact_n": e.peak,
+                "min_contact_n": e.min,
+                "peak_time_s": e.peak_time,
+                "peak_x_m": e.peak_x,
+                "site_peak_contact_n": e.site_peak,
+                "site_peak_time_s": e.site_peak_time,
+                "site_peak_x_m": e.site_peak_x,
+                "start_x_m": w.start_x,
+                "longitudinal_work_j": w.longitudinal_work,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "model": format!("{} on {}", train.name, prepared.parsed.site.name),
+        "consist": train.name,
+        "cars": train.cars.len(),
+        "axles": train.axles(),
+        "speed_m_s": prepared.start_speed(),
+        "wheels": wheels,
+        "recording": run.recording.map(|p| p.display().to_string()),
+        "detector": run.detected,
+        "run": {
+            "rails": prepared.parsed.line.site.rails.name(),
+            "dof_per_rail": prepared.dof_per_rail(),
+            "dof_per_rail_min": dof_min,
+            "dof_per_rail_max": dof_max,
+            "window_ties": pass.window_ties,
+            "steps": run.outcome.steps,
+            "planned_steps": run.outcome.planned_steps,
+            "interrupted": run.outcome.interrupted,
+            "dt_s": prepared.scenario.dt_s,
+            "distance_m": prepared.distance_run(),
+            "planned_distance_m": pass.distance,
+            "simulated_s": simulated,
+            "wall_s": run.wall,
+            "wall_per_simulated": run.wall / simulated.max(1e-12),
+            "window_shifts": prepared.window_shifts(),
+        },
+    })
+}
+
+/// `lo-hi`, or one number when they agree.
+fn range_text((lo, hi): (usize, usize)) -> String {
+    if lo == hi {
+        lo.to_string()
+    } else {
+        format!("{lo}-{hi}")
+    }
 }

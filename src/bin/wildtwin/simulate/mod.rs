@@ -13,33 +13,38 @@ use std::path::PathBuf;
 use wildtwin::scenario::{Approach, Rails};
 
 #[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin simulate                          # the main job: about 30 s
+  wildtwin simulate --duration-s 0.2 --detect --json
+  wildtwin simulate --site sites/cp-12-crib.toml --consist consists/cp-1988-test-loaded.toml --out pass.mcap
+  wildtwin simulate --preset br-haversine --record-tie 10 --csv truth.csv
+  wildtwin simulate --site sites/cp-mountain-sub.toml --vehicle cp-empty --tread 0:haversine:50 --speed-km-h 120")]
 pub struct SimulateArgs {
     /// A built-in single-vehicle case instead of a train, with no recording:
     /// br-haversine, cp-loaded-flats, cp-empty-flats, steady-table-6.1,
-    /// corrugation-table-7.1.
+    /// corrugation-table-7.1 [default: none, a train run].
     #[arg(long, conflicts_with_all = ["site", "consist"])]
     preset: Option<String>,
     /// A site file (sites/*.toml) to run the train (or --vehicle) over
-    /// (default: the built-in sites/cp-mountain-sub.toml).
+    /// [default: the built-in sites/cp-mountain-sub.toml].
     #[arg(long)]
     site: Option<PathBuf>,
     /// A consist file (consists/*.toml) to run on both rails, from a settled
-    /// state, over the site's ties (88.5 km/h unless --speed-km-h; --at is
-    /// the leading axle's start). Default: the built-in
-    /// consists/cp-test-car-loaded.toml.
+    /// state, over the site's ties (--at-m is the leading axle's start)
+    /// [default: the built-in consists/cp-test-car-loaded.toml].
     #[arg(long, conflicts_with_all = ["vehicle", "tread", "csv", "ties", "gauges", "speed_profile"])]
     consist: Option<PathBuf>,
-    /// The recording to write (default: recordings/CONSIST-on-SITE.mcap).
+    /// The recording to write [default: recordings/CONSIST-on-SITE.mcap].
     #[arg(long, conflicts_with = "no_recording")]
     out: Option<PathBuf>,
     /// The ties laid beyond the site's ends: as-site (its end ties
-    /// repeated) or rigid (a beam tie as its rigid half tie); default: the
-    /// site file's `track.approach_ties`.
+    /// repeated) or rigid (a beam tie as its rigid half tie) [default: the
+    /// site file's `track.approach_ties`].
     #[arg(long, value_parser = Approach::NAMES)]
     approach_ties: Option<String>,
     /// The rails: independent (each on its own half ties, the thesis's
-    /// symmetric model) or coupled (both on whole beam ties); default: the
-    /// site file's `track.rails`.
+    /// symmetric model) or coupled (both on whole beam ties) [default: the
+    /// site file's `track.rails`].
     #[arg(long, value_parser = Rails::NAMES)]
     rails: Option<String>,
     /// Run the train without writing a recording.
@@ -49,11 +54,12 @@ pub struct SimulateArgs {
     /// memory, and report its readings (`detector` in --json).
     #[arg(long)]
     detect: bool,
-    /// The detector's configuration for --detect (TOML, as `detect --config`).
+    /// The detector's configuration for --detect (TOML, as `detect --config`)
+    /// [default: the built-in detector/config/default.toml].
     #[arg(long, requires = "detect")]
     detector_config: Option<PathBuf>,
     /// Also write the recording as a Rerun .rrd with a blueprint (needs the
-    /// `rerun` cargo feature).
+    /// `rerun` cargo feature) [default: none].
     #[arg(long, conflicts_with = "no_recording")]
     rerun: Option<PathBuf>,
     /// Progress bar on stderr for runs longer than a few seconds: auto (when
@@ -61,63 +67,75 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "auto", value_parser = ["auto", "always", "never"])]
     progress: String,
     /// With --site: a built-in vehicle (repeat for several): br-wheel,
-    /// cp-loaded, cp-empty, table-6.1, table-7.1.
+    /// cp-loaded, cp-empty, table-6.1, table-7.1 [default: none].
     #[arg(long, requires = "site")]
     vehicle: Vec<String>,
-    /// With --site: where each vehicle's reference point starts (m along the
-    /// track, tie 0 at 0; repeat in the order of --vehicle). Default: tie 4.
-    #[arg(long = "at")]
+    /// Where the leading axle (with --consist) or each --vehicle's reference
+    /// point (repeat, in their order) starts, m along the track with tie 0
+    /// at 0 [default: a train 3 m before the site's first tie; a vehicle at
+    /// tie 4].
+    #[arg(long = "at-m", alias = "at")]
     at: Vec<f64>,
     /// A tread defect, WHEEL:haversine:LENGTH_MM[:START_M],
     /// WHEEL:chord:LENGTH_MM[:START_M] or WHEEL:FILE.csv[:START_M] (a profile
     /// in the format of consists/wheels); WHEEL counts all wheels from 0,
-    /// START_M is the arc position of the defect at t = 0 (repeat).
+    /// START_M is the arc position of the defect at t = 0 (repeat)
+    /// [default: none, the preset's or vehicle's own].
     #[arg(long)]
     tread: Vec<String>,
     /// A rail defect (repeat): dip:START_M:LENGTH_MM:DEPTH_MM (haversine),
     /// joint:X_M:D1_MM:L1_M:D2_MM:L2_MM:GAP_MM (dipped joint, eq 5.4),
     /// corrugation:START_M:LENGTH_M:WAVELENGTH_MM:PEAK_TO_PEAK_MM, or
-    /// roughness:FRA_CLASS:START_M:LENGTH_M:SEED (FRA PSD, 1-30 m wavelengths).
-    #[arg(long = "rail")]
+    /// roughness:FRA_CLASS:START_M:LENGTH_M:SEED (FRA PSD, 1-30 m wavelengths)
+    /// [default: none, a smooth rail].
+    #[arg(long = "rail-defect", alias = "rail")]
     rail: Vec<String>,
-    /// Time to run (s), instead of --distance-m.
+    /// Time to run (s), instead of --distance-m [default: the --distance-m
+    /// default].
     #[arg(long, conflicts_with = "distance_m")]
     duration_s: Option<f64>,
     /// Run on a moving FE window of this many ties (section 2.4.2), the site
-    /// extended beyond its ends, for any --distance-m.
-    #[arg(long)]
+    /// extended beyond its ends, for any --distance-m [default: a train's
+    /// window spans the train; a single vehicle runs on the fixed track].
+    #[arg(long = "window-ties", alias = "window")]
     window: Option<usize>,
     /// Time step (s).
-    #[arg(long, default_value_t = 2.0e-5)]
+    #[arg(long = "dt-s", alias = "dt", default_value_t = wildtwin::scenario::defaults::DT_S)]
     dt: f64,
-    /// Speed (km/h), overriding the case's.
+    /// Speed (km/h) [default: 88.5 for a train (the thesis's CP tests), 80
+    /// for --site with --vehicle, a preset's own].
     #[arg(long)]
     speed_km_h: Option<f64>,
     /// Speed against time, T_S:KM_H,T_S:KM_H,... (piecewise linear, constant
-    /// after the last point), instead of a constant speed.
+    /// after the last point), instead of a constant speed [default: none].
     #[arg(long)]
     speed_profile: Option<String>,
-    /// Distance to run (m), overriding the case's.
+    /// Distance to run (m) [default: a train from its start to 1 m past the
+    /// site's last tie; a preset's own; a vehicle over the site].
     #[arg(long)]
     distance_m: Option<f64>,
-    /// Rail elements per tie span, overriding the site's.
+    /// Rail elements per tie span [default: the site file's, or the
+    /// preset's].
     #[arg(long)]
     elements_per_span: Option<usize>,
     /// Contact model: hertz (eq 1.1), linear-hertz (eq 1.2), tunna (maximum
-    /// overlap), or adaptive (the multi-point model of section 2.5).
+    /// overlap), or adaptive (the multi-point model of section 2.5)
+    /// [default: the consist's, or the preset's or vehicle's].
     #[arg(long)]
     contact: Option<String>,
     /// Springs over the static contact length for --contact adaptive.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = wildtwin::scenario::defaults::ADAPTIVE_SPRINGS)]
     springs: usize,
-    /// Record pad and ballast forces at these ties (0-based; repeat).
-    #[arg(long = "tie")]
+    /// Record pad and ballast forces at this tie (0-based; repeat; single
+    /// vehicles) [default: none].
+    #[arg(long = "record-tie", alias = "tie")]
     ties: Vec<usize>,
     /// Record the rail's neutral-axis shear strain at this position along the
-    /// track (m; repeat).
-    #[arg(long = "gauge")]
+    /// track (m; repeat; single vehicles) [default: none].
+    #[arg(long = "record-shear-at-m", alias = "gauge")]
     gauges: Vec<f64>,
-    /// Write the ground-truth time histories to this CSV file.
+    /// Write the ground-truth time histories to this CSV file (single
+    /// vehicles) [default: none].
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Print a JSON summary instead of a table.
@@ -130,8 +148,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if !single {
         let only_single = [
             ("--tread", !args.tread.is_empty()),
-            ("--tie", !args.ties.is_empty()),
-            ("--gauge", !args.gauges.is_empty()),
+            ("--record-tie", !args.ties.is_empty()),
+            ("--record-shear-at-m", !args.gauges.is_empty()),
             ("--csv", args.csv.is_some()),
             ("--speed-profile", args.speed_profile.is_some()),
         ];

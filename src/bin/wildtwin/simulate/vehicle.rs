@@ -87,8 +87,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     let started = std::time::Instant::now();
     let CaseOutcome { truth, steps, sim } = case::run(&case, &how).map_err(|e| match e {
-        CaseError::NoSuchTie { .. } | CaseError::GaugeOffRail { .. } => input_error(format!("--{e}")),
-        CaseError::BadWindow => input_error(format!("--window: {e}")),
+        CaseError::NoSuchTie { .. } => input_error(format!("--record-{e}")),
+        CaseError::GaugeOffRail { .. } => input_error(format!("--record-shear-at-m: {e}")),
+        CaseError::BadWindow => input_error(format!("--window-ties: {e}")),
         CaseError::BadSpeedProfile => input_error(format!(
             "--speed-profile {}: {}",
             args.speed_profile.as_deref().unwrap_or(""),
@@ -140,18 +141,28 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if args.json {
         let out = serde_json::json!({
             "model": case.description,
+            "speed_m_s": case.speed,
             "wheels": wheels,
             "ties": ties,
             "gauges": gauges,
-            "run": {"dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall, "window_shifts": sim.window_shifts()},
+            "run": {
+                "dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall,
+                "wall_per_simulated": wall / (steps as f64 * args.dt).max(1e-12),
+                "window_shifts": sim.window_shifts(),
+            },
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::print_json(&out)?;
     } else {
+        let speed = match &args.speed_profile {
+            Some(p) => format!("speed profile {p} km/h"),
+            None => format!("{:.1} km/h", case.speed * 3.6),
+        };
         println!(
-            "{}: {} dof, {steps} steps of {:e} s in {wall:.2} s",
+            "{}: {speed}, {} dof, {steps} steps of {:e} s in {wall:.2} s wall: {}",
             case.description,
             sim.dof(),
-            args.dt
+            args.dt,
+            crate::progress::wall_per_simulated(wall, steps as f64 * args.dt)
         );
         println!(
             "{:>5} {:>12} {:>12} {:>12} {:>10} {:>10}",
