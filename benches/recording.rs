@@ -72,7 +72,7 @@ fn main() {
         rails.sims[0].dof()
     );
     println!(
-        "  simulation alone        {:.3} ms/step ({:.1}x real time)",
+        "  simulation alone        {:.3} ms/step ({:.1} s wall per simulated s)",
         per_step(bare),
         bare / simulated
     );

@@ -84,7 +84,7 @@ fn stretch_of_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64, 
     let simulated = steps as f64 * dt;
     let pass_s = (train.wheel_span() + STRETCH_M) / speed;
     println!(
-        "{case}: {} dof/simulation ({} in the factor), {} solves/step, setup {setup:.2} s, {:.3} ms/step, {:.1}x real time; whole pass over {STRETCH_M} m ({pass_s:.2} s real) about {:.0} s",
+        "{case}: {} dof/simulation ({} in the factor), {} solves/step, setup {setup:.2} s, {:.3} ms/step, {:.1} s wall per simulated s; whole pass over {STRETCH_M} m ({pass_s:.2} s real) about {:.0} s",
         rails.sims[0].dof(),
         rails.sims[0].factor_entries(),
         rails.sims[0].solves_per_step(),
@@ -107,7 +107,7 @@ fn whole_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64) {
     let wall = start.elapsed().as_secs_f64();
     let real = distance / speed;
     println!(
-        "{case}: {distance:.1} m in {real:.2} s real, {steps} steps, {} window shifts: {wall:.1} s wall, {:.1}x real time",
+        "{case}: {distance:.1} m in {real:.2} s real, {steps} steps, {} window shifts: {wall:.1} s wall, {:.1} s wall per simulated s",
         rails.sims[0].window_shifts(),
         wall / real
     );

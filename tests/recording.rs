@@ -154,6 +154,109 @@ fn the_default_job_writes_a_recording_that_real_readers_accept() {
         if w["side"] == "right" {
             assert!(err.abs() < 0.03, "{w}");
         }
+        // the left rail's perfect wheels share it with the flat and the
+        // shell, whose impacts load them through the rail (measured: their
+        // site peaks 1.28 and 2.02 of static): they are not "perfect" to
+        // the detector, and are not held to the right rail's 3%
+        let perfect_left =
+            w["side"] == "left" && ["c1_t1_a2", "c1_t2_a1"].contains(&w["truth_wheel"].as_str().unwrap());
+        if perfect_left {
+            assert!(
+                w["true_peak_site_n"].as_f64().unwrap() > 1.2 * w["static_load_n"].as_f64().unwrap(),
+                "{w}"
+            );
+        }
+        // the recording's site peak is the one evaluate labels alarms by
+        let key = format!(
+            "{}/{}",
+            w["side"].as_str().unwrap(),
+            w["truth_wheel"].as_str().unwrap()
+        );
+        let recorded: serde_json::Value =
+            serde_json::from_str(meta["wheels"][&key].as_str().unwrap()).unwrap();
+        let (site, evaluated) = (
+            recorded["site_peak_contact_n"].as_f64().unwrap(),
+            w["true_peak_site_n"].as_f64().unwrap(),
+        );
+        assert!(
+            (site - evaluated).abs() <= 1e-9 * site,
+            "{key}: recorded {site}, evaluated {evaluated}"
+        );
+    }
+
+    foxglove_layout_names_only_what_the_recording_has(&path, &v);
+}
+
+/// The shipped Foxglove layout parses, places every panel it configures,
+/// and names only topics and fields of the default recording (`/detector/*`
+/// after `detect --append`, as the README says).
+fn foxglove_layout_names_only_what_the_recording_has(path: &Path, recording: &serde_json::Value) {
+    let o = wildtwin(&["detect", path.to_str().unwrap(), "--append"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let appended = python_check(path);
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{MANIFEST}/foxglove/wildtwin-layout.json")).unwrap(),
+    )
+    .expect("the layout is JSON");
+    let panels = layout["configById"].as_object().expect("configById");
+    let mut placed = Vec::new();
+    collect_panels(&layout["layout"], &mut placed);
+    let mut configured: Vec<&String> = panels.keys().collect();
+    configured.sort();
+    placed.sort();
+    assert_eq!(
+        configured.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        placed,
+        "every panel placed once"
+    );
+    let has = |topic: &str, field: Option<&str>| {
+        let source = if topic.starts_with("/detector/") {
+            &appended
+        } else {
+            recording
+        };
+        let fields = source["fields"][topic].as_array();
+        source["topics"][topic].as_u64().unwrap_or(0) > 0
+            && field.is_none_or(|f| fields.is_some_and(|fs| fs.iter().any(|x| x == f)))
+    };
+    let mut named = 0;
+    for (id, config) in panels {
+        let kind = id.split('!').next().unwrap();
+        match kind {
+            "Plot" => {
+                for p in config["paths"].as_array().unwrap() {
+                    let path = p["value"].as_str().unwrap();
+                    let (topic, field) = path.split_once('.').unwrap();
+                    assert!(has(topic, Some(field)), "{id}: {path} is not in the recording");
+                    named += 1;
+                }
+            }
+            "3D" => {
+                for topic in config["topics"].as_object().unwrap().keys() {
+                    assert!(has(topic, None), "{id}: {topic} is not in the recording");
+                    named += 1;
+                }
+            }
+            "RosOut" => {
+                let topic = config["topicToRender"].as_str().unwrap();
+                assert!(has(topic, None), "{id}: {topic} is not in the recording");
+                named += 1;
+            }
+            other => panic!("{id}: a panel of kind {other} the test does not check"),
+        }
+    }
+    assert!(named >= 20, "{named} topics and fields named");
+}
+
+/// The panel ids of a Foxglove layout tree (a panel id, or a split with
+/// `first` and `second`).
+fn collect_panels<'a>(node: &'a serde_json::Value, out: &mut Vec<&'a str>) {
+    match node {
+        serde_json::Value::String(id) => out.push(id),
+        split => {
+            collect_panels(&split["first"], out);
+            collect_panels(&split["second"], out);
+        }
     }
 }
 
@@ -218,6 +321,17 @@ fn an_interrupted_run_leaves_a_finished_readable_recording() {
         .parse()
         .unwrap();
     assert!(simulated > 0.0 && simulated < 40.0 / 24.58, "{simulated}");
+    // the report gives what was simulated, and what was planned beside it
+    let out = text(&o.stdout);
+    let line = out.lines().find(|l| l.contains(" steps of ")).unwrap_or("");
+    let speed = 88.5 / 3.6;
+    let run = format!("({simulated:.3} s, {:.1} m)", simulated * speed);
+    assert!(line.contains(&run), "{run} in: {line}");
+    let planned = format!(
+        "interrupted, of {} steps (40.0 m) planned",
+        (40.0 / speed / 2e-5_f64).ceil()
+    );
+    assert!(line.contains(&planned), "{planned} in: {line}");
 }
 
 /// A copy of the CP site with `edit` applied, in a scratch folder.

@@ -57,11 +57,11 @@ fn main() {
             .map_or(0.0, |c| c.series.values.len() as f64 / c.series.rate_hz);
         let (wall, _) = best_of(3, || detect(&rec, &config).expect("detects"));
         println!(
-            "{path}: {:.1} MB, {span:.2} s recorded: read in {:.1} ms ({:.0} MB/s, {:.0}x real time), detected in {:.1} ms",
+            "{path}: {:.1} MB, {span:.2} s recorded: read in {:.1} ms ({:.0} MB/s, {:.3} s wall per recorded s), detected in {:.1} ms",
             bytes.len() as f64 / 1e6,
             read * 1e3,
             bytes.len() as f64 / 1e6 / read,
-            span / read,
+            read / span,
             wall * 1e3
         );
     }

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
   wildtwin detect recordings/cp-test-car-loaded-on-cp-mountain-sub.mcap --config detector/config/default.toml --append
   wildtwin detect --print-config             # the built-in settings and rules, to copy and edit")]
 pub struct DetectArgs {
-    /// The MCAP recording.
+    /// The MCAP recording [default: none, with --print-config].
     #[arg(required_unless_present = "print_config")]
     recording: Option<PathBuf>,
     /// The detector's configuration (TOML): settings and alarm rules; keys
