@@ -644,3 +644,82 @@ fn bad_consists_are_refused_naming_file_and_entry() {
         "{err}"
     );
 }
+
+#[test]
+fn a_short_run_reads_as_a_user_expects() {
+    let dir = scratch("short-run");
+    let path = dir.join("short.mcap");
+    let p = path.to_str().unwrap();
+    let o = wildtwin(&["simulate", "--duration-s", "0.05", "--out", p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains(": 1 car, 4 axles, 88.5 km/h"), "{out}");
+    assert!(
+        out.contains("(0.050 s, 1.2 m)") && out.contains("s wall per simulated s"),
+        "{out}"
+    );
+    // a command that works as printed: the binary is not on the test's PATH
+    let summary = out.lines().find(|l| l.contains("summary:")).unwrap();
+    let program = summary.split_whitespace().nth(1).unwrap();
+    assert!(Path::new(program).is_file() || program == "wildtwin", "{summary}");
+    // nobody reached the site: the site peaks say so, and the detector says why
+    assert!(out.contains("NaN"), "{out}");
+    let o = wildtwin(&["detect", p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("no wheel detected") && out.contains("0 axles, 0 cars"),
+        "{out}"
+    );
+    // inspect shows numbers as they were meant, not their float noise
+    let o = wildtwin(&["inspect", p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("  speed_m_s: 24.5833333\n"), "{out}");
+    let noisy = out.lines().find(|l| {
+        l.split(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .any(|w| w.split_once('.').is_some_and(|(_, f)| f.len() > 12))
+    });
+    assert!(noisy.is_none(), "float noise: {noisy:?}");
+    // --json keeps the earlier keys and adds the new ones beside them
+    let o = wildtwin(&["simulate", "--duration-s", "0.05", "--no-recording", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let run = &v["run"];
+    for key in [
+        "dof_per_rail",
+        "window_ties",
+        "steps",
+        "dt_s",
+        "distance_m",
+        "simulated_s",
+        "wall_s",
+        "wall_per_simulated",
+    ] {
+        assert!(run[key].is_number(), "{key}: {run}");
+    }
+    let (lo, hi) = (
+        run["dof_per_rail_min"].as_u64().unwrap(),
+        run["dof_per_rail_max"].as_u64().unwrap(),
+    );
+    assert!(
+        lo <= run["dof_per_rail"].as_u64().unwrap() && run["dof_per_rail"].as_u64().unwrap() <= hi,
+        "{run}"
+    );
+    assert_eq!(run["steps"], run["planned_steps"]);
+    assert_eq!(run["interrupted"], false);
+    let wheel = &v["wheels"][0];
+    for key in [
+        "static_load_n",
+        "peak_contact_n",
+        "min_contact_n",
+        "peak_time_s",
+        "peak_x_m",
+    ] {
+        assert!(wheel[key].is_number(), "{key}: {wheel}");
+    }
+    assert!(
+        wheel["site_peak_contact_n"].is_null(),
+        "not on the site yet: {wheel}"
+    );
+}

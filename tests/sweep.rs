@@ -409,7 +409,7 @@ fn a_run_can_keep_its_recording_and_a_limit_stops_early() {
         "1",
     ]);
     assert!(
-        stdout.contains("1 runs done now, 0 were done before, 3 left"),
+        stdout.contains("1 run done now, 0 were done before, 3 left"),
         "{stdout}"
     );
     let plan: serde_json::Value = serde_json::from_str(&ok(&["sweep", "plan", &spec, "--json"])).unwrap();

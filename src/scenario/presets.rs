@@ -321,7 +321,7 @@ pub struct InteractionCase {
 pub enum CaseError {
     #[error("--vehicle {0}: the vehicles are: {vehicles}", vehicles = VEHICLES.join(", "))]
     UnknownVehicle(String),
-    #[error("more --at than --vehicle")]
+    #[error("more --at-m than --vehicle")]
     MoreStartsThanVehicles,
     #[error("--tread {spec}: there are wheels 0 to {last}")]
     NoSuchWheel { spec: String, last: usize },

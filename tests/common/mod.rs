@@ -47,6 +47,7 @@ pub fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
 }
 
 /// Run the `wildtwin` binary in the package's folder.
+#[allow(dead_code)] // not every test crate runs it there
 pub fn wildtwin(args: &[&str]) -> Output {
     wildtwin_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
 }

@@ -263,10 +263,10 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
     })?;
     let left = mine.len() - finished.len() - summary.ran;
     println!(
-        "sweep `{}`{}: {} runs done now, {} were done before, {} left; {:.1} s wall, {:.2} runs/s",
+        "sweep `{}`{}: {} done now, {} were done before, {} left; {:.1} s wall, {:.2} runs/s",
         spec.name,
         shard.map_or(String::new(), |s| format!(" shard {s}")),
-        summary.ran,
+        super::plural(summary.ran, "run"),
         finished.len(),
         left,
         summary.wall_s,
