@@ -5,7 +5,6 @@
 //! one rayon thread, then the same sample on one thread per core.
 //! Run with `cargo bench --bench sweep`; nothing is asserted.
 
-use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 use wildtwin::scenario::OnDisk;
 use wildtwin::sweep::runner::{self, Manifest};
@@ -31,7 +30,7 @@ fn main() {
             &finished,
             threads,
             false,
-            &AtomicUsize::new(0),
+            &runner::SweepControl::default(),
         )
         .expect("runs");
         let wall = start.elapsed().as_secs_f64();

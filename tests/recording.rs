@@ -284,7 +284,22 @@ fn the_same_inputs_give_the_same_bytes() {
 
 #[test]
 fn an_interrupted_run_leaves_a_finished_readable_recording() {
-    let dir = scratch("interrupt");
+    interrupted_by("INT", 130);
+}
+
+/// What timeout, systemd, Slurm and Kubernetes send: handled as Ctrl-C is,
+/// with the status a shell reports for the signal.
+#[test]
+fn terminate_and_hang_up_finish_the_recording_as_ctrl_c_does() {
+    interrupted_by("TERM", 143);
+    interrupted_by("HUP", 129);
+}
+
+/// A run stopped by `signal` mid-recording: exit status `status`, the
+/// recording finished with what was simulated and marked interrupted, and
+/// the report giving what was simulated beside what was planned.
+fn interrupted_by(signal: &str, status: i32) {
+    let dir = scratch(&format!("interrupt-{signal}"));
     let path = dir.join("cut.mcap");
     let child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
         .args(["simulate", "--distance-m", "40", "--progress", "never", "--out"])
@@ -305,13 +320,17 @@ fn an_interrupted_run_leaves_a_finished_readable_recording() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([format!("-{signal}"), child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
     let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", text(&o.stderr));
-    assert!(text(&o.stderr).contains("interrupted"), "{}", text(&o.stderr));
+    assert_eq!(o.status.code(), Some(status), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains(&format!("interrupted by SIG{signal}")),
+        "{}",
+        text(&o.stderr)
+    );
     no_partials(&dir);
     let v = python_check(&path);
     assert_eq!(v["metadata"]["run"]["interrupted"], "true");

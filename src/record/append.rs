@@ -12,13 +12,12 @@
 //! | `/detector/train` | `wildtwin.DetectorTrain`: axles, cars, speed, acceleration, alarm counts | the last wheel |
 //! | `/detector/log` | `foxglove.Log`: one line per alarm (warning) and the summary (info) | as above |
 
-use super::{RecordError, Wire, field, nanos, partial_path, schema, timestamp, write_options};
+use super::{Output, RecordError, Wire, field, nanos, schema, timestamp, write_options};
 use detector::{N_PER_KIP, Report, WheelReading};
 use foxglove::Encode;
 use foxglove::messages as fg;
 use prost_types::field_descriptor_proto::{Label, Type};
 use std::collections::{BTreeMap, HashSet};
-use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
@@ -105,30 +104,24 @@ fn alarm_line(w: &WheelReading) -> String {
 
 /// Rewrite the recording `bytes` (from `path`) with the report's topics.
 pub fn detector_topics(bytes: &[u8], path: &Path, report: &Report) -> Result<(), RecordError> {
-    let partial = partial_path(path);
-    let result = File::create(&partial)
-        .map_err(|source| RecordError::Io {
-            path: partial.display().to_string(),
-            source,
-        })
-        .and_then(|file| {
-            let mcap = |source| RecordError::Mcap {
-                path: partial.display().to_string(),
-                source,
-            };
-            let mut writer = write_options().create(BufWriter::new(file)).map_err(mcap)?;
-            copy(bytes, &mut writer, report).map_err(mcap)?;
-            writer.finish().map_err(mcap)?;
-            drop(writer);
-            std::fs::rename(&partial, path).map_err(|source| RecordError::Io {
-                path: path.display().to_string(),
-                source,
-            })
-        });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
+    let output = Output::check(path)?;
+    let mcap = |source| RecordError::Mcap {
+        path: path.display().to_string(),
+        source,
+    };
+    let written = output.create().map_err(RecordError::from).and_then(|file| {
+        let mut writer = write_options().create(BufWriter::new(file)).map_err(mcap)?;
+        copy(bytes, &mut writer, report).map_err(mcap)?;
+        writer.finish().map_err(mcap)?;
+        Ok(())
+    });
+    match written {
+        Ok(()) => Ok(output.commit()?),
+        Err(e) => {
+            output.abandon();
+            Err(e)
+        }
     }
-    result
 }
 
 /// The report's topics.

@@ -29,6 +29,7 @@
 
 pub mod append;
 pub mod memory;
+pub mod output;
 mod sink;
 pub use sink::Sink;
 pub mod read;
@@ -41,6 +42,7 @@ use crate::sim::train::{Side, WheelId};
 use crate::sim::truth::{TraceBlock, WheelExtremes};
 use foxglove::Encode;
 use foxglove::messages as fg;
+pub use output::{Output, OutputError};
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
@@ -62,8 +64,8 @@ const HALF_RAIL_CENTRES: f64 = 0.7525;
 /// Errors of writing a recording.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
-    #[error("{path}: cannot write the recording: {source}")]
-    Io { path: String, source: std::io::Error },
+    #[error(transparent)]
+    Output(#[from] OutputError),
     #[error("{path}: {source}")]
     Mcap { path: String, source: mcap::McapError },
 }
@@ -130,20 +132,12 @@ struct RailTopics {
 /// An MCAP recording being written.
 pub struct Recorder {
     writer: mcap::Writer<BufWriter<File>>,
-    partial: PathBuf,
-    path: PathBuf,
+    output: Output,
     rails: Vec<RailTopics>,
     transforms: u16,
     log: u16,
     sequence: u32,
     setup: Setup,
-}
-
-/// Where a file is written until it is complete: `NAME.partial`.
-fn partial_path(path: &Path) -> PathBuf {
-    let mut partial = path.as_os_str().to_owned();
-    partial.push(".partial");
-    PathBuf::from(partial)
 }
 
 /// How recordings are written: zstd in one thread (deterministic bytes),
@@ -159,27 +153,9 @@ fn write_options() -> mcap::WriteOptions {
         .calculate_attachment_crcs(true)
 }
 
-/// Write `bytes` to `path` through `path.partial`, so that the file is
-/// whole or absent.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
-    let partial = partial_path(path);
-    let io = |p: &Path, source| RecordError::Io {
-        path: p.display().to_string(),
-        source,
-    };
-    let write = || -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&partial)?;
-        std::io::Write::write_all(&mut file, bytes)?;
-        file.sync_all()
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&partial);
-        io(&partial, e)
-    })?;
-    std::fs::rename(&partial, path).map_err(|e| {
-        let _ = std::fs::remove_file(&partial);
-        io(path, e)
-    })
+/// Write `bytes` to `path` whole or not at all ([`Output`]).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    Output::check(path)?.write(bytes)
 }
 
 /// Nanoseconds of a time in seconds, as MCAP stamps messages.
@@ -363,25 +339,21 @@ impl Recorder {
     /// Start a recording at `path` (written as `path.partial` until
     /// finished): schemas, channels, metadata, attachments and the scene.
     pub fn create(path: &Path, setup: Setup) -> Result<Self, RecordError> {
-        let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| RecordError::Io {
-            path: partial.display().to_string(),
-            source,
-        })?;
+        let output = Output::check(path)?;
+        let file = output.create()?;
         let writer = write_options().create(BufWriter::new(file));
         let mut r = Self {
             writer: match writer {
                 Ok(w) => w,
                 Err(source) => {
-                    let _ = std::fs::remove_file(&partial);
+                    output.abandon();
                     return Err(RecordError::Mcap {
-                        path: partial.display().to_string(),
+                        path: path.display().to_string(),
                         source,
                     });
                 }
             },
-            partial,
-            path: path.to_path_buf(),
+            output,
             rails: Vec::new(),
             transforms: 0,
             log: 0,
@@ -397,7 +369,7 @@ impl Recorder {
 
     fn mcap_error(&self, source: mcap::McapError) -> RecordError {
         RecordError::Mcap {
-            path: self.partial.display().to_string(),
+            path: self.output.path().display().to_string(),
             source,
         }
     }
@@ -857,23 +829,14 @@ impl Recorder {
         rate: f64,
         interrupted: bool,
     ) -> Result<PathBuf, RecordError> {
-        let result = self.close(extremes, end, rate, interrupted);
-        match result {
-            Ok(()) => match std::fs::rename(&self.partial, &self.path) {
-                Ok(()) => Ok(self.path.clone()),
-                Err(source) => {
-                    let _ = std::fs::remove_file(&self.partial);
-                    Err(RecordError::Io {
-                        path: self.path.display().to_string(),
-                        source,
-                    })
-                }
-            },
-            Err(e) => {
-                self.abandon();
-                Err(e)
-            }
+        if let Err(e) = self.close(extremes, end, rate, interrupted) {
+            self.abandon();
+            return Err(e);
         }
+        let Recorder { writer, output, .. } = self;
+        drop(writer);
+        output.commit()?;
+        Ok(output.path().to_path_buf())
     }
 
     fn close(
@@ -944,9 +907,9 @@ impl Recorder {
 
     /// Drop the partial file (an error, or the run failed).
     pub fn abandon(self) {
-        let partial = self.partial.clone();
-        drop(self);
-        let _ = std::fs::remove_file(partial);
+        let Recorder { writer, output, .. } = self;
+        drop(writer);
+        output.abandon();
     }
 }
 

@@ -27,7 +27,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Why a sweep cannot run or merge.
@@ -244,8 +245,12 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     write_atomically(path, bytes).map_err(|e| error(e.to_string()))
 }
 
-/// The finished runs in `dir/runs` that belong to `runs`; a file left
-/// half-written by a kill (`*.partial`) is removed.
+/// The finished runs in `dir/runs` that belong to `runs` (the plan's
+/// identities in plan order); a file left half-written by a kill
+/// (`*.partial`) is removed. A record is trusted only if the identity and
+/// the plan index inside it agree with its file name and with the plan (a
+/// record copied over another's name would otherwise stand for a run it is
+/// not).
 fn finished_runs(dir: &Path, runs: &[String]) -> Result<BTreeMap<String, RunRecord>, SweepError> {
     let folder = dir.join("runs");
     let mut out = BTreeMap::new();
@@ -278,6 +283,18 @@ fn finished_runs(dir: &Path, runs: &[String]) -> Result<BTreeMap<String, RunReco
                 path.display()
             ))
         })?;
+        if record.id != id || runs.get(record.index).map(String::as_str) != Some(id) {
+            return Err(error(format!(
+                "{}: holds the record of run {} (identity {}), but its name says identity {id}{}; \
+                 a record copied or renamed: remove it to run it again",
+                path.display(),
+                record.index,
+                record.id,
+                runs.iter()
+                    .position(|r| r == id)
+                    .map_or(String::new(), |k| format!(", run {k} of the plan"))
+            )));
+        }
         out.insert(id.to_string(), record);
     }
     Ok(out)
@@ -293,10 +310,19 @@ pub struct Summary {
     pub wall_s: f64,
 }
 
+/// How a sweep is driven: a count of the runs finished, and a stop request
+/// (a signal) after which no run starts while those in flight finish, so
+/// that the folder resumes where it stopped.
+#[derive(Debug, Default)]
+pub struct SweepControl {
+    pub done: AtomicUsize,
+    pub stop: Arc<AtomicBool>,
+}
+
 /// Run the runs of `todo` not in `finished` on `threads` threads (0: one
 /// per core), each writing its record into `dir/runs` (and its recording
-/// into `dir/recordings` with `recordings`); `done` counts the runs
-/// finished. Then rebuild the folder's table.
+/// into `dir/recordings` with `recordings`), until done or stopped
+/// ([`SweepControl`]). Then rebuild the folder's table.
 pub fn run(
     dir: &Path,
     manifest: &Manifest,
@@ -304,7 +330,7 @@ pub fn run(
     finished: &BTreeMap<String, RunRecord>,
     threads: usize,
     recordings: bool,
-    done: &AtomicUsize,
+    control: &SweepControl,
 ) -> Result<Summary, SweepError> {
     let started = Instant::now();
     let pending: Vec<&Run> = todo
@@ -323,6 +349,9 @@ pub fn run(
         pending
             .par_iter()
             .map(|run| -> Result<Option<(usize, String)>, SweepError> {
+                if control.stop.load(Ordering::Relaxed) {
+                    return Ok(None);
+                }
                 let record = run_one(dir, run, recordings);
                 let failure = record.error.clone().map(|e| (run.index, e));
                 let json = serde_json::to_string(&record).expect("a run record serialises");
@@ -330,14 +359,14 @@ pub fn run(
                     &dir.join("runs").join(format!("{}.json", record.id)),
                     json.as_bytes(),
                 )?;
-                done.fetch_add(1, Ordering::Relaxed);
+                control.done.fetch_add(1, Ordering::Relaxed);
                 Ok(failure)
             })
             .collect::<Result<Vec<_>, _>>()
     })?;
     assemble(dir, manifest)?;
     Ok(Summary {
-        ran: pending.len(),
+        ran: control.done.load(Ordering::Relaxed),
         skipped: todo.len() - pending.len(),
         failed: failures.into_iter().flatten().collect(),
         wall_s: started.elapsed().as_secs_f64(),

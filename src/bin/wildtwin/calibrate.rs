@@ -37,22 +37,29 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             "rail_kappa_g_a_n": kga,
             "circuits": list,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!(
+    say!(
         "{}: static calibration with {:.1} kN at each crib centre; window within {}% of the load",
         site.name,
         load / 1e3,
         tolerance * 100.0
     );
-    println!("rail kappa G A = {kga:.5e} N (the constant of a rail with no support between its gauges)");
-    println!(
+    say!("rail kappa G A = {kga:.5e} N (the constant of a rail with no support between its gauges)");
+    say!(
         "{:>5} {:>6} {:>11} {:>16} {:>8} {:>12} {:>10} {:>10}",
-        "rail", "crib", "centre_m", "constant_N", "vs_kGA", "linearity", "window_mm", "from_m"
+        "rail",
+        "crib",
+        "centre_m",
+        "constant_N",
+        "vs_kGA",
+        "linearity",
+        "window_mm",
+        "from_m"
     );
     for c in &circuits {
-        println!(
+        say!(
             "{:>5} {:>6} {:>11.4} {:>16.6e} {:>+7.3}% {:>12.2e} {:>10.1} {:>10.4}",
             c.side.name(),
             c.name,
@@ -65,7 +72,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         );
     }
     if circuits.is_empty() {
-        println!("(the site has no load circuits)");
+        say!("(the site has no load circuits)");
     }
     Ok(())
 }

@@ -74,28 +74,34 @@ fn detected(path: &Path, config: &Config) -> Result<Detected> {
 
 pub fn run(args: &DetectArgs) -> Result<()> {
     let Some(recording) = &args.recording else {
-        print!("{}", detector::config::DEFAULT_TOML);
+        super::print_text(detector::config::DEFAULT_TOML)?;
         return Ok(());
     };
     let config = config(args.config.as_deref())?;
+    if let Some(path) = &args.telegram {
+        super::check_output(path)?;
+    }
     let Detected { bytes, report, .. } = detected(recording, &config)?;
     if let Some(path) = &args.telegram {
         let telegram = detector::telegram::Telegram::from_report(&report)?;
-        wildtwin::record::write_atomically(path, &telegram.encode())?;
+        super::write_atomically(path, telegram.encode())?;
     }
     if args.append {
-        wildtwin::record::append::detector_topics(&bytes, recording, &report)?;
+        wildtwin::record::append::detector_topics(&bytes, recording, &report).map_err(|e| match e {
+            wildtwin::record::RecordError::Output(e) => super::input_error(e.to_string()),
+            e => e.into(),
+        })?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        say!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    print!("{}", table(&report));
+    super::print_text(&table(&report))?;
     if let Some(path) = &args.telegram {
-        println!("telegram: {}", path.display());
+        say!("telegram: {}", path.display());
     }
     if args.append {
-        println!(
+        say!(
             "appended /detector/wheels, /detector/train and /detector/log to {}",
             recording.display()
         );
@@ -246,10 +252,10 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             "alarms": evaluation.alarms,
             "issues": report.issues,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!(
+    say!(
         "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>7} {:>9} {:>12} {:>5}  alarms / truth",
         "car",
         "trk",
@@ -267,7 +273,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         "cov %"
     );
     for s in &evaluation.wheels {
-        println!(
+        say!(
             "{:>3} {:>3} {:>3} {:<5} {:<9} {:>7} {:>7} {:>9} {:>8} {:>8} {:>7} {:>9} {:>12} {:>5}  {} / {}{}",
             s.car,
             s.truck,
@@ -300,20 +306,25 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             }
         );
     }
-    println!(
+    say!(
         "win: the true peak while the wheel was inside the windows it was read in; site: on the \
          instrumented stretch, the truth the alarms are labelled by (truth); max-win %, avg-static %: \
          the detector's error against them"
     );
     let a = &evaluation.aggregate;
-    println!(
+    say!(
         "wheels: {} simulated crossed the site, {} detected, {} matched, {} numbered right; axles {} of {}",
-        a.true_wheels, a.detected_wheels, a.matched_wheels, a.ids_correct, a.detected_axles, a.true_axles
+        a.true_wheels,
+        a.detected_wheels,
+        a.matched_wheels,
+        a.ids_correct,
+        a.detected_axles,
+        a.true_axles
     );
     if !a.missed_wheels.is_empty() {
-        println!("not detected: {}", a.missed_wheels.join(", "));
+        say!("not detected: {}", a.missed_wheels.join(", "));
     }
-    println!(
+    say!(
         "maximum vs windows' true peak: mean error {} %, worst {} %; average vs static load: mean {} %, worst {} %",
         percent(a.maximum_error_mean),
         percent(a.maximum_error_worst),
@@ -322,7 +333,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     );
     for l in &evaluation.alarms {
         if l.scored {
-            println!(
+            say!(
                 "alarm {}: {} labelled by the truth, {} raised, {} missed, {} false",
                 l.level,
                 super::plural(l.labelled, "wheel"),
@@ -331,7 +342,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
                 l.false_alarms
             );
         } else {
-            println!(
+            say!(
                 "alarm {}: {} raised (no truth for {})",
                 l.level,
                 l.raised,
@@ -340,7 +351,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         }
     }
     for i in &report.issues {
-        println!("issue: {i}");
+        say!("issue: {i}");
     }
     Ok(())
 }

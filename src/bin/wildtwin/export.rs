@@ -24,7 +24,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         .unwrap_or_else(|| args.recording.with_extension("rrd"));
     check_available(&out)?;
     export_file(&args.recording, &out)?;
-    println!("wrote {}: open it with `rerun {}`", out.display(), out.display());
+    say!("wrote {}: open it with `rerun {}`", out.display(), out.display());
     Ok(())
 }
 
@@ -35,23 +35,11 @@ pub fn export_file(recording: &Path, out: &Path) -> Result<()> {
     let name = recording.display().to_string();
     let bytes = std::fs::read(recording)
         .map_err(|e| super::input_error(format!("{name}: cannot read the file: {e}")))?;
-    let mut partial = out.as_os_str().to_owned();
-    partial.push(".partial");
-    let partial = PathBuf::from(partial);
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
-        return Err(super::input_error(format!(
-            "{}: cannot write the export: no folder {}",
-            out.display(),
-            dir.display()
-        )));
-    }
-    match wildtwin::record::rrd::export(&bytes, &name, &partial) {
-        Ok(_) => {
-            std::fs::rename(&partial, out)?;
-            Ok(())
-        }
+    let output = wildtwin::record::Output::check(out).map_err(|e| super::input_error(e.to_string()))?;
+    match wildtwin::record::rrd::export(&bytes, &name, output.partial()) {
+        Ok(_) => output.commit().map_err(|e| super::input_error(e.to_string())),
         Err(e) => {
-            let _ = std::fs::remove_file(&partial);
+            output.abandon();
             Err(match e {
                 wildtwin::record::rrd::ExportError::Mcap { .. } => super::input_error(e.to_string()),
                 e => e.into(),

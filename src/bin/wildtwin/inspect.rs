@@ -142,10 +142,10 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             "attachments": attachments,
             "wheels": wheels,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!(
+    say!(
         "{name}: {} bytes, {} messages on {} topics, {:.4} s to {:.4} s",
         bytes.len(),
         stats.map_or(0, |s| s.message_count),
@@ -155,16 +155,20 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     );
     for part in ["scenario", "run"] {
         for (k, v) in metadata.get(part).into_iter().flatten() {
-            println!("  {k}: {}", tidy_number(v));
+            say!("  {k}: {}", tidy_number(v));
         }
     }
-    println!("  attachments: {}", attachments.join(", "));
-    println!(
+    say!("  attachments: {}", attachments.join(", "));
+    say!(
         "{:<34} {:<28} {:>9} {:>10} {:>11}",
-        "topic", "schema", "messages", "span_s", "rate_hz"
+        "topic",
+        "schema",
+        "messages",
+        "span_s",
+        "rate_hz"
     );
     for f in topics.values() {
-        println!(
+        say!(
             "{:<34} {:<28} {:>9} {:>10.4} {:>11.1}",
             f.topic,
             f.schema,
@@ -174,15 +178,19 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         );
     }
     if let Some(c) = metadata.get("calibration") {
-        println!("calibration: {}", super::plural(c.len(), "circuit"));
+        say!("calibration: {}", super::plural(c.len(), "circuit"));
     }
-    println!("true contact force per wheel (from the truth topics):");
-    println!(
+    say!("true contact force per wheel (from the truth topics):");
+    say!(
         "{:<20} {:>10} {:>10} {:>10} {:>10}",
-        "wheel", "static_kN", "peak_kN", "peak_t_s", "min_kN"
+        "wheel",
+        "static_kN",
+        "peak_kN",
+        "peak_t_s",
+        "min_kN"
     );
     for (k, w) in &truth {
-        println!(
+        say!(
             "{:<20} {:>10.1} {:>10.1} {:>10.4} {:>10.1}",
             k,
             w.first / 1e3,

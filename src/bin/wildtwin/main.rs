@@ -5,7 +5,18 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::path::Path;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 use wildtwin::scenario::site::SiteError;
+
+/// `println!` that is an error (exit status 1) when stdout cannot be
+/// written (a full disk, a closed file), instead of a panic; a closed pipe
+/// ends the program quietly (SIGPIPE, [`restore_default_sigpipe`]).
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::print_text(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
 
 mod calibrate;
 mod detect;
@@ -72,6 +83,41 @@ enum Command {
     WheelProfile(wheel_profile::WheelProfileArgs),
 }
 
+/// A run stopped by a signal (Ctrl-C's INT, TERM, HUP or QUIT) after
+/// finishing what it had written: exit status 128 + the signal, as a shell
+/// reports a process the signal ended (130, 143, 129, 131).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted by {} after {done}", signal_name(*signal))]
+struct Interrupted {
+    signal: i32,
+    /// What was done, and what the files hold.
+    done: String,
+}
+
+/// The signals that stop a run cleanly.
+const STOP_SIGNALS: [i32; 4] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT];
+
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGQUIT => "SIGQUIT",
+        _ => "SIGINT",
+    }
+}
+
+/// From now on, each of [`STOP_SIGNALS`] sets `stop` (the run finishes its
+/// stretch and its files) instead of killing the process; the returned
+/// number is the last signal received.
+fn stop_on_signals(stop: &Arc<AtomicBool>) -> Result<Arc<AtomicUsize>> {
+    let which = Arc::new(AtomicUsize::new(libc::SIGINT as usize));
+    for signal in STOP_SIGNALS {
+        signal_hook::flag::register_usize(signal, which.clone(), signal as usize)?;
+        signal_hook::flag::register(signal, stop.clone())?;
+    }
+    Ok(which)
+}
+
 /// An error in what the user gave: exit status 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -94,9 +140,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<simulate::Interrupted>().is_some() => {
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
             eprintln!("{e}");
-            ExitCode::from(130)
+            let signal = e.downcast_ref::<Interrupted>().map_or(libc::SIGINT, |i| i.signal);
+            ExitCode::from(128 + signal as u8)
         }
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -176,8 +223,15 @@ fn input_error(msg: impl Into<String>) -> anyhow::Error {
     InputError(msg.into()).into()
 }
 
-/// Write `text` to `path` whole or not at all: a failure is the user's
-/// path (exit status 2).
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    wildtwin::record::write_atomically(path, text.as_bytes()).map_err(|e| input_error(e.to_string()))
+/// Write `bytes` to `path` whole or not at all ([`wildtwin::record::Output`]):
+/// a failure is the user's path (exit status 2).
+fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
+    wildtwin::record::write_atomically(path, bytes.as_ref()).map_err(|e| input_error(e.to_string()))
+}
+
+/// Check before any work that `path` can be written (exit status 2).
+fn check_output(path: &Path) -> Result<()> {
+    wildtwin::record::Output::check(path)
+        .map(drop)
+        .map_err(|e| input_error(e.to_string()))
 }

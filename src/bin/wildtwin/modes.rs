@@ -103,6 +103,9 @@ pub fn run(args: &ModesArgs) -> Result<()> {
     if args.count == 0 {
         return Err(input_error("--count must be at least 1"));
     }
+    if let Some(path) = &args.shapes {
+        super::check_output(path)?;
+    }
     let (name, mut subject) = modal_subject(args)?;
     if args.euler {
         subject.use_euler();
@@ -129,14 +132,14 @@ pub fn run(args: &ModesArgs) -> Result<()> {
             "frequencies_hz": outcome.frequencies,
             "pinned_pinned_hz": outcome.pinned_pinned,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print_table(
             &model_name,
             outcome.dof,
             &outcome.frequencies,
             outcome.pinned_pinned,
-        );
+        )?;
     }
     Ok(())
 }
@@ -146,20 +149,21 @@ fn tidy(f: f64) -> f64 {
     if f.abs() < 0.005 { 0.0 } else { f }
 }
 
-fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>) {
-    println!("{model}: {dof} degrees of freedom");
-    println!("{:>5}  {:>12}", "mode", "frequency_hz");
+fn print_table(model: &str, dof: usize, frequencies: &[f64], pinned: Option<f64>) -> Result<()> {
+    say!("{model}: {dof} degrees of freedom");
+    say!("{:>5}  {:>12}", "mode", "frequency_hz");
     for (i, f) in frequencies.iter().enumerate() {
         let note = if f.abs() < 1e-3 * frequencies.iter().cloned().fold(0.0, f64::max) {
             "  (rigid body)"
         } else {
             ""
         };
-        println!("{:>5}  {:>12.2}{note}", i + 1, tidy(*f));
+        say!("{:>5}  {:>12.2}{note}", i + 1, tidy(*f));
     }
     if let Some(p) = pinned {
-        println!("pinned-pinned rail mode: {p:.1} Hz");
+        say!("pinned-pinned rail mode: {p:.1} Hz");
     }
+    Ok(())
 }
 
 /// Mode shapes as CSV: x, then the main beam's deflection in each mode,

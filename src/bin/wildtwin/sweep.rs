@@ -6,7 +6,7 @@ use super::{input_error, progress};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use wildtwin::scenario::{BuiltIn, OnDisk};
 use wildtwin::sweep::runner::{self, Manifest, Shard};
 use wildtwin::sweep::spec::{Run, Spec};
@@ -171,10 +171,10 @@ fn plan(args: &PlanArgs) -> Result<()> {
             "sweep": spec.name, "file": spec.file, "runs_in_sweep": plan.len(),
             "shard": shard.to_string(), "runs": list,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        say!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
-    println!(
+    say!(
         "sweep `{}` ({}): {} runs{}",
         spec.name,
         spec.file,
@@ -189,7 +189,7 @@ fn plan(args: &PlanArgs) -> Result<()> {
     for c in &columns {
         let _ = write!(header, " {c:>12}");
     }
-    println!("{header}");
+    say!("{header}");
     for r in runs {
         let mut line = format!(
             "{:>6} {:>16} {:>10.1}",
@@ -200,7 +200,7 @@ fn plan(args: &PlanArgs) -> Result<()> {
         for v in &r.values {
             let _ = write!(line, " {:>12}", v.short());
         }
-        println!("{line}");
+        say!("{line}");
     }
     Ok(())
 }
@@ -232,12 +232,14 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
         }
     };
     let total = pending.len();
-    let done = AtomicUsize::new(0);
+    // a signal lets the runs in flight finish and starts no more
+    let control = runner::SweepControl::default();
+    let signal = super::stop_on_signals(&control.stop)?;
     let over = AtomicBool::new(false);
     let summary = std::thread::scope(|scope| {
         if let Some(always) = progress::mode(&args.progress) {
             let bar = progress::Bar {
-                done: &done,
+                done: &control.done,
                 finished: &over,
                 total,
                 what: |n, seconds| {
@@ -256,13 +258,13 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
             &finished,
             args.threads,
             args.recordings,
-            &done,
+            &control,
         );
         over.store(true, Ordering::Relaxed);
         r
     })?;
     let left = mine.len() - finished.len() - summary.ran;
-    println!(
+    say!(
         "sweep `{}`{}: {} done now, {} were done before, {} left; {:.1} s wall, {:.2} runs/s",
         spec.name,
         shard.map_or(String::new(), |s| format!(" shard {s}")),
@@ -272,7 +274,7 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
         summary.wall_s,
         summary.ran as f64 / summary.wall_s.max(1e-9)
     );
-    println!(
+    say!(
         "results: {}, {}",
         out.join("results.csv").display(),
         out.join("results.parquet").display()
@@ -287,13 +289,23 @@ fn run_sweep(args: &RunArgs) -> Result<()> {
             summary.ran
         );
     }
+    if control.stop.load(Ordering::Relaxed) {
+        return Err(super::Interrupted {
+            signal: signal.load(Ordering::Relaxed) as i32,
+            done: format!(
+                "{} of {total}; the runs in flight finished, and the folder resumes where it stopped",
+                super::plural(summary.ran, "run")
+            ),
+        }
+        .into());
+    }
     Ok(())
 }
 
 fn merge(args: &MergeArgs) -> Result<()> {
     let table = runner::merge(&args.dirs, &args.out).map_err(|e| input_error(e.to_string()))?;
     let runs: std::collections::BTreeSet<usize> = table.rows.iter().map(|r| r.run).collect();
-    println!(
+    say!(
         "merged {} folders: {} runs, {} rows into {}",
         args.dirs.len(),
         runs.len(),
@@ -325,21 +337,30 @@ pub fn tune(args: &TuneArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| csv.parent().unwrap_or(Path::new(".")).join("report.html"));
     let page = report::html(&results, &tuning, &name);
-    wildtwin::record::write_atomically(&html_path, page.as_bytes())?;
+    super::write_atomically(&html_path, page)?;
     if args.json {
         let mut value = serde_json::to_value(&tuning)?;
         value["report"] = serde_json::json!(html_path.display().to_string());
-        println!("{}", serde_json::to_string_pretty(&value)?);
+        say!("{}", serde_json::to_string_pretty(&value)?);
         return Ok(());
     }
-    println!(
+    say!(
         "{} wheels from {name}; recommended thresholds miss under {:.1}% of the labelled wheels",
         tuning.wheels,
         args.miss_rate * 100.0
     );
-    println!(
+    say!(
         "{:<24} {:>9} {:>16} {:>8} {:>8} {:>8} {:>8} {:>16} {:>8} {:>8}",
-        "rule", "measure", "threshold", "label", "missed", "false", "DR %", "recommended", "DR %", "FAR %"
+        "rule",
+        "measure",
+        "threshold",
+        "label",
+        "missed",
+        "false",
+        "DR %",
+        "recommended",
+        "DR %",
+        "FAR %"
     );
     let value = |x: f64, unit: &str| {
         if unit == "N" {
@@ -350,7 +371,7 @@ pub fn tune(args: &TuneArgs) -> Result<()> {
     };
     let pct = |r: Option<f64>| r.map_or("-".into(), |r| format!("{:.1}", r * 100.0));
     for r in &tuning.rules {
-        println!(
+        say!(
             "{:<24} {:>9} {:>16} {:>8} {:>8} {:>8} {:>8} {:>16} {:>8} {:>8}",
             r.name,
             r.measure,
@@ -366,8 +387,8 @@ pub fn tune(args: &TuneArgs) -> Result<()> {
         );
     }
     if !tuning.not_tuned.is_empty() {
-        println!("not tuned (no truth label): {}", tuning.not_tuned.join(", "));
+        say!("not tuned (no truth label): {}", tuning.not_tuned.join(", "));
     }
-    println!("report: {}", html_path.display());
+    say!("report: {}", html_path.display());
     Ok(())
 }

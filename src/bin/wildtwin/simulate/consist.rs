@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+use wildtwin::record::Output;
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
 use wildtwin::scenario::site::Site;
@@ -78,15 +79,25 @@ fn run_error(e: RunError) -> anyhow::Error {
 pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(rrd) = &args.rerun {
         crate::export::check_available(rrd)?;
+        crate::check_output(rrd)?;
     }
     let scenario = scenario(args)?;
+    let out = recording_path(args, &scenario)?;
     let started = Instant::now();
     let mut prepared = run::prepare(&scenario).map_err(run_error)?;
-    let out = recording_path(args, &scenario)?;
-    // from here Ctrl-C asks the run to stop at its next stretch and finish
-    // the recording, never leaving a partial file
+    if let Some(folder) = out
+        .as_deref()
+        .and_then(Path::parent)
+        .filter(|f| *f == Path::new(DEFAULT_FOLDER))
+    {
+        std::fs::create_dir_all(folder)
+            .map_err(|e| input_error(format!("{}: cannot make the folder: {e}", folder.display())))?;
+    }
+    // from here Ctrl-C, and the TERM, HUP and QUIT that timeout, systemd,
+    // Slurm and Kubernetes send, ask the run to stop at its next stretch and
+    // finish the recording, never leaving a partial file
     let control = RunControl::default();
-    signal_hook::flag::register(signal_hook::consts::SIGINT, control.interrupt.clone())?;
+    let signal = crate::stop_on_signals(&control.interrupt)?;
     let mut memory = args.detect.then(DaqMemory::default);
     let finished = AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
@@ -133,39 +144,45 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     report(args, &prepared, &run)?;
     if outcome.interrupted {
-        return Err(Interrupted(outcome.simulated_s).into());
+        return Err(crate::Interrupted {
+            signal: signal.load(Ordering::Relaxed) as i32,
+            done: format!(
+                "{:.3} s simulated; the recording holds what was simulated",
+                outcome.simulated_s
+            ),
+        }
+        .into());
     }
     Ok(())
 }
 
-/// A run stopped by Ctrl-C: exit status 130, after the report.
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted after {0:.3} s simulated; the recording holds what was simulated")]
-pub struct Interrupted(f64);
+/// The folder of the default recording, made when missing.
+const DEFAULT_FOLDER: &str = "recordings";
 
-/// Where the recording goes: `--out`, or `recordings/CONSIST-on-SITE.mcap`
-/// (the folder made if missing); none with `--no-recording`.
+/// Where the recording goes: `--out`, or `recordings/CONSIST-on-SITE.mcap`;
+/// none with `--no-recording`. Checked before any work
+/// ([`wildtwin::record::Output`]): a path that cannot be written is refused,
+/// and a `.partial` a killed run left is reported (it is replaced).
 fn recording_path(args: &SimulateArgs, scenario: &Scenario) -> Result<Option<PathBuf>> {
     if args.no_recording {
         return Ok(None);
     }
     let path = match &args.out {
         Some(p) => p.clone(),
-        None => {
-            let dir = PathBuf::from("recordings");
-            std::fs::create_dir_all(&dir)
-                .map_err(|e| input_error(format!("{}: cannot make the folder: {e}", dir.display())))?;
-            dir.join(format!(
-                "{}-on-{}.mcap",
-                scenario.consist.stem, scenario.site.stem
-            ))
-        }
+        None => Path::new(DEFAULT_FOLDER).join(format!(
+            "{}-on-{}.mcap",
+            scenario.consist.stem, scenario.site.stem
+        )),
     };
-    if path.is_dir() {
-        return Err(input_error(format!(
-            "--out {}: is a folder; give a file name",
-            path.display()
-        )));
+    let folder_to_make = args.out.is_none() && !Path::new(DEFAULT_FOLDER).exists();
+    if !folder_to_make {
+        let output = Output::check(&path).map_err(|e| input_error(format!("--out {e}")))?;
+        if output.stale_partial() {
+            eprintln!(
+                "note: {} is left from a run that did not finish; it is replaced",
+                output.partial().display()
+            );
+        }
     }
     Ok(Some(path))
 }

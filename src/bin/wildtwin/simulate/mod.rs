@@ -5,7 +5,7 @@
 mod consist;
 mod vehicle;
 
-pub use consist::{Interrupted, site_input};
+pub use consist::site_input;
 
 use super::input_error;
 use anyhow::Result;

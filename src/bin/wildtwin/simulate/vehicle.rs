@@ -32,6 +32,9 @@ fn spec_error(e: impl std::fmt::Display) -> anyhow::Error {
 
 /// Run the single vehicle the arguments describe and print its truth.
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    if let Some(path) = &args.csv {
+        crate::check_output(path)?;
+    }
     let mut case = interaction_case(args)?;
     for t in &args.tread {
         case.add_tread(t).map_err(spec_error)?;
@@ -157,19 +160,24 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             Some(p) => format!("speed profile {p} km/h"),
             None => format!("{:.1} km/h", case.speed * 3.6),
         };
-        println!(
+        say!(
             "{}: {speed}, {} dof, {steps} steps of {:e} s in {wall:.2} s wall: {}",
             case.description,
             sim.dof(),
             args.dt,
             crate::progress::wall_per_simulated(wall, steps as f64 * args.dt)
         );
-        println!(
+        say!(
             "{:>5} {:>12} {:>12} {:>12} {:>10} {:>10}",
-            "wheel", "static_kN", "peak_kN", "min_kN", "peak_t_s", "peak_x_m"
+            "wheel",
+            "static_kN",
+            "peak_kN",
+            "min_kN",
+            "peak_t_s",
+            "peak_x_m"
         );
         for (i, w) in truth.wheels.iter().enumerate() {
-            println!(
+            say!(
                 "{i:>5} {:>12.1} {:>12.1} {:>12.1} {:>10.5} {:>10.3}",
                 w.static_load / 1e3,
                 w.peak / 1e3,
@@ -179,14 +187,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             );
         }
         for g in &gauges {
-            println!(
+            say!(
                 "gauge at {} m: peak |shear strain| {:.1} microstrain",
                 g["x_m"],
                 g["peak_shear"].as_f64().unwrap_or(0.0) * 1e6
             );
         }
         for t in &ties {
-            println!(
+            say!(
                 "tie {}: peak pad {:.1} kN, peak ballast {:.1} kN",
                 t["tie"],
                 t["peak_pad_n"].as_f64().unwrap_or(0.0) / 1e3,

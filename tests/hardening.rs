@@ -1,0 +1,286 @@
+//! Hostile and unlucky use (issue 16): outputs that are not regular files,
+//! paths that cannot be written, a stdout that fails, a killed run's
+//! leftovers, a sweep stopped by a signal, and run records that lie about
+//! themselves. Each test failed before its fix.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+mod common;
+use common::{text, wildtwin_in};
+
+const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wildtwin-hard-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    wildtwin_in(Path::new(MANIFEST), args)
+}
+
+/// A short recording of the default train (it does not reach the site).
+fn short_recording(dir: &Path) -> PathBuf {
+    let path = dir.join("short.mcap");
+    let o = run(&[
+        "simulate",
+        "--duration-s",
+        "0.02",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    path
+}
+
+fn refused(o: &Output, message: &str) {
+    assert_eq!(o.status.code(), Some(2), "{}{}", text(&o.stdout), text(&o.stderr));
+    let e = text(&o.stderr);
+    assert!(e.contains(message), "`{message}` not in: {e}");
+    assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    assert!(!e.contains(".partial"), "names the temporary file: {e}");
+}
+
+#[test]
+fn an_output_that_is_not_a_regular_file_is_refused_before_any_work() {
+    let dir = scratch("targets");
+    let fifo = dir.join("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let started = Instant::now();
+    let o = run(&[
+        "simulate",
+        "--duration-s",
+        "0.01",
+        "--out",
+        fifo.to_str().unwrap(),
+    ]);
+    refused(&o, "fifo: is a FIFO, not a regular file");
+    assert!(
+        started.elapsed() < Duration::from_secs(1),
+        "refused before preparing the run"
+    );
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    let rec = short_recording(&dir);
+    let o = run(&["detect", rec.to_str().unwrap(), "--telegram", "/dev/null"]);
+    refused(&o, "/dev/null: is a character device, not a regular file");
+    let o = run(&["wheel-profile", "haversine-flat", "--out", dir.to_str().unwrap()]);
+    refused(&o, "is a folder, not a regular file");
+    let o = run(&["modes", "--shapes", "/dev/null"]);
+    refused(&o, "/dev/null: is a character device");
+    // a link to a regular file is followed: the file replaced, the link kept
+    let real = dir.join("real.csv");
+    std::fs::write(&real, "old").unwrap();
+    let link = dir.join("link.csv");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let o = run(&["wheel-profile", "haversine-flat", "--out", link.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::read_to_string(&real).unwrap().contains("haversine"));
+}
+
+#[test]
+fn an_output_that_cannot_be_created_is_refused_naming_the_users_path() {
+    let dir = scratch("io");
+    let started = Instant::now();
+    let o = run(&["simulate", "--out", "/nonexistent/dir/x.mcap"]);
+    refused(
+        &o,
+        "/nonexistent/dir/x.mcap: the folder /nonexistent/dir does not exist",
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(1),
+        "refused before simulating"
+    );
+    let rec = short_recording(&dir);
+    let o = run(&[
+        "detect",
+        rec.to_str().unwrap(),
+        "--telegram",
+        "/nonexistent/t.bin",
+    ]);
+    refused(&o, "/nonexistent/t.bin: the folder /nonexistent does not exist");
+    // a folder that exists but refuses writing: the OS error, once
+    let locked = dir.join("locked");
+    std::fs::create_dir_all(&locked).unwrap();
+    let mut mode = std::fs::metadata(&locked).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut mode, 0o500);
+    std::fs::set_permissions(&locked, mode).unwrap();
+    let target = locked.join("t.bin");
+    if std::fs::File::create(locked.join("probe")).is_err() {
+        // (root writes anywhere: the check applies to other users)
+        let o = run(&[
+            "detect",
+            rec.to_str().unwrap(),
+            "--telegram",
+            target.to_str().unwrap(),
+        ]);
+        refused(&o, "t.bin: cannot write: Permission denied");
+        assert_eq!(
+            text(&o.stderr).matches("os error").count(),
+            1,
+            "{}",
+            text(&o.stderr)
+        );
+    }
+}
+
+#[test]
+fn a_stale_partial_from_a_killed_run_is_reported_and_replaced() {
+    let dir = scratch("stale");
+    let path = dir.join("x.mcap");
+    std::fs::write(dir.join("x.mcap.partial"), "killed mid-run").unwrap();
+    let o = run(&[
+        "simulate",
+        "--duration-s",
+        "0.01",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("x.mcap.partial is left from a run that did not finish"));
+    assert!(!dir.join("x.mcap.partial").exists());
+    assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+}
+
+#[test]
+fn a_failed_write_to_stdout_is_an_error_not_a_panic() {
+    let dir = scratch("stdout");
+    let rec = short_recording(&dir);
+    let rec = rec.to_str().unwrap();
+    for args in [
+        vec!["inspect", rec],
+        vec!["detect", rec, "--json"],
+        vec!["detect", "--print-config"],
+        vec!["sweep", "plan"],
+        vec!["calibrate"],
+        vec!["simulate", "--duration-s", "0.01", "--no-recording"],
+    ] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+            .args(&args)
+            .current_dir(MANIFEST)
+            .stdout(Stdio::from(full))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", text(&o.stderr));
+        let e = text(&o.stderr);
+        assert!(
+            e.contains("writing to standard output") && !e.contains("panicked"),
+            "{args:?}: {e}"
+        );
+    }
+}
+
+/// Run the two-pass quick sweep into `out` (one thread), as a child.
+fn quick_sweep(out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args([
+            "sweep",
+            "run",
+            "sweeps/flats-quick.toml",
+            "--threads",
+            "1",
+            "--progress",
+            "never",
+            "--out",
+        ])
+        .arg(out)
+        .current_dir(MANIFEST)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn records(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(out.join("runs"))
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_sweep_stopped_by_a_signal_finishes_its_run_in_flight_and_resumes() {
+    let dir = scratch("sweep-term");
+    let out = dir.join("quick");
+    let child = quick_sweep(&out);
+    let start = Instant::now();
+    while !out.join("runs").is_dir() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the sweep never started"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(143),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    assert!(
+        text(&o.stderr).contains("interrupted by SIGTERM"),
+        "{}",
+        text(&o.stderr)
+    );
+    let done = records(&out).len();
+    assert!(done < 2, "the second run did not start: {done} records");
+    assert!(
+        records(&out)
+            .iter()
+            .all(|p| p.extension().is_some_and(|e| e == "json"))
+    );
+    let o = quick_sweep(&out).wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains(&format!("{} were done before, 0 left", done)),
+        "{}",
+        text(&o.stdout)
+    );
+    assert_eq!(records(&out).len(), 2);
+}
+
+#[test]
+fn a_run_record_under_another_runs_name_is_refused_on_resume_and_merge() {
+    let dir = scratch("sweep-records");
+    let out = dir.join("quick");
+    let o = quick_sweep(&out).wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let runs = records(&out);
+    assert_eq!(runs.len(), 2);
+    std::fs::copy(&runs[0], &runs[1]).unwrap();
+    let name = |p: &Path| p.file_stem().unwrap().to_string_lossy().into_owned();
+    let (kept, overwritten) = (name(&runs[0]), name(&runs[1]));
+    let o = quick_sweep(&out).wait_with_output().unwrap();
+    refused(
+        &o,
+        &format!("(identity {kept}), but its name says identity {overwritten}"),
+    );
+    let o = run(&[
+        "sweep",
+        "merge",
+        out.to_str().unwrap(),
+        "--out",
+        dir.join("merged").to_str().unwrap(),
+    ]);
+    refused(
+        &o,
+        &format!("(identity {kept}), but its name says identity {overwritten}"),
+    );
+}
