@@ -53,23 +53,36 @@ pub struct RailTruth {
 /// The truth of a recording, per rail.
 pub type Truth = BTreeMap<Rail, RailTruth>;
 
-/// Read the truth topics and the wheels' static loads.
-pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
+/// Read the truth topics and the wheels' static loads. A damaged or
+/// truncated recording gives the truth that precedes the damage (every
+/// column cut to the instants all have), and says so in the second value.
+pub fn read_truth(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
     let bad = |what: String| EvaluateError {
         file: file.into(),
         what,
     };
+    detector::reader::check_mcap(bytes, file).map_err(|e| bad(e.what))?;
     let mut truth: Truth = BTreeMap::new();
+    let mut messages = 0usize;
+    let mut damage = None;
     let mut contents = Contents::new(bytes);
     for content in contents.by_ref() {
-        let m = match content.map_err(|e| bad(format!("damaged or truncated: {e}")))? {
-            Content::Message(m) => m,
-            Content::Metadata(m) if m.name == "wheels" => {
+        let m = match content {
+            Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
+            Err(e) => {
+                damage = Some(format!(
+                    "{file}: damaged or truncated after {messages} messages ({e}): read what precedes"
+                ));
+                break;
+            }
+            Ok(Content::Message(m)) => m,
+            Ok(Content::Metadata(m)) if m.name == "wheels" => {
                 static_loads(&mut truth, &m.metadata);
                 continue;
             }
-            Content::Metadata(_) => continue,
+            Ok(Content::Metadata(_)) => continue,
         };
+        messages += 1;
         let Some((rail, force)) = truth_topic(&m.channel.topic) else {
             continue;
         };
@@ -92,11 +105,16 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
             }
         }
     }
-    if !contents.ended() {
-        return Err(bad("ends without its data-end record: truncated".into()));
+    if damage.is_none() && !contents.ended() {
+        damage = Some(format!(
+            "{file}: ends after {messages} messages without its data-end record: truncated; read what precedes"
+        ));
     }
     if truth.is_empty() {
         return Err(bad("has no /truth topics: nothing to evaluate against".into()));
+    }
+    if damage.is_some() {
+        truth.values_mut().for_each(cut_to_common_instants);
     }
     for (rail, r) in &truth {
         for (wheel, column) in r.force.iter().chain(&r.x) {
@@ -110,7 +128,23 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<Truth, EvaluateError> {
             }
         }
     }
-    Ok(truth)
+    Ok((truth, damage))
+}
+
+/// Cut a rail's truth to the instants every column has (a recording cut
+/// between a step's force and position messages has one more of one).
+fn cut_to_common_instants(r: &mut RailTruth) {
+    let n = r
+        .force
+        .values()
+        .chain(r.x.values())
+        .map(Vec::len)
+        .fold(r.time.len(), usize::min);
+    r.time.truncate(n);
+    r.force
+        .values_mut()
+        .chain(r.x.values_mut())
+        .for_each(|c| c.truncate(n));
 }
 
 /// Each rail's true contact force and contact position at every step,

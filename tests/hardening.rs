@@ -284,3 +284,105 @@ fn a_run_record_under_another_runs_name_is_refused_on_resume_and_merge() {
         &format!("(identity {kept}), but its name says identity {overwritten}"),
     );
 }
+
+/// Run `wildtwin ARGS` with a deadline; its output, or a failure if it
+/// hangs.
+fn run_within(args: &[&str], seconds: u64) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(MANIFEST)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(seconds) {
+            let _ = child.kill();
+            panic!("{args:?} ran over {seconds} s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+const READERS: [&str; 3] = ["inspect", "detect", "evaluate"];
+
+/// A recording whose leading wheels cross part of the site.
+fn recording_with_wheels(dir: &Path) -> Vec<u8> {
+    let path = dir.join("whole.mcap");
+    let o = run(&["simulate", "--duration-s", "0.3", "--out", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    std::fs::read(&path).unwrap()
+}
+
+#[test]
+fn every_reader_recovers_a_truncated_recording_and_says_so() {
+    let dir = scratch("damaged");
+    let whole = recording_with_wheels(&dir);
+    for cut in [whole.len() * 3 / 4, whole.len() - 100, whole.len() - 1] {
+        let path = dir.join(format!("cut-{cut}.mcap"));
+        std::fs::write(&path, &whole[..cut]).unwrap();
+        for reader in READERS {
+            let o = run_within(&[reader, path.to_str().unwrap()], 20);
+            let said = format!("{}{}", text(&o.stdout), text(&o.stderr));
+            assert_eq!(o.status.code(), Some(0), "{reader} on a cut at {cut}: {said}");
+            assert!(
+                said.contains("truncated"),
+                "{reader} on a cut at {cut} does not say so: {said}"
+            );
+        }
+    }
+    let empty = dir.join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    let text_file = dir.join("notes.mcap");
+    std::fs::write(&text_file, b"these are not the bytes of a recording").unwrap();
+    for reader in READERS {
+        let o = run_within(&[reader, empty.to_str().unwrap()], 20);
+        refused(&o, "empty.mcap: is empty (0 bytes): not an MCAP recording");
+        let o = run_within(&[reader, text_file.to_str().unwrap()], 20);
+        refused(&o, "notes.mcap: is not an MCAP file");
+    }
+}
+
+/// xorshift64*: a seeded stream of numbers for the fuzz tests.
+struct Seeded(u64);
+
+impl Seeded {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) % n as u64) as usize
+    }
+}
+
+#[test]
+fn seeded_truncations_and_byte_flips_never_panic_or_hang() {
+    let dir = scratch("fuzz-recordings");
+    let whole = recording_with_wheels(&dir);
+    let mut rng = Seeded(0x5eed_2026_1215);
+    for case in 0..12 {
+        let mut bytes = whole.clone();
+        if case % 2 == 0 {
+            bytes.truncate(rng.below(bytes.len()));
+        } else {
+            for _ in 0..1 + rng.below(8) {
+                let at = rng.below(bytes.len());
+                bytes[at] ^= 1 << rng.below(8);
+            }
+        }
+        let path = dir.join(format!("case-{case}.mcap"));
+        std::fs::write(&path, &bytes).unwrap();
+        for reader in READERS {
+            let o = run_within(&[reader, path.to_str().unwrap()], 20);
+            let e = text(&o.stderr);
+            assert!(
+                matches!(o.status.code(), Some(0 | 2)) && !e.contains("panicked"),
+                "case {case} ({} bytes), {reader}: {:?} {e}",
+                bytes.len(),
+                o.status
+            );
+        }
+    }
+}

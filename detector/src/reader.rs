@@ -229,9 +229,27 @@ impl Iterator for Contents<'_> {
     }
 }
 
+/// Refuse what is not an MCAP recording at all, naming it: an empty file,
+/// or one without the MCAP magic at its start. A damaged or truncated
+/// recording passes: its readers recover what precedes the damage.
+pub fn check_mcap(bytes: &[u8], file: &str) -> Result<(), ReadError> {
+    let what = if bytes.is_empty() {
+        "is empty (0 bytes): not an MCAP recording"
+    } else if !bytes.starts_with(mcap::MAGIC) {
+        "is not an MCAP file: it does not start with the MCAP magic"
+    } else {
+        return Ok(());
+    };
+    Err(ReadError {
+        file: file.into(),
+        what: what.into(),
+    })
+}
+
 /// The metadata and the DAQ topics' messages up to the data end (or the
 /// first damage).
 fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadError> {
+    check_mcap(bytes, file)?;
     let mut out = Daq::default();
     let mut blocked: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut messages = 0usize;
@@ -285,6 +303,11 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadEr
         issues.push(Issue {
             source: file.into(),
             message: format!("ends after {messages} messages without its data-end record: truncated"),
+        });
+    } else if !bytes.ends_with(mcap::MAGIC) {
+        issues.push(Issue {
+            source: file.into(),
+            message: "truncated after its data section: the summary is lost, the data are whole".into(),
         });
     }
     Ok(out)

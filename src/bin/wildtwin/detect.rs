@@ -240,7 +240,8 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         recording,
         report,
     } = detected(&args.recording, &config)?;
-    let truth =
+    // a damaged file's loss is the detector's issue already
+    let (truth, _damage) =
         wildtwin::evaluate::read_truth(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
     let evaluation = wildtwin::evaluate::evaluate(&recording, &report, &truth, &config.rules);
     if args.json {

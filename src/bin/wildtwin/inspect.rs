@@ -46,7 +46,7 @@ fn log_time_s(t: f64) -> f64 {
 /// [`evaluate::read_truth`] reads it, by `RAIL/WHEEL`.
 fn wheel_truths(bytes: &[u8], name: &str) -> Result<BTreeMap<String, WheelTruth>, EvaluateError> {
     let mut out = BTreeMap::new();
-    for (rail, truth) in evaluate::read_truth(bytes, name)? {
+    for (rail, truth) in evaluate::read_truth(bytes, name)?.0 {
         for (wheel, force) in &truth.force {
             let Some(&first) = force.first() else { continue };
             let mut w = WheelTruth {
@@ -71,14 +71,33 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     let name = args.recording.display().to_string();
     let bad = |why: String| super::input_error(format!("{name}: {why}"));
     let bytes = std::fs::read(&args.recording).map_err(|e| bad(format!("cannot read the file: {e}")))?;
+    detector::reader::check_mcap(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
+    // a damaged or truncated file has no summary: what its data section
+    // holds up to the damage is read all the same
     let summary = mcap::read::Summary::read(&bytes)
-        .map_err(|e| bad(format!("not a readable MCAP file: {e}")))?
-        .ok_or_else(|| bad("the MCAP file has no summary section (not finished?)".into()))?;
+        .ok()
+        .flatten()
+        .unwrap_or_default();
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
-    for content in Contents::new(&bytes) {
-        let Content::Message(m) = content.map_err(|e| bad(format!("a damaged record: {e}")))? else {
-            continue;
+    let mut metadata = BTreeMap::new();
+    let (mut messages, mut damage) = (0usize, None);
+    let mut contents = Contents::new(&bytes);
+    for content in contents.by_ref() {
+        let m = match content {
+            Ok(Content::Message(m)) => m,
+            Ok(Content::Metadata(m)) => {
+                metadata.insert(m.name, m.metadata);
+                continue;
+            }
+            Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
+            Err(e) => {
+                damage = Some(format!(
+                    "{name}: damaged or truncated after {messages} messages ({e}): read what precedes"
+                ));
+                break;
+            }
         };
+        messages += 1;
         let (id, log_time, topic) = (m.channel.id, m.log_time, &m.channel.topic);
         let facts = topics.entry(id).or_insert_with(|| TopicFacts {
             topic: topic.clone(),
@@ -91,11 +110,23 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         facts.first = facts.first.min(log_time);
         facts.last = facts.last.max(log_time);
     }
-    let truth = wheel_truths(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
-    let mut metadata = BTreeMap::new();
-    for index in &summary.metadata_indexes {
-        let m = mcap::read::metadata(&bytes, index).map_err(|e| bad(format!("damaged metadata: {e}")))?;
-        metadata.insert(m.name, m.metadata);
+    if damage.is_none() && !contents.ended() {
+        damage = Some(format!(
+            "{name}: ends after {messages} messages without its data-end record: truncated; read what precedes"
+        ));
+    } else if damage.is_none() && !bytes.ends_with(mcap::MAGIC) {
+        damage = Some(format!(
+            "{name}: truncated after its data section: the summary (attachments) is lost, the data are whole"
+        ));
+    }
+    let truth = match wheel_truths(&bytes, &name) {
+        Ok(t) => t,
+        // the cut came before any truth
+        Err(_) if damage.is_some() => BTreeMap::new(),
+        Err(e) => return Err(super::input_error(e.to_string())),
+    };
+    if let Some(d) = &damage {
+        eprintln!("warning: {d}");
     }
     let attachments: Vec<String> = summary
         .attachment_indexes
@@ -110,8 +141,8 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             0.0
         }
     };
-    let stats = summary.stats.as_ref();
-    let (start, end) = stats.map_or((0, 0), |s| (s.message_start_time, s.message_end_time));
+    let start = topics.values().map(|f| f.first).min().unwrap_or(0);
+    let end = topics.values().map(|f| f.last).max().unwrap_or(0);
     if args.json {
         let topic_list: Vec<serde_json::Value> = topics
             .values()
@@ -134,7 +165,8 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         let out = serde_json::json!({
             "recording": name,
             "bytes": bytes.len(),
-            "messages": stats.map_or(0, |s| s.message_count),
+            "messages": messages,
+            "damage": damage,
             "start_s": start as f64 * 1e-9,
             "end_s": end as f64 * 1e-9,
             "topics": topic_list,
@@ -148,7 +180,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     say!(
         "{name}: {} bytes, {} messages on {} topics, {:.4} s to {:.4} s",
         bytes.len(),
-        stats.map_or(0, |s| s.message_count),
+        messages,
         topics.len(),
         start as f64 * 1e-9,
         end as f64 * 1e-9

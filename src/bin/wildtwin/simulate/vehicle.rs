@@ -103,7 +103,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     })?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = &args.csv {
-        write_atomically(path, &truth.csv())?;
+        write_atomically(path, truth.csv())?;
     }
     let wheels: Vec<serde_json::Value> = truth
         .wheels
