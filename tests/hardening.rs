@@ -386,3 +386,32 @@ fn seeded_truncations_and_byte_flips_never_panic_or_hang() {
         }
     }
 }
+
+#[test]
+fn toml_errors_name_the_right_line_and_the_dotted_key() {
+    let dir = scratch("toml");
+    let site = std::fs::read_to_string(format!("{MANIFEST}/sites/cp-mountain-sub.toml")).unwrap();
+    let line = site.lines().position(|l| l.starts_with("tie_count = ")).unwrap() + 1;
+    for (edit, message) in [
+        ("tie_count = \"twenty-one\"", "invalid type"),
+        ("tie_count = 21.5", "invalid type"),
+        ("tie_cuont = 21", "unknown field `tie_cuont`"),
+    ] {
+        let key = edit.split(" =").next().unwrap();
+        let path = dir.join("site.toml");
+        let text: Vec<String> = site
+            .lines()
+            .map(|l| {
+                if l.starts_with("tie_count = ") {
+                    edit.to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect();
+        std::fs::write(&path, text.join("\n")).unwrap();
+        let o = run(&["calibrate", path.to_str().unwrap()]);
+        refused(&o, message);
+        refused(&o, &format!("(line {line}, key `track.{key}`)"));
+    }
+}

@@ -13,15 +13,62 @@ pub enum FileError {
     Invalid { file: String, key: String, rule: String },
 }
 
-/// " (line N)" for an error span, if known.
+/// " (line N, key `table.key`)" for a TOML error's span, if known: the
+/// line the span starts on (counted from 1), and the dotted key that line
+/// sets, when it is a `key = value` line.
 pub(crate) fn location(text: &str, span: Option<std::ops::Range<usize>>) -> String {
-    span.map(|s| {
-        format!(
-            " (line {})",
-            text[..s.start.min(text.len())].lines().count().max(1)
-        )
+    let Some(span) = span else {
+        return String::new();
+    };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    match dotted_key(text, line) {
+        Some(key) => format!(" (line {line}, key `{key}`)"),
+        None => format!(" (line {line})"),
+    }
+}
+
+/// The dotted key that line `line` (from 1) of a TOML `text` sets: the
+/// path of the table header above it and the key before its `=`.
+fn dotted_key(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let (key, _) = lines.get(line.checked_sub(1)?)?.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        return None;
+    }
+    let header = lines[..line - 1]
+        .iter()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .rfind(|l| l.starts_with('['));
+    let table = header.map(|h| h.trim_matches(|c| c == '[' || c == ']').trim());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
     })
-    .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_span_is_located_on_its_own_line_with_its_dotted_key() {
+        let text = "[site]\nname = \"x\"\n\n[track]   # the ties\ntie_count = \"twenty-one\"\n";
+        let at = text.find("\"twenty-one\"").unwrap();
+        assert_eq!(
+            location(text, Some(at..at + 12)),
+            " (line 5, key `track.tie_count`)"
+        );
+        // a span at the very start of a line is on that line, not the one before
+        let at = text.find("tie_count").unwrap();
+        assert_eq!(
+            location(text, Some(at..at + 9)),
+            " (line 5, key `track.tie_count`)"
+        );
+        let at = text.find("[track]").unwrap();
+        assert_eq!(location(text, Some(at..at + 7)), " (line 4)");
+    }
 }
 
 /// The rule a number must obey.
