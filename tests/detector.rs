@@ -347,7 +347,7 @@ fn bad_detector_input_gets_clear_errors() {
     let o = wildtwin(&["detect", path_str(&junk)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        text(&o.stderr).contains("junk.mcap: not a readable MCAP file"),
+        text(&o.stderr).contains("junk.mcap: is not an MCAP file: it does not start with the MCAP magic"),
         "{}",
         text(&o.stderr)
     );

@@ -415,3 +415,105 @@ fn toml_errors_name_the_right_line_and_the_dotted_key() {
         refused(&o, &format!("(line {line}, key `track.{key}`)"));
     }
 }
+
+#[test]
+fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
+    let dir = scratch("limits");
+    let edited = |file: &str, from: &str, to: &str, name: &str| {
+        let text = std::fs::read_to_string(format!("{MANIFEST}/{file}")).unwrap();
+        assert!(text.contains(from), "{file}: {from}");
+        let path = dir.join(name);
+        std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+        path
+    };
+    let site = edited(
+        "sites/cp-mountain-sub.toml",
+        "tie_count = 21",
+        "tie_count = 1000000",
+        "big-site.toml",
+    );
+    let o = run_within(&["calibrate", site.to_str().unwrap()], 5);
+    refused(
+        &o,
+        "key `track.tie_count`: 1000000 ties, more than the limit of 20000",
+    );
+    let consist = edited(
+        "consists/cp-test-car-loaded.toml",
+        "[[car]]",
+        "[[car]]\ncount = 1000000",
+        "big-train.toml",
+    );
+    let o = run_within(
+        &[
+            "simulate",
+            "--consist",
+            consist.to_str().unwrap(),
+            "--no-recording",
+        ],
+        5,
+    );
+    refused(
+        &o,
+        "1000000 makes the train 1000000 cars, more than the limit of 1000",
+    );
+    // a window past --max-dof: the estimate is the freedoms the window has
+    let o = run_within(
+        &[
+            "simulate",
+            "--no-recording",
+            "--max-dof",
+            "5000",
+            "--duration-s",
+            "0.001",
+        ],
+        10,
+    );
+    refused(&o, "the train's window of 51 ties needs about");
+    refused(
+        &o,
+        "more than the limit of 5.00e3 (simulate --max-dof raises it on purpose)",
+    );
+    let estimate: f64 = text(&o.stderr)
+        .split("needs about ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    // the default job's window has 5185-5857 freedoms a rail
+    assert!((5185.0..=5857.0).contains(&estimate), "{estimate}");
+    // a sweep of a trillion runs is refused by counting, never by building
+    let spec = |name: &str, grid: &str| {
+        let path = dir.join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "[sweep]\nname = \"big\"\n[base]\nsite = \"{MANIFEST}/sites/cp-mountain-sub.toml\"\n\
+                 consist = \"{MANIFEST}/consists/cp-test-wheelset.toml\"\n{grid}"
+            ),
+        )
+        .unwrap();
+        path
+    };
+    let huge_range = spec(
+        "range.toml",
+        "[[grid]]\nname = \"v\"\nkey = \"speed_km_h\"\nrange = { from = 1.0, step = 1.0, count = 1000000000000 }\n",
+    );
+    let o = run_within(&["sweep", "plan", huge_range.to_str().unwrap()], 5);
+    refused(
+        &o,
+        "key `range.count` = 1000000000000: more runs than the limit of 1000000",
+    );
+    let grids: String = ["a", "b", "c"]
+        .iter()
+        .map(|n| format!("[[grid]]\nname = \"{n}\"\nkey = \"speed_km_h\"\nrange = {{ from = 1.0, step = 1.0, count = 1000 }}\n"))
+        .collect();
+    let product = spec("product.toml", &grids);
+    let o = run_within(&["sweep", "plan", product.to_str().unwrap()], 5);
+    refused(
+        &o,
+        "expands to more than 1000000 runs, the limit (counted, not built)",
+    );
+}

@@ -416,14 +416,15 @@ fn bad_instrumentation_and_outputs_are_refused_leaving_no_file() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(
-        text(&o.stderr).contains("/nonexistent-folder/x.mcap.partial: cannot write the recording"),
+        text(&o.stderr)
+            .contains("--out /nonexistent-folder/x.mcap: the folder /nonexistent-folder does not exist"),
         "{}",
         text(&o.stderr)
     );
     let o = wildtwin(&["inspect", "Cargo.toml"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(
-        text(&o.stderr).contains("Cargo.toml: not a readable MCAP file"),
+        text(&o.stderr).contains("Cargo.toml: is not an MCAP file: it does not start with the MCAP magic"),
         "{}",
         text(&o.stderr)
     );

@@ -61,6 +61,17 @@ pub enum RunError {
     /// The recording could not be started where asked.
     #[error(transparent)]
     Create(RecordError),
+    /// The pass would take more freedoms than the scenario allows.
+    #[error(
+        "{file}: the train's window of {ties} ties needs about {estimate:.2e} freedoms a simulation, \
+         more than the limit of {limit:.2e} (simulate --max-dof raises it on purpose)"
+    )]
+    TooLarge {
+        file: String,
+        ties: usize,
+        estimate: usize,
+        limit: usize,
+    },
     #[error(transparent)]
     Pass(#[from] PassError),
 }
@@ -69,7 +80,10 @@ impl RunError {
     /// Whether the scenario's inputs are at fault (and not the run).
     pub fn is_input(&self) -> bool {
         match self {
-            RunError::Scenario(_) | RunError::SampleRate { .. } | RunError::Create(_) => true,
+            RunError::Scenario(_)
+            | RunError::SampleRate { .. }
+            | RunError::Create(_)
+            | RunError::TooLarge { .. } => true,
             RunError::Train { source, .. } => match source {
                 TrainError::Sim { source, .. } => matches!(
                     source,
@@ -193,6 +207,15 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
     } = &parsed;
     let pass = Pass::over_site(train, line, scenario.start_m, distance, scenario.window_ties)
         .map_err(consist_error)?;
+    let estimate = pass.window_freedoms(line);
+    if estimate > scenario.max_dof {
+        return Err(RunError::TooLarge {
+            file: scenario.consist.name.clone(),
+            ties: pass.window_ties,
+            estimate,
+            limit: scenario.max_dof,
+        });
+    }
     let steps = steps_for(pass.distance, speed, dt);
     let (mut statics, calibration) = statically_calibrated(line, site)?;
     let observers = observers::observers(site, line, &mut statics, dt).map_err(|e| match e {

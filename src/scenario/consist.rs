@@ -29,8 +29,8 @@ use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{SplitMix64, WheelDefect};
 use crate::model::treads::{Tread, TreadParams};
 use crate::model::vehicle::BogieSide;
-use crate::scenario::Source;
 use crate::scenario::file::{FileError, Rule, Validator, location};
+use crate::scenario::{Source, defaults};
 use crate::sim::train::{Car, CarType, Placement, RunningGear, Side, Train, TreadDefect, WheelId};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -237,6 +237,17 @@ impl Reader<'_> {
         for (i, c) in raw.car.into_iter().enumerate() {
             let key = format!("car[{i}]");
             let count = v.count(&format!("{key}.count"), c.count, Some(1), 1)?;
+            if cars.len() + count > defaults::MAX_CARS {
+                return Err(v.invalid(
+                    &format!("{key}.count"),
+                    format!(
+                        "{count} makes the train {} cars, more than the limit of {}: the longest trains \
+                         run are about 680 cars (scenario::defaults::MAX_CARS)",
+                        cars.len() + count,
+                        defaults::MAX_CARS
+                    ),
+                ));
+            }
             let car = self.car(&key, c, &types)?;
             cars.extend(std::iter::repeat_n(car, count));
         }

@@ -20,6 +20,23 @@ pub const DT_S: f64 = 2.0e-5;
 /// 10-20 mm static patch.
 pub const ADAPTIVE_SPRINGS: usize = 20;
 
+/// The most cars a consist may have: 1000. The longest trains run are
+/// about 680 cars (BHP Iron Ore's record train of 2001, 682 cars, 7.35 km);
+/// a larger count is a typing error, and would fill the memory before a
+/// step is taken.
+pub const MAX_CARS: usize = 1000;
+
+/// The most ties a site may have: 20,000 (12 km at 0.6 m). A site is its
+/// instrumented stretch and a few ties either side (tens of ties); a run
+/// lays the approaches itself. Engineering judgement.
+pub const MAX_SITE_TIES: usize = 20_000;
+
+/// The most freedoms one simulation of a pass may have unless raised
+/// (`simulate --max-dof`): 2,000,000, about six times one rail's window
+/// under a 130-car unit train on as-site ties (346,751). Its envelope
+/// factor takes gigabytes. Engineering judgement.
+pub const MAX_DOF: usize = 2_000_000;
+
 /// The longest time step a scenario accepts (s): above it the thesis's
 /// contact and pad resonances (1-3 kHz, chapter 3) are not resolved at
 /// all; the model's own check ([`crate::sim::SimError::TimeStepTooCoarse`])

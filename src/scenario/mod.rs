@@ -177,6 +177,10 @@ pub struct Scenario {
     pub contact: Option<String>,
     /// Springs of the adaptive contact model when `contact` names it.
     pub springs: usize,
+    /// The most freedoms a simulation of the pass may have
+    /// ([`defaults::MAX_DOF`]); it changes no result, so it is not part of
+    /// the scenario's identity.
+    pub max_dof: usize,
 }
 
 impl Default for Scenario {
@@ -338,6 +342,7 @@ impl Scenario {
             rail_defects: Vec::new(),
             contact: None,
             springs: defaults::ADAPTIVE_SPRINGS,
+            max_dof: defaults::MAX_DOF,
         }
     }
 
@@ -398,6 +403,11 @@ impl Scenario {
 
     pub fn with_rail_defect(mut self, spec: &str) -> Self {
         self.rail_defects.push(spec.to_string());
+        self
+    }
+
+    pub fn with_max_dof(mut self, max_dof: usize) -> Self {
+        self.max_dof = max_dof;
         self
     }
 

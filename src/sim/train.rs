@@ -453,6 +453,21 @@ impl Pass {
         })
     }
 
+    /// About how many freedoms a simulation of this pass has, measured on
+    /// small windows before the big one is built: its site ties at the
+    /// count a tie of (up to) the site's first 64 ties, the rest at the
+    /// growth of an approach window by one tie.
+    pub fn window_freedoms(&self, line: &Line) -> usize {
+        use crate::model::track::Track;
+        let dof = |first: i64, n: usize| Track::build(line.window(first, n)).dof();
+        let site_ties = line.site.support.ties().len().min(self.window_ties);
+        let sample = site_ties.min(64);
+        let site = dof(0, sample) * site_ties / sample;
+        let far = -(self.window_ties as i64) - 10;
+        let approach = dof(far, 4) - dof(far, 3);
+        site + (self.window_ties - site_ties) * approach
+    }
+
     /// Both rails' simulations of `train` on `line`, each settled in
     /// static equilibrium, at `speed` with step `dt`: one per rail, built in
     /// parallel (independent rails), or one for both (coupled rails).

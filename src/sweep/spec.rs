@@ -7,6 +7,7 @@
 //! name = "flats-example"
 //! seed = 1                 # of the random dimensions
 //! draws = 0                # random draws per grid point (0 with no [[random]])
+//! max_runs = 1000000       # optional: the most runs it may expand to (counted first)
 //!
 //! [base]
 //! site = "../sites/cp-mountain-sub.toml"       # relative to this file
@@ -99,6 +100,12 @@ struct GridDimension {
     levels: Vec<Level>,
 }
 
+/// The most runs a sweep may expand to unless its `sweep.max_runs` says
+/// otherwise: a million passes is months of a cluster's time at the
+/// example's 0.25 passes a second a core (engineering judgement), and the
+/// plan of a sweep is built in memory.
+pub const DEFAULT_MAX_RUNS: usize = 1_000_000;
+
 /// How a random dimension draws.
 #[derive(Clone, Debug)]
 enum Law {
@@ -121,6 +128,8 @@ pub struct Spec {
     pub name: String,
     pub seed: u64,
     pub draws: usize,
+    /// The most runs it may expand to ([`DEFAULT_MAX_RUNS`]).
+    pub max_runs: usize,
     pub text: String,
     site: Document,
     consist: Document,
@@ -163,13 +172,30 @@ impl Spec {
             .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
         check_keys(&root, "", &["sweep", "base", "grid", "random", "report"]).map_err(err)?;
         let sweep = table(&root, "sweep").map_err(err)?;
-        check_keys(sweep, "sweep.", &["name", "description", "seed", "draws"]).map_err(err)?;
+        check_keys(
+            sweep,
+            "sweep.",
+            &["name", "description", "seed", "draws", "max_runs"],
+        )
+        .map_err(err)?;
         let name = match sweep.get("name") {
             Some(toml::Value::String(s)) if !s.is_empty() => s.clone(),
             _ => return Err(err("key `sweep.name`: must be a non-empty string".into())),
         };
         let seed = integer(sweep, "sweep.seed", "seed", Some(0)).map_err(err)? as u64;
+        let max_runs =
+            integer(sweep, "sweep.max_runs", "max_runs", Some(DEFAULT_MAX_RUNS as i64)).map_err(err)?;
+        let max_runs = usize::try_from(max_runs)
+            .ok()
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| err(format!("key `sweep.max_runs` = {max_runs}: must be at least 1")))?;
         let draws = integer(sweep, "sweep.draws", "draws", Some(0)).map_err(err)? as usize;
+        if draws > max_runs {
+            return Err(err(format!(
+                "key `sweep.draws` = {draws}: more runs than the limit of {max_runs} \
+                 (`sweep.max_runs` raises it on purpose)"
+            )));
+        }
         let base = table(&root, "base").map_err(err)?;
         let base_keys: Vec<&str> = DOCUMENTS.into_iter().chain(run_keys()).collect();
         check_keys(base, "base.", &base_keys).map_err(err)?;
@@ -213,7 +239,7 @@ impl Spec {
             .filter(|(k, _)| Key::from_name(k).is_some())
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
-        let grid = dimensions(&root, "grid", grid_dimension).map_err(err)?;
+        let grid = dimensions(&root, "grid", |t, i| grid_dimension(t, i, max_runs)).map_err(err)?;
         let random = dimensions(&root, "random", random_dimension).map_err(err)?;
         match (random.is_empty(), draws) {
             (false, 0) => {
@@ -240,6 +266,7 @@ impl Spec {
             name,
             seed,
             draws,
+            max_runs,
             text: text.to_string(),
             site,
             consist,
@@ -292,18 +319,33 @@ impl Spec {
             .collect()
     }
 
+    /// How many runs it expands to, counted without building them: `None`
+    /// above [`Self::max_runs`].
+    pub fn run_count(&self) -> Option<usize> {
+        let points = self
+            .grid
+            .iter()
+            .try_fold(1usize, |n, g| n.checked_mul(g.levels.len()))?;
+        points
+            .checked_mul(self.draws.max(1))
+            .filter(|&n| n <= self.max_runs)
+    }
+
     /// Expand into runs, each scenario resolved and validated.
     pub fn plan(&self) -> Result<Vec<Run>, SpecError> {
         let err = |what: String| SpecError {
             file: self.file.clone(),
             what,
         };
-        let points: usize = self.grid.iter().map(|g| g.levels.len()).product();
+        let total = self.run_count().ok_or_else(|| {
+            err(format!(
+                "expands to more than {} runs, the limit (counted, not built): split it into several \
+                 sweeps, or raise `sweep.max_runs` on purpose",
+                self.max_runs
+            ))
+        })?;
+        let points = total / self.draws.max(1);
         let draws = self.draws.max(1);
-        let total = points
-            .checked_mul(draws)
-            .filter(|&n| n <= 1_000_000)
-            .ok_or_else(|| err("expands to more than 1,000,000 runs: split it into several sweeps".into()))?;
         let keep_speed_column = |name: &str| name != "speed_km_h";
         let mut runs = Vec::with_capacity(total);
         for point in 0..points {
@@ -499,7 +541,7 @@ fn tables<'a>(v: &'a toml::Value, key: &str) -> Result<Vec<&'a toml::Table>, Str
 fn dimensions<T>(
     root: &toml::Table,
     key: &str,
-    parse: fn(&toml::Table, usize) -> Result<T, String>,
+    parse: impl Fn(&toml::Table, usize) -> Result<T, String>,
 ) -> Result<Vec<T>, String> {
     match root.get(key) {
         None => Ok(Vec::new()),
@@ -540,7 +582,7 @@ fn dimension_name(t: &toml::Table, at: &str) -> Result<String, String> {
     Ok(name)
 }
 
-fn grid_dimension(t: &toml::Table, i: usize) -> Result<GridDimension, String> {
+fn grid_dimension(t: &toml::Table, i: usize, max_runs: usize) -> Result<GridDimension, String> {
     let at = format!("grid[{i}]");
     check_keys(t, &format!("{at}."), &["name", "key", "values", "range", "cases"])?;
     let name = dimension_name(t, &at)?;
@@ -553,7 +595,9 @@ fn grid_dimension(t: &toml::Table, i: usize) -> Result<GridDimension, String> {
                 .to_string();
             let values = match (values, range) {
                 (Some(toml::Value::Array(a)), None) => a.clone(),
-                (None, Some(toml::Value::Table(r))) => range_values(r).map_err(|e| format!("{at}: {e}"))?,
+                (None, Some(toml::Value::Table(r))) => {
+                    range_values(r, max_runs).map_err(|e| format!("{at}: {e}"))?
+                }
                 _ => {
                     return Err(format!(
                         "{at}: give `values = [...]` or `range = {{ from, step, count }}`"
@@ -585,7 +629,7 @@ fn grid_dimension(t: &toml::Table, i: usize) -> Result<GridDimension, String> {
     Ok(GridDimension { name, levels })
 }
 
-fn range_values(r: &toml::Table) -> Result<Vec<toml::Value>, String> {
+fn range_values(r: &toml::Table, max_runs: usize) -> Result<Vec<toml::Value>, String> {
     check_keys(r, "range.", &["from", "step", "count"])?;
     let number = |k: &str| {
         r.get(k)
@@ -598,6 +642,12 @@ fn range_values(r: &toml::Table) -> Result<Vec<toml::Value>, String> {
         Some(toml::Value::Integer(n)) if *n >= 0 => *n as usize,
         _ => return Err("key `range.count`: must be an integer >= 0".into()),
     };
+    if count > max_runs {
+        return Err(format!(
+            "key `range.count` = {count}: more runs than the limit of {max_runs} \
+             (`sweep.max_runs` raises it on purpose)"
+        ));
+    }
     Ok((0..count)
         .map(|k| toml::Value::Float(from + step * k as f64))
         .collect())

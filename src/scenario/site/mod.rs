@@ -62,8 +62,8 @@ pub const RAIL_THERMAL_EXPANSION_PER_K: f64 = 11.5e-6;
 /// Errors of site files.
 pub type SiteError = FileError;
 
-use crate::scenario::Source;
 use crate::scenario::file::{FileError, Rule, Validator, location};
+use crate::scenario::{Source, defaults};
 
 /// A validated site.
 #[derive(Clone, Debug, PartialEq)]
@@ -464,6 +464,16 @@ impl Validator<'_> {
             if xs.len() < 2 {
                 return Err(self.invalid("track.tie_positions_m", "needs at least 2 ties"));
             }
+            if xs.len() > defaults::MAX_SITE_TIES {
+                return Err(self.invalid(
+                    "track.tie_positions_m",
+                    format!(
+                        "{} ties, more than the limit of {} (scenario::defaults::MAX_SITE_TIES)",
+                        xs.len(),
+                        defaults::MAX_SITE_TIES
+                    ),
+                ));
+            }
             for (i, w) in xs.windows(2).enumerate() {
                 self.check(&format!("track.tie_positions_m[{i}]"), w[0], Rule::Finite)?;
                 if !w[1].is_finite() || w[1] <= w[0] {
@@ -479,6 +489,16 @@ impl Validator<'_> {
             return Ok(xs.clone());
         }
         let n = self.count("track.tie_count", t.tie_count, None, 2)?;
+        if n > defaults::MAX_SITE_TIES {
+            return Err(self.invalid(
+                "track.tie_count",
+                format!(
+                    "{n} ties, more than the limit of {}: a site is its instrumented stretch and a few \
+                     ties either side, and a run lays the approaches itself (scenario::defaults::MAX_SITE_TIES)",
+                    defaults::MAX_SITE_TIES
+                ),
+            ));
+        }
         let s = self.num("track.tie_spacing_m", t.tie_spacing_m, Rule::Positive)?;
         Ok((0..n).map(|i| i as f64 * s).collect())
     }

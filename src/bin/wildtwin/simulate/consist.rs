@@ -62,6 +62,7 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     s.rail_defects = args.rail.clone();
     s.contact = args.contact.clone();
     s.springs = args.springs;
+    s.max_dof = args.max_dof;
     Ok(s)
 }
 
