@@ -148,8 +148,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         return Err(crate::Interrupted {
             signal: signal.load(Ordering::Relaxed) as i32,
             done: format!(
-                "{:.3} s simulated; the recording holds what was simulated",
-                outcome.simulated_s
+                "{:.3} s simulated{}",
+                outcome.simulated_s,
+                if written.is_some() {
+                    "; the recording holds what was simulated"
+                } else {
+                    ""
+                }
             ),
         }
         .into());
