@@ -3,27 +3,21 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use signals::{Interrupted, stop_on_signals};
 use std::path::Path;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
+use terminal::{own_command, plural, print_json, print_text, shell_word};
 use wildtwin::scenario::site::SiteError;
 
-/// `println!` that is an error (exit status 1) when stdout cannot be
-/// written (a full disk, a closed file), instead of a panic; a closed pipe
-/// ends the program quietly (SIGPIPE, [`restore_default_sigpipe`]).
-macro_rules! say {
-    ($($arg:tt)*) => {
-        $crate::print_text(&format!("{}\n", format_args!($($arg)*)))?
-    };
-}
-
+#[macro_use]
+mod terminal;
 mod calibrate;
 mod detect;
 mod export;
 mod inspect;
 mod modes;
 mod progress;
+mod signals;
 mod simulate;
 mod sweep;
 mod wheel_profile;
@@ -83,41 +77,6 @@ enum Command {
     WheelProfile(wheel_profile::WheelProfileArgs),
 }
 
-/// A run stopped by a signal (Ctrl-C's INT, TERM, HUP or QUIT) after
-/// finishing what it had written: exit status 128 + the signal, as a shell
-/// reports a process the signal ended (130, 143, 129, 131).
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted by {} after {done}", signal_name(*signal))]
-struct Interrupted {
-    signal: i32,
-    /// What was done, and what the files hold.
-    done: String,
-}
-
-/// The signals that stop a run cleanly.
-const STOP_SIGNALS: [i32; 4] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP, libc::SIGQUIT];
-
-fn signal_name(signal: i32) -> &'static str {
-    match signal {
-        libc::SIGTERM => "SIGTERM",
-        libc::SIGHUP => "SIGHUP",
-        libc::SIGQUIT => "SIGQUIT",
-        _ => "SIGINT",
-    }
-}
-
-/// From now on, each of [`STOP_SIGNALS`] sets `stop` (the run finishes its
-/// stretch and its files) instead of killing the process; the returned
-/// number is the last signal received.
-fn stop_on_signals(stop: &Arc<AtomicBool>) -> Result<Arc<AtomicUsize>> {
-    let which = Arc::new(AtomicUsize::new(libc::SIGINT as usize));
-    for signal in STOP_SIGNALS {
-        signal_hook::flag::register_usize(signal, which.clone(), signal as usize)?;
-        signal_hook::flag::register(signal, stop.clone())?;
-    }
-    Ok(which)
-}
-
 /// An error in what the user gave: exit status 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -160,62 +119,6 @@ fn restore_default_sigpipe() {
     // main, before any thread starts, has no other effect.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
-}
-
-/// Print `text` on stdout; a failed write (a full disk, a closed file) is
-/// an error of its own (exit status 1), not a panic.
-fn print_text(text: &str) -> Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())
-        .and_then(|()| out.flush())
-        .map_err(|e| anyhow::anyhow!("writing to standard output: {e}"))
-}
-
-/// Print `value` as pretty JSON on stdout, as [`print_text`].
-fn print_json(value: &impl serde::Serialize) -> Result<()> {
-    print_text(&format!("{}\n", serde_json::to_string_pretty(value)?))
-}
-
-/// How the user runs this program again: `wildtwin` when that name on the
-/// PATH is this program, else its path (relative to the working folder
-/// when inside it, as `target/release/wildtwin` after `cargo build
-/// --release`), so that a command printed for the user works as printed.
-fn own_command() -> String {
-    let Ok(exe) = std::env::current_exe().and_then(|p| p.canonicalize()) else {
-        return "wildtwin".into();
-    };
-    let on_path = std::env::var_os("PATH").is_some_and(|paths| {
-        std::env::split_paths(&paths).any(|d| d.join("wildtwin").canonicalize().is_ok_and(|p| p == exe))
-    });
-    if on_path {
-        return "wildtwin".into();
-    }
-    let here = std::env::current_dir().and_then(|d| d.canonicalize());
-    let shown = match here.as_ref().map(|d| exe.strip_prefix(d)) {
-        Ok(Ok(relative)) => Path::new(".").join(relative),
-        _ => exe.clone(),
-    };
-    shell_word(&shown.display().to_string())
-}
-
-/// `n` things, in the singular for one: `1 car`, `3 cars`.
-fn plural(n: usize, thing: &str) -> String {
-    if n == 1 {
-        format!("1 {thing}")
-    } else {
-        format!("{n} {thing}s")
-    }
-}
-
-/// `word` quoted for a POSIX shell where it needs it.
-fn shell_word(word: &str) -> String {
-    let plain = |c: char| c.is_ascii_alphanumeric() || "/._-+=:,@%".contains(c);
-    if !word.is_empty() && word.chars().all(plain) {
-        word.to_string()
-    } else {
-        format!("'{}'", word.replace('\'', r"'\''"))
     }
 }
 
