@@ -325,7 +325,7 @@ fn simulate_refuses_bad_input_with_status_2() {
         ),
         (
             vec!["simulate", "--preset", "br-haversine", "--speed-km-h=-5"],
-            "--speed-km-h must be a finite number >= 0",
+            "--speed-km-h must be >= 0 and at most 2000",
         ),
     ] {
         let o = wildtwin(&args);

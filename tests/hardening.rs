@@ -517,3 +517,37 @@ fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
         "expands to more than 1000000 runs, the limit (counted, not built)",
     );
 }
+
+#[test]
+fn physical_inputs_out_of_their_plausible_range_are_refused_naming_file_and_key() {
+    let dir = scratch("plausible");
+    let site = std::fs::read_to_string(format!("{MANIFEST}/sites/cp-mountain-sub.toml")).unwrap();
+    for (from, to, key) in [
+        (
+            "stiffness_n_per_m = 4.0e7",
+            "stiffness_n_per_m = 1e-300",
+            "ballast.stiffness_n_per_m",
+        ),
+        (
+            "stiffness_n_per_m = 2.0e8",
+            "stiffness_n_per_m = 1e300",
+            "pad.stiffness_n_per_m",
+        ),
+        ("young_pa = 2.07e11", "young_pa = 1e300", "rail.young_pa"),
+    ] {
+        assert!(site.contains(from), "{from}");
+        let path = dir.join("site.toml");
+        std::fs::write(&path, site.replacen(from, to, 1)).unwrap();
+        let o = run_within(&["calibrate", path.to_str().unwrap()], 5);
+        refused(&o, &format!("site.toml: key `{key}`: "));
+        refused(&o, "is out of the plausible range of");
+    }
+    for (flag, value, rule) in [
+        ("--speed-km-h", "1e300", "must be > 0 and at most 2000"),
+        ("--duration-s", "1e300", "must be > 0 and at most 3600 s"),
+        ("--distance-m", "1e300", "must be > 0 and at most 100000 m"),
+    ] {
+        let o = run_within(&["simulate", flag, value, "--no-recording"], 5);
+        refused(&o, &format!("{flag} {value}: {rule}"));
+    }
+}

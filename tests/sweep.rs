@@ -639,7 +639,7 @@ fn bad_specs_and_shards_get_clear_errors() {
     fails(
         &good.replace("[base]", "[base]\ndistance_m = -1.0"),
         &[],
-        "key `distance_m` = -1: must be a finite number > 0",
+        "key `distance_m` = -1: must be > 0 and at most 100000 m",
     );
     // a bad value inside a document names the dimension's key and the document's rule
     let o = wildtwin(&[

@@ -20,6 +20,17 @@ pub const DT_S: f64 = 2.0e-5;
 /// 10-20 mm static patch.
 pub const ADAPTIVE_SPRINGS: usize = 20;
 
+/// The highest speed a run accepts (km/h): 2000. The thesis studies steady
+/// running up to 400 m/s (1440 km/h, section 6.3, past the critical
+/// speed); faster is a typing error.
+pub const MAX_SPEED_KM_H: f64 = 2000.0;
+
+/// The longest run (s) and distance (m) accepted: an hour and 100 km. A
+/// 130-car unit train passes a site in about 85 s; more is a typing error
+/// that would run for days.
+pub const MAX_DURATION_S: f64 = 3600.0;
+pub const MAX_DISTANCE_M: f64 = 100_000.0;
+
 /// The most cars a consist may have: 1000. The longest trains run are
 /// about 680 cars (BHP Iron Ore's record train of 2001, 682 cars, 7.35 km);
 /// a larger count is a typing error, and would fill the memory before a

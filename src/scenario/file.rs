@@ -71,6 +71,83 @@ mod tests {
     }
 }
 
+/// Plausible magnitudes of a number by the unit its key's name ends in,
+/// the first match winning: `(suffix, least, most, what)`. The bounds lie a
+/// decade or more beyond any railway value (engineering judgement; the
+/// typical values are those of the thesis's Tables 3.1-4.2 and 6.1), so a
+/// value outside them is a typing error, not a track or a train: it would
+/// give a singular matrix, an overflow or a run that never ends. Zero
+/// passes where the key's own rule allows it; the magnitude is checked.
+pub(crate) const PLAUSIBLE: &[(&str, f64, f64, &str)] = &[
+    (
+        "_n_per_m2",
+        1e3,
+        1e12,
+        "a foundation modulus (Table 6.1: 1e7-1e8 N/m^2)",
+    ),
+    ("_n_s_per_m2", 1e-3, 1e9, "a distributed damping"),
+    (
+        "_n_s_per_m",
+        1e-3,
+        1e9,
+        "a damping (pads, ballast: 1e4-1e5 N s/m)",
+    ),
+    ("_n_m_per_rad", 1e-3, 1e12, "a rotational stiffness"),
+    (
+        "_n_per_m",
+        1e2,
+        1e12,
+        "a stiffness (pads and ballast 1e7-1e9, suspensions 1e5-1e7 N/m)",
+    ),
+    (
+        "_kg_per_m3",
+        10.0,
+        1e5,
+        "a density (wood 700-1000, concrete 2400, steel 7850 kg/m^3)",
+    ),
+    ("_kg_per_m", 1e-2, 1e4, "a mass per length (rails 50-70 kg/m)"),
+    ("_kg_m2", 1e-6, 1e7, "a moment of inertia"),
+    (
+        "_kg",
+        1e-3,
+        1e6,
+        "a mass (wheelsets 1000-2000 kg, cars up to 1.3e5 kg)",
+    ),
+    (
+        "_pa",
+        1e5,
+        1e13,
+        "a modulus (steel 2.1e11, concrete 3e10, wood 1e10 Pa)",
+    ),
+    ("_m4", 1e-12, 1.0, "a second moment of area (rails 2-4e-5 m^4)"),
+    ("_m2", 1e-8, 100.0, "an area"),
+    ("_hz", 1e-3, 1e7, "a frequency or rate"),
+    ("_mm", 1e-6, 1e3, "a length in mm"),
+    ("_m", 1e-7, 1e5, "a length or position (100 km at most)"),
+    ("_kn", 1e-6, 1e5, "a force in kN"),
+    ("_n", 1e-6, 1e9, "a force"),
+    ("_k", 1e-6, 300.0, "a temperature difference"),
+    ("_s", 1e-9, 1e5, "a time"),
+];
+
+/// The plausible range of key `key` ([`PLAUSIBLE`]), if its unit is known.
+pub(crate) fn plausible_range(key: &str) -> Option<(f64, f64, &'static str)> {
+    let name = key.rsplit('.').next().unwrap_or(key);
+    let name = name.split('[').next().unwrap_or(name);
+    PLAUSIBLE
+        .iter()
+        .find(|(suffix, ..)| name.ends_with(suffix))
+        .map(|&(_, lo, hi, what)| (lo, hi, what))
+}
+
+/// Why `v` is out of the plausible range of `key`, if it is.
+pub(crate) fn implausible(key: &str, v: f64) -> Option<String> {
+    let (lo, hi, what) = plausible_range(key)?;
+    let m = v.abs();
+    (m != 0.0 && !(lo..=hi).contains(&m))
+        .then(|| format!("{v:e} is out of the plausible range of {what}: a magnitude from {lo:e} to {hi:e}"))
+}
+
 /// The rule a number must obey.
 #[derive(Clone, Copy)]
 pub(crate) enum Rule {
@@ -107,7 +184,10 @@ impl Validator<'_> {
                 Rule::Finite => true,
             };
         if ok {
-            return Ok(v);
+            return match implausible(key, v) {
+                Some(why) => Err(self.invalid(key, why)),
+                None => Ok(v),
+            };
         }
         let text = match rule {
             Rule::Positive => "must be a finite number > 0",

@@ -306,8 +306,17 @@ fn key_names() -> String {
 fn key_error(key: Key, value: impl std::fmt::Display, rule: &str) -> ScenarioError {
     ScenarioError::Key {
         key,
-        value: value.to_string(),
+        value: short_number(value.to_string()),
         rule: rule.to_string(),
+    }
+}
+
+/// A number as a message shows it: in exponent form when plain digits
+/// would run long (`1e300`, not 301 digits).
+fn short_number(text: String) -> String {
+    match text.parse::<f64>() {
+        Ok(v) if text.len() > 16 && v.is_finite() => format!("{v:e}"),
+        _ => text,
     }
 }
 
@@ -464,8 +473,15 @@ impl Scenario {
     /// The run keys' own rules.
     fn check_keys(&self) -> Result<(), ScenarioError> {
         let v = self.speed_km_h;
-        if !(v.is_finite() && v > 0.0) {
-            return Err(key_error(Key::SpeedKmH, v, "must be a finite number > 0"));
+        if !(v.is_finite() && v > 0.0 && v <= defaults::MAX_SPEED_KM_H) {
+            return Err(key_error(
+                Key::SpeedKmH,
+                v,
+                &format!(
+                    "must be > 0 and at most {} (the thesis runs to 1440 km/h)",
+                    defaults::MAX_SPEED_KM_H
+                ),
+            ));
         }
         let dt = self.dt_s;
         if !(dt.is_finite() && dt > 0.0 && dt < defaults::MAX_DT_S) {
@@ -479,11 +495,19 @@ impl Scenario {
             return Err(key_error(Key::StartM, x, "must be a finite number"));
         }
         match self.length {
-            RunLength::Distance(d) if !(d.is_finite() && d > 0.0) => {
-                return Err(key_error(Key::DistanceM, d, "must be a finite number > 0"));
+            RunLength::Distance(d) if !(d.is_finite() && d > 0.0 && d <= defaults::MAX_DISTANCE_M) => {
+                return Err(key_error(
+                    Key::DistanceM,
+                    d,
+                    &format!("must be > 0 and at most {} m", defaults::MAX_DISTANCE_M),
+                ));
             }
-            RunLength::Duration(t) if !(t.is_finite() && t > 0.0) => {
-                return Err(key_error(Key::DurationS, t, "must be a finite number > 0"));
+            RunLength::Duration(t) if !(t.is_finite() && t > 0.0 && t <= defaults::MAX_DURATION_S) => {
+                return Err(key_error(
+                    Key::DurationS,
+                    t,
+                    &format!("must be > 0 and at most {} s", defaults::MAX_DURATION_S),
+                ));
             }
             _ => {}
         }
@@ -835,9 +859,14 @@ mod tests {
         let e = Scenario::default().with_speed_km_h(-5.0).validate().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "key `speed_km_h` = -5: must be a finite number > 0"
+            "key `speed_km_h` = -5: must be > 0 and at most 2000 (the thesis runs to 1440 km/h)"
         );
-        assert_eq!(e.in_flags(), "--speed-km-h -5: must be a finite number > 0");
+        assert_eq!(
+            e.in_flags(),
+            "--speed-km-h -5: must be > 0 and at most 2000 (the thesis runs to 1440 km/h)"
+        );
+        let e = Scenario::default().with_speed_km_h(1e300).validate().unwrap_err();
+        assert!(e.to_string().contains("at most 2000"), "{e}");
         let e = Scenario::default()
             .with_rail_defect("dip:1")
             .validate()

@@ -6,9 +6,9 @@ use super::SimulateArgs;
 use crate::{input_error, write_atomically};
 use anyhow::Result;
 use wildtwin::run::case::{self, CaseError, CaseOutcome, CaseRun};
-use wildtwin::scenario::grammar;
 use wildtwin::scenario::presets::{self, InteractionCase};
 use wildtwin::scenario::site::Site;
+use wildtwin::scenario::{defaults, grammar};
 
 /// The case the arguments ask for: a preset, or vehicles on a site.
 fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
@@ -44,24 +44,27 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .push(grammar::rail_defect(r).map_err(spec_error)?);
     }
     if let Some(t) = args.duration_s
-        && !(t.is_finite() && t > 0.0)
+        && !(t.is_finite() && t > 0.0 && t <= defaults::MAX_DURATION_S)
     {
         return Err(input_error(format!(
-            "--duration-s must be a finite number > 0 (got {t})"
+            "--duration-s must be > 0 and at most {} (got {t})",
+            defaults::MAX_DURATION_S
         )));
     }
     if let Some(v) = args.speed_km_h {
-        if !(v.is_finite() && v >= 0.0) {
+        if !(0.0..=defaults::MAX_SPEED_KM_H).contains(&v) {
             return Err(input_error(format!(
-                "--speed-km-h must be a finite number >= 0 (got {v})"
+                "--speed-km-h must be >= 0 and at most {} (got {v})",
+                defaults::MAX_SPEED_KM_H
             )));
         }
         case.speed = v / 3.6;
     }
     if let Some(d) = args.distance_m {
-        if !(d.is_finite() && d > 0.0) {
+        if !(d.is_finite() && d > 0.0 && d <= defaults::MAX_DISTANCE_M) {
             return Err(input_error(format!(
-                "--distance-m must be a finite number > 0 (got {d})"
+                "--distance-m must be > 0 and at most {} (got {d})",
+                defaults::MAX_DISTANCE_M
             )));
         }
         case.distance = d;
