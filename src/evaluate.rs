@@ -63,16 +63,13 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), E
     };
     detector::reader::check_mcap(bytes, file).map_err(|e| bad(e.what))?;
     let mut truth: Truth = BTreeMap::new();
-    let mut messages = 0usize;
-    let mut damage = None;
+    let (mut messages, mut stopped) = (0usize, None);
     let mut contents = Contents::new(bytes);
     for content in contents.by_ref() {
         let m = match content {
             Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
             Err(e) => {
-                damage = Some(format!(
-                    "{file}: damaged or truncated after {messages} messages ({e}): read what precedes"
-                ));
+                stopped = Some(e);
                 break;
             }
             Ok(Content::Message(m)) => m,
@@ -105,11 +102,8 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), E
             }
         }
     }
-    if damage.is_none() && !contents.ended() {
-        damage = Some(format!(
-            "{file}: ends after {messages} messages without its data-end record: truncated; read what precedes"
-        ));
-    }
+    let damage = detector::reader::loss(bytes, messages, stopped.as_ref(), contents.ended())
+        .map(|loss| format!("{file}: {loss}"));
     if truth.is_empty() {
         return Err(bad("has no /truth topics: nothing to evaluate against".into()));
     }

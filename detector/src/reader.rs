@@ -253,6 +253,7 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadEr
     let mut out = Daq::default();
     let mut blocked: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut messages = 0usize;
+    let mut stopped = None;
     let mut contents = Contents::new(bytes);
     for content in contents.by_ref() {
         match content {
@@ -289,28 +290,38 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadEr
                         what: format!("not a readable MCAP file: {e}"),
                     });
                 }
-                issues.push(Issue {
-                    source: file.into(),
-                    message: format!(
-                        "damaged or truncated after {messages} messages ({e}): read what precedes"
-                    ),
-                });
-                return Ok(out);
+                stopped = Some(e);
+                break;
             }
         }
     }
-    if !contents.ended() {
+    if let Some(message) = loss(bytes, messages, stopped.as_ref(), contents.ended()) {
         issues.push(Issue {
             source: file.into(),
-            message: format!("ends after {messages} messages without its data-end record: truncated"),
-        });
-    } else if !bytes.ends_with(mcap::MAGIC) {
-        issues.push(Issue {
-            source: file.into(),
-            message: "truncated after its data section: the summary is lost, the data are whole".into(),
+            message,
         });
     }
     Ok(out)
+}
+
+/// What a reader of a recording lost, having read `messages` messages
+/// with [`Contents`]: from the damage it stopped at (`stopped`), from a
+/// file that ends before its data-end record, or (the data whole) from a
+/// file cut after it; `None` when nothing was lost. Every reader (the
+/// detector's, `inspect`, `evaluate`) reports a damaged file so.
+pub fn loss(bytes: &[u8], messages: usize, stopped: Option<&mcap::McapError>, ended: bool) -> Option<String> {
+    if let Some(e) = stopped {
+        return Some(format!(
+            "damaged or truncated after {messages} messages ({e}): read what precedes"
+        ));
+    }
+    if !ended {
+        return Some(format!(
+            "ends after {messages} messages without its data-end record: truncated; read what precedes"
+        ));
+    }
+    (!bytes.ends_with(mcap::MAGIC))
+        .then(|| "truncated after its data section: the summary is lost, the data are whole".into())
 }
 
 /// The field names by number of a protobuf schema's first message.

@@ -80,7 +80,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .unwrap_or_default();
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
     let mut metadata = BTreeMap::new();
-    let (mut messages, mut damage) = (0usize, None);
+    let (mut messages, mut stopped) = (0usize, None);
     let mut contents = Contents::new(&bytes);
     for content in contents.by_ref() {
         let m = match content {
@@ -91,9 +91,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             }
             Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
             Err(e) => {
-                damage = Some(format!(
-                    "{name}: damaged or truncated after {messages} messages ({e}): read what precedes"
-                ));
+                stopped = Some(e);
                 break;
             }
         };
@@ -110,15 +108,8 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         facts.first = facts.first.min(log_time);
         facts.last = facts.last.max(log_time);
     }
-    if damage.is_none() && !contents.ended() {
-        damage = Some(format!(
-            "{name}: ends after {messages} messages without its data-end record: truncated; read what precedes"
-        ));
-    } else if damage.is_none() && !bytes.ends_with(mcap::MAGIC) {
-        damage = Some(format!(
-            "{name}: truncated after its data section: the summary (attachments) is lost, the data are whole"
-        ));
-    }
+    let damage = detector::reader::loss(&bytes, messages, stopped.as_ref(), contents.ended())
+        .map(|loss| format!("{name}: {loss}"));
     let truth = match wheel_truths(&bytes, &name) {
         Ok(t) => t,
         // the cut came before any truth
