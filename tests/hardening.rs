@@ -23,18 +23,23 @@ fn run(args: &[&str]) -> Output {
     wildtwin_in(Path::new(MANIFEST), args)
 }
 
-/// A short recording of the default train (it does not reach the site).
-fn short_recording(dir: &Path) -> PathBuf {
-    let path = dir.join("short.mcap");
+/// A recording of the default train's first `seconds` in `dir`.
+fn recording(dir: &Path, seconds: &str) -> PathBuf {
+    let path = dir.join(format!("first-{seconds}-s.mcap"));
     let o = run(&[
         "simulate",
         "--duration-s",
-        "0.02",
+        seconds,
         "--out",
         path.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     path
+}
+
+/// A short recording: the train does not reach the site.
+fn short_recording(dir: &Path) -> PathBuf {
+    recording(dir, "0.02")
 }
 
 fn refused(o: &Output, message: &str) {
@@ -310,10 +315,7 @@ const READERS: [&str; 3] = ["inspect", "detect", "evaluate"];
 
 /// A recording whose leading wheels cross part of the site.
 fn recording_with_wheels(dir: &Path) -> Vec<u8> {
-    let path = dir.join("whole.mcap");
-    let o = run(&["simulate", "--duration-s", "0.3", "--out", path.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    std::fs::read(&path).unwrap()
+    std::fs::read(recording(dir, "0.3")).unwrap()
 }
 
 #[test]

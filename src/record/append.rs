@@ -109,19 +109,12 @@ pub fn detector_topics(bytes: &[u8], path: &Path, report: &Report) -> Result<(),
         path: path.display().to_string(),
         source,
     };
-    let written = output.create().map_err(RecordError::from).and_then(|file| {
+    output.fill(|file| {
         let mut writer = write_options().create(BufWriter::new(file)).map_err(mcap)?;
         copy(bytes, &mut writer, report).map_err(mcap)?;
         writer.finish().map_err(mcap)?;
         Ok(())
-    });
-    match written {
-        Ok(()) => Ok(output.commit()?),
-        Err(e) => {
-            output.abandon();
-            Err(e)
-        }
-    }
+    })
 }
 
 /// The report's topics.

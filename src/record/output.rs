@@ -154,18 +154,21 @@ impl Output {
         let _ = std::fs::remove_file(&self.partial);
     }
 
-    /// Write `bytes` as the whole file.
-    pub fn write(&self, bytes: &[u8]) -> Result<(), OutputError> {
-        let written = self
-            .create()
-            .and_then(|mut f| std::io::Write::write_all(&mut f, bytes).map_err(|e| self.error(e)));
-        match written {
-            Ok(()) => self.commit(),
+    /// Write the file with `fill`, handed the temporary file: it becomes
+    /// the target if `fill` succeeds, and is removed if it fails.
+    pub fn fill<E: From<OutputError>>(&self, fill: impl FnOnce(File) -> Result<(), E>) -> Result<(), E> {
+        match self.create().map_err(E::from).and_then(fill) {
+            Ok(()) => Ok(self.commit()?),
             Err(e) => {
                 self.abandon();
                 Err(e)
             }
         }
+    }
+
+    /// Write `bytes` as the whole file.
+    pub fn write(&self, bytes: &[u8]) -> Result<(), OutputError> {
+        self.fill(|mut f| std::io::Write::write_all(&mut f, bytes).map_err(|e| self.error(e)))
     }
 }
 

@@ -86,13 +86,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let out = recording_path(args, &scenario)?;
     let started = Instant::now();
     let mut prepared = run::prepare(&scenario).map_err(run_error)?;
-    if let Some(folder) = out
-        .as_deref()
-        .and_then(Path::parent)
-        .filter(|f| *f == Path::new(DEFAULT_FOLDER))
-    {
-        std::fs::create_dir_all(folder)
-            .map_err(|e| input_error(format!("{}: cannot make the folder: {e}", folder.display())))?;
+    if out.is_some() && args.out.is_none() {
+        std::fs::create_dir_all(DEFAULT_FOLDER)
+            .map_err(|e| input_error(format!("{DEFAULT_FOLDER}: cannot make the folder: {e}")))?;
     }
     // from here Ctrl-C, and the TERM, HUP and QUIT that timeout, systemd,
     // Slurm and Kubernetes send, ask the run to stop at its next stretch and
