@@ -506,7 +506,7 @@ fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
     let o = run_within(&["sweep", "plan", huge_range.to_str().unwrap()], 5);
     refused(
         &o,
-        "key `range.count` = 1000000000000: more runs than the limit of 1000000",
+        "key `grid[0].range.count` (dimension `v`): 1000000000000 is more runs than the limit of 1000000",
     );
     let grids: String = ["a", "b", "c"]
         .iter()
@@ -545,11 +545,319 @@ fn physical_inputs_out_of_their_plausible_range_are_refused_naming_file_and_key(
         refused(&o, "is out of the plausible range of");
     }
     for (flag, value, rule) in [
-        ("--speed-km-h", "1e300", "must be > 0 and at most 2000"),
+        ("--speed-km-h", "1e300", "must be from 1 to 2000"),
+        ("--speed-km-h", "1e-300", "must be from 1 to 2000"),
+        ("--dt-s", "1e-300", "must be from 1e-7 s to below 0.01 s"),
         ("--duration-s", "1e300", "must be > 0 and at most 3600 s"),
         ("--distance-m", "1e300", "must be > 0 and at most 100000 m"),
     ] {
         let o = run_within(&["simulate", flag, value, "--no-recording"], 5);
         refused(&o, &format!("{flag} {value}: {rule}"));
     }
+}
+
+/// One random edit of a TOML document: a `key = value` line dropped, its
+/// value given another type, or set to an extreme number (issue 16's
+/// list). The edited text and the line's key, for the message.
+fn edit_toml(text: &str, rng: &mut Seeded) -> (String, String) {
+    let lines: Vec<&str> = text.lines().collect();
+    let settable: Vec<usize> = (0..lines.len())
+        .filter(|&i| {
+            let l = lines[i].trim_start();
+            !l.starts_with('#') && !l.starts_with('[') && l.contains('=')
+        })
+        .collect();
+    let at = settable[rng.below(settable.len())];
+    let (key, value) = lines[at].split_once('=').unwrap();
+    let value = value.trim();
+    let new = match rng.below(9) {
+        0 => None,
+        1 if value.starts_with('"') => Some("1.5".to_string()),
+        1 => Some("\"text\"".to_string()),
+        n => Some(["0", "-1", "nan", "1e300", "1e-300", "-1e300", "1000000000"][n - 2].to_string()),
+    };
+    let line = match &new {
+        Some(v) => format!("{key}= {v}"),
+        None => String::new(),
+    };
+    let edited: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| if i == at { line.clone() } else { l.to_string() })
+        .collect();
+    let what = format!("`{}` = {}", key.trim(), new.as_deref().unwrap_or("(dropped)"));
+    (edited.join("\n") + "\n", what)
+}
+
+/// One random edit of a wheel profile: a sample's angle or deviation set
+/// to an extreme number or text, a sample dropped, or the diameter changed.
+fn edit_profile(text: &str, rng: &mut Seeded) -> (String, String) {
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let extreme = ["0", "-1", "nan", "1e300", "1e-300", "-500", "x"][rng.below(7)];
+    let what = if rng.below(6) == 0 {
+        let at = lines.iter().position(|l| l.starts_with("# diameter_m:")).unwrap();
+        lines[at] = format!("# diameter_m: {extreme}");
+        format!("diameter_m = {extreme}")
+    } else {
+        let first = lines.iter().position(|l| l.starts_with("angle_deg")).unwrap() + 1;
+        let at = first + rng.below(lines.len() - first);
+        let (angle, deviation) = lines[at].split_once(',').unwrap();
+        let (angle, deviation) = (angle.to_string(), deviation.to_string());
+        match rng.below(3) {
+            0 => lines[at] = format!("{extreme},{deviation}"),
+            1 => lines[at] = format!("{angle},{extreme}"),
+            _ => lines[at].clear(),
+        }
+        format!("line {}: `{}`", at + 1, lines[at])
+    };
+    (lines.join("\n") + "\n", what)
+}
+
+/// `sweep plan` of a one-run sweep over these documents: every one read
+/// and validated, nothing simulated.
+fn plan_one_run(dir: &Path, site: &Path, consist: &Path, detector: Option<&Path>) -> Output {
+    let detector = detector.map_or(String::new(), |d| format!("detector = {:?}\n", d));
+    let sweep =
+        format!("[sweep]\nname = \"fuzz\"\n[base]\nsite = {site:?}\nconsist = {consist:?}\n{detector}");
+    let path = dir.join("one-run.toml");
+    std::fs::write(&path, sweep).unwrap();
+    run_within(&["sweep", "plan", path.to_str().unwrap()], 10)
+}
+
+/// The rule of the input fuzz: exit 0 or 2, never a panic, and an exit-2
+/// message naming the edited file and a key (a profile: its line).
+fn holds(o: &Output, file: &str, key_word: &str, case: &str) {
+    let e = text(&o.stderr);
+    let said = format!("{case}: {:?}\n{e}", o.status);
+    assert!(matches!(o.status.code(), Some(0 | 2)), "{said}");
+    assert!(!e.contains("panicked"), "{said}");
+    if o.status.code() == Some(2) {
+        assert!(
+            e.contains(file) && e.contains(key_word),
+            "does not name {file} and a {key_word}: {said}"
+        );
+    }
+}
+
+fn shipped(folder: &str, ext: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(Path::new(MANIFEST).join(folder))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == ext) && !p.ends_with("car-types.toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn seeded_edits_of_every_shipped_input_file_exit_0_or_2_naming_file_and_key() {
+    let dir = scratch("fuzz-inputs");
+    std::os::unix::fs::symlink(Path::new(MANIFEST).join("consists/wheels"), dir.join("wheels")).unwrap();
+    let site = Path::new(MANIFEST).join("sites/cp-mountain-sub.toml");
+    let consist = Path::new(MANIFEST).join("consists/cp-test-wheelset.toml");
+    let mut rng = Seeded(0x5eed_2026_1217);
+    let (mut cases, mut refused) = (0, 0);
+    let mut tally = |o: &Output| {
+        cases += 1;
+        refused += usize::from(o.status.code() == Some(2));
+    };
+    for original in shipped("sites", "toml") {
+        let text = std::fs::read_to_string(&original).unwrap();
+        for i in 0..12 {
+            let (edited, what) = edit_toml(&text, &mut rng);
+            let path = dir.join("site-edited.toml");
+            std::fs::write(&path, edited).unwrap();
+            let o = plan_one_run(&dir, &path, &consist, None);
+            holds(
+                &o,
+                "site-edited.toml",
+                "key `",
+                &format!("{} edit {i}, {what}", original.display()),
+            );
+            tally(&o);
+        }
+    }
+    for original in shipped("consists", "toml") {
+        let text = std::fs::read_to_string(&original).unwrap();
+        for i in 0..12 {
+            let (edited, what) = edit_toml(&text, &mut rng);
+            let path = dir.join("consist-edited.toml");
+            std::fs::write(&path, edited).unwrap();
+            let o = plan_one_run(&dir, &site, &path, None);
+            holds(
+                &o,
+                "consist-edited.toml",
+                "key `",
+                &format!("{} edit {i}, {what}", original.display()),
+            );
+            tally(&o);
+        }
+    }
+    let wheelset = std::fs::read_to_string(&consist).unwrap();
+    for original in shipped("consists/wheels", "csv") {
+        let text = std::fs::read_to_string(&original).unwrap();
+        for i in 0..4 {
+            let (edited, what) = edit_profile(&text, &mut rng);
+            std::fs::write(dir.join("profile-edited.csv"), edited).unwrap();
+            let path = dir.join("profile-consist.toml");
+            let uses_profile = wheelset
+                .replace(
+                    "tread = \"haversine-flat\"",
+                    "tread = \"profile\"\nfile = \"profile-edited.csv\"",
+                )
+                .replace("length_mm = 50.0\n", "");
+            std::fs::write(&path, uses_profile).unwrap();
+            let o = plan_one_run(&dir, &site, &path, None);
+            holds(
+                &o,
+                "profile-edited.csv",
+                "line ",
+                &format!("{} edit {i}, {what}", original.display()),
+            );
+            tally(&o);
+        }
+    }
+    let detector = std::fs::read_to_string(Path::new(MANIFEST).join("detector/config/default.toml")).unwrap();
+    for i in 0..24 {
+        let (edited, what) = edit_toml(&detector, &mut rng);
+        let path = dir.join("detector-edited.toml");
+        std::fs::write(&path, edited).unwrap();
+        let o = plan_one_run(&dir, &site, &consist, Some(&path));
+        holds(
+            &o,
+            "detector-edited.toml",
+            "key `",
+            &format!("detector edit {i}, {what}"),
+        );
+        tally(&o);
+    }
+    for original in shipped("sweeps", "toml") {
+        let text = std::fs::read_to_string(&original)
+            .unwrap()
+            .replace("\"../", &format!("\"{MANIFEST}/"));
+        for i in 0..8 {
+            let (edited, what) = edit_toml(&text, &mut rng);
+            let path = dir.join("sweep-edited.toml");
+            std::fs::write(&path, edited).unwrap();
+            let o = run_within(&["sweep", "plan", path.to_str().unwrap()], 10);
+            holds(
+                &o,
+                "sweep-edited.toml",
+                "key `",
+                &format!("{} edit {i}, {what}", original.display()),
+            );
+            tally(&o);
+        }
+    }
+    assert!(
+        refused * 3 > cases,
+        "most edits break a rule: {refused} of {cases} refused"
+    );
+}
+
+#[test]
+fn extreme_values_of_vehicles_profiles_detector_and_modes_are_refused_by_key() {
+    let dir = scratch("extremes");
+    let site = format!("{MANIFEST}/sites/cp-mountain-sub.toml");
+    let wheelset = std::fs::read_to_string(format!("{MANIFEST}/consists/cp-test-wheelset.toml")).unwrap();
+    let profile =
+        std::fs::read_to_string(format!("{MANIFEST}/consists/wheels/haversine-flat-50mm.csv")).unwrap();
+    for (deviation, got) in [("-500", "-5e2"), ("1e300", "1e300")] {
+        let bad = profile.replacen("10.0000,0.000000", &format!("10.0000,{deviation}"), 1);
+        std::fs::write(dir.join("deep.csv"), bad).unwrap();
+        let consist = dir.join("deep.toml");
+        let uses = wheelset
+            .replace(
+                "tread = \"haversine-flat\"",
+                "tread = \"profile\"\nfile = \"deep.csv\"",
+            )
+            .replace("length_mm = 50.0\n", "");
+        std::fs::write(&consist, uses).unwrap();
+        let o = run_within(
+            &[
+                "simulate",
+                "--consist",
+                consist.to_str().unwrap(),
+                "--no-recording",
+            ],
+            5,
+        );
+        refused(&o, "deep.toml: key `wheel[0].file`: profile \"deep.csv\": ");
+        refused(
+            &o,
+            &format!(
+                "deep.csv: line 105: radius_deviation_mm must be within +-25 mm, about a worn wheel's rim (got {got})"
+            ),
+        );
+    }
+    let config = dir.join("detector.toml");
+    std::fs::write(&config, "[detector]\nmin_passage_ms = 1e300\n").unwrap();
+    let o = run_within(
+        &[
+            "simulate",
+            "--detect",
+            "--detector-config",
+            config.to_str().unwrap(),
+            "--no-recording",
+        ],
+        5,
+    );
+    refused(
+        &o,
+        "detector.toml: key `detector.min_passage_ms`: 1e300 is out of the plausible range",
+    );
+    for (args, message) in [
+        (
+            &["simulate", "--preset", "br-haversine", "--window-ties", "1000000"][..],
+            "the track of 1000000 ties needs about 1.70e7 freedoms, more than the limit of 2.00e6",
+        ),
+        (
+            &["simulate", "--preset", "br-haversine", "--dt-s", "1e-300"],
+            "--dt-s 1e-300: must be from 1e-7 s to below 0.01 s",
+        ),
+        (
+            &["modes", "--site", &site, "--wheel", "3:1e300"],
+            "--wheel 3:1e300: MASS_KG: 1e300 is out of the plausible range of a mass",
+        ),
+        (
+            &["modes", "--site", &site, "--elements-per-span", "1000000"],
+            "--elements-per-span must be from 1 to 1000",
+        ),
+    ] {
+        refused(&run_within(args, 5), message);
+    }
+}
+
+#[test]
+fn a_run_that_diverges_names_the_inputs_most_likely_at_fault() {
+    let dir = scratch("diverges");
+    let site = std::fs::read_to_string(format!("{MANIFEST}/sites/cp-mountain-sub.toml")).unwrap();
+    let stiff = dir.join("stiff-pads.toml");
+    std::fs::write(
+        &stiff,
+        site.replacen("stiffness_n_per_m = 2.0e8", "stiffness_n_per_m = 1e12", 1),
+    )
+    .unwrap();
+    let args = [
+        "simulate",
+        "--site",
+        stiff.to_str().unwrap(),
+        "--consist",
+        "consists/cp-test-wheelset.toml",
+        "--duration-s",
+        "0.02",
+        "--no-recording",
+    ];
+    let o = run_within(&args, 20);
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("the solution diverged"), "{e}");
+    assert!(e.contains("; the inputs most likely at fault: "), "{e}");
+    assert!(
+        e.contains(
+            "stiff-pads.toml: `pad.stiffness_n_per_m` = 1e12, beyond railway practice; \
+             the time step --dt-s 2e-5 s"
+        ),
+        "{e}"
+    );
 }

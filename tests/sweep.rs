@@ -605,7 +605,7 @@ fn bad_specs_and_shards_get_clear_errors() {
     fails(
         &good.replace("values = [90.0]", "values = []"),
         &[],
-        "grid `phase_deg`: is empty",
+        "key `grid[1].values` (dimension `phase_deg`): is empty",
     );
     fails(
         &good.replace("consist.wheel.0.phase_deg", "consist.wheel.3.phase_deg"),

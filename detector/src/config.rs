@@ -13,6 +13,84 @@ pub const N_PER_KIP: f64 = 4448.221615;
 /// The built-in configuration file.
 pub const DEFAULT_TOML: &str = include_str!("../config/default.toml");
 
+/// The plausible range of each setting and threshold, in the file's unit:
+/// `(key, least, most, what)`. The bounds lie a decade or more beyond the
+/// values a detector is set to (engineering judgement, from the sources in
+/// `config/default.toml`), so a value outside them is a typing error.
+const PLAUSIBLE: &[(&str, f64, f64, &str)] = &[
+    (
+        "passage_on_kn",
+        0.1,
+        2000.0,
+        "a wheel load (empty cars 23-31 kN a wheel, impacts up to about 700 kN)",
+    ),
+    ("passage_off_kn", 0.05, 2000.0, "a wheel load"),
+    (
+        "min_passage_ms",
+        0.01,
+        1000.0,
+        "a wheel's time in a crib (11 ms at 88.5 km/h, 1 s at 1 km/h)",
+    ),
+    (
+        "spike_threshold_kn",
+        1.0,
+        1e5,
+        "a jump between samples (impacts stand up to 209 kN off their neighbours)",
+    ),
+    ("window_share", 0.01, 1.0, "a share of the gauge spacing"),
+    (
+        "wheel_diameter_m",
+        0.1,
+        3.0,
+        "a wheel diameter (0.3-1.25 m, steam drivers up to 2.1 m)",
+    ),
+    (
+        "car_truck_gap_min_m",
+        0.1,
+        100.0,
+        "a distance between trucks (2-16 m; cars are under 30 m long)",
+    ),
+    (
+        "match_tolerance_m",
+        1e-3,
+        10.0,
+        "a distance along the site (cribs 0.6 m apart)",
+    ),
+    (
+        "accel_half_window_m",
+        1e-3,
+        10.0,
+        "a distance along the site (cribs 0.6 m apart)",
+    ),
+    (
+        "threshold_kn",
+        0.1,
+        1e4,
+        "a wheel load (alarms at 290-400 kN, 65-90 kips)",
+    ),
+    (
+        "threshold_kips",
+        0.02,
+        2000.0,
+        "a wheel load (alarms at 65-90 kips)",
+    ),
+    ("threshold", 1e-3, 1e3, "a ratio of peak to average (alarms at 3)"),
+    (
+        "threshold_m_s2",
+        1e-3,
+        1e7,
+        "a rail acceleration (impacts reach about 1e4 m/s^2)",
+    ),
+];
+
+/// Why `value` (in the file's unit) is out of the plausible range of `key`,
+/// if it is.
+fn implausible(key: &str, value: f64) -> Option<String> {
+    let &(_, lo, hi, what) = PLAUSIBLE.iter().find(|(k, ..)| *k == key)?;
+    (!(lo..=hi).contains(&value))
+        .then(|| format!("{value:e} is out of the plausible range of {what}: from {lo:e} to {hi:e}"))
+}
+
 /// A bad configuration: the file, the key and the rule it breaks.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{file}: key `{key}`: {rule}")]
@@ -158,7 +236,10 @@ impl Config {
                         format!("must be positive (got {})", v / scale),
                     ));
                 }
-                Ok(v)
+                match implausible(key, v / scale) {
+                    Some(why) => Err(err(&format!("detector.{key}"), why)),
+                    None => Ok(v),
+                }
             };
         // a setting: the file's key (times its unit's scale) or the base's
         macro_rules! setting {
@@ -261,6 +342,9 @@ fn rule(err: &dyn Fn(&str, String) -> ConfigError, r: RuleFile) -> Result<Rule, 
     if !(value.is_finite() && value > 0.0) {
         return Err(err(key, format!("must be positive (got {value})")));
     }
+    if let Some(why) = implausible(key, value) {
+        return Err(err(key, why));
+    }
     Ok(Rule {
         level,
         measure,
@@ -330,6 +414,18 @@ mod tests {
             "{}",
             e("[detector]\nwheel_diameter = 1\n")
         );
+        assert_eq!(
+            e("[detector]\nmin_passage_ms = 1e300\n"),
+            "mine.toml: key `detector.min_passage_ms`: 1e300 is out of the plausible range of a wheel's time in a crib (11 ms at 88.5 km/h, 1 s at 1 km/h): from 1e-2 to 1e3"
+        );
+        assert!(
+            e("[[rule]]\nlevel = \"x\"\nmeasure = \"maximum\"\nthreshold_kips = 1e300\n").starts_with(
+                "mine.toml: key `rule[0].threshold_kips`: 1e300 is out of the plausible range of a wheel load"
+            )
+        );
+        for (key, value) in PLAUSIBLE.iter().map(|&(k, lo, hi, _)| (k, (lo * hi).sqrt())) {
+            assert!(implausible(key, value).is_none(), "{key} = {value}");
+        }
         assert_eq!(
             e("[detector]\nwheel_diameter_m = -1\n"),
             "mine.toml: key `detector.wheel_diameter_m`: must be positive (got -1)"

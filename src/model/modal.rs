@@ -29,6 +29,11 @@ pub enum ModalError {
     NoConvergence,
     #[error("the wheel at x = {x} m is not on the rail")]
     WheelOffRail { x: f64 },
+    #[error(
+        "the eigensolution gave a frequency of {frequency:.3e} Hz: the stiffnesses and masses are too \
+         far out of proportion to solve"
+    )]
+    IllConditioned { frequency: f64 },
 }
 
 /// One natural mode.

@@ -72,6 +72,12 @@ pub const KINDS: [&str; 6] = [
     "built-up",
 ];
 
+/// The deepest defect or the highest build-up a tread may have (mm): 25
+/// mm, about the rim a worn freight wheel has left (engineering judgement).
+/// The defects of the thesis are far shallower: a 100 mm flat on a 36-in
+/// wheel is 2.7 mm deep (eq 4.1).
+pub const MAX_DEVIATION_MM: f64 = 25.0;
+
 /// The sizes of a tread as a user gives them (mm, counts, seeds); anything
 /// left out takes the kind's default.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -115,8 +121,26 @@ impl Tread {
                 ))
             }
         };
-        let length = |default_mm: f64| positive("length_mm", p.length_mm.unwrap_or(default_mm));
-        let depth = |default_mm: f64| positive("depth_mm", p.depth_mm.unwrap_or(default_mm));
+        let length = |default_mm: f64| {
+            let length = positive("length_mm", p.length_mm.unwrap_or(default_mm))?;
+            if length >= radius {
+                return Err(tread_error("length_mm", "must be shorter than the wheel radius"));
+            }
+            Ok(length)
+        };
+        let depth = |default_mm: f64| {
+            let depth = positive("depth_mm", p.depth_mm.unwrap_or(default_mm))?;
+            if depth * 1e3 > MAX_DEVIATION_MM {
+                return Err(tread_error(
+                    "depth_mm",
+                    format!(
+                        "must be at most {MAX_DEVIATION_MM} mm, about a worn wheel's rim (got {})",
+                        depth * 1e3
+                    ),
+                ));
+            }
+            Ok(depth)
+        };
         let seed = p.seed.unwrap_or(1);
         let tread = match kind {
             "haversine-flat" => Tread::HaversineFlat {
@@ -157,6 +181,12 @@ impl Tread {
                         "must be finite numbers >= 0, one for each order",
                     ));
                 }
+                if amplitudes.iter().sum::<f64>() > MAX_DEVIATION_MM {
+                    return Err(tread_error(
+                        "amplitudes_mm",
+                        format!("must add up to at most {MAX_DEVIATION_MM} mm, about a worn wheel's rim"),
+                    ));
+                }
                 Tread::OutOfRound {
                     orders: orders.iter().map(|k| *k as u32).collect(),
                     amplitudes: amplitudes.iter().map(|a| a / 1e3).collect(),
@@ -174,11 +204,6 @@ impl Tread {
                 ));
             }
         };
-        if let Tread::HaversineFlat { length } | Tread::FreshFlat { length } = tread
-            && length >= radius
-        {
-            return Err(tread_error("length_mm", "must be shorter than the wheel radius"));
-        }
         Ok(tread)
     }
 
@@ -333,6 +358,31 @@ mod tests {
             f.depth(0.025 / R, R) > h.depth(centre, R),
             "a chord flat is deeper"
         );
+    }
+
+    #[test]
+    fn sizes_beyond_a_wheel_are_refused_naming_the_size() {
+        let sizes = |length_mm, depth_mm| TreadParams {
+            length_mm: Some(length_mm),
+            depth_mm: Some(depth_mm),
+            ..TreadParams::default()
+        };
+        let refused = |kind, p: &TreadParams| Tread::from_kind(kind, p, R).unwrap_err().to_string();
+        assert!(Tread::from_kind("spalled", &sizes(60.0, MAX_DEVIATION_MM), R).is_ok());
+        assert_eq!(
+            refused("spalled", &sizes(60.0, 500.0)),
+            "depth_mm: must be at most 25 mm, about a worn wheel's rim (got 500)"
+        );
+        assert_eq!(
+            refused("spalled", &sizes(500.0, 1.0)),
+            "length_mm: must be shorter than the wheel radius"
+        );
+        let lumpy = TreadParams {
+            orders: Some(vec![3.0, 6.0]),
+            amplitudes_mm: Some(vec![20.0, 20.0]),
+            ..TreadParams::default()
+        };
+        assert!(refused("out-of-round", &lumpy).starts_with("amplitudes_mm: must add up to at most 25 mm"));
     }
 
     #[test]

@@ -28,6 +28,9 @@ pub struct CaseRun {
     pub ties: Vec<usize>,
     /// Rail positions where the neutral-axis shear strain is recorded (m).
     pub gauges: Vec<f64>,
+    /// The most freedoms the simulation may have: a bigger track is
+    /// refused before it is built.
+    pub max_dof: usize,
 }
 
 /// Why a case could not be run.
@@ -43,6 +46,15 @@ pub enum CaseError {
     StopsShort,
     #[error("gauge {x}: the rail runs from {from} to {to} m")]
     GaugeOffRail { x: f64, from: f64, to: f64 },
+    #[error(
+        "the track of {ties} ties needs about {estimate:.2e} freedoms, more than the limit of \
+         {limit:.2e} (simulate --max-dof raises it on purpose)"
+    )]
+    TooLarge {
+        ties: usize,
+        estimate: usize,
+        limit: usize,
+    },
     /// The case's own numbers (time step, speed, a singular track) at fault.
     #[error(transparent)]
     Setup(SimError),
@@ -66,8 +78,29 @@ pub struct CaseOutcome {
     pub sim: Simulation,
 }
 
+/// The ties the case's simulation spans (its window, or the whole track)
+/// and about how many freedoms they take, from windows of 4 and 5 ties
+/// built (the growth by one tie times the rest), before anything big is
+/// built; `None` on a continuously supported track, whose size the case
+/// fixes.
+fn freedoms(case: &InteractionCase, window: Option<usize>) -> Option<(usize, usize)> {
+    let line = Line::new(case.track.clone())?;
+    let ties = window.unwrap_or(line.site.support.ties().len());
+    let dof = |n: usize| Track::build(line.window(0, n)).dof();
+    Some((ties, dof(4) + ties.saturating_sub(4) * (dof(5) - dof(4))))
+}
+
 /// Run `case` as `how` says.
 pub fn run(case: &InteractionCase, how: &CaseRun) -> Result<CaseOutcome, CaseError> {
+    if let Some((ties, estimate)) = freedoms(case, how.window)
+        && estimate > how.max_dof
+    {
+        return Err(CaseError::TooLarge {
+            ties,
+            estimate,
+            limit: how.max_dof,
+        });
+    }
     let track = Track::build(case.track.clone());
     let ties = track.spec.support.ties().len();
     if let Some(&tie) = how.ties.iter().find(|&&t| t >= ties) {

@@ -72,6 +72,15 @@ pub enum RunError {
         estimate: usize,
         limit: usize,
     },
+    /// The numbers failed: a divergence, a matrix or an iteration, with
+    /// the inputs most likely at fault
+    /// ([`Scenario::numerical_suspects`]).
+    #[error("{context}{failure}; {suspects}")]
+    Numerical {
+        context: String,
+        failure: SimError,
+        suspects: String,
+    },
     #[error(transparent)]
     Pass(#[from] PassError),
 }
@@ -91,6 +100,11 @@ impl RunError {
                 ),
                 _ => true,
             },
+            // a matrix that cannot be factorised, or a step too coarse
+            // for the model, comes of the inputs; a divergence may not
+            RunError::Numerical { failure, .. } => {
+                matches!(failure, SimError::Solver(_) | SimError::TimeStepTooCoarse { .. })
+            }
             RunError::Pass(_) => false,
         }
     }
@@ -227,7 +241,18 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
     })?;
     let rails = pass
         .build(train, line, &parsed.rail_defects, speed, dt)
-        .map_err(consist_error)?;
+        .map_err(|e| match e {
+            TrainError::Sim { side, source }
+                if source.is_numerical() || matches!(source, SimError::TimeStepTooCoarse { .. }) =>
+            {
+                RunError::Numerical {
+                    context: format!("{}: ", crate::sim::train::rails_label(side)),
+                    failure: source,
+                    suspects: scenario.numerical_suspects(),
+                }
+            }
+            e => consist_error(e),
+        })?;
     let setup = observers::setup(
         site,
         line,
@@ -289,7 +314,15 @@ impl PreparedPass {
             &control.interrupt,
             &control.progress,
             control.threads,
-        )?;
+        )
+        .map_err(|e| match e {
+            PassError::Sim(failure) if failure.is_numerical() => RunError::Numerical {
+                context: String::new(),
+                failure,
+                suspects: self.scenario.numerical_suspects(),
+            },
+            e => e.into(),
+        })?;
         Ok(PassOutcome {
             steps: done,
             planned_steps: self.steps,

@@ -21,8 +21,28 @@ pub struct ModalOutcome {
     pub shapes: Option<(Vec<f64>, Vec<Vec<f64>>)>,
 }
 
+/// `outcome` if its frequencies are real: each finite, and none negative
+/// beyond round-off (a millionth of the highest), which a rigid-body mode
+/// may show. A matrix too ill-conditioned to solve gives frequencies of
+/// hundreds of digits of either sign.
+fn real_frequencies(outcome: ModalOutcome) -> Result<ModalOutcome, ModalError> {
+    let top = outcome.frequencies.iter().fold(1.0_f64, |a, f| a.max(f.abs()));
+    match outcome
+        .frequencies
+        .iter()
+        .find(|f| !f.is_finite() || **f < -1e-6 * top)
+    {
+        Some(&frequency) => Err(ModalError::IllConditioned { frequency }),
+        None => Ok(outcome),
+    }
+}
+
 /// The lowest `count` modes of `subject`, with their shapes if asked.
 pub fn analyse(subject: &ModalSubject, count: usize, shapes: bool) -> Result<ModalOutcome, ModalError> {
+    real_frequencies(modes_of(subject, count, shapes)?)
+}
+
+fn modes_of(subject: &ModalSubject, count: usize, shapes: bool) -> Result<ModalOutcome, ModalError> {
     let (model, track) = subject.model()?;
     if track.is_none() && !shapes {
         return Ok(ModalOutcome {

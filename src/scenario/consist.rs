@@ -500,6 +500,14 @@ impl Reader<'_> {
             Some(n) if n < 1 => return Err(v.invalid(&format!("{key}.pits"), "must be at least 1")),
             p => p.map(|n| n as usize),
         };
+        for (param, size) in [("length_mm", sizes.length_mm), ("depth_mm", sizes.depth_mm)] {
+            if let Some(size) = size {
+                v.check(&format!("{key}.{param}"), size, Rule::Positive)?;
+            }
+        }
+        for (j, a) in sizes.amplitudes_mm.iter().flatten().enumerate() {
+            v.check(&format!("{key}.amplitudes_mm[{j}]"), *a, Rule::NonNegative)?;
+        }
         let params = TreadParams {
             length_mm: sizes.length_mm,
             depth_mm: sizes.depth_mm,
@@ -533,13 +541,15 @@ impl Reader<'_> {
             let share = v.num(&format!("{key}.share"), s.share, Rule::NonNegative)?;
             let kind = v.required(&format!("{key}.tread"), s.tread.clone())?;
             for (k, range) in [("length_mm", s.length_mm), ("depth_mm", s.depth_mm)] {
-                if let Some([lo, hi]) = range
-                    && !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi)
-                {
+                let Some([lo, hi]) = range else { continue };
+                if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi) {
                     return Err(v.invalid(
                         &format!("{key}.{k}"),
                         format!("must be [min, max] with 0 < min <= max (got [{lo}, {hi}])"),
                     ));
+                }
+                for (j, size) in [lo, hi].into_iter().enumerate() {
+                    v.check(&format!("{key}.{k}[{j}]"), size, Rule::Positive)?;
                 }
             }
             shares.push((key, kind, share));

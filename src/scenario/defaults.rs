@@ -20,6 +20,12 @@ pub const DT_S: f64 = 2.0e-5;
 /// 10-20 mm static patch.
 pub const ADAPTIVE_SPRINGS: usize = 20;
 
+/// The lowest speed a train pass accepts (km/h): 1 km/h. Slower than
+/// walking pace a pass is a static load, which `wildtwin calibrate`
+/// measures; slower still, a pass over a site would run for hours.
+/// Engineering judgement.
+pub const MIN_SPEED_KM_H: f64 = 1.0;
+
 /// The highest speed a run accepts (km/h): 2000. The thesis studies steady
 /// running up to 400 m/s (1440 km/h, section 6.3, past the critical
 /// speed); faster is a typing error.
@@ -47,6 +53,27 @@ pub const MAX_SITE_TIES: usize = 20_000;
 /// under a 130-car unit train on as-site ties (346,751). Its envelope
 /// factor takes gigabytes. Engineering judgement.
 pub const MAX_DOF: usize = 2_000_000;
+
+/// The shortest time step a run accepts (s): 1e-7 s, 200 times finer
+/// than the default, which is converged already (see [`DT_S`]); a finer
+/// step is a typing error, and below about 1e-150 s the effective
+/// stiffness `K + M / (beta dt^2)` of Newmark's scheme overflows.
+/// Engineering judgement.
+pub const MIN_DT_S: f64 = 1.0e-7;
+
+/// The rules of a time step `dt` (s), if it breaks them: finite, from
+/// [`MIN_DT_S`] to below [`MAX_DT_S`].
+pub fn time_step_rule(dt: f64) -> Option<String> {
+    (!(dt.is_finite() && (MIN_DT_S..MAX_DT_S).contains(&dt)))
+        .then(|| format!("must be from {MIN_DT_S:e} s to below {MAX_DT_S} s"))
+}
+
+/// The finest mesh a site may ask for: 1000 beam elements a tie span or a
+/// tie (0.6 mm elements on a 0.6 m span), far past the mesh convergence
+/// of `tests/mesh_convergence.rs` (4 a span, 32 at the instruments), and
+/// shorter than the rail's depth a hundred times over, where beam theory
+/// has nothing more to say. Engineering judgement.
+pub const MAX_ELEMENTS: usize = 1000;
 
 /// The longest time step a scenario accepts (s): above it the thesis's
 /// contact and pad resonances (1-3 kHz, chapter 3) are not resolved at

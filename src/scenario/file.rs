@@ -53,6 +53,36 @@ mod tests {
     use super::*;
 
     #[test]
+    fn numbers_beyond_railway_practice_are_named_furthest_first() {
+        let text = "[pad]\nstiffness_n_per_m = 2e11\n[ballast]\nstiffness_n_per_m = 4e7\n\
+                    damping_n_s_per_m = 2e-3\n[[car]]\nmass_kg = [0.0, 1e6]\n";
+        let found = outliers(text);
+        let keys: Vec<&str> = found.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "car[0].mass_kg[1]",
+                "ballast.damping_n_s_per_m",
+                "pad.stiffness_n_per_m"
+            ]
+        );
+    }
+
+    #[test]
+    fn the_shipped_sites_and_consists_lie_within_railway_practice() {
+        for folder in ["sites", "consists"] {
+            let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(folder);
+            for entry in std::fs::read_dir(dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.extension().is_some_and(|e| e == "toml") {
+                    let text = std::fs::read_to_string(&path).unwrap();
+                    assert_eq!(outliers(&text), [], "{}", path.display());
+                }
+            }
+        }
+    }
+
+    #[test]
     fn a_span_is_located_on_its_own_line_with_its_dotted_key() {
         let text = "[site]\nname = \"x\"\n\n[track]   # the ties\ntie_count = \"twenty-one\"\n";
         let at = text.find("\"twenty-one\"").unwrap();
@@ -71,14 +101,75 @@ mod tests {
     }
 }
 
-/// Plausible magnitudes of a number by the unit its key's name ends in,
-/// the first match winning: `(suffix, least, most, what)`. The bounds lie a
-/// decade or more beyond any railway value (engineering judgement; the
-/// typical values are those of the thesis's Tables 3.1-4.2 and 6.1), so a
-/// value outside them is a typing error, not a track or a train: it would
-/// give a singular matrix, an overflow or a run that never ends. Zero
-/// passes where the key's own rule allows it; the magnitude is checked.
+/// Plausible magnitudes of a number by its key's name or the unit the name
+/// ends in, the first match winning: `(ending, least, most, what)`. The
+/// bounds lie a decade or more beyond any railway value (engineering
+/// judgement; the typical values are those of the thesis's Tables 3.1-4.2
+/// and 6.1, and of the instrument makers' data named), so a value outside
+/// them is a typing error, not a track or a train: it would give a singular
+/// matrix, an overflow or a run that never ends. Zero passes where the
+/// key's own rule allows it; the magnitude is checked.
 pub(crate) const PLAUSIBLE: &[(&str, f64, f64, &str)] = &[
+    (
+        "wheel_diameter_m",
+        0.1,
+        3.0,
+        "a wheel diameter (0.3-1.25 m, steam drivers up to 2.1 m)",
+    ),
+    (
+        "shear_coefficient",
+        0.05,
+        1.5,
+        "a Timoshenko shear coefficient (0.34 for the rail, Table 4.2; 0.845 for a tie, eq 3.4)",
+    ),
+    (
+        "gauge_factor",
+        0.5,
+        200.0,
+        "a strain gauge factor (foil gauges 2.0-2.2, semiconductor gauges up to 150)",
+    ),
+    (
+        "bridge_factor",
+        0.1,
+        10.0,
+        "a bridge factor (active arms: 1 quarter, 2 half, 4 full bridge; 2.6 for a shear bridge)",
+    ),
+    (
+        "gain",
+        1e-3,
+        1e7,
+        "an amplifier gain (1-10000 for strain bridges)",
+    ),
+    (
+        "window_tolerance",
+        1e-4,
+        1.0,
+        "a relative tolerance (a share of the static load)",
+    ),
+    (
+        "_n_per_m1_5",
+        1e10,
+        1e12,
+        "a Hertz constant (Table 4.2: 1.15e11 N/m^1.5; steel wheels on steel rails 0.8-1.2e11)",
+    ),
+    (
+        "_v_per_m_s2",
+        1e-7,
+        1.0,
+        "an accelerometer sensitivity (1-100 mV/g: 1e-4-1e-2 V per m/s^2)",
+    ),
+    (
+        "_v",
+        1e-9,
+        1e3,
+        "a voltage (bridge excitations 2-10 V, converter ranges 1-10 V)",
+    ),
+    (
+        "_deg",
+        1e-9,
+        3600.0,
+        "an angle (a phase round a wheel: 0-360 deg)",
+    ),
     (
         "_n_per_m2",
         1e3,
@@ -141,11 +232,61 @@ pub(crate) fn plausible_range(key: &str) -> Option<(f64, f64, &'static str)> {
 }
 
 /// Why `v` is out of the plausible range of `key`, if it is.
-pub(crate) fn implausible(key: &str, v: f64) -> Option<String> {
+pub fn implausible(key: &str, v: f64) -> Option<String> {
     let (lo, hi, what) = plausible_range(key)?;
     let m = v.abs();
     (m != 0.0 && !(lo..=hi).contains(&m))
         .then(|| format!("{v:e} is out of the plausible range of {what}: a magnitude from {lo:e} to {hi:e}"))
+}
+
+/// The numbers of a TOML document beyond railway practice: those in the
+/// outer decade of their plausible range (the decade [`PLAUSIBLE`] leaves
+/// beyond any railway value), the furthest in first, with their dotted
+/// keys. What a run that fails numerically names as the likely cause. The
+/// narrow ranges (under three decades: the ratios, the diameters) are
+/// bounds of practice themselves and name no outliers.
+pub fn outliers(text: &str) -> Vec<(String, f64)> {
+    let mut found = Vec::new();
+    if let Ok(table) = text.parse::<toml::Table>() {
+        collect_outliers("", &toml::Value::Table(table), &mut found);
+    }
+    found.sort_by(|a, b| b.2.total_cmp(&a.2));
+    found.into_iter().map(|(key, v, _)| (key, v)).collect()
+}
+
+/// Add the outliers under `value` (at dotted key `key`) to `found`, each
+/// with how many decades into the outer decade it lies.
+fn collect_outliers(key: &str, value: &toml::Value, found: &mut Vec<(String, f64, f64)>) {
+    let join = |k: &str| {
+        if key.is_empty() {
+            k.to_string()
+        } else {
+            format!("{key}.{k}")
+        }
+    };
+    match value {
+        toml::Value::Table(t) => t.iter().for_each(|(k, v)| collect_outliers(&join(k), v, found)),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, v)| collect_outliers(&format!("{key}[{i}]"), v, found)),
+        toml::Value::Float(_) | toml::Value::Integer(_) => {
+            let v = value
+                .as_float()
+                .unwrap_or_else(|| value.as_integer().unwrap_or(0) as f64);
+            let (m, Some((lo, hi, _))) = (v.abs(), plausible_range(key)) else {
+                return;
+            };
+            if hi / lo < 1e3 {
+                return; // a narrow range (a ratio, a diameter) has no outer decade
+            }
+            let depth = (m / (hi / 10.0)).log10().max((lo * 10.0 / m).log10());
+            if m != 0.0 && depth > 0.0 {
+                found.push((key.to_string(), v, depth));
+            }
+        }
+        _ => {}
+    }
 }
 
 /// The rule a number must obey.
@@ -214,6 +355,26 @@ impl Validator<'_> {
             return Err(self.invalid(key, format!("must be an integer >= {min} (got {n})")));
         }
         Ok(n as usize)
+    }
+
+    /// A count of beam elements: [`Validator::count`], at most
+    /// [`crate::scenario::defaults::MAX_ELEMENTS`].
+    pub(crate) fn elements(
+        &self,
+        key: &str,
+        v: Option<i64>,
+        default: Option<i64>,
+        min: i64,
+    ) -> Result<usize> {
+        let n = self.count(key, v, default, min)?;
+        let most = crate::scenario::defaults::MAX_ELEMENTS;
+        if n > most {
+            return Err(self.invalid(
+                key,
+                format!("{n} elements, more than the limit of {most}: beam theory ends far above that"),
+            ));
+        }
+        Ok(n)
     }
 
     pub(crate) fn choice<'s>(

@@ -43,6 +43,15 @@ fn bad(flag: &'static str, spec: &str, why: impl Into<String>) -> GrammarError {
     }
 }
 
+/// The first of a spec's fields, named as the grammar names them
+/// (`LENGTH_MM`), out of the plausible range of its unit
+/// ([`crate::scenario::file::PLAUSIBLE`]), and why.
+fn implausible_field(names: &[&str], values: &[f64]) -> Option<String> {
+    names.iter().zip(values).find_map(|(name, &v)| {
+        crate::scenario::file::implausible(&name.to_lowercase(), v).map(|why| format!("{name}: {why}"))
+    })
+}
+
 /// A rail defect from its spec (module docs).
 pub fn rail_defect(spec: &str) -> Result<RailDefect, GrammarError> {
     let bad = |why: &str| bad("--rail-defect", spec, why);
@@ -52,6 +61,15 @@ pub fn rail_defect(spec: &str) -> Result<RailDefect, GrammarError> {
         .map(|p| p.parse::<f64>().ok().filter(|x| x.is_finite()))
         .collect::<Option<_>>()
         .ok_or_else(|| bad("every field after the kind must be a finite number"))?;
+    let fields: &[&str] = match kind {
+        "dip" => &["START_M", "LENGTH_MM", "DEPTH_MM"],
+        "joint" => &["X_M", "D1_MM", "L1_M", "D2_MM", "L2_MM", "GAP_MM"],
+        "corrugation" => &["START_M", "LENGTH_M", "WAVELENGTH_MM", "PEAK_TO_PEAK_MM"],
+        _ => &["FRA_CLASS", "START_M", "LENGTH_M", "SEED"],
+    };
+    if let Some(why) = implausible_field(fields, &v) {
+        return Err(bad(&why));
+    }
     let positive = |i: usize| v[i] > 0.0;
     let defect = match (kind, v.len()) {
         ("dip", 3) if positive(1) && positive(2) => RailDefect::HaversineDip {
@@ -127,6 +145,9 @@ pub fn tread_defect(spec: &str, radius: f64) -> Result<WheelDefect, GrammarError
                 )));
             }
             let start = start_at(3)?;
+            if let Some(why) = implausible_field(&["START_M"], &[start]) {
+                return Err(bad(why));
+            }
             Ok(if kind == "haversine" {
                 WheelDefect::Haversine {
                     start,
@@ -205,6 +226,9 @@ pub fn attached_wheel(spec: &str) -> Result<AttachedWheel, GrammarError> {
         .map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
         .collect::<Option<Vec<f64>>>()
         .ok_or_else(|| bad("every field must be a finite number"))?;
+    if let Some(why) = implausible_field(&["X_M", "MASS_KG", "SPRUNG_KG", "SPRING_N_PER_M"], &values) {
+        return Err(bad(&why));
+    }
     let positive = |v: f64, name: &str| {
         if v > 0.0 {
             Ok(v)

@@ -313,7 +313,7 @@ fn key_error(key: Key, value: impl std::fmt::Display, rule: &str) -> ScenarioErr
 
 /// A number as a message shows it: in exponent form when plain digits
 /// would run long (`1e300`, not 301 digits).
-fn short_number(text: String) -> String {
+pub fn short_number(text: String) -> String {
     match text.parse::<f64>() {
         Ok(v) if text.len() > 16 && v.is_finite() => format!("{v:e}"),
         _ => text,
@@ -431,6 +431,24 @@ impl Scenario {
         self.speed_km_h / 3.6
     }
 
+    /// The inputs most likely at fault when a run of this scenario fails
+    /// numerically (diverges, or a matrix or Newton iteration fails): the
+    /// site's and consist's numbers beyond railway practice
+    /// ([`file::outliers`]), the furthest out first, then the time step.
+    pub fn numerical_suspects(&self) -> String {
+        let mut named: Vec<String> = [&self.site, &self.consist]
+            .into_iter()
+            .flat_map(|source| {
+                file::outliers(&source.text)
+                    .into_iter()
+                    .map(move |(key, v)| format!("{}: `{key}` = {v:e}, beyond railway practice", source.name))
+            })
+            .take(3)
+            .collect();
+        named.push(format!("the time step --dt-s {:e} s", self.dt_s));
+        format!("the inputs most likely at fault: {}", named.join("; "))
+    }
+
     /// Check every rule a scenario file is held to.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.parse().map(|_| ())
@@ -473,23 +491,19 @@ impl Scenario {
     /// The run keys' own rules.
     fn check_keys(&self) -> Result<(), ScenarioError> {
         let v = self.speed_km_h;
-        if !(v.is_finite() && v > 0.0 && v <= defaults::MAX_SPEED_KM_H) {
+        if !(v.is_finite() && (defaults::MIN_SPEED_KM_H..=defaults::MAX_SPEED_KM_H).contains(&v)) {
             return Err(key_error(
                 Key::SpeedKmH,
                 v,
                 &format!(
-                    "must be > 0 and at most {} (the thesis runs to 1440 km/h)",
+                    "must be from {} to {} (the thesis runs to 1440 km/h)",
+                    defaults::MIN_SPEED_KM_H,
                     defaults::MAX_SPEED_KM_H
                 ),
             ));
         }
-        let dt = self.dt_s;
-        if !(dt.is_finite() && dt > 0.0 && dt < defaults::MAX_DT_S) {
-            return Err(key_error(
-                Key::DtS,
-                dt,
-                &format!("must be > 0 and < {}", defaults::MAX_DT_S),
-            ));
+        if let Some(rule) = defaults::time_step_rule(self.dt_s) {
+            return Err(key_error(Key::DtS, self.dt_s, &rule));
         }
         if let Some(x) = self.start_m.filter(|x| !x.is_finite()) {
             return Err(key_error(Key::StartM, x, "must be a finite number"));
@@ -514,8 +528,14 @@ impl Scenario {
         if self.window_ties == Some(0) {
             return Err(key_error(Key::WindowTies, 0, "must be an integer > 0"));
         }
-        if self.elements_per_span == Some(0) {
-            return Err(key_error(Key::ElementsPerSpan, 0, "must be at least 1"));
+        if let Some(n) = self.elements_per_span
+            && !(1..=defaults::MAX_ELEMENTS).contains(&n)
+        {
+            return Err(key_error(
+                Key::ElementsPerSpan,
+                n,
+                &format!("must be from 1 to {}", defaults::MAX_ELEMENTS),
+            ));
         }
         Ok(())
     }
@@ -859,14 +879,14 @@ mod tests {
         let e = Scenario::default().with_speed_km_h(-5.0).validate().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "key `speed_km_h` = -5: must be > 0 and at most 2000 (the thesis runs to 1440 km/h)"
+            "key `speed_km_h` = -5: must be from 1 to 2000 (the thesis runs to 1440 km/h)"
         );
         assert_eq!(
             e.in_flags(),
-            "--speed-km-h -5: must be > 0 and at most 2000 (the thesis runs to 1440 km/h)"
+            "--speed-km-h -5: must be from 1 to 2000 (the thesis runs to 1440 km/h)"
         );
         let e = Scenario::default().with_speed_km_h(1e300).validate().unwrap_err();
-        assert!(e.to_string().contains("at most 2000"), "{e}");
+        assert!(e.to_string().contains("from 1 to 2000"), "{e}");
         let e = Scenario::default()
             .with_rail_defect("dip:1")
             .validate()

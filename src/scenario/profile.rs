@@ -17,9 +17,10 @@
 //! [`MAX_ANGLE_GAP_DEG`] (the wrap from the last back to the first included);
 //! the deviation is in millimetres, negative where the tread is below the
 //! nominal circle (a flat), positive where material stands proud (built-up
-//! tread, which the contact sees as a negative depth).
+//! tread, which the contact sees as a negative depth), at most
+//! [`MAX_DEVIATION_MM`] either way. The diameter is a wheel's (0.1-3 m).
 
-pub use crate::model::treads::{Tread, TreadParams};
+pub use crate::model::treads::{MAX_DEVIATION_MM, Tread, TreadParams};
 
 use crate::model::irregularity::WheelProfile;
 use std::f64::consts::PI;
@@ -87,6 +88,9 @@ pub fn parse(text: &str, file: &str) -> Result<ProfileFile, ProfileError> {
                                 format!("diameter_m must be a finite number > 0 (got {d})"),
                             ));
                         }
+                        if let Some(why) = crate::scenario::file::implausible("wheel_diameter_m", d) {
+                            return Err(bad(n, format!("diameter_m: {why}")));
+                        }
                         diameter = Some(d);
                     }
                     "source" => source = value.trim().to_string(),
@@ -121,6 +125,14 @@ pub fn parse(text: &str, file: &str) -> Result<ProfileFile, ProfileError> {
         };
         let angle = parse_num(a, "angle_deg")?;
         let deviation = parse_num(d, "radius_deviation_mm")?;
+        if deviation.abs() > MAX_DEVIATION_MM {
+            return Err(bad(
+                n,
+                format!(
+                    "radius_deviation_mm must be within +-{MAX_DEVIATION_MM} mm, about a worn wheel's rim (got {deviation:e})"
+                ),
+            ));
+        }
         if !(0.0..360.0).contains(&angle) {
             return Err(bad(n, format!("angle_deg must lie in [0, 360) (got {angle})")));
         }
@@ -206,6 +218,32 @@ mod tests {
         assert!(
             e.contains("gap in angle of 358.000 degrees from the last sample round to the first"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn deviations_deeper_than_a_rim_and_implausible_diameters_are_refused() {
+        let profile = |diameter: &str, deviation: &str| {
+            let text = format!("# diameter_m: {diameter}\n{HEADER}\n0,0\n1,{deviation}\n2,0\n");
+            let text = text + &(3..360).map(|a| format!("{a},0\n")).collect::<String>();
+            parse(&text, "p.csv").map(|_| ()).map_err(|e| e.to_string())
+        };
+        assert_eq!(profile("0.9144", "-24.9"), Ok(()));
+        assert_eq!(
+            profile("0.9144", "-500"),
+            Err("p.csv: line 4: radius_deviation_mm must be within +-25 mm, about a worn wheel's rim (got -5e2)".into())
+        );
+        assert!(
+            profile("0.9144", "1e300")
+                .unwrap_err()
+                .contains("line 4: radius_deviation_mm must be within")
+        );
+        assert!(
+            profile("914.4", "0")
+                .unwrap_err()
+                .contains("line 1: diameter_m: 9.144e2 is out of the plausible range of a wheel diameter"),
+            "{:?}",
+            profile("914.4", "0")
         );
     }
 

@@ -146,6 +146,20 @@ pub enum SimError {
     NoSuchRail { rail: usize, rails: usize },
 }
 
+impl SimError {
+    /// Whether the numbers failed (a divergence, a matrix not positive
+    /// definite, an iteration that did not converge) rather than a rule.
+    pub fn is_numerical(&self) -> bool {
+        matches!(
+            self,
+            SimError::Diverged { .. }
+                | SimError::ContactNotConverged { .. }
+                | SimError::LiftOffNotSettled { .. }
+                | SimError::Solver(_)
+        )
+    }
+}
+
 /// A vehicle on the track: its model, where its reference point starts,
 /// the contact model of its wheels and each wheel's tread defects.
 #[derive(Clone, Debug)]

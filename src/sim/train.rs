@@ -398,7 +398,7 @@ pub enum TrainError {
 }
 
 /// "left rail", "right rail", or "both rails" (`None`: coupled).
-fn rails_label(side: Option<Side>) -> String {
+pub fn rails_label(side: Option<Side>) -> String {
     match side {
         Some(s) => format!("{} rail", s.name()),
         None => "both rails".to_string(),

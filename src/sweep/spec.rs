@@ -167,9 +167,13 @@ impl Spec {
             file: file.to_string(),
             what,
         };
-        let root: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        let root: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            err(format!(
+                "{}{}",
+                e.message(),
+                crate::scenario::file::location(text, e.span())
+            ))
+        })?;
         check_keys(&root, "", &["sweep", "base", "grid", "random", "report"]).map_err(err)?;
         let sweep = table(&root, "sweep").map_err(err)?;
         check_keys(
@@ -182,6 +186,9 @@ impl Spec {
             Some(toml::Value::String(s)) if !s.is_empty() => s.clone(),
             _ => return Err(err("key `sweep.name`: must be a non-empty string".into())),
         };
+        if sweep.get("description").is_some_and(|d| !d.is_str()) {
+            return Err(err("key `sweep.description`: must be a string".into()));
+        }
         let seed = integer(sweep, "sweep.seed", "seed", Some(0)).map_err(err)? as u64;
         let max_runs =
             integer(sweep, "sweep.max_runs", "max_runs", Some(DEFAULT_MAX_RUNS as i64)).map_err(err)?;
@@ -582,25 +589,31 @@ fn dimension_name(t: &toml::Table, at: &str) -> Result<String, String> {
     Ok(name)
 }
 
+/// "key `AT.KEY` (dimension `NAME`): RULE", the form of every error of a
+/// dimension.
+fn dimension_error(at: &str, key: &str, name: &str, rule: impl std::fmt::Display) -> String {
+    format!("key `{at}.{key}` (dimension `{name}`): {rule}")
+}
+
 fn grid_dimension(t: &toml::Table, i: usize, max_runs: usize) -> Result<GridDimension, String> {
     let at = format!("grid[{i}]");
     check_keys(t, &format!("{at}."), &["name", "key", "values", "range", "cases"])?;
     let name = dimension_name(t, &at)?;
-    let at = format!("grid `{name}`");
+    let bad = |key: &str, rule: &str| dimension_error(&at, key, &name, rule);
     let levels: Vec<Level> = match (t.get("key"), t.get("values"), t.get("range"), t.get("cases")) {
         (Some(key), values, range, None) => {
             let key = key
                 .as_str()
-                .ok_or_else(|| format!("{at}: key `key` must be a string"))?
+                .ok_or_else(|| bad("key", "must be a string"))?
                 .to_string();
             let values = match (values, range) {
                 (Some(toml::Value::Array(a)), None) => a.clone(),
-                (None, Some(toml::Value::Table(r))) => {
-                    range_values(r, max_runs).map_err(|e| format!("{at}: {e}"))?
-                }
+                (None, Some(toml::Value::Table(r))) => range_values(r, max_runs)
+                    .map_err(|(k, rule)| dimension_error(&at, &format!("range.{k}"), &name, rule))?,
                 _ => {
-                    return Err(format!(
-                        "{at}: give `values = [...]` or `range = {{ from, step, count }}`"
+                    return Err(bad(
+                        "values",
+                        "give `values = [...]` or `range = { from, step, count }`",
                     ));
                 }
             };
@@ -615,37 +628,52 @@ fn grid_dimension(t: &toml::Table, i: usize, max_runs: usize) -> Result<GridDime
         (None, None, None, Some(toml::Value::Array(cases))) => cases
             .iter()
             .enumerate()
-            .map(|(j, c)| case(c).map_err(|e| format!("{at}: case {j}: {e}")))
+            .map(|(j, c)| {
+                case(c).map_err(|(k, rule)| dimension_error(&at, &format!("cases[{j}]{k}"), &name, rule))
+            })
             .collect::<Result<_, _>>()?,
         _ => {
-            return Err(format!(
-                "{at}: give `key` with `values` or `range`, or `cases = [{{ label, set }}]`"
+            return Err(bad(
+                "key",
+                "give `key` with `values` or `range`, or `cases = [{ label, set }]`",
             ));
         }
     };
     if levels.is_empty() {
-        return Err(format!("{at}: is empty: a dimension needs at least one value"));
+        return Err(bad("values", "is empty: a dimension needs at least one value"));
     }
     Ok(GridDimension { name, levels })
 }
 
-fn range_values(r: &toml::Table, max_runs: usize) -> Result<Vec<toml::Value>, String> {
-    check_keys(r, "range.", &["from", "step", "count"])?;
+/// The values of `range = { from, step, count }`, or the key (of the
+/// range) and the rule it breaks.
+fn range_values(r: &toml::Table, max_runs: usize) -> Result<Vec<toml::Value>, (String, String)> {
+    if let Some(k) = r
+        .keys()
+        .find(|k| !["from", "step", "count"].contains(&k.as_str()))
+    {
+        return Err((
+            k.clone(),
+            "is not a key of a range; the keys are from, step, count".into(),
+        ));
+    }
     let number = |k: &str| {
         r.get(k)
             .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
             .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("key `range.{k}`: must be a number"))
+            .ok_or_else(|| (k.to_string(), "must be a finite number".to_string()))
     };
     let (from, step) = (number("from")?, number("step")?);
     let count = match r.get("count") {
         Some(toml::Value::Integer(n)) if *n >= 0 => *n as usize,
-        _ => return Err("key `range.count`: must be an integer >= 0".into()),
+        _ => return Err(("count".into(), "must be an integer >= 0".into())),
     };
     if count > max_runs {
-        return Err(format!(
-            "key `range.count` = {count}: more runs than the limit of {max_runs} \
-             (`sweep.max_runs` raises it on purpose)"
+        return Err((
+            "count".into(),
+            format!(
+                "{count} is more runs than the limit of {max_runs} (`sweep.max_runs` raises it on purpose)"
+            ),
         ));
     }
     Ok((0..count)
@@ -653,19 +681,34 @@ fn range_values(r: &toml::Table, max_runs: usize) -> Result<Vec<toml::Value>, St
         .collect())
 }
 
-fn case(c: &toml::Value) -> Result<Level, String> {
-    let t = c.as_table().ok_or("must be a table { label, set }")?;
-    check_keys(t, "", &["label", "set"])?;
+/// A case `{ label, set }`, or the key within it (".label", ".set", or
+/// "" for the case itself) and the rule it breaks.
+fn case(c: &toml::Value) -> Result<Level, (String, String)> {
+    let bad = |key: &str, rule: &str| (key.to_string(), rule.to_string());
+    let t = c
+        .as_table()
+        .ok_or_else(|| bad("", "must be a table { label, set }"))?;
+    if let Some(k) = t.keys().find(|k| !["label", "set"].contains(&k.as_str())) {
+        return Err((
+            format!(".{k}"),
+            "is not a key of a case; the keys are label, set".into(),
+        ));
+    }
     let label = t
         .get("label")
         .and_then(|l| l.as_str())
         .filter(|l| !l.is_empty())
-        .ok_or("key `label`: must be a non-empty string")?;
+        .ok_or_else(|| bad(".label", "must be a non-empty string"))?;
     let set = match t.get("set") {
         Some(toml::Value::Table(s)) if !s.is_empty() => {
             s.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
         }
-        _ => return Err("key `set`: must be a table of at least one `\"dotted.key\" = value`".into()),
+        _ => {
+            return Err(bad(
+                ".set",
+                "must be a table of at least one `\"dotted.key\" = value`",
+            ));
+        }
     };
     Ok(Level {
         cell: Cell::Text(label.to_string()),
@@ -681,11 +724,11 @@ fn random_dimension(t: &toml::Table, i: usize) -> Result<RandomDimension, String
         &["name", "key", "uniform", "log_uniform", "choice"],
     )?;
     let name = dimension_name(t, &at)?;
-    let at = format!("random `{name}`");
+    let bad = |key: &str, rule: &str| dimension_error(&at, key, &name, rule);
     let key = t
         .get("key")
         .and_then(|k| k.as_str())
-        .ok_or_else(|| format!("{at}: key `key` must be a string"))?
+        .ok_or_else(|| bad("key", "must be a string"))?
         .to_string();
     let pair = |v: &toml::Value, law: &str, positive: bool| -> Result<(f64, f64), String> {
         let a: Vec<f64> = v
@@ -700,9 +743,13 @@ fn random_dimension(t: &toml::Table, i: usize) -> Result<RandomDimension, String
             [lo, hi] if lo.is_finite() && hi.is_finite() && lo < hi && (!positive || lo > 0.0) => {
                 Ok((lo, hi))
             }
-            _ => Err(format!(
-                "{at}: key `{law}`: must be [low, high] with low < high{}",
-                if positive { " and low > 0" } else { "" }
+            _ => Err(bad(
+                law,
+                if positive {
+                    "must be [low, high] with low < high and low > 0"
+                } else {
+                    "must be [low, high] with low < high"
+                },
             )),
         }
     };
@@ -717,9 +764,9 @@ fn random_dimension(t: &toml::Table, i: usize) -> Result<RandomDimension, String
         }
         (None, None, Some(toml::Value::Array(a))) if !a.is_empty() => Law::Choice(a.clone()),
         (None, None, Some(_)) => {
-            return Err(format!("{at}: key `choice`: is empty: give at least one value"));
+            return Err(bad("choice", "is empty: give at least one value"));
         }
-        _ => return Err(format!("{at}: give one of `uniform`, `log_uniform` or `choice`")),
+        _ => return Err(bad("uniform", "give one of `uniform`, `log_uniform` or `choice`")),
     };
     Ok(RandomDimension { name, key, law })
 }

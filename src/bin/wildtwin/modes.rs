@@ -81,6 +81,9 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
                 "--tie-foundation-n-per-m2 must be a finite number >= 0 (got {foundation})"
             )));
         }
+        if let Some(why) = wildtwin::scenario::file::implausible("tie_foundation_n_per_m2", foundation) {
+            return Err(input_error(format!("--tie-foundation-n-per-m2: {why}")));
+        }
         let tie = ModalSubject::tie_of(&site, foundation).ok_or_else(|| {
             input_error(format!(
                 "{}: --tie needs a site whose [tie] has model = \"beam\"",
@@ -99,6 +102,32 @@ fn modal_subject(args: &ModesArgs) -> Result<(String, ModalSubject)> {
     }
 }
 
+/// The inputs most likely at fault when the eigensolution fails: the
+/// site's numbers beyond railway practice
+/// ([`wildtwin::scenario::file::outliers`]), or the flags.
+fn suspects(args: &ModesArgs) -> String {
+    let named: Vec<String> = args
+        .site
+        .iter()
+        .flat_map(|path| {
+            let text = std::fs::read_to_string(path).unwrap_or_default();
+            let outliers = wildtwin::scenario::file::outliers(&text);
+            outliers
+                .into_iter()
+                .take(3)
+                .map(move |(key, v)| format!("{}: `{key}` = {v:e}", path.display()))
+        })
+        .collect();
+    match named.is_empty() {
+        true => "; the inputs most likely at fault: --wheel, --tie-foundation-n-per-m2, --elements-per-span"
+            .into(),
+        false => format!(
+            "; the inputs most likely at fault, beyond railway practice: {}",
+            named.join("; ")
+        ),
+    }
+}
+
 pub fn run(args: &ModesArgs) -> Result<()> {
     if args.count == 0 {
         return Err(input_error("--count must be at least 1"));
@@ -110,15 +139,17 @@ pub fn run(args: &ModesArgs) -> Result<()> {
     if args.euler {
         subject.use_euler();
     }
+    let most = wildtwin::scenario::defaults::MAX_ELEMENTS;
     if let Some(n) = args.elements_per_span
-        && !subject.set_elements(n)
+        && !(n <= most && subject.set_elements(n))
     {
-        return Err(input_error(
-            "--elements-per-span must be at least 1, on a discretely supported track",
-        ));
+        return Err(input_error(format!(
+            "--elements-per-span must be from 1 to {most}, on a discretely supported track"
+        )));
     }
     let outcome = modes::analyse(&subject, args.count, args.shapes.is_some()).map_err(|e| match e {
         ModalError::WheelOffRail { .. } => input_error(format!("--wheel: {e}")),
+        ModalError::IllConditioned { .. } => input_error(format!("{e}{}", suspects(args))),
         e => e.into(),
     })?;
     if let (Some(path), Some(shapes)) = (&args.shapes, &outcome.shapes) {

@@ -193,7 +193,7 @@ impl Validator<'_> {
                 )?;
             }
         }
-        let per_span = self.count(
+        let per_span = self.elements(
             "instrumentation.elements_per_span",
             settings.elements_per_span,
             Some(INSTRUMENTED_ELEMENTS_PER_SPAN),

@@ -554,7 +554,7 @@ impl Validator<'_> {
         for (i, o) in parts.overrides.iter().enumerate() {
             self.apply_override(&mut ties, i, o)?;
         }
-        let elements_per_span = self.count("track.elements_per_span", t.elements_per_span, Some(4), 1)?;
+        let elements_per_span = self.elements("track.elements_per_span", t.elements_per_span, Some(4), 1)?;
         let overhang = self.num_or("track.overhang_m", t.overhang_m, min_spacing / 2.0, Positive)?;
         if let PadModel::Distributed { length } = pad.model
             && overhang < length / 2.0
@@ -652,7 +652,7 @@ impl Validator<'_> {
             theory: self.theory("tie.theory", t.theory.as_deref())?,
             profile,
             rail_seat_from_centre: seat,
-            elements: self.count("tie.elements", t.elements, Some(40), 4)?,
+            elements: self.elements("tie.elements", t.elements, Some(40), 4)?,
         })
     }
 

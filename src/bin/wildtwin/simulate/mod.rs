@@ -138,10 +138,10 @@ pub struct SimulateArgs {
     /// vehicles) [default: none].
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// The most freedoms a train's simulation may have: a run whose window
-    /// would need more is refused before it is built (a typing error in a
-    /// consist or window would otherwise fill the memory); raise it on
-    /// purpose for a longer window.
+    /// The most freedoms a simulation may have (a train's window, a single
+    /// vehicle's track): a run that would need more is refused before it
+    /// is built (a typing error in a consist or window would otherwise fill
+    /// the memory); raise it on purpose for a longer window.
     #[arg(long, default_value_t = wildtwin::scenario::defaults::MAX_DOF)]
     max_dof: usize,
     /// Print a JSON summary instead of a table.

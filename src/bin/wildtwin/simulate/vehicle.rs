@@ -69,12 +69,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
         case.distance = d;
     }
+    if let Some(rule) = defaults::time_step_rule(args.dt) {
+        let dt = wildtwin::scenario::short_number(args.dt.to_string());
+        return Err(input_error(format!("--dt-s {dt}: {rule}")));
+    }
     if let Some(n) = args.elements_per_span
-        && !case.track.set_elements_per_span(n)
+        && !(n <= defaults::MAX_ELEMENTS && case.track.set_elements_per_span(n))
     {
-        return Err(input_error(
-            "--elements-per-span must be at least 1, on a discretely supported track",
-        ));
+        return Err(input_error(format!(
+            "--elements-per-span must be from 1 to {}, on a discretely supported track",
+            defaults::MAX_ELEMENTS
+        )));
     }
     if let Some(name) = &args.contact {
         case.set_contact(name, args.springs).map_err(spec_error)?;
@@ -90,6 +95,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         duration: args.duration_s,
         ties: args.ties.clone(),
         gauges: args.gauges.clone(),
+        max_dof: args.max_dof,
     };
     let started = std::time::Instant::now();
     let CaseOutcome { truth, steps, sim } = case::run(&case, &how).map_err(|e| match e {
