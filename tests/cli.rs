@@ -723,3 +723,78 @@ fn a_short_run_reads_as_a_user_expects() {
         "not on the site yet: {wheel}"
     );
 }
+
+#[test]
+fn receptance_reports_a_hammer_test_of_the_default_site() {
+    let o = wildtwin(&[
+        "receptance",
+        "--midspan",
+        "--from-hz",
+        "500",
+        "--to-hz",
+        "1500",
+        "--points",
+        "101",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["frequencies_hz"].as_array().unwrap().len(), 101);
+    let magnitude = v["magnitude_m_per_n"].as_array().unwrap();
+    assert!(magnitude.iter().all(|m| m.as_f64().unwrap() > 0.0));
+    // the pinned-pinned peak of the CP site with 40 ties either side: the
+    // band edge of the long track, 2.2% above the 21-tie site's own mode
+    let peaks: Vec<f64> = v["peaks_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_f64().unwrap())
+        .collect();
+    assert!(peaks.iter().any(|p| (1040.0..1060.0).contains(p)), "{peaks:?}");
+    let dir = scratch("receptance");
+    let csv = dir.join("h.csv");
+    let o = wildtwin(&[
+        "receptance",
+        "--on-tie",
+        "--points",
+        "30",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("response on the tie 10 (rail seat)"),
+        "{}",
+        stdout(&o)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 31);
+    assert!(text.starts_with("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n"));
+}
+
+#[test]
+fn receptance_refuses_a_bad_band_or_point_with_status_2() {
+    for (args, message) in [
+        (
+            vec!["receptance", "--from-hz=-5"],
+            "need 0 < --from-hz < --to-hz <= 100000",
+        ),
+        (
+            vec!["receptance", "--from-hz", "3000", "--to-hz", "20"],
+            "need 0 < --from-hz < --to-hz",
+        ),
+        (
+            vec!["receptance", "--points", "1"],
+            "--points 1: must be from 2 to 100000",
+        ),
+        (
+            vec!["receptance", "--at-m", "500"],
+            "x = 500 m is not on the rail, which runs from",
+        ),
+        (vec!["receptance", "nowhere.toml"], "nowhere.toml"),
+    ] {
+        let o = wildtwin(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+}

@@ -13,6 +13,7 @@
 pub mod case;
 pub mod modes;
 pub mod observers;
+pub mod receptance;
 pub mod stretches;
 
 pub use stretches::{RailThreads, STRETCH_S};

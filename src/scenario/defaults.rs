@@ -75,6 +75,11 @@ pub fn time_step_rule(dt: f64) -> Option<String> {
 /// has nothing more to say. Engineering judgement.
 pub const MAX_ELEMENTS: usize = 1000;
 
+/// The most elements a continuously supported rail may have: 100,000
+/// (10 km at 0.1 m, or 100 m at 1 mm), far beyond any receptance or modal
+/// model of a beam on an elastic foundation. Engineering judgement.
+pub const MAX_CONTINUOUS_ELEMENTS: usize = 100_000;
+
 /// The longest time step a scenario accepts (s): above it the thesis's
 /// contact and pad resonances (1-3 kHz, chapter 3) are not resolved at
 /// all; the model's own check ([`crate::sim::SimError::TimeStepTooCoarse`])

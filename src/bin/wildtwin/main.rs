@@ -17,6 +17,7 @@ mod export;
 mod inspect;
 mod modes;
 mod progress;
+mod receptance;
 mod signals;
 mod simulate;
 mod sweep;
@@ -50,6 +51,10 @@ enum Command {
     /// Summarise a recording: topics, message counts, time span, rates, the
     /// scenario, and every wheel's true contact force.
     Inspect(inspect::InspectArgs),
+    /// The rail's point or transfer receptance of a site's track, as a
+    /// hammer test measures it (direct frequency response with the track's
+    /// own damping): magnitude, phase and peaks, 20 Hz to 3 kHz.
+    Receptance(receptance::ReceptanceArgs),
     /// Rewrite a recording as a Rerun .rrd, logged natively with a
     /// blueprint (needs the `rerun` cargo feature).
     ExportRrd(export::ExportArgs),
@@ -90,6 +95,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Inspect(args) => inspect::run(&args),
+        Command::Receptance(args) => receptance::run(&args),
         Command::ExportRrd(args) => export::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::Evaluate(args) => detect::run_evaluate(&args),

@@ -434,6 +434,16 @@ impl Validator<'_> {
                 format!("must not exceed track.length_m = {length} (got {element_length})"),
             ));
         }
+        let (elements, most) = (
+            length / element_length,
+            crate::scenario::defaults::MAX_CONTINUOUS_ELEMENTS,
+        );
+        if elements > most as f64 {
+            return Err(self.invalid(
+                "track.element_length_m",
+                format!("{elements:.3e} elements over track.length_m, more than the limit of {most}"),
+            ));
+        }
         Ok(Support::Continuous {
             length,
             element_length,

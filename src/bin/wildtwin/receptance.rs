@@ -1,0 +1,174 @@
+//! `wildtwin receptance [SITE]`: the rail's point or transfer receptance
+//! of a site's track, as a hammer test measures it
+//! ([`wildtwin::run::receptance`]).
+
+use super::simulate::site_input;
+use super::{check_output, input_error, write_atomically};
+use anyhow::Result;
+use std::path::PathBuf;
+use wildtwin::run::receptance::{self, Point};
+
+#[derive(clap::Args)]
+#[command(after_help = "Examples:
+  wildtwin receptance                        # over the CP site's middle tie, 20 Hz to 3 kHz
+  wildtwin receptance sites/br-newton-clark.toml --midspan --json
+  wildtwin receptance --at-m 6.096 --response-at-m 6.4 --csv receptance.csv
+  wildtwin receptance --on-tie --from-hz 50 --to-hz 500 --points 40")]
+pub struct ReceptanceArgs {
+    /// The site file [default: the built-in sites/cp-mountain-sub.toml].
+    site: Option<PathBuf>,
+    /// Where the hammer strikes the rail (m, the site's coordinates: tie 0
+    /// at 0 m) [default: over the site's middle tie].
+    #[arg(long)]
+    at_m: Option<f64>,
+    /// Strike at the midspan after the site's middle tie instead.
+    #[arg(long, conflicts_with = "at_m")]
+    midspan: bool,
+    /// Where the response is taken on the rail, for a transfer receptance
+    /// [default: where the hammer strikes].
+    #[arg(long)]
+    response_at_m: Option<f64>,
+    /// Take the response on the tie nearest the hammer (its rail seat)
+    /// instead of the rail [default: off].
+    #[arg(long, conflicts_with = "response_at_m")]
+    on_tie: bool,
+    /// The lowest frequency (Hz).
+    #[arg(long, default_value_t = 20.0)]
+    from_hz: f64,
+    /// The highest frequency (Hz).
+    #[arg(long, default_value_t = 3000.0)]
+    to_hz: f64,
+    /// Frequencies from --from-hz to --to-hz, evenly spaced on a log scale.
+    #[arg(long, default_value_t = 200)]
+    points: usize,
+    /// Ties laid beyond each end of a discrete site, as the site's own, so
+    /// that the waves leaving it die out instead of reflecting.
+    #[arg(long, default_value_t = 40)]
+    extra_ties: usize,
+    /// Print a JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write every frequency's receptance to this CSV file [default: none].
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+/// The highest frequency asked for (Hz): a decade above a hammer test's
+/// 3 kHz and the rail's second Timoshenko branch (about 4.4 kHz).
+const MAX_HZ: f64 = 1e5;
+
+/// The most frequencies one run computes (one factorisation each).
+const MAX_POINTS: usize = 100_000;
+
+fn check_band(args: &ReceptanceArgs) -> Result<()> {
+    let (lo, hi) = (args.from_hz, args.to_hz);
+    if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi && hi <= MAX_HZ) {
+        return Err(input_error(format!(
+            "--from-hz {lo} --to-hz {hi}: need 0 < --from-hz < --to-hz <= {MAX_HZ}"
+        )));
+    }
+    if !(2..=MAX_POINTS).contains(&args.points) {
+        return Err(input_error(format!(
+            "--points {}: must be from 2 to {MAX_POINTS}",
+            args.points
+        )));
+    }
+    Ok(())
+}
+
+pub fn run(args: &ReceptanceArgs) -> Result<()> {
+    check_band(args)?;
+    if let Some(path) = &args.csv {
+        check_output(path)?;
+    }
+    let (input, site) = site_input(args.site.as_deref())?;
+    let extra = if site.line().is_some() { args.extra_ties } else { 0 };
+    let track = receptance::hammer_track(&site, extra);
+    let (drive_x, tie) = strike(&site, args);
+    let drive = Point::Rail { x: drive_x };
+    let response = match (args.response_at_m, args.on_tie) {
+        (Some(x), _) => Point::Rail { x },
+        (None, true) => match tie {
+            Some(t) => Point::Tie { tie: t + extra },
+            None => return Err(input_error(format!("--on-tie: {} has no ties", input.name))),
+        },
+        (None, false) => drive,
+    };
+    let frequencies = receptance::log_spaced(args.from_hz, args.to_hz, args.points);
+    let h = receptance::receptance(&track, &drive, &response, &frequencies)
+        .map_err(|e| input_error(format!("{}: {e}", input.name)))?;
+    let peaks = receptance::peaks(&frequencies, &h);
+    let magnitude: Vec<f64> = h.iter().map(|v| v.norm()).collect();
+    let phase: Vec<f64> = h.iter().map(|v| v.arg().to_degrees()).collect();
+    let response_name = match response {
+        Point::Tie { tie } => format!("tie {} (rail seat)", tie - extra),
+        Point::Rail { x } | Point::RailOf { x, .. } => format!("rail at {x} m"),
+    };
+    if let Some(path) = &args.csv {
+        let mut text = String::from("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n");
+        for ((f, v), (m, p)) in frequencies.iter().zip(&h).zip(magnitude.iter().zip(&phase)) {
+            text += &format!("{f},{m:e},{p},{:e},{:e}\n", v.re, v.im);
+        }
+        write_atomically(path, text)?;
+    }
+    if args.json {
+        return super::print_json(&serde_json::json!({
+            "site": site.name,
+            "drive": format!("rail at {drive_x} m"),
+            "response": response_name,
+            "dof": track.matrices.dof(),
+            "frequencies_hz": frequencies,
+            "magnitude_m_per_n": magnitude,
+            "phase_deg": phase,
+            "peaks_hz": peaks,
+        }));
+    }
+    say!(
+        "{}: receptance, hammer on the rail at {drive_x} m, response on the {response_name}; {} freedoms",
+        site.name,
+        track.matrices.dof()
+    );
+    say!("{:>12} {:>14} {:>10}", "frequency_hz", "|H|_m_per_N", "phase_deg");
+    let every = frequencies.len().div_ceil(25);
+    for i in (0..frequencies.len()).filter(|i| i % every == 0 || *i == frequencies.len() - 1) {
+        say!(
+            "{:>12.1} {:>14.4e} {:>10.1}",
+            frequencies[i],
+            magnitude[i],
+            phase[i]
+        );
+    }
+    let listed: Vec<String> = peaks.iter().map(|f| format!("{f:.1}")).collect();
+    say!(
+        "peaks (Hz): {}",
+        if listed.is_empty() {
+            "none".into()
+        } else {
+            listed.join(", ")
+        }
+    );
+    Ok(())
+}
+
+/// Where the hammer strikes (m) and the site tie nearest it, if the site
+/// has ties: `--at-m`, the midspan after the middle tie, or over it.
+fn strike(site: &wildtwin::scenario::site::Site, args: &ReceptanceArgs) -> (f64, Option<usize>) {
+    let ties = site.track.support.ties();
+    if ties.is_empty() {
+        let rail_length = match &site.track.support {
+            wildtwin::model::track::Support::Continuous { length, .. } => *length,
+            _ => 0.0,
+        };
+        return (args.at_m.unwrap_or(rail_length / 2.0), None);
+    }
+    let middle = ties.len() / 2;
+    let x = match (args.at_m, args.midspan) {
+        (Some(x), _) => x,
+        (None, true) if middle + 1 < ties.len() => (ties[middle].x + ties[middle + 1].x) / 2.0,
+        _ => ties[middle].x,
+    };
+    let nearest = (0..ties.len())
+        .min_by(|&a, &b| (ties[a].x - x).abs().total_cmp(&(ties[b].x - x).abs()))
+        .unwrap_or(middle);
+    (x, Some(nearest))
+}
