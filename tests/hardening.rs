@@ -649,106 +649,110 @@ fn shipped(folder: &str, ext: &str) -> Vec<PathBuf> {
     files
 }
 
+/// How one kind of input file is fuzzed: the files, the edit, the name
+/// the edited copy is written under, how it is read and validated, and
+/// what its messages name besides the file (a key, or a profile's line).
+struct Fuzzed<'a> {
+    files: Vec<PathBuf>,
+    edits: usize,
+    edit: fn(&str, &mut Seeded) -> (String, String),
+    written_as: &'a str,
+    plan: &'a dyn Fn(&Path) -> Output,
+    names: &'a str,
+}
+
+/// `fuzzed.edits` seeded edits of each of its files through its plan,
+/// each held to [`holds`]: (cases, exit-2 refusals).
+fn fuzz(dir: &Path, fuzzed: &Fuzzed, rng: &mut Seeded) -> (usize, usize) {
+    let (mut cases, mut refused) = (0, 0);
+    for original in &fuzzed.files {
+        let text = std::fs::read_to_string(original)
+            .unwrap()
+            .replace("\"../", &format!("\"{MANIFEST}/"));
+        for i in 0..fuzzed.edits {
+            let (edited, what) = (fuzzed.edit)(&text, rng);
+            let path = dir.join(fuzzed.written_as);
+            std::fs::write(&path, edited).unwrap();
+            let o = (fuzzed.plan)(&path);
+            let case = format!("{} edit {i}, {what}", original.display());
+            holds(&o, fuzzed.written_as, fuzzed.names, &case);
+            cases += 1;
+            refused += usize::from(o.status.code() == Some(2));
+        }
+    }
+    (cases, refused)
+}
+
 #[test]
 fn seeded_edits_of_every_shipped_input_file_exit_0_or_2_naming_file_and_key() {
     let dir = scratch("fuzz-inputs");
     std::os::unix::fs::symlink(Path::new(MANIFEST).join("consists/wheels"), dir.join("wheels")).unwrap();
     let site = Path::new(MANIFEST).join("sites/cp-mountain-sub.toml");
     let consist = Path::new(MANIFEST).join("consists/cp-test-wheelset.toml");
+    let uses_profile = std::fs::read_to_string(&consist)
+        .unwrap()
+        .replace(
+            "tread = \"haversine-flat\"",
+            "tread = \"profile\"\nfile = \"profile-edited.csv\"",
+        )
+        .replace("length_mm = 50.0\n", "");
+    let profile_consist = dir.join("profile-consist.toml");
+    std::fs::write(&profile_consist, uses_profile).unwrap();
+    let detector = vec![Path::new(MANIFEST).join("detector/config/default.toml")];
+    let (on_site, with_consist, with_profile, with_detector, sweep) = (
+        |path: &Path| plan_one_run(&dir, path, &consist, None),
+        |path: &Path| plan_one_run(&dir, &site, path, None),
+        |_: &Path| plan_one_run(&dir, &site, &profile_consist, None),
+        |path: &Path| plan_one_run(&dir, &site, &consist, Some(path)),
+        |path: &Path| run_within(&["sweep", "plan", path.to_str().unwrap()], 10),
+    );
+    let kinds = [
+        Fuzzed {
+            files: shipped("sites", "toml"),
+            edits: 12,
+            edit: edit_toml,
+            written_as: "site-edited.toml",
+            plan: &on_site,
+            names: "key `",
+        },
+        Fuzzed {
+            files: shipped("consists", "toml"),
+            edits: 12,
+            edit: edit_toml,
+            written_as: "consist-edited.toml",
+            plan: &with_consist,
+            names: "key `",
+        },
+        Fuzzed {
+            files: shipped("consists/wheels", "csv"),
+            edits: 4,
+            edit: edit_profile,
+            written_as: "profile-edited.csv",
+            plan: &with_profile,
+            names: "line ",
+        },
+        Fuzzed {
+            files: detector,
+            edits: 24,
+            edit: edit_toml,
+            written_as: "detector-edited.toml",
+            plan: &with_detector,
+            names: "key `",
+        },
+        Fuzzed {
+            files: shipped("sweeps", "toml"),
+            edits: 8,
+            edit: edit_toml,
+            written_as: "sweep-edited.toml",
+            plan: &sweep,
+            names: "key `",
+        },
+    ];
     let mut rng = Seeded(0x5eed_2026_1217);
-    let (mut cases, mut refused) = (0, 0);
-    let mut tally = |o: &Output| {
-        cases += 1;
-        refused += usize::from(o.status.code() == Some(2));
-    };
-    for original in shipped("sites", "toml") {
-        let text = std::fs::read_to_string(&original).unwrap();
-        for i in 0..12 {
-            let (edited, what) = edit_toml(&text, &mut rng);
-            let path = dir.join("site-edited.toml");
-            std::fs::write(&path, edited).unwrap();
-            let o = plan_one_run(&dir, &path, &consist, None);
-            holds(
-                &o,
-                "site-edited.toml",
-                "key `",
-                &format!("{} edit {i}, {what}", original.display()),
-            );
-            tally(&o);
-        }
-    }
-    for original in shipped("consists", "toml") {
-        let text = std::fs::read_to_string(&original).unwrap();
-        for i in 0..12 {
-            let (edited, what) = edit_toml(&text, &mut rng);
-            let path = dir.join("consist-edited.toml");
-            std::fs::write(&path, edited).unwrap();
-            let o = plan_one_run(&dir, &site, &path, None);
-            holds(
-                &o,
-                "consist-edited.toml",
-                "key `",
-                &format!("{} edit {i}, {what}", original.display()),
-            );
-            tally(&o);
-        }
-    }
-    let wheelset = std::fs::read_to_string(&consist).unwrap();
-    for original in shipped("consists/wheels", "csv") {
-        let text = std::fs::read_to_string(&original).unwrap();
-        for i in 0..4 {
-            let (edited, what) = edit_profile(&text, &mut rng);
-            std::fs::write(dir.join("profile-edited.csv"), edited).unwrap();
-            let path = dir.join("profile-consist.toml");
-            let uses_profile = wheelset
-                .replace(
-                    "tread = \"haversine-flat\"",
-                    "tread = \"profile\"\nfile = \"profile-edited.csv\"",
-                )
-                .replace("length_mm = 50.0\n", "");
-            std::fs::write(&path, uses_profile).unwrap();
-            let o = plan_one_run(&dir, &site, &path, None);
-            holds(
-                &o,
-                "profile-edited.csv",
-                "line ",
-                &format!("{} edit {i}, {what}", original.display()),
-            );
-            tally(&o);
-        }
-    }
-    let detector = std::fs::read_to_string(Path::new(MANIFEST).join("detector/config/default.toml")).unwrap();
-    for i in 0..24 {
-        let (edited, what) = edit_toml(&detector, &mut rng);
-        let path = dir.join("detector-edited.toml");
-        std::fs::write(&path, edited).unwrap();
-        let o = plan_one_run(&dir, &site, &consist, Some(&path));
-        holds(
-            &o,
-            "detector-edited.toml",
-            "key `",
-            &format!("detector edit {i}, {what}"),
-        );
-        tally(&o);
-    }
-    for original in shipped("sweeps", "toml") {
-        let text = std::fs::read_to_string(&original)
-            .unwrap()
-            .replace("\"../", &format!("\"{MANIFEST}/"));
-        for i in 0..8 {
-            let (edited, what) = edit_toml(&text, &mut rng);
-            let path = dir.join("sweep-edited.toml");
-            std::fs::write(&path, edited).unwrap();
-            let o = run_within(&["sweep", "plan", path.to_str().unwrap()], 10);
-            holds(
-                &o,
-                "sweep-edited.toml",
-                "key `",
-                &format!("{} edit {i}, {what}", original.display()),
-            );
-            tally(&o);
-        }
-    }
+    let (cases, refused) = kinds
+        .iter()
+        .map(|kind| fuzz(&dir, kind, &mut rng))
+        .fold((0, 0), |(a, b), (c, d)| (a + c, b + d));
     assert!(
         refused * 3 > cases,
         "most edits break a rule: {refused} of {cases} refused"
