@@ -792,6 +792,14 @@ fn receptance_refuses_a_bad_band_or_point_with_status_2() {
             "x = 500 m is not on the rail, which runs from",
         ),
         (vec!["receptance", "nowhere.toml"], "nowhere.toml"),
+        (
+            vec!["receptance", "--extra-ties", "1000000"],
+            "--extra-ties 1000000: must be at most 1000",
+        ),
+        (
+            vec!["receptance", "sites/fig-3-9-car-wheel-track.toml", "--on-tie"],
+            "--on-tie: sites/fig-3-9-car-wheel-track.toml has no ties",
+        ),
     ] {
         let o = wildtwin(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

@@ -57,6 +57,11 @@ pub struct ReceptanceArgs {
 /// 3 kHz and the rail's second Timoshenko branch (about 4.4 kHz).
 const MAX_HZ: f64 = 1e5;
 
+/// The most ties laid beyond each end: 1000, hundreds of decay lengths
+/// of the rail (the 40 of the default already quench the waves leaving
+/// the site).
+const MAX_EXTRA_TIES: usize = 1000;
+
 /// The most frequencies one run computes (one factorisation each).
 const MAX_POINTS: usize = 100_000;
 
@@ -65,6 +70,12 @@ fn check_band(args: &ReceptanceArgs) -> Result<()> {
     if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi && hi <= MAX_HZ) {
         return Err(input_error(format!(
             "--from-hz {lo} --to-hz {hi}: need 0 < --from-hz < --to-hz <= {MAX_HZ}"
+        )));
+    }
+    if args.extra_ties > MAX_EXTRA_TIES {
+        return Err(input_error(format!(
+            "--extra-ties {}: must be at most {MAX_EXTRA_TIES}",
+            args.extra_ties
         )));
     }
     if !(2..=MAX_POINTS).contains(&args.points) {
@@ -85,6 +96,7 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
     let extra = if site.line().is_some() { args.extra_ties } else { 0 };
     let track = receptance::hammer_track(&site, extra);
     let (drive_x, tie) = strike(&site, args);
+    let drive_x = (drive_x * 1e6).round() / 1e6; // no float noise in what is printed
     let drive = Point::Rail { x: drive_x };
     let response = match (args.response_at_m, args.on_tie) {
         (Some(x), _) => Point::Rail { x },
