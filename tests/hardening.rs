@@ -753,6 +753,7 @@ fn seeded_edits_of_every_shipped_input_file_exit_0_or_2_naming_file_and_key() {
         .iter()
         .map(|kind| fuzz(&dir, kind, &mut rng))
         .fold((0, 0), |(a, b), (c, d)| (a + c, b + d));
+    eprintln!("{refused} of {cases} edits refused, the rest accepted");
     assert!(
         refused * 3 > cases,
         "most edits break a rule: {refused} of {cases} refused"
