@@ -48,6 +48,7 @@ pub mod evaluate;
 pub mod instrument;
 pub mod model;
 pub mod numerics;
+pub mod plot;
 pub mod record;
 pub mod run;
 pub mod scenario;

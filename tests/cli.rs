@@ -769,6 +769,22 @@ fn receptance_reports_a_hammer_test_of_the_default_site() {
     );
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 31);
+    let html = dir.join("h.html");
+    let o = wildtwin(&[
+        "receptance",
+        "--midspan",
+        "--points",
+        "40",
+        "--plot",
+        html.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert_eq!(page.matches("<svg ").count(), 2, "magnitude and phase");
+    assert!(
+        page.contains("<p>Peaks: ") && page.contains("1.00e-9"),
+        "peaks, decade ticks: {page}"
+    );
     assert!(text.starts_with("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n"));
 }
 

@@ -6,6 +6,7 @@ use super::simulate::site_input;
 use super::{check_output, input_error, write_atomically};
 use anyhow::Result;
 use std::path::PathBuf;
+use wildtwin::plot::{Plot, Scale, Series, Style, escape, page_head};
 use wildtwin::run::receptance::{self, Point};
 
 #[derive(clap::Args)]
@@ -13,7 +14,8 @@ use wildtwin::run::receptance::{self, Point};
   wildtwin receptance                        # over the CP site's middle tie, 20 Hz to 3 kHz
   wildtwin receptance sites/br-newton-clark.toml --midspan --json
   wildtwin receptance --at-m 6.096 --response-at-m 6.4 --csv receptance.csv
-  wildtwin receptance --on-tie --from-hz 50 --to-hz 500 --points 40")]
+  wildtwin receptance --on-tie --from-hz 50 --to-hz 500 --points 40
+  wildtwin receptance --midspan --plot receptance.html  # magnitude and phase plots")]
 pub struct ReceptanceArgs {
     /// The site file [default: the built-in sites/cp-mountain-sub.toml].
     site: Option<PathBuf>,
@@ -51,6 +53,10 @@ pub struct ReceptanceArgs {
     /// Write every frequency's receptance to this CSV file [default: none].
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Write an HTML page with the magnitude (log-log) and phase plots and
+    /// the peaks [default: none].
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 /// The highest frequency asked for (Hz): a decade above a hammer test's
@@ -89,7 +95,7 @@ fn check_band(args: &ReceptanceArgs) -> Result<()> {
 
 pub fn run(args: &ReceptanceArgs) -> Result<()> {
     check_band(args)?;
-    if let Some(path) = &args.csv {
+    for path in [&args.csv, &args.plot].into_iter().flatten() {
         check_output(path)?;
     }
     let (input, site) = site_input(args.site.as_deref())?;
@@ -123,6 +129,13 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
         }
         write_atomically(path, text)?;
     }
+    let described = format!(
+        "{}: hammer on the rail at {drive_x} m, response on the {response_name}",
+        site.name
+    );
+    if let Some(path) = &args.plot {
+        write_atomically(path, page(&described, &frequencies, &magnitude, &phase, &peaks))?;
+    }
     if args.json {
         return super::print_json(&serde_json::json!({
             "site": site.name,
@@ -135,11 +148,7 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
             "peaks_hz": peaks,
         }));
     }
-    say!(
-        "{}: receptance, hammer on the rail at {drive_x} m, response on the {response_name}; {} freedoms",
-        site.name,
-        track.matrices.dof()
-    );
+    say!("{described}; {} freedoms", track.matrices.dof());
     say!("{:>12} {:>14} {:>10}", "frequency_hz", "|H|_m_per_N", "phase_deg");
     let every = frequencies.len().div_ceil(25);
     for i in (0..frequencies.len()).filter(|i| i % every == 0 || *i == frequencies.len() - 1) {
@@ -183,4 +192,57 @@ fn strike(site: &wildtwin::scenario::site::Site, args: &ReceptanceArgs) -> (f64,
         .min_by(|&a, &b| (ties[a].x - x).abs().total_cmp(&(ties[b].x - x).abs()))
         .unwrap_or(middle);
     (x, Some(nearest))
+}
+
+/// The receptance as an HTML page: magnitude on log-log axes and phase on
+/// a log frequency axis ([`wildtwin::plot`]), and the peaks.
+fn page(described: &str, frequencies: &[f64], magnitude: &[f64], phase: &[f64], peaks: &[f64]) -> String {
+    let curve = |name: &str, values: &[f64]| Series {
+        name: name.into(),
+        points: frequencies.iter().copied().zip(values.iter().copied()).collect(),
+        style: Style::Curve,
+        colour: 0,
+    };
+    let plot = |title: &str, y_label: &str, series: Series, y_scale: Scale| Plot {
+        title: title.into(),
+        x_label: "frequency (Hz)".into(),
+        y_label: y_label.into(),
+        series: vec![series],
+        diagonal: false,
+        range: None,
+        scale: [Scale::Log, y_scale],
+    };
+    let plots = [
+        plot(
+            "Receptance magnitude",
+            "|H| (m/N)",
+            curve("|H|", magnitude),
+            Scale::Log,
+        ),
+        plot(
+            "Receptance phase",
+            "phase (deg)",
+            curve("phase", phase),
+            Scale::Linear,
+        ),
+    ];
+    let listed: Vec<String> = peaks.iter().map(|f| format!("{f:.1} Hz")).collect();
+    let mut s = page_head(&format!("wildtwin receptance: {described}"));
+    s += &format!(
+        "<h1>Track receptance</h1>\n<p>{}</p>\n<p>Peaks: {}.</p>\n",
+        escape(described),
+        if listed.is_empty() {
+            "none".into()
+        } else {
+            listed.join(", ")
+        }
+    );
+    for p in &plots {
+        s += &format!(
+            "<figure><figcaption>{}</figcaption>{}</figure>\n",
+            escape(&p.title),
+            p.svg()
+        );
+    }
+    s + "</body></html>\n"
 }
