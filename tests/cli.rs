@@ -785,6 +785,30 @@ fn receptance_reports_a_hammer_test_of_the_default_site() {
         page.contains("<p>Peaks: ") && page.contains("1.00e-9"),
         "peaks, decade ticks: {page}"
     );
+    // the CP test car's 650 kg unsprung mass on a linearised Hertz contact:
+    // one coupled wheel/track resonance, in the thesis's 30-60 Hz (section 3.3.1)
+    let o = wildtwin(&[
+        "receptance",
+        "--wheel-mass-kg",
+        "650",
+        "--contact-stiffness-n-per-m",
+        "1.4e9",
+        "--from-hz",
+        "20",
+        "--to-hz",
+        "500",
+        "--points",
+        "60",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let coupled = v["wheel"]["coupled_resonances_hz"].as_array().unwrap();
+    assert_eq!(coupled.len(), 1, "{coupled:?}");
+    assert!(
+        (30.0..60.0).contains(&coupled[0].as_f64().unwrap()),
+        "{coupled:?}"
+    );
     assert!(text.starts_with("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n"));
 }
 
@@ -808,6 +832,10 @@ fn receptance_refuses_a_bad_band_or_point_with_status_2() {
             "x = 500 m is not on the rail, which runs from",
         ),
         (vec!["receptance", "nowhere.toml"], "nowhere.toml"),
+        (
+            vec!["receptance", "--wheel-mass-kg", "1e300"],
+            "--wheel-mass-kg: 1e300 is out of the plausible range of a mass",
+        ),
         (
             vec!["receptance", "--extra-ties", "1000000"],
             "--extra-ties 1000000: must be at most 1000",

@@ -212,6 +212,86 @@ pub fn peaks(frequencies_hz: &[f64], h: &[c64]) -> Vec<f64> {
         .collect()
 }
 
+/// A wheel on the rail, for the coupled wheel/rail resonance: an unsprung
+/// mass (Model I, eq 2.1) on the contact's linearised stiffness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelOnRail {
+    /// The unsprung mass (kg).
+    pub mass: f64,
+    /// The contact's stiffness (N/m), or `None` for a wheel held rigidly
+    /// to the rail (as `modes --wheel` attaches it).
+    pub contact_stiffness: Option<f64>,
+}
+
+impl WheelOnRail {
+    /// The wheel's receptance at `f` (Hz): a free mass, `-1 / (M omega^2)`.
+    pub fn receptance(&self, f: f64) -> c64 {
+        c64::new(-1.0 / (self.mass * (2.0 * PI * f).powi(2)), 0.0)
+    }
+
+    /// The contact spring's receptance, `1 / k_H`.
+    pub fn contact_receptance(&self) -> c64 {
+        c64::new(self.contact_stiffness.map_or(0.0, |k| 1.0 / k), 0.0)
+    }
+
+    /// `H_w + H_c + H_r` at `f` for the rail's receptance `rail`: zero at a
+    /// coupled resonance, where the wheel and the track through the contact
+    /// spring vibrate with no force from outside (the frequency equation of
+    /// the wheel-track system; eq 3.13 estimates its first root).
+    pub fn coupled(&self, f: f64, rail: c64) -> c64 {
+        self.receptance(f) + self.contact_receptance() + rail
+    }
+}
+
+/// The coupled wheel/rail resonances of `wheel` on the rail at `at`: the
+/// local minima of `|H_w + H_c + H_r|` over `frequencies_hz` (with the
+/// rail's receptance `rail` there) where the wheel's part and the track's
+/// cancel (the sum smaller than either: a crossing of the two curves, not
+/// a dip of the rail's), each refined by a golden-section search between
+/// its neighbours with a solve at each trial frequency, to a relative 1e-6.
+pub fn coupled_resonances(
+    track: &Track,
+    at: &Point,
+    wheel: &WheelOnRail,
+    frequencies_hz: &[f64],
+    rail: &[c64],
+) -> Result<Vec<f64>, ReceptanceError> {
+    let sum: Vec<f64> = frequencies_hz
+        .iter()
+        .zip(rail)
+        .map(|(&f, &h)| wheel.coupled(f, h).norm())
+        .collect();
+    let mismatch = |f: f64| -> Result<f64, ReceptanceError> {
+        let h = receptance(track, at, at, &[f])?[0];
+        Ok(wheel.coupled(f, h).norm())
+    };
+    let golden = (5f64.sqrt() - 1.0) / 2.0;
+    let mut found = Vec::new();
+    let cancels = |i: usize| {
+        let track_part = (rail[i] + wheel.contact_receptance()).norm();
+        sum[i] < track_part && sum[i] < wheel.receptance(frequencies_hz[i]).norm()
+    };
+    let minima = (1..sum.len().saturating_sub(1)).filter(|&i| sum[i] < sum[i - 1] && sum[i] <= sum[i + 1]);
+    for i in minima.filter(|&i| cancels(i)) {
+        let (mut a, mut b) = (frequencies_hz[i - 1], frequencies_hz[i + 1]);
+        let (mut c, mut d) = (b - golden * (b - a), a + golden * (b - a));
+        let (mut fc, mut fd) = (mismatch(c)?, mismatch(d)?);
+        while b - a > 1e-6 * b {
+            if fc < fd {
+                (b, d, fd) = (d, c, fc);
+                c = b - golden * (b - a);
+                fc = mismatch(c)?;
+            } else {
+                (a, c, fc) = (c, d, fd);
+                d = a + golden * (b - a);
+                fd = mismatch(d)?;
+            }
+        }
+        found.push((a + b) / 2.0);
+    }
+    Ok(found)
+}
+
 /// An infinite uniform beam on a damped Winkler foundation (the thesis's
 /// TBEF, or with `shear_stiffness = None` its EBEF), for the closed-form
 /// point receptance.
@@ -468,5 +548,51 @@ mod against_modes {
             receptance(&track, &a, &a, &[-5.0]),
             Err(ReceptanceError::BadFrequency(_))
         ));
+    }
+}
+
+#[cfg(test)]
+mod coupled_wheel {
+    use super::*;
+    use crate::model::modal::AttachedWheel;
+    use crate::run::modes;
+    use crate::scenario::presets::{ModalSubject, builtin_site};
+
+    #[test]
+    fn a_rigid_wheels_coupled_resonance_is_the_mode_of_the_wheel_on_the_track() {
+        // Fig 3.9's track, a 900 kg wheel rigidly on the rail at 8.12 m:
+        // the zero of H_w + H_r is the first mode `modes --wheel` finds
+        let site = builtin_site("fig-3-9-car-wheel-track.toml").unwrap();
+        let subject = ModalSubject::Track {
+            site: Box::new(site.clone()),
+            wheels: vec![AttachedWheel {
+                x: 8.12,
+                mass: 900.0,
+                sprung: None,
+            }],
+        };
+        let mode = modes::analyse(&subject, 1, false).unwrap().frequencies[0];
+        let track = hammer_track(&site, 0);
+        let at = Point::Rail { x: 8.12 };
+        let frequencies = log_spaced(20.0, 120.0, 41);
+        let rail = receptance(&track, &at, &at, &frequencies).unwrap();
+        let wheel = WheelOnRail {
+            mass: 900.0,
+            contact_stiffness: None,
+        };
+        let found = coupled_resonances(&track, &at, &wheel, &frequencies, &rail).unwrap();
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(
+            (found[0] / mode - 1.0).abs() < 1e-4,
+            "{} Hz against the mode's {mode} Hz",
+            found[0]
+        );
+        // a contact spring in series softens the coupling: the resonance falls
+        let soft = WheelOnRail {
+            contact_stiffness: Some(1.0e9),
+            ..wheel
+        };
+        let lower = coupled_resonances(&track, &at, &soft, &frequencies, &rail).unwrap();
+        assert!(lower[0] < found[0], "{lower:?} against {found:?}");
     }
 }

@@ -7,7 +7,8 @@ use super::{check_output, input_error, write_atomically};
 use anyhow::Result;
 use std::path::PathBuf;
 use wildtwin::plot::{Plot, Scale, Series, Style, escape, page_head};
-use wildtwin::run::receptance::{self, Point};
+use wildtwin::run::receptance::{self, Point, WheelOnRail};
+use wildtwin::scenario::file::implausible;
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
@@ -15,7 +16,8 @@ use wildtwin::run::receptance::{self, Point};
   wildtwin receptance sites/br-newton-clark.toml --midspan --json
   wildtwin receptance --at-m 6.096 --response-at-m 6.4 --csv receptance.csv
   wildtwin receptance --on-tie --from-hz 50 --to-hz 500 --points 40
-  wildtwin receptance --midspan --plot receptance.html  # magnitude and phase plots")]
+  wildtwin receptance --midspan --plot receptance.html  # magnitude and phase plots
+  wildtwin receptance --wheel-mass-kg 650 --contact-stiffness-n-per-m 1.4e9 --from-hz 20 --to-hz 500")]
 pub struct ReceptanceArgs {
     /// The site file [default: the built-in sites/cp-mountain-sub.toml].
     site: Option<PathBuf>,
@@ -47,6 +49,16 @@ pub struct ReceptanceArgs {
     /// that the waves leaving it die out instead of reflecting.
     #[arg(long, default_value_t = 40)]
     extra_ties: usize,
+    /// A wheel of this unsprung mass on the rail where the hammer strikes:
+    /// its receptance, and the coupled wheel/rail resonances, where
+    /// `H_wheel + H_contact + H_rail = 0` [default: none].
+    #[arg(long)]
+    wheel_mass_kg: Option<f64>,
+    /// With --wheel-mass-kg: the contact's linearised stiffness, in series
+    /// (about 1.4e9 N/m for a loaded freight wheel, eq 1.2) [default:
+    /// rigid, as `modes --wheel` attaches a wheel].
+    #[arg(long, requires = "wheel_mass_kg")]
+    contact_stiffness_n_per_m: Option<f64>,
     /// Print a JSON object instead of the table.
     #[arg(long)]
     json: bool,
@@ -93,8 +105,32 @@ fn check_band(args: &ReceptanceArgs) -> Result<()> {
     Ok(())
 }
 
+/// The wheel the arguments put on the rail, its numbers checked.
+fn wheel(args: &ReceptanceArgs) -> Result<Option<WheelOnRail>> {
+    let Some(mass) = args.wheel_mass_kg else {
+        return Ok(None);
+    };
+    let checked = |flag: &str, key: &str, v: f64| -> Result<f64> {
+        match implausible(key, v) {
+            _ if !(v.is_finite() && v > 0.0) => {
+                Err(input_error(format!("{flag} {v}: must be a finite number > 0")))
+            }
+            Some(why) => Err(input_error(format!("{flag}: {why}"))),
+            None => Ok(v),
+        }
+    };
+    Ok(Some(WheelOnRail {
+        mass: checked("--wheel-mass-kg", "wheel_mass_kg", mass)?,
+        contact_stiffness: args
+            .contact_stiffness_n_per_m
+            .map(|k| checked("--contact-stiffness-n-per-m", "contact_stiffness_n_per_m", k))
+            .transpose()?,
+    }))
+}
+
 pub fn run(args: &ReceptanceArgs) -> Result<()> {
     check_band(args)?;
+    let wheel = wheel(args)?;
     for path in [&args.csv, &args.plot].into_iter().flatten() {
         check_output(path)?;
     }
@@ -116,6 +152,15 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
     let h = receptance::receptance(&track, &drive, &response, &frequencies)
         .map_err(|e| input_error(format!("{}: {e}", input.name)))?;
     let peaks = receptance::peaks(&frequencies, &h);
+    let coupled = match &wheel {
+        Some(w) => receptance::coupled_resonances(&track, &drive, w, &frequencies, &h)
+            .map_err(|e| input_error(format!("{}: {e}", input.name)))?,
+        None => Vec::new(),
+    };
+    let wheel_magnitude: Vec<f64> = match &wheel {
+        Some(w) => frequencies.iter().map(|&f| w.receptance(f).norm()).collect(),
+        None => Vec::new(),
+    };
     let magnitude: Vec<f64> = h.iter().map(|v| v.norm()).collect();
     let phase: Vec<f64> = h.iter().map(|v| v.arg().to_degrees()).collect();
     let response_name = match response {
@@ -134,7 +179,19 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
         site.name
     );
     if let Some(path) = &args.plot {
-        write_atomically(path, page(&described, &frequencies, &magnitude, &phase, &peaks))?;
+        let wheel_curve = wheel.map(|w| {
+            let contact = w.contact_receptance();
+            let rail_and_contact: Vec<f64> = h.iter().map(|v| (v + contact).norm()).collect();
+            (wheel_magnitude.clone(), rail_and_contact, coupled.clone())
+        });
+        let curves = Curves {
+            frequencies: &frequencies,
+            magnitude: &magnitude,
+            phase: &phase,
+            peaks: &peaks,
+            wheel: wheel_curve,
+        };
+        write_atomically(path, page(&described, &curves))?;
     }
     if args.json {
         return super::print_json(&serde_json::json!({
@@ -146,6 +203,12 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
             "magnitude_m_per_n": magnitude,
             "phase_deg": phase,
             "peaks_hz": peaks,
+            "wheel": wheel.map(|w| serde_json::json!({
+                "mass_kg": w.mass,
+                "contact_stiffness_n_per_m": w.contact_stiffness,
+                "magnitude_m_per_n": wheel_magnitude,
+                "coupled_resonances_hz": coupled,
+            })),
         }));
     }
     say!("{described}; {} freedoms", track.matrices.dof());
@@ -168,6 +231,21 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
             listed.join(", ")
         }
     );
+    if let Some(w) = &wheel {
+        let listed: Vec<String> = coupled.iter().map(|f| format!("{f:.2}")).collect();
+        let contact = w
+            .contact_stiffness
+            .map_or("held rigidly".into(), |k| format!("on a {k:e} N/m contact"));
+        say!(
+            "a {} kg wheel {contact}: coupled wheel/rail resonances (Hz): {}",
+            w.mass,
+            if listed.is_empty() {
+                "none in the band".into()
+            } else {
+                listed.join(", ")
+            }
+        );
+    }
     Ok(())
 }
 
@@ -194,49 +272,73 @@ fn strike(site: &wildtwin::scenario::site::Site, args: &ReceptanceArgs) -> (f64,
     (x, Some(nearest))
 }
 
+/// What the page plots: the rail's receptance and, with a wheel, its
+/// receptance, the rail's and the contact's together, and the coupled
+/// resonances.
+struct Curves<'a> {
+    frequencies: &'a [f64],
+    magnitude: &'a [f64],
+    phase: &'a [f64],
+    peaks: &'a [f64],
+    wheel: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
 /// The receptance as an HTML page: magnitude on log-log axes and phase on
-/// a log frequency axis ([`wildtwin::plot`]), and the peaks.
-fn page(described: &str, frequencies: &[f64], magnitude: &[f64], phase: &[f64], peaks: &[f64]) -> String {
-    let curve = |name: &str, values: &[f64]| Series {
+/// a log frequency axis ([`wildtwin::plot`]), the peaks, and with a wheel
+/// its receptance against the rail's and the contact's, whose crossings
+/// are the coupled resonances.
+fn page(described: &str, c: &Curves) -> String {
+    let curve = |name: &str, values: &[f64], colour: usize| Series {
         name: name.into(),
-        points: frequencies.iter().copied().zip(values.iter().copied()).collect(),
+        points: c
+            .frequencies
+            .iter()
+            .copied()
+            .zip(values.iter().copied())
+            .collect(),
         style: Style::Curve,
-        colour: 0,
+        colour,
     };
-    let plot = |title: &str, y_label: &str, series: Series, y_scale: Scale| Plot {
+    let plot = |title: &str, y_label: &str, series: Vec<Series>, y_scale: Scale| Plot {
         title: title.into(),
         x_label: "frequency (Hz)".into(),
         y_label: y_label.into(),
-        series: vec![series],
+        series,
         diagonal: false,
         range: None,
         scale: [Scale::Log, y_scale],
     };
+    let mut magnitudes = vec![curve("|H| rail", c.magnitude, 0)];
+    if let Some((wheel, rail_and_contact, _)) = &c.wheel {
+        magnitudes.push(curve("|H| wheel", wheel, 1));
+        magnitudes.push(curve("|H| rail + contact", rail_and_contact, 2));
+    }
     let plots = [
-        plot(
-            "Receptance magnitude",
-            "|H| (m/N)",
-            curve("|H|", magnitude),
-            Scale::Log,
-        ),
+        plot("Receptance magnitude", "|H| (m/N)", magnitudes, Scale::Log),
         plot(
             "Receptance phase",
             "phase (deg)",
-            curve("phase", phase),
+            vec![curve("phase", c.phase, 0)],
             Scale::Linear,
         ),
     ];
-    let listed: Vec<String> = peaks.iter().map(|f| format!("{f:.1} Hz")).collect();
-    let mut s = page_head(&format!("wildtwin receptance: {described}"));
-    s += &format!(
-        "<h1>Track receptance</h1>\n<p>{}</p>\n<p>Peaks: {}.</p>\n",
-        escape(described),
+    let hz = |list: &[f64]| -> String {
+        let listed: Vec<String> = list.iter().map(|f| format!("{f:.1} Hz")).collect();
         if listed.is_empty() {
             "none".into()
         } else {
             listed.join(", ")
         }
+    };
+    let mut s = page_head(&format!("wildtwin receptance: {described}"));
+    s += &format!(
+        "<h1>Track receptance</h1>\n<p>{}</p>\n<p>Peaks: {}.</p>\n",
+        escape(described),
+        hz(c.peaks)
     );
+    if let Some((_, _, coupled)) = &c.wheel {
+        s += &format!("<p>Coupled wheel/rail resonances: {}.</p>\n", hz(coupled));
+    }
     for p in &plots {
         s += &format!(
             "<figure><figcaption>{}</figcaption>{}</figure>\n",
