@@ -35,8 +35,6 @@ pub enum Point {
     /// On the rail (the first, with coupled rails the left) at `x` (m, the
     /// track's coordinates).
     Rail { x: f64 },
-    /// On the rail with coupled rails: rail `rail` (0 left, 1 right) at `x`.
-    RailOf { rail: usize, x: f64 },
     /// On tie `tie` (0-based) at its rail seat under the first rail.
     Tie { tie: usize },
 }
@@ -46,8 +44,6 @@ pub enum Point {
 pub enum ReceptanceError {
     #[error("x = {x} m is not on the rail, which runs from {from} m to {to} m")]
     OffRail { x: f64, from: f64, to: f64 },
-    #[error("rail {rail}: the track has {rails} rail(s)")]
-    NoSuchRail { rail: usize, rails: usize },
     #[error("tie {tie}: the track has ties 0 to {last}")]
     NoSuchTie { tie: usize, last: usize },
     #[error("a frequency must be a finite number > 0 Hz (got {0})")]
@@ -58,10 +54,11 @@ pub enum ReceptanceError {
 
 /// The track a hammer test on `site` excites: the site's own track and
 /// boundary (a continuous site, or `extra_ties = 0`), or a discrete site's
-/// ties with `extra_ties` more laid beyond each end as the site's own (and the window's end damping and boundary
-/// springs, [`crate::model::track::Line::window`]), so that the waves
-/// leaving the site die out instead of reflecting off its ends. Tie `k` of
-/// the site is tie `k + extra_ties` of the track.
+/// ties with `extra_ties` more laid beyond each end as the site's own
+/// (with the window's end damping and boundary springs,
+/// [`crate::model::track::Line::window`]), so that the waves leaving the
+/// site die out instead of reflecting off its ends. Tie `k` of the site is
+/// tie `k + extra_ties` of the track.
 pub fn hammer_track(site: &Site, extra_ties: usize) -> Track {
     match Line::new(site.track.clone()) {
         Some(line) if extra_ties > 0 => {
@@ -77,13 +74,6 @@ pub fn hammer_track(site: &Site, extra_ties: usize) -> Track {
 fn weights(track: &Track, point: &Point) -> Result<Vec<(usize, f64)>, ReceptanceError> {
     match *point {
         Point::Rail { x } => rail_weights(&track.rails[0], x),
-        Point::RailOf { rail, x } => {
-            let mesh = track.rails.get(rail).ok_or(ReceptanceError::NoSuchRail {
-                rail,
-                rails: track.rails.len(),
-            })?;
-            rail_weights(mesh, x)
-        }
         Point::Tie { tie } => {
             let last = track.ties.iter().map(|t| t.tie).max();
             let seat = track.ties.iter().find(|t| t.tie == tie && t.rail == 0);
@@ -158,13 +148,11 @@ fn dynamic_stiffness(m: &SystemMatrices, omega: f64) -> SparseColMat<usize, c64>
     let n = m.dof();
     let mut entries = Vec::new();
     let mut add = |matrix: &SparseColMat<usize, f64>, scale: c64| {
-        for (col, (range, rows)) in (0..n).map(|j| {
-            let s = matrix.symbolic();
-            (j, (s.col_ptr()[j]..s.col_ptr()[j + 1], s.row_idx()))
-        }) {
-            let values = matrix.val();
-            for k in range {
-                entries.push(Triplet::new(rows[k], col, scale * values[k]));
+        let (pattern, values) = (matrix.symbolic(), matrix.val());
+        for col in 0..n {
+            let stored = pattern.col_ptr()[col]..pattern.col_ptr()[col + 1];
+            for (&row, &v) in pattern.row_idx()[stored.clone()].iter().zip(&values[stored]) {
+                entries.push(Triplet::new(row, col, scale * v));
             }
         }
     };

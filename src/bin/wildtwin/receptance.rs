@@ -165,7 +165,7 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
     let phase: Vec<f64> = h.iter().map(|v| v.arg().to_degrees()).collect();
     let response_name = match response {
         Point::Tie { tie } => format!("tie {} (rail seat)", tie - extra),
-        Point::Rail { x } | Point::RailOf { x, .. } => format!("rail at {x} m"),
+        Point::Rail { x } => format!("rail at {x} m"),
     };
     if let Some(path) = &args.csv {
         let mut text = String::from("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n");
