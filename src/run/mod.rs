@@ -94,11 +94,10 @@ impl RunError {
             | RunError::SampleRate { .. }
             | RunError::Create(_)
             | RunError::TooLarge { .. } => true,
+            // a train's numerical failures are `Numerical`; of the rest
+            // only a bad speed is the inputs'
             RunError::Train { source, .. } => match source {
-                TrainError::Sim { source, .. } => matches!(
-                    source,
-                    SimError::TimeStepTooCoarse { .. } | SimError::Solver(_) | SimError::BadSpeed(_)
-                ),
+                TrainError::Sim { source, .. } => matches!(source, SimError::BadSpeed(_)),
                 _ => true,
             },
             // a matrix that cannot be factorised, or a step too coarse
