@@ -254,6 +254,14 @@ pub fn outliers(text: &str) -> Vec<(String, f64)> {
     found.into_iter().map(|(key, v, _)| (key, v)).collect()
 }
 
+/// [`outliers`] of the document `text` as a message names them:
+/// "FILE: `KEY` = VALUE".
+pub fn named_outliers<'a>(file: &'a str, text: &str) -> impl Iterator<Item = String> + 'a {
+    outliers(text)
+        .into_iter()
+        .map(move |(key, v)| format!("{file}: `{key}` = {v:e}"))
+}
+
 /// Add the outliers under `value` (at dotted key `key`) to `found`, each
 /// with how many decades into the outer decade it lies.
 fn collect_outliers(key: &str, value: &toml::Value, found: &mut Vec<(String, f64, f64)>) {

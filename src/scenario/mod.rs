@@ -438,11 +438,8 @@ impl Scenario {
     pub fn numerical_suspects(&self) -> String {
         let mut named: Vec<String> = [&self.site, &self.consist]
             .into_iter()
-            .flat_map(|source| {
-                file::outliers(&source.text)
-                    .into_iter()
-                    .map(move |(key, v)| format!("{}: `{key}` = {v:e}, beyond railway practice", source.name))
-            })
+            .flat_map(|source| file::named_outliers(&source.name, &source.text))
+            .map(|named| format!("{named}, beyond railway practice"))
             .take(3)
             .collect();
         named.push(format!("the time step --dt-s {:e} s", self.dt_s));

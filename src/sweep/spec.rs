@@ -514,8 +514,13 @@ fn set_in(here: &mut toml::Value, steps: &[&str], at: usize, value: toml::Value)
     set_in(next, steps, at + 1, value)
 }
 
+/// The first key of `t` that is not one of `allowed`.
+fn unknown_key<'t>(t: &'t toml::Table, allowed: &[&str]) -> Option<&'t String> {
+    t.keys().find(|k| !allowed.contains(&k.as_str()))
+}
+
 fn check_keys(t: &toml::Table, prefix: &str, allowed: &[&str]) -> Result<(), String> {
-    match t.keys().find(|k| !allowed.contains(&k.as_str())) {
+    match unknown_key(t, allowed) {
         Some(k) => Err(format!(
             "key `{prefix}{k}`: unknown (allowed here: {})",
             allowed.join(", ")
@@ -648,10 +653,7 @@ fn grid_dimension(t: &toml::Table, i: usize, max_runs: usize) -> Result<GridDime
 /// The values of `range = { from, step, count }`, or the key (of the
 /// range) and the rule it breaks.
 fn range_values(r: &toml::Table, max_runs: usize) -> Result<Vec<toml::Value>, (String, String)> {
-    if let Some(k) = r
-        .keys()
-        .find(|k| !["from", "step", "count"].contains(&k.as_str()))
-    {
+    if let Some(k) = unknown_key(r, &["from", "step", "count"]) {
         return Err((
             k.clone(),
             "is not a key of a range; the keys are from, step, count".into(),
@@ -688,7 +690,7 @@ fn case(c: &toml::Value) -> Result<Level, (String, String)> {
     let t = c
         .as_table()
         .ok_or_else(|| bad("", "must be a table { label, set }"))?;
-    if let Some(k) = t.keys().find(|k| !["label", "set"].contains(&k.as_str())) {
+    if let Some(k) = unknown_key(t, &["label", "set"]) {
         return Err((
             format!(".{k}"),
             "is not a key of a case; the keys are label, set".into(),

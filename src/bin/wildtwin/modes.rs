@@ -111,12 +111,10 @@ fn suspects(args: &ModesArgs) -> String {
         .iter()
         .flat_map(|path| {
             let text = std::fs::read_to_string(path).unwrap_or_default();
-            let outliers = wildtwin::scenario::file::outliers(&text);
-            outliers
-                .into_iter()
-                .take(3)
-                .map(move |(key, v)| format!("{}: `{key}` = {v:e}", path.display()))
+            let file = path.display().to_string();
+            wildtwin::scenario::file::named_outliers(&file, &text).collect::<Vec<_>>()
         })
+        .take(3)
         .collect();
     match named.is_empty() {
         true => "; the inputs most likely at fault: --wheel, --tie-foundation-n-per-m2, --elements-per-span"

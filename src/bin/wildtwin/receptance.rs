@@ -222,28 +222,15 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
             phase[i]
         );
     }
-    let listed: Vec<String> = peaks.iter().map(|f| format!("{f:.1}")).collect();
-    say!(
-        "peaks (Hz): {}",
-        if listed.is_empty() {
-            "none".into()
-        } else {
-            listed.join(", ")
-        }
-    );
+    say!("peaks (Hz): {}", frequency_list(&peaks, 1, "", "none"));
     if let Some(w) = &wheel {
-        let listed: Vec<String> = coupled.iter().map(|f| format!("{f:.2}")).collect();
         let contact = w
             .contact_stiffness
             .map_or("held rigidly".into(), |k| format!("on a {k:e} N/m contact"));
         say!(
             "a {} kg wheel {contact}: coupled wheel/rail resonances (Hz): {}",
             w.mass,
-            if listed.is_empty() {
-                "none in the band".into()
-            } else {
-                listed.join(", ")
-            }
+            frequency_list(&coupled, 2, "", "none in the band")
         );
     }
     Ok(())
@@ -322,14 +309,7 @@ fn page(described: &str, c: &Curves) -> String {
             Scale::Linear,
         ),
     ];
-    let hz = |list: &[f64]| -> String {
-        let listed: Vec<String> = list.iter().map(|f| format!("{f:.1} Hz")).collect();
-        if listed.is_empty() {
-            "none".into()
-        } else {
-            listed.join(", ")
-        }
-    };
+    let hz = |list: &[f64]| frequency_list(list, 1, " Hz", "none");
     let mut s = page_head(&format!("wildtwin receptance: {described}"));
     s += &format!(
         "<h1>Track receptance</h1>\n<p>{}</p>\n<p>Peaks: {}.</p>\n",
@@ -347,4 +327,14 @@ fn page(described: &str, c: &Curves) -> String {
         );
     }
     s + "</body></html>\n"
+}
+
+/// `list` as "f1, f2, ..." with `decimals` decimals and `unit` after each,
+/// or `none` when it is empty.
+fn frequency_list(list: &[f64], decimals: usize, unit: &str, none: &str) -> String {
+    if list.is_empty() {
+        return none.into();
+    }
+    let listed: Vec<String> = list.iter().map(|f| format!("{f:.decimals$}{unit}")).collect();
+    listed.join(", ")
 }
