@@ -464,7 +464,7 @@ fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
             "simulate",
             "--no-recording",
             "--max-dof",
-            "5000",
+            "1500",
             "--duration-s",
             "0.001",
         ],
@@ -473,7 +473,7 @@ fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
     refused(&o, "the train's window of 51 ties needs about");
     refused(
         &o,
-        "more than the limit of 5.00e3 (simulate --max-dof raises it on purpose)",
+        "more than the limit of 1.50e3 (simulate --max-dof raises it on purpose)",
     );
     let estimate: f64 = text(&o.stderr)
         .split("needs about ")
@@ -484,8 +484,8 @@ fn inputs_out_of_reason_are_refused_by_estimate_before_allocating() {
         .unwrap()
         .parse()
         .unwrap();
-    // the default job's window has 5185-5857 freedoms a rail
-    assert!((5185.0..=5857.0).contains(&estimate), "{estimate}");
+    // the default job's window has 1666-2338 freedoms a rail
+    assert!((1666.0..=2338.0).contains(&estimate), "{estimate}");
     // a sweep of a trillion runs is refused by counting, never by building
     let spec = |name: &str, grid: &str| {
         let path = dir.join(name);

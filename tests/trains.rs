@@ -197,7 +197,12 @@ fn rigid_approach_ties_leave_the_site_as_it_was() {
     };
     let (beam_dof, beam) = forces(Approach::AsSite);
     let (rigid_dof, rigid) = forces(Approach::Rigid);
-    assert!(3 * rigid_dof < 2 * beam_dof, "{rigid_dof} vs {beam_dof} freedoms");
+    // a reduced beam tie has 12 freedoms a rail (the seat, 10 modes, the
+    // pitch), a rigid one 2
+    assert!(
+        rigid_dof + 10 * 25 < beam_dof,
+        "{rigid_dof} vs {beam_dof} freedoms"
+    );
     let site_x = 0.0..=site.track.support.ties().last().unwrap().x;
     let on_site = |t: &wildtwin::sim::truth::TraceBlock| {
         (0..t.contact.len())
@@ -311,12 +316,14 @@ fn coupled_rails_under_a_symmetric_train_are_the_single_rail_model() {
     let both = contact_histories(&train, &coupled(line), distance, dt);
     let peak = independent[0].iter().fold(0.0, |m: f64, p| m.max(*p));
     assert!(peak > 1.5 * 146.8e3, "a flat strikes: {peak}");
-    // measured: 7.0e-11 and 5.1e-11 of the static load (the contact
-    // Newton's tolerance)
+    // measured: 2.0e-6 and 5.1e-11 of the static load: the coupled run
+    // neglects the load one rail's wheels put on the other's within a step,
+    // which the reduced whole tie's modes carry across (module doc of
+    // `sim`); with full ties, 7.0e-11, the contact Newton's tolerance
     let to_single = worst_difference(&both[0], &independent[0], 146.8e3);
     let side_to_side = worst_difference(&both[0], &both[1], 146.8e3);
     assert!(
-        to_single < 1e-8,
+        to_single < 1e-5,
         "coupled against single rail: {to_single:e} of the static load"
     );
     assert!(
@@ -372,6 +379,9 @@ fn coupled_rails_carry_an_impact_across_the_ties() {
 fn coupled_rails_selected_inverse_influences_match_one_solve_per_wheel() {
     let (solves, worst) = selected_against_exact(&coupled(line("sites/cp-mountain-sub.toml")), 300);
     assert_eq!(solves, (2, 81), "u* and 40 wheels' forces and moments");
-    // measured: 2.7e-10 of the static load over 300 steps
-    assert!(worst < 1e-8, "worst difference {worst:e} of the static load");
+    // measured: 2.0e-6 of the static load over 300 steps (0.3 N): the
+    // load one rail's wheels put on the other's within a step through the
+    // reduced whole tie's modes, which the selected inverse neglects (module
+    // doc of `sim`); with full ties, 2.7e-10
+    assert!(worst < 1e-5, "worst difference {worst:e} of the static load");
 }

@@ -8,6 +8,7 @@ pub mod beam;
 pub mod contact;
 pub mod irregularity;
 pub mod modal;
+pub mod reduced_tie;
 pub mod tie;
 pub mod track;
 pub mod treads;

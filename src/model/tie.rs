@@ -19,6 +19,9 @@
 //! thinner at the centre than at the rail seats (Fig 3.4).
 
 use crate::model::beam::{BeamTheory, ElementProperties, Section};
+use crate::model::modal::ModalError;
+use crate::model::reduced_tie::ReducedTie;
+use std::sync::{Arc, OnceLock};
 
 /// A station of a trapezoidal tie profile.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,9 +99,44 @@ pub struct TieBeam {
     pub rail_seat_from_centre: f64,
     /// Elements over the whole length (the half tie gets half of them).
     pub elements: usize,
+    /// The reduced tie keeps its fixed-seat modes below this (Hz).
+    pub modes_below_hz: f64,
+    /// Its reductions once built.
+    pub reductions: Reductions,
+}
+
+/// The reductions of a tie beam ([`TieBeam::reduced`]), built on first use
+/// and shared by every support of the tie type: the half tie, the whole.
+#[derive(Clone, Default)]
+pub struct Reductions([OnceLock<Arc<ReducedTie>>; 2]);
+
+impl PartialEq for Reductions {
+    /// A cache: it never makes two ties differ.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for Reductions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let built: Vec<bool> = self.0.iter().map(|r| r.get().is_some()).collect();
+        write!(f, "Reductions {{ built: {built:?} }}")
+    }
 }
 
 impl TieBeam {
+    /// The Craig-Bampton reduction of the half tie (`rails = 1`) or the
+    /// whole tie (`rails = 2`) with its modes below [`Self::modes_below_hz`],
+    /// built once ([`crate::model::reduced_tie`]).
+    pub fn reduced(&self, rails: usize) -> Result<Arc<ReducedTie>, ModalError> {
+        let slot = &self.reductions.0[rails.clamp(1, 2) - 1];
+        if let Some(r) = slot.get() {
+            return Ok(r.clone());
+        }
+        let r = Arc::new(ReducedTie::new(self, rails, self.modes_below_hz)?);
+        Ok(slot.get_or_init(|| r).clone())
+    }
+
     /// The station at distance `y` from the centre (|y| <= L/2).
     pub fn station(&self, y: f64) -> Station {
         let y = y.abs();

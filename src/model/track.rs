@@ -42,6 +42,7 @@ use crate::model::assembly::{
     Assembler, BeamMesh, DofCounter, EndCondition, Link, SystemMatrices, Target, scatter, value_index,
 };
 use crate::model::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
+use crate::model::reduced_tie::ReducedTie;
 use crate::model::tie::TieBeam;
 use faer::sparse::SparseColMat;
 use std::sync::Arc;
@@ -165,6 +166,7 @@ pub struct TrackSpec {
     pub support: Support,
     pub boundary: Boundary,
     pub rails: Rails,
+    pub tie_model: TieModel,
 }
 
 impl TrackSpec {
@@ -230,6 +232,62 @@ impl Rails {
     }
 }
 
+/// How a beam tie enters the track.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TieModel {
+    /// Its Craig-Bampton reduction: the rail seats and the fixed-seat modes
+    /// below the tie's cut-off ([`crate::model::reduced_tie`]).
+    #[default]
+    Reduced,
+    /// The full beam, every node's freedoms.
+    Full,
+}
+
+impl TieModel {
+    /// The names of the site file and the command line.
+    pub const NAMES: [&'static str; 2] = ["reduced", "full"];
+
+    /// The model of a name in [`Self::NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "reduced" => Some(TieModel::Reduced),
+            "full" => Some(TieModel::Full),
+            _ => None,
+        }
+    }
+
+    /// Its name in [`Self::NAMES`].
+    pub fn name(self) -> &'static str {
+        match self {
+            TieModel::Reduced => "reduced",
+            TieModel::Full => "full",
+        }
+    }
+}
+
+/// The freedoms of a tie's body beyond its seat and pitch.
+#[derive(Clone, Debug)]
+pub enum TieFreedoms {
+    /// A rigid tie: none.
+    Rigid,
+    /// A full beam tie: its mesh (the half under the rail, coordinates from
+    /// the tie centre, or with coupled rails the whole tie from its left
+    /// end, shared by its two supports) and the elements this support owns
+    /// (all of a half tie, or the half of a whole tie under its rail).
+    Beam {
+        mesh: BeamMesh,
+        elements: std::ops::Range<usize>,
+    },
+    /// A reduced beam tie: its reduction, the half of it this support owns,
+    /// and the global index of each reduced freedom (the seats, then the
+    /// modes), shared by the two supports of a whole tie.
+    Reduced {
+        tie: Arc<ReducedTie>,
+        half: usize,
+        dofs: Vec<usize>,
+    },
+}
+
 /// The freedoms of one assembled tie under one rail (a support): with
 /// coupled rails, two per tie.
 #[derive(Clone, Debug)]
@@ -243,13 +301,8 @@ pub struct TieDofs {
     pub seat: usize,
     /// Pitch, if modelled (distributed pad or a fastener's rotational spring).
     pub pitch: Option<usize>,
-    /// The tie's beam, for a beam tie: the half under the rail
-    /// (coordinates from the tie centre), or with coupled rails the whole
-    /// tie (from its left end), shared by its two supports.
-    pub beam: Option<BeamMesh>,
-    /// The elements of `beam` this support owns: all of a half tie, or the
-    /// half of a whole tie under its rail.
-    pub beam_elements: std::ops::Range<usize>,
+    /// The rest of the tie's body.
+    pub body: TieFreedoms,
 }
 
 /// The stiffness and damping entries one support element adds to the
@@ -304,7 +357,7 @@ impl Track {
     pub fn build(spec: TrackSpec) -> Self {
         let mut rails = vec![rail_mesh(&spec); spec.rails.count()];
         let mut counter = DofCounter::default();
-        let ties = number(&mut rails, spec.support.ties(), &mut counter);
+        let ties = number(&mut rails, spec.support.ties(), spec.tie_model, &mut counter);
         let n = counter.count();
         Track {
             matrices: assemble(&spec, &rails, &ties, n),
@@ -386,13 +439,12 @@ impl Track {
     /// `-(K_b (U_T - d) + C_b V_T)`, over the half tie for a beam tie.
     pub fn ballast_force(&self, i: usize, u: &[f64], v: &[f64]) -> f64 {
         let (s, d) = (self.support_tie(i), &self.ties[i]);
-        let (mean_u, mean_v) = match &d.beam {
-            None => (u[d.seat], v[d.seat]),
-            Some(mesh) => {
-                let length: f64 = d.beam_elements.clone().map(|e| mesh.element_length(e)).sum();
+        let (mean_u, mean_v) = match &d.body {
+            TieFreedoms::Rigid => (u[d.seat], v[d.seat]),
+            TieFreedoms::Beam { mesh, elements } => {
+                let length: f64 = elements.clone().map(|e| mesh.element_length(e)).sum();
                 let mean = |q: &[f64]| {
-                    let total: f64 = d
-                        .beam_elements
+                    let total: f64 = elements
                         .clone()
                         .map(|e| {
                             let w = beam::distributed_load(|_| 1.0, mesh.element_length(e));
@@ -405,6 +457,12 @@ impl Track {
                         .sum();
                     total / length
                 };
+                (mean(u), mean(v))
+            }
+            TieFreedoms::Reduced { tie, half, dofs } => {
+                let h = &tie.halves[*half];
+                let mean =
+                    |q: &[f64]| dofs.iter().zip(&h.unit_load).map(|(&g, w)| w * q[g]).sum::<f64>() / h.length;
                 (mean(u), mean(v))
             }
         };
@@ -532,7 +590,12 @@ impl Support {
 
 /// Number rail nodes in order (at each node, every rail's), each tie's
 /// freedoms after the first rail node at or beyond its centre.
-fn number(rails: &mut [BeamMesh], supports: &[TieSupport], counter: &mut DofCounter) -> Vec<TieDofs> {
+fn number(
+    rails: &mut [BeamMesh],
+    supports: &[TieSupport],
+    model: TieModel,
+    counter: &mut DofCounter,
+) -> Vec<TieDofs> {
     let last = rails[0].nodes.len() - 1;
     let mut ties = Vec::with_capacity(supports.len() * rails.len());
     let mut next = 0;
@@ -541,7 +604,7 @@ fn number(rails: &mut [BeamMesh], supports: &[TieSupport], counter: &mut DofCoun
             rail.number_node(i, counter, EndCondition::Natural);
         }
         while next < supports.len() && (supports[next].x <= rails[0].nodes[i] + 1e-9 || i == last) {
-            ties.extend(number_tie(next, &supports[next], rails.len(), counter));
+            ties.extend(number_tie(next, &supports[next], rails.len(), model, counter));
             next += 1;
         }
     }
@@ -680,45 +743,49 @@ fn has_pitch(s: &TieSupport) -> bool {
 
 /// The supports of tie `tie` under `rails` rails: a rigid half tie under
 /// each; a half-tie beam (symmetric at the centre, free at its end) under
-/// one rail, or one whole-tie beam (free at both ends) under two; each
-/// support with its pitch if modelled.
-fn number_tie(tie: usize, s: &TieSupport, rails: usize, counter: &mut DofCounter) -> Vec<TieDofs> {
-    let support = |rail: usize, seat: usize, beam: Option<BeamMesh>, beam_elements| TieDofs {
+/// one rail, or one whole-tie beam (free at both ends) under two, full or
+/// reduced as `model` says; each support with its pitch if modelled.
+fn number_tie(
+    tie: usize,
+    s: &TieSupport,
+    rails: usize,
+    model: TieModel,
+    counter: &mut DofCounter,
+) -> Vec<TieDofs> {
+    let support = |rail: usize, seat: usize, body: TieFreedoms| TieDofs {
         tie,
         rail,
         x: s.x,
         seat,
         pitch: None,
-        beam,
-        beam_elements,
+        body,
     };
-    let mut supports = match &s.tie {
-        TieBody::Rigid { .. } => (0..rails)
-            .map(|rail| support(rail, counter.next_dof(), None, 0..0))
+    let mut supports: Vec<TieDofs> = match (&s.tie, model) {
+        (TieBody::Rigid { .. }, _) => (0..rails)
+            .map(|rail| support(rail, counter.next_dof(), TieFreedoms::Rigid))
             .collect(),
-        TieBody::Beam(tb) => {
-            let k_f = s.ballast.stiffness / (tb.length / 2.0);
-            let c_f = s.ballast.damping / (tb.length / 2.0);
-            if rails == 1 {
-                let half = tb.half_mesh(k_f, c_f);
-                let mut mesh = BeamMesh::new(half.nodes, half.elements);
-                mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
-                let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
-                let elements = 0..mesh.elements.len();
-                vec![support(0, seat, Some(mesh), elements)]
-            } else {
-                let whole = tb.whole_mesh(k_f, c_f);
-                let mut mesh = BeamMesh::new(whole.nodes, whole.elements);
-                mesh.number_all(counter, EndCondition::Free, EndCondition::Free);
-                let seat = |node: usize| mesh.links[node][dof::U].expect("seat node has a free u");
-                let (left, right) = (seat(whole.seat_nodes[0]), seat(whole.seat_nodes[1]));
-                let halves = [0..whole.centre_node, whole.centre_node..mesh.elements.len()];
-                let [l, r] = halves;
-                vec![
-                    support(0, left, Some(mesh.clone()), l),
-                    support(1, right, Some(mesh), r),
-                ]
-            }
+        (TieBody::Beam(tb), TieModel::Full) => {
+            number_full_beam(tb, ballast_per_length(s, tb), rails, counter)
+                .into_iter()
+                .enumerate()
+                .map(|(rail, (seat, body))| support(rail, seat, body))
+                .collect()
+        }
+        (TieBody::Beam(tb), TieModel::Reduced) => {
+            let reduced = tb
+                .reduced(rails)
+                .expect("a bare tie with its seats held is positive definite (its site was checked)");
+            let dofs: Vec<usize> = (0..reduced.dof()).map(|_| counter.next_dof()).collect();
+            (0..rails)
+                .map(|rail| {
+                    let body = TieFreedoms::Reduced {
+                        tie: reduced.clone(),
+                        half: rail,
+                        dofs: dofs.clone(),
+                    };
+                    support(rail, dofs[rail], body)
+                })
+                .collect()
         }
     };
     if has_pitch(s) {
@@ -729,20 +796,72 @@ fn number_tie(tie: usize, s: &TieSupport, rails: usize, counter: &mut DofCounter
     supports
 }
 
-/// Tie inertia and ballast: rigid bounce and pitch, or the half-tie beam on
-/// its ballast foundation plus rigid pitch.
+/// The full beam of a tie under `rails` rails on its ballast `(k_f, c_f)`
+/// per length, numbered: each support's seat freedom and body.
+fn number_full_beam(
+    tb: &TieBeam,
+    (k_f, c_f): (f64, f64),
+    rails: usize,
+    counter: &mut DofCounter,
+) -> Vec<(usize, TieFreedoms)> {
+    if rails == 1 {
+        let half = tb.half_mesh(k_f, c_f);
+        let mut mesh = BeamMesh::new(half.nodes, half.elements);
+        mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
+        let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
+        let elements = 0..mesh.elements.len();
+        vec![(seat, TieFreedoms::Beam { mesh, elements })]
+    } else {
+        let whole = tb.whole_mesh(k_f, c_f);
+        let mut mesh = BeamMesh::new(whole.nodes, whole.elements);
+        mesh.number_all(counter, EndCondition::Free, EndCondition::Free);
+        let seat = |node: usize| mesh.links[node][dof::U].expect("seat node has a free u");
+        let (left, right) = (seat(whole.seat_nodes[0]), seat(whole.seat_nodes[1]));
+        let [l, r] = [0..whole.centre_node, whole.centre_node..mesh.elements.len()];
+        vec![
+            (
+                left,
+                TieFreedoms::Beam {
+                    mesh: mesh.clone(),
+                    elements: l,
+                },
+            ),
+            (right, TieFreedoms::Beam { mesh, elements: r }),
+        ]
+    }
+}
+
+/// The ballast under a beam tie as a foundation along it, per length:
+/// `k_f = K_b / (L / 2)` and `c_f = C_b / (L / 2)`.
+fn ballast_per_length(s: &TieSupport, tb: &TieBeam) -> (f64, f64) {
+    let half = tb.length / 2.0;
+    (s.ballast.stiffness / half, s.ballast.damping / half)
+}
+
+/// Tie inertia and ballast: rigid bounce and pitch, or the beam (full or
+/// reduced) on its ballast foundation plus rigid pitch.
 fn assemble_tie(asm: &mut Assembler, s: &TieSupport, d: &TieDofs) {
-    let pitch_inertia = match &s.tie {
-        TieBody::Rigid { mass, pitch_inertia } => {
+    let pitch_inertia = match (&s.tie, &d.body) {
+        (TieBody::Rigid { mass, pitch_inertia }, _) => {
             asm.add_diagonal(Target::Mass, d.seat, *mass);
             assemble_rigid_ballast(asm, s, d);
             *pitch_inertia
         }
-        TieBody::Beam(tb) => {
-            d.beam
-                .as_ref()
-                .expect("beam ties are numbered with a mesh")
-                .assemble_elements_into(asm, d.beam_elements.clone());
+        (TieBody::Beam(tb), body) => {
+            match body {
+                TieFreedoms::Beam { mesh, elements } => mesh.assemble_elements_into(asm, elements.clone()),
+                TieFreedoms::Reduced { tie, half, dofs } => {
+                    let (k_f, c_f) = ballast_per_length(s, tb);
+                    let (h, n) = (&tie.halves[*half], dofs.len());
+                    let links: Vec<Link> = dofs.iter().map(|&g| Some(g)).collect();
+                    asm.add_block(Target::Mass, &links, |i, j| h.mass[i * n + j]);
+                    asm.add_block(Target::Stiffness, &links, |i, j| {
+                        h.stiffness[i * n + j] + k_f * h.foundation[i * n + j]
+                    });
+                    asm.add_block(Target::Damping, &links, |i, j| c_f * h.foundation[i * n + j]);
+                }
+                TieFreedoms::Rigid => unreachable!("beam ties are numbered with a beam's freedoms"),
+            }
             if let Some(p) = d.pitch {
                 add_ballast_pitch(asm, s, p);
             }
@@ -856,12 +975,21 @@ fn assemble_fastener(asm: &mut Assembler, rail: &BeamMesh, s: &TieSupport, d: &T
 }
 
 fn add_tie_gravity(g: &mut [f64], s: &TieSupport, d: &TieDofs) {
-    match (&s.tie, &d.beam) {
+    match (&s.tie, &d.body) {
         (TieBody::Rigid { mass, .. }, _) => g[d.seat] -= mass * GRAVITY,
-        (TieBody::Beam(_), Some(mesh)) => mesh.add_distributed_load_over(g, d.beam_elements.clone(), |e| {
-            -mesh.elements[e].section.mass_per_length() * GRAVITY
-        }),
-        (TieBody::Beam(_), None) => unreachable!("beam ties are numbered with a mesh"),
+        (TieBody::Beam(_), TieFreedoms::Beam { mesh, elements }) => {
+            mesh.add_distributed_load_over(g, elements.clone(), |e| {
+                -mesh.elements[e].section.mass_per_length() * GRAVITY
+            })
+        }
+        (TieBody::Beam(_), TieFreedoms::Reduced { tie, half, dofs }) => {
+            for (&i, m) in dofs.iter().zip(&tie.halves[*half].mass_load) {
+                g[i] -= m * GRAVITY;
+            }
+        }
+        (TieBody::Beam(_), TieFreedoms::Rigid) => {
+            unreachable!("beam ties are numbered with a beam's freedoms")
+        }
     }
 }
 
@@ -869,10 +997,16 @@ fn add_offset_load(f: &mut [f64], s: &TieSupport, d: &TieDofs) {
     if s.height_offset == 0.0 {
         return;
     }
-    match (&s.tie, &d.beam) {
-        (TieBody::Beam(tb), Some(mesh)) => {
-            let q = s.ballast.stiffness / (tb.length / 2.0) * s.height_offset;
-            mesh.add_distributed_load_over(f, d.beam_elements.clone(), |_| q);
+    match (&s.tie, &d.body) {
+        (TieBody::Beam(tb), TieFreedoms::Beam { mesh, elements }) => {
+            let q = ballast_per_length(s, tb).0 * s.height_offset;
+            mesh.add_distributed_load_over(f, elements.clone(), |_| q);
+        }
+        (TieBody::Beam(tb), TieFreedoms::Reduced { tie, half, dofs }) => {
+            let q = ballast_per_length(s, tb).0 * s.height_offset;
+            for (&i, w) in dofs.iter().zip(&tie.halves[*half].unit_load) {
+                f[i] += q * w;
+            }
         }
         _ => f[d.seat] += s.ballast.stiffness * s.height_offset,
     }
@@ -921,6 +1055,7 @@ mod tests {
             },
             boundary: Boundary::default(),
             rails: Rails::Independent,
+            tie_model: TieModel::Reduced,
         })
     }
 
@@ -994,7 +1129,7 @@ pub enum Approach {
     /// Those ties, but a beam tie as the rigid body of its half tie's mass
     /// and pitch inertia (the thesis's rigid-tie model, sections 2.3.3 and
     /// 6.5): the approach track then costs 2 freedoms a tie instead of a
-    /// beam's 97, and the site keeps its beam ties.
+    /// reduced beam's 12 (a full beam's 98), and the site keeps its beam ties.
     Rigid,
 }
 
@@ -1108,6 +1243,7 @@ impl Line {
             },
             boundary: self.window_boundary(),
             rails: self.site.rails,
+            tie_model: self.site.tie_model,
         }
     }
 
@@ -1204,18 +1340,26 @@ impl Track {
                     },
                 );
             }
-            if let Some(mesh) = &d.beam {
-                for (j, links) in mesh.links.iter().enumerate() {
-                    for (k, l) in links.iter().enumerate() {
-                        if let Some(g) = l {
-                            set(
-                                *g,
-                                DofKey::Tie {
-                                    tie,
-                                    local: 4 + 4 * j + k,
-                                },
-                            );
+            match &d.body {
+                TieFreedoms::Rigid => {}
+                TieFreedoms::Beam { mesh, .. } => {
+                    for (j, links) in mesh.links.iter().enumerate() {
+                        for (k, l) in links.iter().enumerate() {
+                            if let Some(g) = l {
+                                set(
+                                    *g,
+                                    DofKey::Tie {
+                                        tie,
+                                        local: 4 + 4 * j + k,
+                                    },
+                                );
+                            }
                         }
+                    }
+                }
+                TieFreedoms::Reduced { dofs, .. } => {
+                    for (k, &g) in dofs.iter().enumerate() {
+                        set(g, DofKey::Tie { tie, local: 4 + k });
                     }
                 }
             }

@@ -282,6 +282,7 @@ fn metadata(scenario: &Scenario, parsed: &Parsed) -> BTreeMap<String, String> {
         ("speed_m_s", scenario.speed_m_s().to_string()),
         ("dt_s", scenario.dt_s.to_string()),
         ("rails", parsed.line.site.rails.name().to_string()),
+        ("tie_model", parsed.line.site.tie_model.name().to_string()),
         ("approach_ties", parsed.line.approach.name().to_string()),
     ]
     .into_iter()

@@ -14,6 +14,14 @@ pub const SINGLE_VEHICLE_SPEED_KM_H: f64 = 80.0;
 /// flat's peak contact force by 0.13% (loaded) and 0.35% (empty).
 pub const DT_S: f64 = 2.0e-5;
 
+/// The cut-off of a reduced beam tie (Hz): it keeps its fixed-seat modes
+/// below 6 kHz (`tie.modes_below_hz`, [`crate::model::reduced_tie`]).
+/// Twice the 3 kHz top of the band a wheel excites (the thesis's impact
+/// spectra, and a hammer test's range); see the convergence test
+/// `reduced_ties_converge_with_their_cut_off` for what it costs in
+/// accuracy.
+pub const TIE_MODES_BELOW_HZ: f64 = 6000.0;
+
 /// Springs over the static contact length of the adaptive contact model
 /// when it is chosen by name: 20. The thesis leaves `m` open (section
 /// 2.5, eq 2.38); 20 is engineering judgement, a spring every 0.5-1 mm of a

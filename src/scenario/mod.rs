@@ -15,6 +15,7 @@
 //! dt_s = 2.0e-5                           # defaults::DT_S
 //! approach_ties = "rigid"                 # optional: the site's
 //! rails = "coupled"                       # optional: the site's
+//! tie_model = "full"                      # optional: the site's (beam ties reduced or full)
 //! window_ties = 40                        # optional: the train's own
 //! elements_per_span = 8                   # optional: the site's
 //! start_m = 1.0                           # optional: the leading axle's start (m, tie 0 at 0)
@@ -39,7 +40,7 @@ pub mod profile;
 pub mod site;
 
 use crate::model::irregularity::RailDefect;
-pub use crate::model::track::{Approach, Rails};
+pub use crate::model::track::{Approach, Rails, TieModel};
 
 use crate::model::track::Line;
 use crate::sim::train::Train;
@@ -163,6 +164,8 @@ pub struct Scenario {
     pub approach_ties: Option<Approach>,
     /// The rail model; `None`: the site's.
     pub rails: Option<Rails>,
+    /// The beam-tie model; `None`: the site's.
+    pub tie_model: Option<TieModel>,
     /// The moving window's ties; `None`: the train plus its margins.
     pub window_ties: Option<usize>,
     /// Rail elements per tie span; `None`: the site's.
@@ -198,6 +201,7 @@ pub enum Key {
     DtS,
     ApproachTies,
     Rails,
+    TieModel,
     WindowTies,
     ElementsPerSpan,
     StartM,
@@ -209,11 +213,12 @@ pub enum Key {
 }
 
 impl Key {
-    pub const ALL: [Key; 12] = [
+    pub const ALL: [Key; 13] = [
         Key::SpeedKmH,
         Key::DtS,
         Key::ApproachTies,
         Key::Rails,
+        Key::TieModel,
         Key::WindowTies,
         Key::ElementsPerSpan,
         Key::StartM,
@@ -231,6 +236,7 @@ impl Key {
             Key::DtS => "dt_s",
             Key::ApproachTies => "approach_ties",
             Key::Rails => "rails",
+            Key::TieModel => "tie_model",
             Key::WindowTies => "window_ties",
             Key::ElementsPerSpan => "elements_per_span",
             Key::StartM => "start_m",
@@ -249,6 +255,7 @@ impl Key {
             Key::DtS => "--dt-s",
             Key::ApproachTies => "--approach-ties",
             Key::Rails => "--rails",
+            Key::TieModel => "--tie-model",
             Key::WindowTies => "--window-ties",
             Key::ElementsPerSpan => "--elements-per-span",
             Key::StartM => "--at-m",
@@ -344,6 +351,7 @@ impl Scenario {
             dt_s: defaults::DT_S,
             approach_ties: None,
             rails: None,
+            tie_model: None,
             window_ties: None,
             elements_per_span: None,
             start_m: None,
@@ -387,6 +395,11 @@ impl Scenario {
 
     pub fn with_rails(mut self, r: Rails) -> Self {
         self.rails = Some(r);
+        self
+    }
+
+    pub fn with_tie_model(mut self, m: TieModel) -> Self {
+        self.tie_model = Some(m);
         self
     }
 
@@ -553,6 +566,9 @@ impl Scenario {
         if let Some(rails) = self.rails {
             track.rails = rails;
         }
+        if let Some(model) = self.tie_model {
+            track.tie_model = model;
+        }
         let approach = self.approach_ties.unwrap_or(site.approach);
         Line::new(track)
             .map(|l| l.with_approach(approach))
@@ -588,6 +604,12 @@ impl Scenario {
                 let r = Rails::from_name(&name)
                     .ok_or_else(|| key_error(key, value, &format!("must be one of {:?}", Rails::NAMES)))?;
                 self.rails = Some(r);
+            }
+            Key::TieModel => {
+                let name = name_of(&TieModel::NAMES)?;
+                let m = TieModel::from_name(&name)
+                    .ok_or_else(|| key_error(key, value, &format!("must be one of {:?}", TieModel::NAMES)))?;
+                self.tie_model = Some(m);
             }
             Key::WindowTies => self.window_ties = Some(count()?),
             Key::ElementsPerSpan => self.elements_per_span = Some(count()?),
@@ -626,6 +648,7 @@ impl Scenario {
             self.approach_ties.map(|a| V::String(a.name().into())),
         );
         some(Key::Rails, self.rails.map(|r| V::String(r.name().into())));
+        some(Key::TieModel, self.tie_model.map(|m| V::String(m.name().into())));
         some(Key::WindowTies, self.window_ties.map(|n| V::Integer(n as i64)));
         some(
             Key::ElementsPerSpan,
@@ -734,6 +757,7 @@ impl Scenario {
         );
         let later = [
             Key::Rails,
+            Key::TieModel,
             Key::ElementsPerSpan,
             Key::DurationS,
             Key::RailDefects,

@@ -211,6 +211,8 @@ pub fn cn_type_a_tie() -> TieBeam {
         },
         rail_seat_from_centre: 0.7525,
         elements: 40,
+        modes_below_hz: crate::scenario::defaults::TIE_MODES_BELOW_HZ,
+        reductions: Default::default(),
     }
 }
 

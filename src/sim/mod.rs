@@ -40,7 +40,11 @@
 //! coupling runs through `u*` from the next step on, exactly. So are
 //! wheels on the two rails of a track with coupled rails
 //! ([`crate::model::track::Rails`]), whose loads meet only through two pads and a
-//! tie, mass-dominated within a step. The inverse is taken of the track up
+//! tie, mass-dominated within a step: exactly so for a full beam tie
+//! (3e-10 of the static load against one solve per wheel), while a reduced
+//! tie ([`crate::model::reduced_tie`]) carries a little across within the
+//! step through its modes, whose shapes span the whole tie (2e-6 of the
+//! static load at its 6 kHz cut-off, 2e-7 at 12 kHz). The inverse is taken of the track up
 //! to [`INVERSE_REACH`] decay lengths ahead of the leading wheel, the rest
 //! clamped, and after a change of supports renewed within that reach of it
 //! (the factor from the change's first row on): beyond, the change is

@@ -21,11 +21,14 @@
 //!              its end ties repeated, or those with a beam tie as its rigid half tie),
 //!              rails = "independent" | "coupled" (each rail on its own half ties, the
 //!              thesis's symmetric model, the default; or both rails on whole beam ties,
-//!              see `track::Rails`; a continuous foundation has one rail)
+//!              see `track::Rails`; a continuous foundation has one rail),
+//!              tie_model = "reduced" | "full" (a beam tie as its Craig-Bampton
+//!              reduction, the default, or as the full beam: `track::TieModel`)
 //! [pad]        model = "point" | "distributed", length_m, stiffness_n_per_m, damping_n_s_per_m
 //! [tie]        model = "rigid": mass_kg, pitch_inertia_kg_m2
 //!              model = "beam": length_m, young_pa, shear_pa, shear_coefficient, density_kg_per_m3,
-//!                      theory, elements, rail_seat_from_centre_m, and either
+//!                      theory, elements, rail_seat_from_centre_m, modes_below_hz
+//!                      (the reduced tie's cut-off), and either
 //!                      area_m2 + second_moment_m4 + width_m + height_m (uniform) or
 //!                      [[tie.station]] from_centre_m, height_m, bottom_width_m, top_width_m
 //! [ballast]    stiffness_n_per_m, damping_n_s_per_m, bottom_width_m
@@ -48,7 +51,7 @@ use crate::instrument::Instrumentation;
 use crate::model::beam::{BeamTheory, Section};
 use crate::model::tie::{Profile, Station, TieBeam};
 use crate::model::track::{
-    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Rails, Support, TieBody,
+    Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Rails, Support, TieBody, TieModel,
     TieSupport, TrackSpec,
 };
 use serde::Deserialize;
@@ -171,6 +174,7 @@ struct TrackFile {
     end_damping_length_m: Option<f64>,
     approach_ties: Option<String>,
     rails: Option<String>,
+    tie_model: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -196,6 +200,7 @@ struct TieFile {
     theory: Option<String>,
     elements: Option<i64>,
     rail_seat_from_centre_m: Option<f64>,
+    modes_below_hz: Option<f64>,
     area_m2: Option<f64>,
     second_moment_m4: Option<f64>,
     width_m: Option<f64>,
@@ -327,6 +332,13 @@ impl Validator<'_> {
             &Rails::NAMES,
         )?)
         .expect("choice returns one of the names");
+        let tie_model = TieModel::from_name(self.choice(
+            "track.tie_model",
+            track.tie_model.as_deref(),
+            Some("reduced"),
+            &TieModel::NAMES,
+        )?)
+        .expect("choice returns one of the names");
         if rails == Rails::Coupled && support.ties().is_empty() {
             return Err(self.invalid(
                 "track.rails",
@@ -342,6 +354,7 @@ impl Validator<'_> {
                 support,
                 boundary,
                 rails,
+                tie_model,
             },
             instruments,
             approach,
@@ -663,7 +676,30 @@ impl Validator<'_> {
             profile,
             rail_seat_from_centre: seat,
             elements: self.elements("tie.elements", t.elements, Some(40), 4)?,
+            modes_below_hz: self.num_or(
+                "tie.modes_below_hz",
+                t.modes_below_hz,
+                defaults::TIE_MODES_BELOW_HZ,
+                Positive,
+            )?,
+            reductions: Default::default(),
         })
+        .and_then(|tie| self.reducible(tie))
+    }
+
+    /// The tie, once both its reductions (half and whole) are built: a tie
+    /// that cannot be reduced is refused here rather than when a track is
+    /// assembled.
+    fn reducible(&self, tie: TieBeam) -> Result<TieBeam> {
+        for rails in [1, 2] {
+            if let Err(e) = tie.reduced(rails) {
+                return Err(self.invalid(
+                    "tie",
+                    format!("cannot be reduced to its rail seats and modes: {e}"),
+                ));
+            }
+        }
+        Ok(tie)
     }
 
     fn stations(&self, raw: &[StationFile], length: f64) -> Result<Vec<Station>> {

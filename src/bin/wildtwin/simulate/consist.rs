@@ -15,7 +15,7 @@ use wildtwin::record::Output;
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
 use wildtwin::scenario::site::Site;
-use wildtwin::scenario::{Approach, Rails, RunLength, Scenario, ScenarioError, Source};
+use wildtwin::scenario::{Approach, Rails, RunLength, Scenario, ScenarioError, Source, TieModel};
 
 /// The site to run on: the file given, or the default.
 pub fn site_input(path: Option<&Path>) -> Result<(Source, Site)> {
@@ -52,6 +52,7 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     s.dt_s = args.dt;
     s.approach_ties = args.approach_ties.as_deref().and_then(Approach::from_name);
     s.rails = args.rails.as_deref().and_then(Rails::from_name);
+    s.tie_model = args.tie_model.as_deref().and_then(TieModel::from_name);
     s.window_ties = args.window;
     s.elements_per_span = args.elements_per_span;
     s.length = match (args.distance_m, args.duration_s) {
@@ -348,6 +349,7 @@ fn summary_json(prepared: &PreparedPass, run: &RunFacts) -> serde_json::Value {
         "detector": run.detected,
         "run": {
             "rails": prepared.parsed.line.site.rails.name(),
+            "tie_model": prepared.parsed.line.site.tie_model.name(),
             "dof_per_rail": prepared.dof_per_rail(),
             "dof_per_rail_min": dof_min,
             "dof_per_rail_max": dof_max,

@@ -10,7 +10,7 @@ pub use consist::site_input;
 use super::input_error;
 use anyhow::Result;
 use std::path::PathBuf;
-use wildtwin::scenario::{Approach, Rails};
+use wildtwin::scenario::{Approach, Rails, TieModel};
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
@@ -47,6 +47,11 @@ pub struct SimulateArgs {
     /// site file's `track.rails`].
     #[arg(long, value_parser = Rails::NAMES)]
     rails: Option<String>,
+    /// Beam ties as their Craig-Bampton reduction (the rail seats and the
+    /// fixed-seat modes below the tie's `modes_below_hz`) or as the full
+    /// beam [default: the site file's `track.tie_model`].
+    #[arg(long, value_parser = TieModel::NAMES)]
+    tie_model: Option<String>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,

@@ -8,7 +8,7 @@ use anyhow::Result;
 use wildtwin::run::case::{self, CaseError, CaseOutcome, CaseRun};
 use wildtwin::scenario::presets::{self, InteractionCase};
 use wildtwin::scenario::site::Site;
-use wildtwin::scenario::{defaults, grammar};
+use wildtwin::scenario::{TieModel, defaults, grammar};
 
 /// The case the arguments ask for: a preset, or vehicles on a site.
 fn interaction_case(args: &SimulateArgs) -> Result<InteractionCase> {
@@ -80,6 +80,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             "--elements-per-span must be from 1 to {}, on a discretely supported track",
             defaults::MAX_ELEMENTS
         )));
+    }
+    if let Some(model) = args.tie_model.as_deref().and_then(TieModel::from_name) {
+        case.track.tie_model = model;
     }
     if let Some(name) = &args.contact {
         case.set_contact(name, args.springs).map_err(spec_error)?;
