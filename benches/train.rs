@@ -7,7 +7,8 @@
 //!
 //! each over a stretch of its pass (several window shifts), at the
 //! command line's default step 2e-5 s and at 5e-5 s, with the site's beam
-//! ties repeated along the approaches and with rigid approach ties; the
+//! ties (reduced, the default, or full) repeated along the approaches and
+//! with rigid approach ties; the
 //! 5 cars on coupled rails (one simulation, one thread, beam ties under
 //! both rails along the whole window); and the
 //! whole pass of the issue for the 5 cars at 5e-5 s with rigid approach
@@ -16,12 +17,12 @@
 //! set-up (assembly, static equilibrium) to the last step.
 //! Run with `cargo bench --bench train`; nothing is asserted. Arguments
 //! after `--` keep only the cases whose label contains them all (`cargo
-//! bench --bench train -- "5 cars" Rigid 5e-5`).
+//! bench --bench train -- "5 cars" Rigid 5e-5 Reduced`).
 
 use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
-use wildtwin::model::track::{Approach, Line, Rails};
+use wildtwin::model::track::{Approach, Line, Rails, TieModel};
 use wildtwin::scenario::site::Site;
 use wildtwin::sim::train::{Pass, Train, observe_rails, run_rails};
 use wildtwin::sim::truth::Extremes;
@@ -43,16 +44,19 @@ fn main() {
         .collect();
     let wanted = |case: &str| filters.iter().all(|f| case.contains(f.as_str()));
     for (label, train, stretch) in [("5 cars", &five, 3.0), ("20 cars", &twenty, 1.0)] {
-        for (dt, approach) in [
-            (2e-5, Approach::AsSite),
-            (5e-5, Approach::AsSite),
-            (2e-5, Approach::Rigid),
-            (5e-5, Approach::Rigid),
-        ] {
-            let case = format!("{label:<8} {approach:?} approach, dt {dt:e} s");
-            if wanted(&case) {
-                let line = site_line.clone().with_approach(approach);
-                stretch_of_pass(&case, train, &line, speed, dt, stretch);
+        for ties in [TieModel::Reduced, TieModel::Full] {
+            for (dt, approach) in [
+                (2e-5, Approach::AsSite),
+                (5e-5, Approach::AsSite),
+                (2e-5, Approach::Rigid),
+                (5e-5, Approach::Rigid),
+            ] {
+                let case = format!("{label:<8} {ties:?} ties, {approach:?} approach, dt {dt:e} s");
+                if wanted(&case) {
+                    let mut line = site_line.clone().with_approach(approach);
+                    line.site.tie_model = ties;
+                    stretch_of_pass(&case, train, &line, speed, dt, stretch);
+                }
             }
         }
     }

@@ -115,21 +115,24 @@ impl Simulation {
     }
 
     /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)` into
-    /// `self.rhs`, column by column of `M` and `C` in one pass.
+    /// `self.rhs`, column by column of `M` and `C` in one pass over their
+    /// common pattern (the window stores them so).
     pub(super) fn newmark_rhs(&mut self, c: &Newmark) {
         self.rhs.copy_from_slice(&self.load);
         let (m, d) = (self.mass.as_ref(), self.damping.as_ref());
-        let (m_ptr, m_row, m_val) = (m.symbolic().col_ptr(), m.symbolic().row_idx(), m.val());
-        let (d_ptr, d_row, d_val) = (d.symbolic().col_ptr(), d.symbolic().row_idx(), d.val());
+        let (ptr, row) = (m.symbolic().col_ptr(), m.symbolic().row_idx());
+        let (m_val, d_val) = (m.val(), d.val());
         for j in 0..self.u.len() {
             let (u, v, a) = (self.u[j], self.v[j], self.a[j]);
             let inertial = c.a0 * u + c.a2 * v + c.a3 * a;
             let viscous = c.a1 * u + c.a4 * v + c.a5 * a;
-            for p in m_ptr[j]..m_ptr[j + 1] {
-                self.rhs[m_row[p]] += m_val[p] * inertial;
-            }
-            for p in d_ptr[j]..d_ptr[j + 1] {
-                self.rhs[d_row[p]] += d_val[p] * viscous;
+            let column = ptr[j]..ptr[j + 1];
+            for ((&r, &mv), &dv) in row[column.clone()]
+                .iter()
+                .zip(&m_val[column.clone()])
+                .zip(&d_val[column])
+            {
+                self.rhs[r] += mv * inertial + dv * viscous;
             }
         }
     }

@@ -55,6 +55,27 @@ pub(super) fn state_sources(
         .collect()
 }
 
+/// `M` and `C` stored on one pattern, the union of theirs (explicit zeros
+/// where one has no entry), so that the Newmark right-hand side reads each
+/// row index once for both products ([`Simulation::newmark_rhs`]).
+fn on_one_pattern(
+    mass: &SparseColMat<usize, f64>,
+    damping: &SparseColMat<usize, f64>,
+) -> (SparseColMat<usize, f64>, SparseColMat<usize, f64>) {
+    let on_union = |keep: &SparseColMat<usize, f64>, other: &SparseColMat<usize, f64>| {
+        let mut asm = Assembler::default();
+        asm.add_matrix(Target::Mass, keep);
+        asm.add_scaled_matrix(Target::Mass, other, 0.0);
+        asm.finish(keep.nrows()).mass
+    };
+    let (m, c) = (on_union(mass, damping), on_union(damping, mass));
+    assert!(
+        m.symbolic().col_ptr() == c.symbolic().col_ptr() && m.symbolic().row_idx() == c.symbolic().row_idx(),
+        "explicit zeros keep the union pattern"
+    );
+    (m, c)
+}
+
 /// Copy a state from the old window to the new by [`state_sources`]: with
 /// the fallback if `ahead` (displacements), else zero (velocities and
 /// accelerations: a merged span starts at rest); vehicles as they are.
@@ -107,7 +128,8 @@ impl Simulation {
         for w in &mut self.wheels {
             w.dof = n_track + w.local;
         }
-        let matrices = asm.finish(n);
+        let mut matrices = asm.finish(n);
+        (matrices.mass, matrices.damping) = on_one_pattern(&matrices.mass, &matrices.damping);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
         self.k_eff = Envelope::factorise(
             &k_eff_matrix,
