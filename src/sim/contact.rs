@@ -20,20 +20,23 @@ impl Simulation {
         self.wheels[w].start + self.distance
     }
 
-    /// The tread's height above the point below wheel `w`'s axle at offset
-    /// `s` ahead of it: the tread circle's rise and the tread's defects at
-    /// that arc position.
-    pub(super) fn tread_at(&self, w: usize, s: f64) -> f64 {
+    /// The tread's height above the point below wheel `w`'s axle at its
+    /// patch offset `i`: the tread circle's rise and the tread's defects at
+    /// that arc position ([`tread_circle`]).
+    pub(super) fn tread_at(&self, w: usize, i: usize) -> f64 {
         let wheel = &self.wheels[w];
-        let r = wheel.radius;
-        let arc = self.distance + r * (s / r).clamp(-1.0, 1.0).asin();
-        circle_rise(s, r) + wheel.defects.iter().map(|d| d.depth(arc, r)).sum::<f64>()
+        let (rise, arc) = wheel.circle[i];
+        rise + wheel
+            .defects
+            .iter()
+            .map(|d| d.depth(self.distance + arc, wheel.radius))
+            .sum::<f64>()
     }
 
-    /// Gap between the undeformed tread and rail at offset `s`: the tread's
-    /// height and the rail's defects there.
-    pub(super) fn gap_at(&self, w: usize, s: f64) -> f64 {
-        self.tread_at(w, s) + self.rail_depth_at(w, s)
+    /// Gap between the undeformed tread and rail at patch offset `i`: the
+    /// tread's height and the rail's defects there.
+    pub(super) fn gap_at(&self, w: usize, i: usize) -> f64 {
+        self.tread_at(w, i) + self.rail_depth_at(w, self.wheels[w].patch.offsets[i])
     }
 
     /// Depth of the rail's defects at offset `s` ahead of wheel `w`.
@@ -47,7 +50,7 @@ impl Simulation {
     /// bisection on the (monotone) patch force against a rigid rail.
     pub(super) fn settled_overlap(&mut self, w: usize, load: f64) -> f64 {
         for i in 0..self.gap[w].len() {
-            self.gap[w][i] = self.gap_at(w, self.wheels[w].patch.offsets[i]);
+            self.gap[w][i] = self.gap_at(w, i);
         }
         let patch = &self.wheels[w].patch;
         let gap = &self.gap[w];
@@ -173,7 +176,7 @@ impl Simulation {
             let wheel_u = self.rhs[self.wheels[w].dof];
             for i in 0..self.gap[w].len() {
                 let s = self.wheels[w].patch.offsets[i];
-                self.tread[w][i] = self.tread_at(w, s);
+                self.tread[w][i] = self.tread_at(w, i);
                 self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
                 let rail = self.track.rails[self.wheels[w].rail]
                     .displacement_near(x + s, self.element[w], &self.rhs)
@@ -241,4 +244,10 @@ impl Simulation {
             .map(|(l, b)| l.map_or(0.0, |g| b * x[g]))
             .sum()
     }
+}
+
+/// The tread circle of radius `r` at offset `s` ahead of the point below the
+/// axle: its rise there, and the arc `r asin(s / r)` to that point.
+pub(super) fn tread_circle(s: f64, r: f64) -> (f64, f64) {
+    (circle_rise(s, r), r * (s / r).clamp(-1.0, 1.0).asin())
 }

@@ -190,6 +190,9 @@ struct ContactWheel {
     radius: f64,
     static_load: f64,
     patch: ContactPatch,
+    /// Per patch offset `s`: the tread circle's rise there and the arc
+    /// `r asin(s / r)` from the point below the axle (fixed for the run).
+    circle: Vec<(f64, f64)>,
     /// Whether the patch has extent (a moment to carry).
     extended: bool,
     defects: Vec<WheelDefect>,
@@ -333,6 +336,7 @@ impl Simulation {
                     radius: w.radius,
                     static_load: w.static_load,
                     extended: patch.offsets.len() > 1,
+                    circle: patch.offsets.iter().map(|&s| tread_circle(s, w.radius)).collect(),
                     patch,
                     defects: r.defects.get(k).cloned().unwrap_or_default(),
                 });
