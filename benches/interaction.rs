@@ -5,8 +5,11 @@
 //! - a 5-DOF bogie side (Table 6.1) on a moving 40-tie window of the
 //!   Table 6.1 track, Hertz and adaptive contact;
 //!
-//! reporting steps per second, microseconds per step, freedoms and
-//! nanoseconds per freedom per step. Run with
+//! reporting steps per second, microseconds per step, freedoms,
+//! nanoseconds per freedom per step, and the step against the work it
+//! cannot avoid (`Simulation::solves_and_products`: the Newmark
+//! right-hand side, two solves of `K_eff`, the commit) timed on the same
+//! simulation. Run with
 //! `cargo bench --bench interaction`; nothing is asserted.
 
 use std::hint::black_box;
@@ -16,15 +19,28 @@ use wildtwin::model::track::{Line, Track};
 use wildtwin::scenario::presets;
 use wildtwin::sim::{Rider, Simulation};
 
-fn report(name: &str, sim: &Simulation, steps: usize, seconds: f64) {
+fn report(name: &str, sim: &mut Simulation, steps: usize, seconds: f64) {
     let per_step = seconds / steps as f64;
+    let yardstick = solves_and_products(sim, steps.min(2000));
     println!(
-        "{name:<52} {:>6} dof {:>9.0} steps/s {:>8.2} us/step {:>6.1} ns/dof/step",
+        "{name:<52} {:>6} dof {:>9.0} steps/s {:>8.2} us/step {:>6.1} ns/dof/step, {:.2}x its two solves and products",
         sim.dof(),
         1.0 / per_step,
         per_step * 1e6,
-        per_step * 1e9 / sim.dof() as f64
+        per_step * 1e9 / sim.dof() as f64,
+        per_step / yardstick
     );
+}
+
+/// Seconds a step's unavoidable work takes (the mean of `n`
+/// [`Simulation::solves_and_products`]).
+fn solves_and_products(sim: &mut Simulation, n: usize) -> f64 {
+    let start = Instant::now();
+    for _ in 0..n {
+        sim.solves_and_products();
+    }
+    black_box(sim.contact_forces());
+    start.elapsed().as_secs_f64() / n as f64
 }
 
 fn time_steps(sim: &mut Simulation, steps: usize) -> f64 {
@@ -52,7 +68,7 @@ fn main() {
         let t = time_steps(&mut sim, steps);
         report(
             "BR haversine test, 1-DOF wheel, Hertz (Table 4.1)",
-            &sim,
+            &mut sim,
             steps,
             t,
         );
@@ -83,6 +99,6 @@ fn main() {
         let mut sim = Simulation::on_line(line, 40, vec![rider], vec![], 30.0, dt).expect("case");
         let steps = 20_000; // 12 m at 30 m/s, 20 window shifts
         let t = time_steps(&mut sim, steps);
-        report(label, &sim, steps, t);
+        report(label, &mut sim, steps, t);
     }
 }

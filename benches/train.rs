@@ -14,7 +14,10 @@
 //! whole pass of the issue for the 5 cars at 5e-5 s with rigid approach
 //! ties: the train passing the 20 m about the site, from its front's entry
 //! to its rear's exit (its wheel span plus 20 m of running), timed from
-//! set-up (assembly, static equilibrium) to the last step.
+//! set-up (assembly, static equilibrium) to the last step. Each stretch also
+//! reports a rail's step against its unavoidable work
+//! (`Simulation::solves_and_products`, timed on that rail's simulation
+//! alone after the run).
 //! Run with `cargo bench --bench train`; nothing is asserted. Arguments
 //! after `--` keep only the cases whose label contains them all (`cargo
 //! bench --bench train -- "5 cars" Rigid 5e-5 Reduced`).
@@ -87,15 +90,31 @@ fn stretch_of_pass(case: &str, train: &Train, line: &Line, speed: f64, dt: f64, 
     let wall = start.elapsed().as_secs_f64();
     let simulated = steps as f64 * dt;
     let pass_s = (train.wheel_span() + STRETCH_M) / speed;
+    let yardstick = solves_and_products(&mut rails.sims[0], steps.min(2000));
+    // the rails step side by side, one thread each: a rail's step is the wall time's
+    let step = wall / steps as f64;
     println!(
-        "{case}: {} dof/simulation ({} in the factor), {} solves/step, setup {setup:.2} s, {:.3} ms/step, {:.1} s wall per simulated s; whole pass over {STRETCH_M} m ({pass_s:.2} s real) about {:.0} s",
+        "{case}: {} dof/simulation ({} in the factor), {} solves/step, setup {setup:.2} s, {:.3} ms/step, {:.1} s wall per simulated s; whole pass over {STRETCH_M} m ({pass_s:.2} s real) about {:.0} s; the step {:.2}x its two solves and products ({:.3} ms)",
         rails.sims[0].dof(),
         rails.sims[0].factor_entries(),
         rails.sims[0].solves_per_step(),
         wall / steps as f64 * 1e3,
         wall / simulated,
-        wall / simulated * pass_s + setup
+        wall / simulated * pass_s + setup,
+        step / yardstick,
+        yardstick * 1e3
     );
+}
+
+/// Seconds a step's unavoidable work takes on `sim` alone (one thread, as
+/// each rail's simulation runs on its own): the mean of `n`
+/// [`wildtwin::sim::Simulation::solves_and_products`].
+fn solves_and_products(sim: &mut wildtwin::sim::Simulation, n: usize) -> f64 {
+    let start = Instant::now();
+    for _ in 0..n {
+        sim.solves_and_products();
+    }
+    start.elapsed().as_secs_f64() / n as f64
 }
 
 /// Time the whole pass over [`STRETCH_M`], set-up included.

@@ -221,6 +221,20 @@ pub fn circle_rise(s: f64, r: f64) -> f64 {
 }
 
 impl ContactModel {
+    /// The model and its settings in words: `adaptive, 20 springs, C_H
+    /// 1.15e11 N/m^1.5`.
+    pub fn describe(&self) -> String {
+        let c = self.hertz_constant();
+        match *self {
+            ContactModel::Point(ContactLaw::Hertz { .. }) => format!("hertz, C_H {c:e} N/m^1.5"),
+            ContactModel::Point(ContactLaw::LinearHertz { .. }) => format!("linear hertz, C_H {c:e} N/m^1.5"),
+            ContactModel::Tunna { .. } => format!("tunna, C_H {c:e} N/m^1.5"),
+            ContactModel::Adaptive { springs, .. } => {
+                format!("adaptive, {springs} springs, C_H {c:e} N/m^1.5")
+            }
+        }
+    }
+
     /// The Hertz constant of the model.
     pub fn hertz_constant(&self) -> f64 {
         match *self {

@@ -193,7 +193,7 @@ impl Component {
     /// The element ranges the supports own: all, or the left and right half.
     fn halves(&self) -> Vec<Range<usize>> {
         match self.centre_node {
-            None => vec![0..self.mesh.elements.len()],
+            None => std::iter::once(0..self.mesh.elements.len()).collect(),
             Some(c) => vec![0..c, c..self.mesh.elements.len()],
         }
     }

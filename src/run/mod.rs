@@ -20,12 +20,12 @@ pub use stretches::{RailThreads, STRETCH_S};
 
 use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
-use crate::model::track::Line;
+use crate::model::track::{Approach, Line, Support, TieBody};
 use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
 use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
-use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError};
+use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError, defaults};
 use crate::sim::SimError;
 use crate::sim::train::{Pass, TrainError, TrainRun, WheelId};
 use crate::sim::truth::WheelExtremes;
@@ -404,6 +404,69 @@ impl PreparedPass {
     /// The train's speed at the start (m/s).
     pub fn start_speed(&self) -> f64 {
         self.rails.sims[0].speed_at(0.0)
+    }
+
+    /// The settings the pass runs with, by the names of the scenario's keys:
+    /// the time step, the window, the rail mesh, the approach ties, the rail
+    /// and tie models and the reduced tie's cut-off, the contact model.
+    /// The beam ties' cut-off is `null` on a track of rigid ties.
+    pub fn settings(&self) -> serde_json::Map<String, serde_json::Value> {
+        use serde_json::Value;
+        let site = &self.parsed.line.site;
+        let (mesh, cut_off) = match &site.support {
+            Support::Discrete {
+                elements_per_span,
+                ties,
+                ..
+            } => (
+                Value::from(*elements_per_span),
+                ties.iter().find_map(|t| match &t.tie {
+                    TieBody::Beam(b) => Some(b.modes_below_hz),
+                    TieBody::Rigid { .. } => None,
+                }),
+            ),
+            Support::Continuous { .. } => (Value::Null, None),
+        };
+        [
+            ("dt_s", Value::from(self.scenario.dt_s)),
+            ("window_ties", Value::from(self.pass.window_ties)),
+            ("elements_per_span", mesh),
+            ("approach_ties", Value::from(self.parsed.line.approach.name())),
+            ("rails", Value::from(site.rails.name())),
+            ("tie_model", Value::from(site.tie_model.name())),
+            ("tie_modes_below_hz", cut_off.map_or(Value::Null, Value::from)),
+            ("contact", Value::from(self.parsed.train.contact.describe())),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+
+    /// Warnings for settings the scenario asks for that are coarser than
+    /// the defaults, each with how far it may move the results (the
+    /// measured bounds in [`defaults`]).
+    pub fn coarse_settings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let dt = self.scenario.dt_s;
+        if dt > defaults::DT_S * (1.0 + 1e-9) {
+            out.push(format!(
+                "the time step {dt:e} s is coarser than the default {:e} s: doubling the default moved the CP \
+                 test car's contact extremes by up to {:.0}% of the static load and its detector maxima by up to \
+                 {:.0}% (tests/convergence.rs); a coarser step may move them more",
+                defaults::DT_S,
+                defaults::DT_DOUBLED_CONTACT_CHANGE * 100.0,
+                defaults::DT_DOUBLED_READING_CHANGE * 100.0
+            ));
+        }
+        if self.scenario.approach_ties == Some(Approach::Rigid) {
+            out.push(format!(
+                "rigid approach ties move the site's contact forces against the site's own ties by up to {:.0}% of \
+                 the static load for perfect wheels and {:.0}% for defective wheels' peaks (tests/trains.rs)",
+                defaults::RIGID_APPROACH_PERFECT_CHANGE * 100.0,
+                defaults::RIGID_APPROACH_PEAK_CHANGE * 100.0
+            ));
+        }
+        out
     }
 
     /// Every wheel's result after `outcome`, by wheel.

@@ -14,6 +14,26 @@ pub const SINGLE_VEHICLE_SPEED_KM_H: f64 = 80.0;
 /// flat's peak contact force by 0.13% (loaded) and 0.35% (empty).
 pub const DT_S: f64 = 2.0e-5;
 
+/// How far the CP test car's results (the default job) move when the time
+/// step is doubled from [`DT_S`] to 4e-5 s, as shares of the static wheel
+/// load: the wheels' contact extremes (peak, minimum, peak on the site) and
+/// the detector's maximum readings. Upper bounds of what
+/// `tests/convergence.rs` measures (3.8% and 3.9%); a run at a coarser step
+/// is warned with them. Refining the default instead (to 1e-5 s) moves
+/// them by 0.90% and 0.70%, and the detector's average readings by 0.13%:
+/// the impact peaks of a flat and a shelled tread are not converged to 0.5%
+/// at the default, the averages are.
+pub const DT_DOUBLED_CONTACT_CHANGE: f64 = 0.04;
+pub const DT_DOUBLED_READING_CHANGE: f64 = 0.04;
+
+/// How far rigid approach ties move the site's results against the site's
+/// own ties (`tests/trains.rs`, the CP car on the CP site): perfect wheels'
+/// contact forces on the site by up to 2% of the static load (measured
+/// 1.1%), defective wheels' peaks there by up to 3% (measured 2.0%). A run
+/// that asks for them is warned with these.
+pub const RIGID_APPROACH_PERFECT_CHANGE: f64 = 0.02;
+pub const RIGID_APPROACH_PEAK_CHANGE: f64 = 0.03;
+
 /// The cut-off of a reduced beam tie (Hz): it keeps its fixed-seat modes
 /// below 6 kHz (`tie.modes_below_hz`, [`crate::model::reduced_tie`]).
 /// Twice the 3 kHz top of the band a wheel excites (the thesis's impact

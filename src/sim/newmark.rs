@@ -83,6 +83,22 @@ impl Simulation {
         Err(SimError::LiftOffNotSettled { time: self.time })
     }
 
+    /// The work every step must do whatever else it does, as a yardstick
+    /// for benchmarks: the Newmark right-hand side, the two solves of
+    /// `K_eff` (for `u*` and the contact loads) and the commit's update,
+    /// into the step's scratch buffers. The state is left as it was.
+    pub fn solves_and_products(&mut self) {
+        let c = Newmark::new(self.dt);
+        self.newmark_rhs(&c);
+        self.k_eff.solve_in_place(&mut self.rhs);
+        self.work.copy_from_slice(&self.rhs);
+        self.k_eff.solve_in_place(&mut self.work);
+        for i in 0..self.u.len() {
+            let u_new = self.rhs[i] + self.work[i];
+            self.trial[i] = c.a0 * (u_new - self.u[i]) - c.a2 * self.v[i] - c.a3 * self.a[i];
+        }
+    }
+
     /// `u_n+1` into `self.trial` for the current support states.
     pub(super) fn trial_step(&mut self, c: &Newmark) -> Result<(), SimError> {
         self.newmark_rhs(c);

@@ -87,6 +87,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let out = recording_path(args, &scenario)?;
     let started = Instant::now();
     let mut prepared = run::prepare(&scenario).map_err(run_error)?;
+    for warning in prepared.coarse_settings() {
+        eprintln!("warning: {warning}");
+    }
     if out.is_some() && args.out.is_none() {
         std::fs::create_dir_all(DEFAULT_FOLDER)
             .map_err(|e| input_error(format!("{DEFAULT_FOLDER}: cannot make the folder: {e}")))?;
@@ -347,6 +350,8 @@ fn summary_json(prepared: &PreparedPass, run: &RunFacts) -> serde_json::Value {
         "wheels": wheels,
         "recording": run.recording.map(|p| p.display().to_string()),
         "detector": run.detected,
+        "settings": prepared.settings(),
+        "warnings": prepared.coarse_settings(),
         "run": {
             "rails": prepared.parsed.line.site.rails.name(),
             "tie_model": prepared.parsed.line.site.tie_model.name(),
