@@ -388,6 +388,28 @@ mod tests {
         }
     }
 
+    /// A tie changed after it was reduced (its theory switched, its cut-off
+    /// moved) is reduced anew, not given the reduction of what it was.
+    #[test]
+    fn a_changed_tie_is_reduced_anew() {
+        let mut tie = presets::ct3_tie().unwrap();
+        let timoshenko = tie.reduced(1).unwrap();
+        assert!(
+            std::sync::Arc::ptr_eq(&timoshenko, &tie.reduced(1).unwrap()),
+            "built once"
+        );
+        tie.theory = crate::model::beam::BeamTheory::Euler;
+        let euler = tie.reduced(1).unwrap();
+        assert!(euler.mode_frequencies_hz[1] > 1.01 * timoshenko.mode_frequencies_hz[1]);
+        tie.modes_below_hz = 3000.0;
+        assert!(tie.reduced(1).unwrap().dof() < euler.dof());
+        let copy = tie.clone();
+        assert!(
+            std::sync::Arc::ptr_eq(&copy.reduced(1).unwrap(), &tie.reduced(1).unwrap()),
+            "shared by a copy"
+        );
+    }
+
     /// The reduced tie keeps the full tie's mass and the weight it carries
     /// to its seats: the projected mass load is the full load's total (the
     /// constraint mode is the rigid motion), and the projected unit load is

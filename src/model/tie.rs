@@ -21,7 +21,7 @@
 use crate::model::beam::{BeamTheory, ElementProperties, Section};
 use crate::model::modal::ModalError;
 use crate::model::reduced_tie::ReducedTie;
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex};
 
 /// A station of a trapezoidal tie profile.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,9 +106,27 @@ pub struct TieBeam {
 }
 
 /// The reductions of a tie beam ([`TieBeam::reduced`]), built on first use
-/// and shared by every support of the tie type: the half tie, the whole.
-#[derive(Clone, Default)]
-pub struct Reductions([OnceLock<Arc<ReducedTie>>; 2]);
+/// and shared by every support of the tie type: per rail count (the half
+/// tie, the whole), with the tie they were built from, so that a tie whose
+/// fields have changed since (a theory switched, a cut-off moved) is
+/// reduced anew rather than given a stale reduction.
+#[derive(Default)]
+pub struct Reductions(Mutex<Vec<Reduction>>);
+
+/// One reduction: the rail count, the tie as it was, the result.
+type Reduction = (usize, Box<TieBeam>, Arc<ReducedTie>);
+
+impl Reductions {
+    fn built(&self) -> std::sync::MutexGuard<'_, Vec<Reduction>> {
+        self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
+impl Clone for Reductions {
+    fn clone(&self) -> Self {
+        Self(Mutex::new(self.built().clone()))
+    }
+}
 
 impl PartialEq for Reductions {
     /// A cache: it never makes two ties differ.
@@ -119,8 +137,8 @@ impl PartialEq for Reductions {
 
 impl std::fmt::Debug for Reductions {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let built: Vec<bool> = self.0.iter().map(|r| r.get().is_some()).collect();
-        write!(f, "Reductions {{ built: {built:?} }}")
+        let rails: Vec<usize> = self.built().iter().map(|r| r.0).collect();
+        write!(f, "Reductions {{ built for rails: {rails:?} }}")
     }
 }
 
@@ -129,12 +147,36 @@ impl TieBeam {
     /// whole tie (`rails = 2`) with its modes below [`Self::modes_below_hz`],
     /// built once ([`crate::model::reduced_tie`]).
     pub fn reduced(&self, rails: usize) -> Result<Arc<ReducedTie>, ModalError> {
-        let slot = &self.reductions.0[rails.clamp(1, 2) - 1];
-        if let Some(r) = slot.get() {
-            return Ok(r.clone());
+        let rails = rails.clamp(1, 2);
+        {
+            let mut built = self.reductions.built();
+            // the ties compare without their caches
+            built.retain(|(r, tie, _)| *r != rails || **tie == *self);
+            if let Some((_, _, reduced)) = built.iter().find(|(r, _, _)| *r == rails) {
+                return Ok(reduced.clone());
+            }
         }
-        let r = Arc::new(ReducedTie::new(self, rails, self.modes_below_hz)?);
-        Ok(slot.get_or_init(|| r).clone())
+        let reduced = Arc::new(ReducedTie::new(self, rails, self.modes_below_hz)?);
+        let snapshot = Box::new(self.without_reductions());
+        self.reductions.built().push((rails, snapshot, reduced.clone()));
+        Ok(reduced)
+    }
+
+    /// The tie with an empty cache of reductions.
+    fn without_reductions(&self) -> Self {
+        Self {
+            length: self.length,
+            young: self.young,
+            shear_modulus: self.shear_modulus,
+            shear_coefficient: self.shear_coefficient,
+            density: self.density,
+            theory: self.theory,
+            profile: self.profile.clone(),
+            rail_seat_from_centre: self.rail_seat_from_centre,
+            elements: self.elements,
+            modes_below_hz: self.modes_below_hz,
+            reductions: Reductions::default(),
+        }
     }
 
     /// The station at distance `y` from the centre (|y| <= L/2).

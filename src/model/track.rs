@@ -32,6 +32,13 @@
 //! end, each half of it owned by the support under its rail, its rail seats
 //! nodes; a rigid tie is a rigid half tie under each rail.
 //!
+//! A beam tie enters either as its full mesh or, by default
+//! ([`TieModel`]), as its Craig-Bampton reduction
+//! ([`crate::model::reduced_tie`]): the rail seats (the same freedoms the
+//! pads couple to) and the fixed-seat modes, with the ballast, the weight
+//! and an offset load projected; its freedoms follow the rail node as a
+//! full tie's do.
+//!
 //! A support-height offset (a void or hard spot, section 6.6) raises (`> 0`)
 //! or lowers (`< 0`) the ballast bed under a tie by `d`: the ballast force is
 //! `K_b (U_T - d)`, which enters the linear equations as the load `K_b d`
