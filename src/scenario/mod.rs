@@ -953,6 +953,25 @@ mod tests {
     }
 
     #[test]
+    fn the_tie_model_is_a_key_of_its_own() {
+        let mut s = Scenario::default();
+        s.set("tie_model", &toml::Value::String("full".into())).unwrap();
+        assert_eq!(s.tie_model, Some(TieModel::Full));
+        assert_ne!(s.identity(), Scenario::default().identity());
+        let e = s
+            .set("tie_model", &toml::Value::String("half".into()))
+            .unwrap_err();
+        assert!(
+            e.in_flags()
+                .contains(r#"--tie-model "half": must be one of ["reduced", "full"]"#),
+            "{}",
+            e.in_flags()
+        );
+        let parsed = s.parse().unwrap();
+        assert_eq!(parsed.line.site.tie_model, TieModel::Full);
+    }
+
+    #[test]
     fn a_misspelt_key_is_refused_with_the_keys() {
         let e = Scenario::from_toml("sped_km_h = 3.0", "s.toml", &OnDisk(PathBuf::from("."))).unwrap_err();
         assert!(
