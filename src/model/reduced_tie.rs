@@ -35,10 +35,9 @@
 //! the reduced tie exactly as to the full one, and lift-off is unchanged.
 //! The tie's pitch is a rigid rotation outside the beam, as in the full model.
 
-use crate::model::assembly::{Assembler, BeamMesh, DofCounter, EndCondition};
-use crate::model::beam::dof;
+use crate::model::assembly::{Assembler, DofCounter};
 use crate::model::modal::{ModalError, natural_modes};
-use crate::model::tie::TieBeam;
+use crate::model::tie::{NumberedTie, TieBeam};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use std::ops::Range;
@@ -80,25 +79,27 @@ impl ReducedTie {
     pub fn new(tie: &TieBeam, rails: usize, modes_below_hz: f64) -> Result<Self, ModalError> {
         let component = Component::of(tie, rails);
         let n = component.dof;
-        let whole = component.matrices(0..component.mesh.elements.len());
-        let interior: Vec<usize> = (0..n).filter(|i| !component.seats.contains(i)).collect();
+        let (seats, mesh) = (&component.tie.seats, &component.tie.mesh);
+        let whole = component.matrices(0..mesh.elements.len());
+        let interior: Vec<usize> = (0..n).filter(|i| !seats.contains(i)).collect();
         let k_ii = submatrix(&whole.stiffness, &interior, &interior);
         let m_ii = submatrix(&whole.mass, &interior, &interior);
-        let k_ib = submatrix(&whole.stiffness, &interior, &component.seats);
+        let k_ib = submatrix(&whole.stiffness, &interior, seats);
         let constraint = constraint_modes(&k_ii, &k_ib)?;
         let modes: Vec<_> = natural_modes(&k_ii, &m_ii, interior.len())?
             .into_iter()
             .take_while(|m| m.frequency_hz < modes_below_hz)
             .collect();
         let shapes: Vec<&[f64]> = modes.iter().map(|m| m.shape.as_slice()).collect();
-        let t = transformation(n, &component.seats, &interior, &constraint, &shapes, &m_ii);
+        let t = transformation(n, seats, &interior, &constraint, &shapes, &m_ii);
         let halves = component
-            .halves()
-            .into_iter()
-            .map(|elements| component.reduced_half(elements, &t))
+            .tie
+            .halves
+            .iter()
+            .map(|elements| component.reduced_half(elements.clone(), &t))
             .collect();
         Ok(Self {
-            seats: component.seats.len(),
+            seats: seats.len(),
             mode_frequencies_hz: modes.iter().map(|m| m.frequency_hz).collect(),
             halves,
         })
@@ -120,14 +121,11 @@ impl ReducedTie {
     }
 }
 
-/// The full tie beam on no foundation, numbered locally, with its seats.
+/// The full tie beam on no foundation, numbered locally, with its seats
+/// and halves.
 struct Component {
-    mesh: BeamMesh,
+    tie: NumberedTie,
     dof: usize,
-    /// Local freedoms of the rail seats' `u`.
-    seats: Vec<usize>,
-    /// The node at the centre of a whole tie (none for a half tie).
-    centre_node: Option<usize>,
 }
 
 /// Dense matrices of a set of elements, and their consistent loads.
@@ -143,53 +141,20 @@ struct ElementSet {
 impl Component {
     fn of(tie: &TieBeam, rails: usize) -> Self {
         let mut counter = DofCounter::default();
-        let (mut mesh, seat_nodes, centre_node) = if rails == 1 {
-            let half = tie.half_mesh(0.0, 0.0);
-            (
-                BeamMesh::new(half.nodes, half.elements),
-                vec![half.seat_node],
-                None,
-            )
-        } else {
-            let whole = tie.whole_mesh(0.0, 0.0);
-            (
-                BeamMesh::new(whole.nodes, whole.elements),
-                whole.seat_nodes.to_vec(),
-                Some(whole.centre_node),
-            )
-        };
-        let (start, finish) = if rails == 1 {
-            (EndCondition::Symmetric, EndCondition::Free)
-        } else {
-            (EndCondition::Free, EndCondition::Free)
-        };
-        mesh.number_all(&mut counter, start, finish);
-        let seats = seat_nodes
-            .iter()
-            .map(|&node| mesh.links[node][dof::U].expect("a seat node has a free u"))
-            .collect();
+        let tie = tie.numbered_mesh(rails, 0.0, 0.0, &mut counter);
         Self {
+            tie,
             dof: counter.count(),
-            mesh,
-            seats,
-            centre_node,
-        }
-    }
-
-    /// The element ranges the supports own: all, or the left and right half.
-    fn halves(&self) -> Vec<Range<usize>> {
-        match self.centre_node {
-            None => std::iter::once(0..self.mesh.elements.len()).collect(),
-            Some(c) => vec![0..c, c..self.mesh.elements.len()],
         }
     }
 
     /// The bare beam's matrices over `elements`, the foundation matrix (the
     /// damping of a unit foundation damping) and the consistent loads.
     fn matrices(&self, elements: Range<usize>) -> ElementSet {
+        let mesh = &self.tie.mesh;
         let mut asm = Assembler::default();
-        self.mesh.assemble_elements_into(&mut asm, elements.clone());
-        let mut unit_foundation = self.mesh.clone();
+        mesh.assemble_elements_into(&mut asm, elements.clone());
+        let mut unit_foundation = mesh.clone();
         for p in &mut unit_foundation.elements[elements.clone()] {
             p.foundation_damping = 1.0;
         }
@@ -197,20 +162,18 @@ impl Component {
         unit_foundation.assemble_elements_into(&mut foundation, elements.clone());
         let (bare, with_foundation) = (asm.finish(self.dof), foundation.finish(self.dof));
         let mut unit_load = vec![0.0; self.dof];
-        self.mesh
-            .add_distributed_load_over(&mut unit_load, elements.clone(), |_| 1.0);
+        mesh.add_distributed_load_over(&mut unit_load, elements.clone(), |_| 1.0);
         let mut mass_load = vec![0.0; self.dof];
-        self.mesh
-            .add_distributed_load_over(&mut mass_load, elements.clone(), |e| {
-                self.mesh.elements[e].section.mass_per_length()
-            });
+        mesh.add_distributed_load_over(&mut mass_load, elements.clone(), |e| {
+            mesh.elements[e].section.mass_per_length()
+        });
         ElementSet {
             stiffness: bare.stiffness.to_dense(),
             mass: bare.mass.to_dense(),
             foundation: with_foundation.damping.to_dense(),
             unit_load,
             mass_load,
-            length: elements.map(|e| self.mesh.element_length(e)).sum(),
+            length: elements.map(|e| mesh.element_length(e)).sum(),
         }
     }
 
@@ -299,6 +262,7 @@ fn project_vector(t: &Mat<f64>, f: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::assembly::EndCondition;
     use crate::model::modal::{ModalModel, natural_frequencies};
     use crate::scenario::presets;
 
@@ -434,12 +398,7 @@ mod tests {
         for (name, tie) in ties() {
             for rails in [1, 2] {
                 let r = tie.reduced(rails).unwrap();
-                let mass: f64 = r.halves.iter().map(|h| h.mass_load[0]).sum::<f64>()
-                    + if rails == 2 {
-                        r.halves.iter().map(|h| h.mass_load[1]).sum::<f64>()
-                    } else {
-                        0.0
-                    };
+                let mass: f64 = r.halves.iter().flat_map(|h| &h.mass_load[..r.seats]).sum();
                 let expected = tie.mass() * rails as f64 / 2.0;
                 assert!(
                     (mass - expected).abs() < 1e-3 * expected,

@@ -18,7 +18,8 @@
 //! bottom and top width), the shape of a prestressed concrete tie that is
 //! thinner at the centre than at the rail seats (Fig 3.4).
 
-use crate::model::beam::{BeamTheory, ElementProperties, Section};
+use crate::model::assembly::{BeamMesh, DofCounter, EndCondition};
+use crate::model::beam::{BeamTheory, ElementProperties, Section, dof};
 use crate::model::modal::ModalError;
 use crate::model::reduced_tie::ReducedTie;
 use std::sync::{Arc, Mutex};
@@ -307,6 +308,39 @@ impl TieBeam {
         }
     }
 
+    /// The beam under `rails` rails (1: the half tie, 2: the whole) on the
+    /// foundation `k_f`, `c_f` per length, its freedoms numbered from
+    /// `counter`.
+    pub fn numbered_mesh(&self, rails: usize, k_f: f64, c_f: f64, counter: &mut DofCounter) -> NumberedTie {
+        let (mut mesh, seat_nodes, halves, ends) = if rails == 1 {
+            let half = self.half_mesh(k_f, c_f);
+            let all = std::iter::once(0..half.elements.len()).collect();
+            let mesh = BeamMesh::new(half.nodes, half.elements);
+            (
+                mesh,
+                vec![half.seat_node],
+                all,
+                (EndCondition::Symmetric, EndCondition::Free),
+            )
+        } else {
+            let whole = self.whole_mesh(k_f, c_f);
+            let (c, n) = (whole.centre_node, whole.elements.len());
+            let mesh = BeamMesh::new(whole.nodes, whole.elements);
+            (
+                mesh,
+                whole.seat_nodes.to_vec(),
+                vec![0..c, c..n],
+                (EndCondition::Free, EndCondition::Free),
+            )
+        };
+        mesh.number_all(counter, ends.0, ends.1);
+        let seats = seat_nodes
+            .iter()
+            .map(|&node| mesh.links[node][dof::U].expect("a seat node has a free u"))
+            .collect();
+        NumberedTie { mesh, seats, halves }
+    }
+
     /// Nodes and elements of the half tie under one rail (y from 0 at the
     /// centre to L/2), with node `seat_node` at the rail seat.
     pub fn half_mesh(&self, k_f: f64, c_f: f64) -> HalfTieMesh {
@@ -324,6 +358,20 @@ impl TieBeam {
             seat_node,
         }
     }
+}
+
+/// A tie's beam numbered for a track: the half tie under one rail
+/// (symmetric at the centre, free at its end) or the whole tie under two
+/// (free at both ends), with each rail's seat freedom and the elements
+/// each rail's support owns.
+#[derive(Clone, Debug)]
+pub struct NumberedTie {
+    pub mesh: BeamMesh,
+    /// The `u` freedom of each rail seat, rail by rail.
+    pub seats: Vec<usize>,
+    /// The elements under each rail: all of a half tie, or each half of a
+    /// whole tie.
+    pub halves: Vec<std::ops::Range<usize>>,
 }
 
 /// The mesh of a whole tie on its ballast, from its left end, with the

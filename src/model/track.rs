@@ -811,31 +811,15 @@ fn number_full_beam(
     rails: usize,
     counter: &mut DofCounter,
 ) -> Vec<(usize, TieFreedoms)> {
-    if rails == 1 {
-        let half = tb.half_mesh(k_f, c_f);
-        let mut mesh = BeamMesh::new(half.nodes, half.elements);
-        mesh.number_all(counter, EndCondition::Symmetric, EndCondition::Free);
-        let seat = mesh.links[half.seat_node][dof::U].expect("seat node has a free u");
-        let elements = 0..mesh.elements.len();
-        vec![(seat, TieFreedoms::Beam { mesh, elements })]
-    } else {
-        let whole = tb.whole_mesh(k_f, c_f);
-        let mut mesh = BeamMesh::new(whole.nodes, whole.elements);
-        mesh.number_all(counter, EndCondition::Free, EndCondition::Free);
-        let seat = |node: usize| mesh.links[node][dof::U].expect("seat node has a free u");
-        let (left, right) = (seat(whole.seat_nodes[0]), seat(whole.seat_nodes[1]));
-        let [l, r] = [0..whole.centre_node, whole.centre_node..mesh.elements.len()];
-        vec![
-            (
-                left,
-                TieFreedoms::Beam {
-                    mesh: mesh.clone(),
-                    elements: l,
-                },
-            ),
-            (right, TieFreedoms::Beam { mesh, elements: r }),
-        ]
-    }
+    let tie = tb.numbered_mesh(rails, k_f, c_f, counter);
+    tie.seats
+        .into_iter()
+        .zip(tie.halves)
+        .map(|(seat, elements)| {
+            let mesh = tie.mesh.clone();
+            (seat, TieFreedoms::Beam { mesh, elements })
+        })
+        .collect()
 }
 
 /// The ballast under a beam tie as a foundation along it, per length:
