@@ -1,13 +1,15 @@
-//! Convergence of a pass's results in the time step, on the default job
-//! (the CP test car, a 63.5 mm flat and a shelled tread on its left wheels,
-//! over the 12-crib CP site): the default step 2e-5 s against its double
-//! and its half. What moves is each wheel's contact extremes (peak,
-//! minimum, peak on the site) and the detector's readings (maximum and
-//! average over the cribs), as shares of the static wheel load.
+//! Convergence of a pass's results in the time step and the rail's mesh, on
+//! the default job (the CP test car, a 63.5 mm flat and a shelled tread on
+//! its left wheels, over the 12-crib CP site): the default step 2e-5 s
+//! against its double and its half, the default 4 rail elements a span
+//! against 8. What moves is each wheel's contact extremes (peak, minimum,
+//! peak on the site) and the detector's readings (maximum and average over
+//! the cribs), as shares of the static wheel load.
 
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, RunControl};
-use wildtwin::scenario::{Scenario, defaults};
+use wildtwin::scenario::{RunLength, Scenario, defaults};
+use wildtwin::sim::train::Side;
 
 /// Each wheel's contact extremes, and the detector's maximum and average
 /// readings, at step `dt`.
@@ -19,7 +21,11 @@ struct Results {
 }
 
 fn default_job(dt: f64) -> Results {
-    let mut pass = run::prepare(&Scenario::default().with_dt_s(dt)).unwrap();
+    run_job(&Scenario::default().with_dt_s(dt))
+}
+
+fn run_job(scenario: &Scenario) -> Results {
+    let mut pass = run::prepare(scenario).unwrap();
     let mut memory = DaqMemory::default();
     let (outcome, _) = pass.record(None, &mut memory, &RunControl::default()).unwrap();
     let report = detector::detect(&pass.detector_input(&memory), &pass.parsed.detector).unwrap();
@@ -98,4 +104,78 @@ fn the_default_time_step_against_its_double_and_its_half() {
     );
     assert!(halved[0] < 0.015 && halved[1] < 0.015, "{halved:?}");
     assert!(halved[2] < 0.005, "average readings: {halved:?}");
+}
+
+/// The rail's mesh outside the instrumented cribs (which have 32 elements a
+/// span of their own): the default 4 elements a span against 8. The
+/// detector's readings, taken in the cribs, move by under 0.5% of the
+/// static load (measured 0.33%); the contact extremes, the flat's impact
+/// peak on the approach among them, by under 3% (measured 2.65%; 6 elements
+/// a span: 1.40%), so they are no more converged in the mesh than in the
+/// time step.
+#[test]
+fn the_default_rail_mesh_against_a_mesh_twice_as_fine() {
+    let default = run_job(&Scenario::default());
+    let fine = run_job(&Scenario::default().with_elements_per_span(8));
+    let [contact, maxima, averages] = change(&default, &fine);
+    eprintln!(
+        "4 -> 8 elements a span: contact {:.2}% maxima {:.2}% averages {:.2}% of static",
+        contact * 100.0,
+        maxima * 100.0,
+        averages * 100.0
+    );
+    assert!(
+        maxima < 0.005 && averages < 0.005,
+        "readings: {maxima} {averages}"
+    );
+    assert!(contact < 0.03, "contact extremes: {contact}");
+}
+
+/// A window shift that merges a span ahead of a span meshed otherwise (the
+/// last instrumented crib has 32 elements; 6 a span do not fall on its
+/// nodes) starts the new span from the old rail's field a spacing behind.
+/// It used to start the freedoms it found no node for at zero, a step in
+/// the rail that shook every wheel on it: 4 ms after the shift at 0.149 s
+/// the default car's leading right wheel carried 164.6 kN (12% over its
+/// static load), and the right wheels' extremes differed from those with 4
+/// elements a span by 14.7% of it.
+/// Over the first 4.5 m (that shift and five more), the extremes of the
+/// right rail's (perfect) wheels with 6 elements a span stay within 0.5% of
+/// the static load of those with 4 (measured 0.28%).
+#[test]
+fn a_window_shift_past_a_finer_span_carries_the_rail_behind_it() {
+    let short = |elements| {
+        let scenario = Scenario::default()
+            .with_elements_per_span(elements)
+            .with_length(RunLength::Distance(4.5));
+        let mut pass = run::prepare(&scenario).unwrap();
+        let mut memory = DaqMemory::default();
+        let (outcome, _) = pass.record(None, &mut memory, &RunControl::default()).unwrap();
+        pass.wheel_results(&outcome)
+    };
+    let (aligned, finer) = (short(4), short(6));
+    let perfect: Vec<_> = aligned
+        .iter()
+        .zip(&finer)
+        .filter(|(a, _)| a.id.side == Side::Right)
+        .collect();
+    assert!(
+        perfect.len() == 4 && perfect.iter().all(|(a, _)| a.tread == "perfect"),
+        "the default car's right wheels are perfect"
+    );
+    let worst = perfect
+        .iter()
+        .flat_map(|(a, b)| {
+            let s = a.extremes.static_load;
+            [
+                (a.extremes.peak - b.extremes.peak).abs() / s,
+                (a.extremes.min - b.extremes.min).abs() / s,
+            ]
+        })
+        .fold(0.0, f64::max);
+    eprintln!(
+        "right wheels, 6 against 4 elements a span: {:.3}% of static",
+        worst * 100.0
+    );
+    assert!(worst < 0.005, "{worst}");
 }

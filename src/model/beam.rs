@@ -281,6 +281,17 @@ pub struct BeamField {
 }
 
 impl BeamField {
+    /// The value a node's freedom `local` ([`dof`]) would hold here.
+    pub fn nodal_value(&self, local: usize) -> f64 {
+        match local {
+            dof::U => self.displacement,
+            dof::PHI => self.rotation,
+            dof::SLOPE => self.slope,
+            dof::CURVATURE => self.curvature,
+            _ => panic!("a beam node has {NODE_DOF} freedoms, not {local}"),
+        }
+    }
+
     /// Shear strain at the neutral axis, `du/dx - phi` (eq 2.22).
     pub fn shear_strain(&self) -> f64 {
         self.slope - self.rotation

@@ -782,7 +782,7 @@ fn number_tie(
             let reduced = tb
                 .reduced(rails)
                 .expect("a bare tie with its seats held is positive definite (its site was checked)");
-            let dofs: Vec<usize> = (0..reduced.dof()).map(|_| counter.next_dof()).collect();
+            let dofs = number_reduced(reduced.seats, reduced.dof(), counter);
             (0..rails)
                 .map(|rail| {
                     let body = TieFreedoms::Reduced {
@@ -801,6 +801,17 @@ fn number_tie(
         }
     }
     supports
+}
+
+/// Global numbers of a reduced tie's freedoms, in the tie's order (the
+/// seats, then the modes), handed out modes first: the modes couple only
+/// to the seats, so numbered before them they are eliminated by the
+/// factorisation apart from the rail, and the chain of rows each solve
+/// runs along (rail node, seat, next rail node) does not pass through them.
+fn number_reduced(seats: usize, dof: usize, counter: &mut DofCounter) -> Vec<usize> {
+    let modes: Vec<usize> = (seats..dof).map(|_| counter.next_dof()).collect();
+    let seats = (0..seats).map(|_| counter.next_dof());
+    seats.chain(modes).collect()
 }
 
 /// The full beam of a tie under `rails` rails on its ballast `(k_f, c_f)`

@@ -169,10 +169,16 @@ impl Envelope {
 
     /// Overwrite `x` with `A^-1 x`; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
+        self.solve_in_place_from(x, 0);
+    }
+
+    /// [`Self::solve_in_place`] for an `x` that is zero before `first_nonzero`:
+    /// `L y = x` is zero there too, so the forward substitution starts at it.
+    pub fn solve_in_place_from(&self, x: &mut [f64], first_nonzero: usize) {
         assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
-        for i in 0..self.dim() {
-            let fi = self.first[i];
-            let row = &self.lower[self.start[i]..self.start[i + 1]];
+        for i in first_nonzero.min(self.dim())..self.dim() {
+            let fi = self.first[i].max(first_nonzero);
+            let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
             let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
             x[i] -= dot;
         }

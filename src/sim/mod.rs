@@ -233,6 +233,8 @@ pub struct Simulation {
     work: Vec<f64>,
     trial: Vec<f64>,
     zeros: Vec<f64>,
+    /// Scratch: each freedom's `(a0 u + a2 v + a3 a, a1 u + a4 v + a5 a)`.
+    histories: Vec<[f64; 2]>,
     /// With solved influences (module doc), each wheel's `g_w`, `n` values
     /// one after another, then its `h_w` when any wheel's patch has extent;
     /// empty when they are read from the selected inverse.
@@ -370,6 +372,7 @@ impl Simulation {
             work: Vec::new(),
             trial: Vec::new(),
             zeros: Vec::new(),
+            histories: Vec::new(),
             columns: Vec::new(),
             solved_influences: false,
             exact_influences: false,

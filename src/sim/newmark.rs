@@ -116,14 +116,23 @@ impl Simulation {
         }
         // u_n+1 = u* + K_eff^-1 sum (P b + M m)
         self.work.fill(0.0);
+        let mut first_loaded = self.work.len();
         for w in 0..self.wheels.len() {
             scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
             if self.wheels[w].extended {
                 let m = self.moments[w];
                 scatter_weights(&mut self.work, &self.links[w][..8], &self.moment_weights[w], m);
             }
+            first_loaded = first_loaded.min(
+                self.links[w]
+                    .iter()
+                    .flatten()
+                    .min()
+                    .copied()
+                    .unwrap_or(first_loaded),
+            );
         }
-        self.k_eff.solve_in_place(&mut self.work);
+        self.k_eff.solve_in_place_from(&mut self.work, first_loaded);
         for ((t, r), d) in self.trial.iter_mut().zip(&self.rhs).zip(&self.work) {
             *t = r + d;
         }
@@ -131,25 +140,29 @@ impl Simulation {
     }
 
     /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)` into
-    /// `self.rhs`, column by column of `M` and `C` in one pass over their
-    /// common pattern (the window stores them so).
+    /// `self.rhs`: the two histories in brackets first, side by side, then
+    /// each row of `M` and `C` in one pass over their common pattern (the
+    /// window stores them so), read as its column (both are symmetric), so
+    /// that each entry of `r` is one sum and nothing is scattered.
     pub(super) fn newmark_rhs(&mut self, c: &Newmark) {
-        self.rhs.copy_from_slice(&self.load);
+        for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
+            *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
+        }
         let (m, d) = (self.mass.as_ref(), self.damping.as_ref());
         let (ptr, row) = (m.symbolic().col_ptr(), m.symbolic().row_idx());
         let (m_val, d_val) = (m.val(), d.val());
-        for j in 0..self.u.len() {
-            let (u, v, a) = (self.u[j], self.v[j], self.a[j]);
-            let inertial = c.a0 * u + c.a2 * v + c.a3 * a;
-            let viscous = c.a1 * u + c.a4 * v + c.a5 * a;
+        for (j, (r, f)) in self.rhs.iter_mut().zip(&self.load).enumerate() {
             let column = ptr[j]..ptr[j + 1];
-            for ((&r, &mv), &dv) in row[column.clone()]
+            let mut sum = *f;
+            for ((&i, &mv), &dv) in row[column.clone()]
                 .iter()
                 .zip(&m_val[column.clone()])
                 .zip(&d_val[column])
             {
-                self.rhs[r] += mv * inertial + dv * viscous;
+                let [inertial, viscous] = self.histories[i];
+                sum += mv * inertial + dv * viscous;
             }
+            *r = sum;
         }
     }
 

@@ -1,6 +1,7 @@
 //! The moving window (section 2.4.2): the window on its line, moved with the
 //! vehicles by whole ties, the state carried across a shift by freedom
-//! identity.
+//! identity (a rail freedom new to the window from the old rail a spacing
+//! behind it).
 
 use super::*;
 
@@ -15,18 +16,30 @@ pub(super) struct Window {
     pub(super) dof_range: (usize, usize),
 }
 
+/// Where a freedom of the new window takes its state from in the old one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum StateSource {
+    /// The freedom of the same identity ([`DofKey`]).
+    Same(usize),
+    /// For a freedom new to the window: the same freedom of the rail node
+    /// one tie spacing behind, or of the tie before.
+    Behind(usize),
+    /// For a rail freedom new to the window whose position a spacing behind
+    /// is no node of the old window (a span meshed differently from the one
+    /// behind it, as an instrumented crib is): the old rail's field there,
+    /// the nodal value `local` of [`crate::model::beam::BeamField`].
+    RailField { rail: usize, x: f64, local: usize },
+    /// None: starts at zero.
+    Rest,
+}
+
 /// Where each freedom of the new window takes its state from in the old
-/// one: the freedom of the same identity ([`DofKey`]) if the old window has
-/// it, else (for displacements: `ahead`) the new rail span ahead from the
+/// one: the freedom of the same identity if the old window has it, else
+/// (for displacements, [`carry_state`]) the new rail span ahead from the
 /// rail one spacing behind it and the new tie from the tie before it (the
 /// track ahead of the vehicles is nearly at rest and, a tie spacing apart,
-/// alike); the second of each pair is that fallback.
-pub(super) fn state_sources(
-    old: &Track,
-    old_first: i64,
-    new: &Track,
-    new_first: i64,
-) -> Vec<(Option<usize>, Option<usize>)> {
+/// alike).
+pub(super) fn state_sources(old: &Track, old_first: i64, new: &Track, new_first: i64) -> Vec<StateSource> {
     use crate::model::track::DofKey;
     use std::collections::HashMap;
     let old_keys: HashMap<DofKey, usize> = old
@@ -41,7 +54,10 @@ pub(super) fn state_sources(
     new.dof_keys(new_first)
         .into_iter()
         .map(|key| {
-            let Some(key) = key else { return (None, None) };
+            let Some(key) = key else { return StateSource::Rest };
+            if let Some(&g) = old_keys.get(&key) {
+                return StateSource::Same(g);
+            }
             let behind = match key {
                 DofKey::Rail { rail, x_nm, local } => DofKey::Rail {
                     rail,
@@ -50,7 +66,15 @@ pub(super) fn state_sources(
                 },
                 DofKey::Tie { tie, local } => DofKey::Tie { tie: tie - 1, local },
             };
-            (old_keys.get(&key).copied(), old_keys.get(&behind).copied())
+            match (old_keys.get(&behind), behind) {
+                (Some(&g), _) => StateSource::Behind(g),
+                (None, DofKey::Rail { rail, x_nm, local }) => StateSource::RailField {
+                    rail,
+                    x: x_nm as f64 * 1e-9,
+                    local,
+                },
+                (None, DofKey::Tie { .. }) => StateSource::Rest,
+            }
         })
         .collect()
 }
@@ -76,19 +100,27 @@ fn on_one_pattern(
     (m, c)
 }
 
-/// Copy a state from the old window to the new by [`state_sources`]: with
-/// the fallback if `ahead` (displacements), else zero (velocities and
-/// accelerations: a merged span starts at rest); vehicles as they are.
+/// Copy a state from the old window `old` to the new by [`state_sources`]:
+/// with the freedoms new to the window taken from behind if `ahead`
+/// (displacements), else zero (velocities and accelerations: a merged span
+/// starts at rest); vehicles as they are.
 pub(super) fn carry_state(
-    sources: &[(Option<usize>, Option<usize>)],
+    sources: &[StateSource],
+    old: &Track,
     from: &[f64],
     to: &mut [f64],
     vehicle_dof: usize,
     ahead: bool,
 ) {
-    for (t, &(same, behind)) in to.iter_mut().zip(sources) {
-        let source = same.or(if ahead { behind } else { None });
-        *t = source.map_or(0.0, |i| from[i]);
+    for (t, source) in to.iter_mut().zip(sources) {
+        *t = match *source {
+            StateSource::Same(g) => from[g],
+            StateSource::Behind(g) if ahead => from[g],
+            StateSource::RailField { rail, x, local } if ahead => old.rails[rail]
+                .field(x, from)
+                .map_or(0.0, |f| f.nodal_value(local)),
+            _ => 0.0,
+        };
     }
     let (old_n, new_n) = (from.len() - vehicle_dof, to.len() - vehicle_dof);
     to[new_n..].copy_from_slice(&from[old_n..]);
@@ -139,9 +171,9 @@ impl Simulation {
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
             let sources = state_sources(old, old_first, track, new_first);
-            carry_state(&sources, &self.u, &mut u, self.vehicle_dof, true);
-            carry_state(&sources, &self.v, &mut v, self.vehicle_dof, false);
-            carry_state(&sources, &self.a, &mut a, self.vehicle_dof, false);
+            carry_state(&sources, old, &self.u, &mut u, self.vehicle_dof, true);
+            carry_state(&sources, old, &self.v, &mut v, self.vehicle_dof, false);
+            carry_state(&sources, old, &self.a, &mut a, self.vehicle_dof, false);
             // support states travel with their ties; a merged tie takes the
             // state of the tie behind it, as its displacements do
             let shift = (new_first - old_first) as usize;
@@ -162,6 +194,8 @@ impl Simulation {
             buffer.clear();
             buffer.resize(n, 0.0);
         }
+        self.histories.clear();
+        self.histories.resize(n, [0.0; 2]);
         self.solved_influences = self.exact_influences || !wheels_apart(&self.track, &self.wheels, self.dt);
         self.groups = if self.solved_influences {
             std::iter::once(0..self.wheels.len()).collect()
