@@ -107,28 +107,117 @@ fn the_default_time_step_against_its_double_and_its_half() {
 }
 
 /// The rail's mesh outside the instrumented cribs (which have 32 elements a
-/// span of their own): the default 4 elements a span against 8. The
-/// detector's readings, taken in the cribs, move by under 0.5% of the
-/// static load (measured 0.33%); the contact extremes, the flat's impact
-/// peak on the approach among them, by under 3% (measured 2.65%; 6 elements
-/// a span: 1.40%), so they are no more converged in the mesh than in the
-/// time step.
+/// span of their own): the default 4 elements a span against 8 and against
+/// 2. Refined, the detector's readings, taken in the cribs, move by under
+/// 0.5% of the static load (measured 0.33%); the contact extremes, the
+/// flat's impact peak on the approach among them, by under 3% (measured
+/// 2.65%; 6 elements a span: 1.40%), so they are no more converged in the
+/// mesh than in the time step. Halved, they move by more than 1% and by
+/// less than the bounds the coarse-mesh warning quotes
+/// ([`defaults::MESH_HALVED_CONTACT_CHANGE`], measured 4.4%, and
+/// [`defaults::MESH_HALVED_READING_CHANGE`], measured 1.0%).
 #[test]
-fn the_default_rail_mesh_against_a_mesh_twice_as_fine() {
+fn the_default_rail_mesh_against_a_mesh_twice_as_fine_and_half_as_fine() {
     let default = run_job(&Scenario::default());
     let fine = run_job(&Scenario::default().with_elements_per_span(8));
+    let coarse = run_job(&Scenario::default().with_elements_per_span(2));
     let [contact, maxima, averages] = change(&default, &fine);
+    let [halved_contact, halved_maxima, _] = change(&default, &coarse);
     eprintln!(
-        "4 -> 8 elements a span: contact {:.2}% maxima {:.2}% averages {:.2}% of static",
+        "4 -> 8 elements a span: contact {:.2}% maxima {:.2}% averages {:.2}% of static; 4 -> 2: contact {:.2}% \
+         maxima {:.2}%",
         contact * 100.0,
         maxima * 100.0,
-        averages * 100.0
+        averages * 100.0,
+        halved_contact * 100.0,
+        halved_maxima * 100.0
     );
     assert!(
         maxima < 0.005 && averages < 0.005,
         "readings: {maxima} {averages}"
     );
     assert!(contact < 0.03, "contact extremes: {contact}");
+    assert!(
+        (0.01..defaults::MESH_HALVED_CONTACT_CHANGE).contains(&halved_contact),
+        "{halved_contact}"
+    );
+    assert!(
+        halved_maxima < defaults::MESH_HALVED_READING_CHANGE,
+        "{halved_maxima}"
+    );
+}
+
+/// The window's margin (track beyond the outermost wheels): the default
+/// of at least 8 m ([`wildtwin::sim::train::WINDOW_MARGIN`]; 51 ties and
+/// 8.2 m for the CP test car) against 11.3 m (61 ties) and 7.0 m (47 ties). Lengthened, the
+/// right rail's (perfect) wheels' contact extremes and every detector
+/// average reading move by under 0.5% of the static load (measured 0.14%
+/// and 0.19%; the impact maxima of the shelled tread move by 1.7%, as they
+/// do when the step is refined). Shortened by 1.2 m a side, the perfect
+/// wheels move by more than 2% and less than the bound the short-window
+/// warning quotes ([`defaults::SHORT_WINDOW_CHANGE`], measured 8.3%).
+#[test]
+fn the_default_window_against_a_longer_and_a_shorter_one() {
+    let right_wheels =
+        |r: &Results| -> Vec<[f64; 3]> { r.contact.iter().skip(1).step_by(2).copied().collect() };
+    let worst = |a: &Results, b: &Results| {
+        right_wheels(a)
+            .iter()
+            .flatten()
+            .zip(right_wheels(b).iter().flatten())
+            .map(|(p, q)| (p - q).abs() / a.static_load)
+            .fold(0.0, f64::max)
+    };
+    let default = run_job(&Scenario::default());
+    assert_eq!(
+        default.contact.len(),
+        8,
+        "the CP test car's wheels, left and right by axle"
+    );
+    let longer = run_job(&Scenario::default().with_window_ties(61));
+    let shorter = run_job(&Scenario::default().with_window_ties(47));
+    let (lengthened, shortened) = (worst(&default, &longer), worst(&default, &shorter));
+    let averages = change(&default, &longer)[2];
+    eprintln!(
+        "window 51 -> 61 ties: perfect wheels {:.2}%, averages {:.2}% of static; 51 -> 47: {:.2}%",
+        lengthened * 100.0,
+        averages * 100.0,
+        shortened * 100.0
+    );
+    assert!(lengthened < 0.005 && averages < 0.005, "{lengthened} {averages}");
+    assert!(
+        (0.02..defaults::SHORT_WINDOW_CHANGE).contains(&shortened),
+        "{shortened}"
+    );
+}
+
+/// Every setting coarser than its default is warned, and the defaults are
+/// not.
+#[test]
+fn each_coarse_setting_is_warned_and_the_defaults_are_not() {
+    let warnings = |s: Scenario| run::prepare(&s).unwrap().coarse_settings();
+    assert_eq!(warnings(Scenario::default()), Vec::<String>::new());
+    let window = Scenario::default().with_window_ties(61);
+    assert_eq!(
+        warnings(window),
+        Vec::<String>::new(),
+        "a longer window is no coarser"
+    );
+    for (scenario, says) in [
+        (Scenario::default().with_dt_s(4e-5), "time step"),
+        (Scenario::default().with_window_ties(47), "7.0 m of track beyond"),
+        (
+            Scenario::default().with_elements_per_span(2),
+            "2 rail elements a span",
+        ),
+        (
+            Scenario::default().with_approach_ties(wildtwin::scenario::Approach::Rigid),
+            "rigid approach ties",
+        ),
+    ] {
+        let w = warnings(scenario);
+        assert!(w.len() == 1 && w[0].contains(says), "{says}: {w:?}");
+    }
 }
 
 /// A window shift that merges a span ahead of a span meshed otherwise (the

@@ -177,6 +177,16 @@ pub struct TrackSpec {
 }
 
 impl TrackSpec {
+    /// Rail elements per tie span of a discretely supported track.
+    pub fn elements_per_span(&self) -> Option<usize> {
+        match &self.support {
+            Support::Discrete {
+                elements_per_span, ..
+            } => Some(*elements_per_span),
+            Support::Continuous { .. } => None,
+        }
+    }
+
     /// Mesh each tie span with `n` rail elements; false (and unchanged) on
     /// a continuous foundation or for `n = 0`.
     pub fn set_elements_per_span(&mut self, n: usize) -> bool {

@@ -27,7 +27,7 @@ use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
 use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError, defaults};
 use crate::sim::SimError;
-use crate::sim::train::{Pass, TrainError, TrainRun, WheelId};
+use crate::sim::train::{Pass, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
 use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
 use std::collections::BTreeMap;
@@ -456,6 +456,28 @@ impl PreparedPass {
                 defaults::DT_S,
                 defaults::DT_DOUBLED_CONTACT_CHANGE * 100.0,
                 defaults::DT_DOUBLED_READING_CHANGE * 100.0
+            ));
+        }
+        let margin = self.pass.window_margin(&self.parsed.train, &self.parsed.line);
+        if margin < WINDOW_MARGIN - 1e-9 {
+            out.push(format!(
+                "a window of {} ties leaves {margin:.1} m of track beyond the outermost wheels, less than the \
+                 default {WINDOW_MARGIN} m: 7.0 m moved the CP test car's perfect wheels' contact extremes by up to \
+                 {:.0}% of the static load (tests/convergence.rs)",
+                self.pass.window_ties,
+                defaults::SHORT_WINDOW_CHANGE * 100.0
+            ));
+        }
+        let site_mesh = self.parsed.site.track.elements_per_span();
+        if let (Some(mesh), Some(site_mesh)) = (self.scenario.elements_per_span, site_mesh)
+            && mesh < site_mesh
+        {
+            out.push(format!(
+                "{mesh} rail elements a span are fewer than the site's {site_mesh}: halving the CP site's 4 moved the \
+                 CP test car's contact extremes by up to {:.0}% of the static load and its detector maxima by up to \
+                 {:.1}% (tests/convergence.rs)",
+                defaults::MESH_HALVED_CONTACT_CHANGE * 100.0,
+                defaults::MESH_HALVED_READING_CHANGE * 100.0
             ));
         }
         if self.scenario.approach_ties == Some(Approach::Rigid) {

@@ -34,6 +34,22 @@ pub const DT_DOUBLED_READING_CHANGE: f64 = 0.04;
 pub const RIGID_APPROACH_PERFECT_CHANGE: f64 = 0.02;
 pub const RIGID_APPROACH_PEAK_CHANGE: f64 = 0.03;
 
+/// How far halving the rail's elements a span (the CP site's 4 to 2)
+/// moves the CP test car's results (`tests/convergence.rs`): its contact
+/// extremes by up to 5% of the static load (measured 4.4%), the detector's
+/// maxima by up to 1.5% (measured 1.0%). A run with fewer elements a span
+/// than its site's is warned with these.
+pub const MESH_HALVED_CONTACT_CHANGE: f64 = 0.05;
+pub const MESH_HALVED_READING_CHANGE: f64 = 0.015;
+
+/// How far a window shorter than the default margin
+/// ([`crate::sim::train::WINDOW_MARGIN`], 8 m beyond the outermost wheels)
+/// moves the results (`tests/convergence.rs`): 7.0 m (the CP test car in
+/// 47 ties instead of 51, 8.2 m) moved its perfect wheels' contact extremes
+/// by up to 10% of the static load (measured 8.3%), where 11.3 m (61 ties)
+/// moved them by 0.14%. A run with a shorter margin is warned with this.
+pub const SHORT_WINDOW_CHANGE: f64 = 0.10;
+
 /// The cut-off of a reduced beam tie (Hz): it keeps its fixed-seat modes
 /// below 6 kHz (`tie.modes_below_hz`, [`crate::model::reduced_tie`]).
 /// Twice the 3 kHz top of the band a wheel excites (the thesis's impact

@@ -405,6 +405,12 @@ pub fn rails_label(side: Option<Side>) -> String {
     }
 }
 
+/// The mean tie spacing of `line`'s site (m).
+fn site_spacing(line: &Line) -> f64 {
+    let ties = line.site.support.ties();
+    (ties[ties.len() - 1].x - ties[0].x) / (ties.len() - 1) as f64
+}
+
 /// A train's pass over a site: where its leading axle starts, how far it
 /// runs, and the FE window it runs in.
 #[derive(Clone, Debug, PartialEq)]
@@ -429,7 +435,7 @@ impl Pass {
     ) -> Result<Self, TrainError> {
         let ties = line.site.support.ties();
         let (first, last) = (ties[0].x, ties[ties.len() - 1].x);
-        let spacing = (last - first) / (ties.len() - 1) as f64;
+        let spacing = site_spacing(line);
         let span = train.wheel_span();
         let ties_for = |margin: f64| ((span + 2.0 * margin) / spacing).ceil() as usize + 1;
         let window_ties = match window_ties {
@@ -451,6 +457,13 @@ impl Pass {
             distance,
             window_ties,
         })
+    }
+
+    /// The track beyond `train`'s outermost wheels at each end of the
+    /// window (m): at least [`WINDOW_MARGIN`] by default.
+    pub fn window_margin(&self, train: &Train, line: &Line) -> f64 {
+        let length = self.window_ties.saturating_sub(1) as f64 * site_spacing(line);
+        (length - train.wheel_span()) / 2.0
     }
 
     /// About how many freedoms a simulation of this pass has, measured on
