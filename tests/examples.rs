@@ -189,12 +189,12 @@ fn the_renamed_flags_keep_their_old_names_hidden() {
 }
 
 /// A folder with copies of the inputs the examples name (sites, consists,
-/// sweeps, the detector's configuration), so that they run as a user's
+/// sweeps, the detector's configuration, measurements), so that they run as a user's
 /// would in a clone, writing beside them.
 fn workspace(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("wildtwin-examples-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    for folder in ["sites", "consists", "sweeps", "detector/config"] {
+    for folder in ["sites", "consists", "sweeps", "detector/config", "measurements"] {
         copy_tree(&Path::new(MANIFEST).join(folder), &dir.join(folder));
     }
     dir

@@ -11,6 +11,7 @@
 //! its duration times its speed.
 
 pub mod case;
+pub mod fit;
 pub mod modes;
 pub mod observers;
 pub mod receptance;

@@ -14,6 +14,7 @@ mod terminal;
 mod calibrate;
 mod detect;
 mod export;
+mod fit_site;
 mod inspect;
 mod modes;
 mod progress;
@@ -55,6 +56,10 @@ enum Command {
     /// hammer test measures it (direct frequency response with the track's
     /// own damping): magnitude, phase and peaks, 20 Hz to 3 kHz.
     Receptance(receptance::ReceptanceArgs),
+    /// Fit a site's pad, ballast and tie parameters to a measured point
+    /// receptance (a hammer test) by least squares on log magnitude, and
+    /// write the fitted site file with their uncertainty.
+    FitSite(fit_site::FitSiteArgs),
     /// Rewrite a recording as a Rerun .rrd, logged natively with a
     /// blueprint (needs the `rerun` cargo feature).
     ExportRrd(export::ExportArgs),
@@ -96,6 +101,7 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Receptance(args) => receptance::run(&args),
+        Command::FitSite(args) => fit_site::run(&args),
         Command::ExportRrd(args) => export::run(&args),
         Command::Detect(args) => detect::run(&args),
         Command::Evaluate(args) => detect::run_evaluate(&args),
