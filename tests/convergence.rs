@@ -2,13 +2,14 @@
 //! the default job (the CP test car, a 63.5 mm flat and a shelled tread on
 //! its left wheels, over the 12-crib CP site): the default step 2e-5 s
 //! against its double and its half, the default 4 rail elements a span
-//! against 8. What moves is each wheel's contact extremes (peak, minimum,
+//! against 8 and 2, the window's margin, the reduced ties' cut-off. What
+//! moves is each wheel's contact extremes (peak, minimum,
 //! peak on the site) and the detector's readings (maximum and average over
 //! the cribs), as shares of the static wheel load.
 
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, RunControl};
-use wildtwin::scenario::{RunLength, Scenario, defaults};
+use wildtwin::scenario::{RunLength, Scenario, Source, TieModel, defaults, presets};
 use wildtwin::sim::train::Side;
 
 /// Each wheel's contact extremes, and the detector's maximum and average
@@ -188,6 +189,49 @@ fn the_default_window_against_a_longer_and_a_shorter_one() {
     assert!(
         (0.02..defaults::SHORT_WINDOW_CHANGE).contains(&shortened),
         "{shortened}"
+    );
+}
+
+/// The default job on the CP site with its beam ties reduced at a cut-off
+/// of `hz` (the site file's `tie.modes_below_hz`).
+fn with_tie_cut_off(hz: f64) -> Scenario {
+    let text = presets::builtin_site_text(presets::DEFAULT_SITE).unwrap();
+    let text = text.replace("[tie]\n", &format!("[tie]\nmodes_below_hz = {hz}\n"));
+    assert!(
+        text.contains(&format!("modes_below_hz = {hz}")),
+        "the site has a [tie] table"
+    );
+    let site = Source::text("cp-mountain-sub.toml", &text, std::path::Path::new("sites"));
+    Scenario::new(site, Source::default_consist())
+}
+
+/// The reduced ties' cut-off at the pass level: the default 6 kHz against
+/// 12 kHz and against the full beam ties move every wheel's contact
+/// extremes and every detector reading by under 0.5% of the static load
+/// (measured 0.075% and 0.019% against 12 kHz, 0.077% and 0.019% against
+/// the full ties). A cut-off of 3 kHz
+/// would still pass (0.42% and 0.45%) and save 12% of the freedoms, but
+/// the tie's own modes are within 0.5% only below half the cut-off, and
+/// the receptance and `modes` of a site use the same reduction up to a
+/// hammer test's 3 kHz: the default keeps 6 kHz.
+#[test]
+fn the_default_tie_cut_off_against_a_finer_one_and_the_full_ties() {
+    let default = run_job(&Scenario::default());
+    let finer = run_job(&with_tie_cut_off(12000.0));
+    let full = run_job(&Scenario::default().with_tie_model(TieModel::Full));
+    let (to_finer, to_full) = (change(&default, &finer), change(&default, &full));
+    eprintln!(
+        "tie cut-off 6 -> 12 kHz: contact {:.3}% maxima {:.3}% averages {:.3}%; to full ties {:.3}% {:.3}% {:.3}%",
+        to_finer[0] * 100.0,
+        to_finer[1] * 100.0,
+        to_finer[2] * 100.0,
+        to_full[0] * 100.0,
+        to_full[1] * 100.0,
+        to_full[2] * 100.0
+    );
+    assert!(
+        to_finer.iter().chain(&to_full).all(|c| *c < 0.005),
+        "{to_finer:?} {to_full:?}"
     );
 }
 
