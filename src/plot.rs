@@ -114,6 +114,20 @@ pub fn page_head(title: &str) -> String {
 }
 
 impl Plot {
+    /// A plot against frequency (Hz) on a log axis, as a receptance is
+    /// drawn, its values on `y_scale`.
+    pub fn against_frequency(title: &str, y_label: &str, series: Vec<Series>, y_scale: Scale) -> Self {
+        Self {
+            title: title.into(),
+            x_label: "frequency (Hz)".into(),
+            y_label: y_label.into(),
+            series,
+            diagonal: false,
+            range: None,
+            scale: [Scale::Log, y_scale],
+        }
+    }
+
     /// The points of every series on the axes' scales, finite ones only.
     fn on_axes(&self, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
         let [sx, sy] = self.scale;
@@ -152,6 +166,16 @@ impl Plot {
             y = [lo, hi];
         }
         (x, y)
+    }
+
+    /// The plot as an HTML figure, its title the caption, on a line of its
+    /// own.
+    pub fn figure(&self) -> String {
+        format!(
+            "<figure><figcaption>{}</figcaption>{}</figure>\n",
+            escape(&self.title),
+            self.svg()
+        )
     }
 
     pub fn svg(&self) -> String {

@@ -238,12 +238,7 @@ fn page(results: &Results, tuning: &Tuning, source: &str, plots: &[Plot], plotte
         );
     }
     for p in plots {
-        let _ = writeln!(
-            s,
-            "<figure><figcaption>{}</figcaption>{}</figure>",
-            escape(&p.title),
-            p.svg()
-        );
+        s += &p.figure();
     }
     s.push_str("</body></html>\n");
     s

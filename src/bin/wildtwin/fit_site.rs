@@ -219,17 +219,8 @@ fn report(site: &str, measured: &Measured, fit: &Fit) -> String {
             style,
             colour,
         };
-        let plot = |title: String, y_label: &str, series: Vec<Series>, y_scale: Scale| Plot {
-            title,
-            x_label: "frequency (Hz)".into(),
-            y_label: y_label.into(),
-            series,
-            diagonal: false,
-            range: None,
-            scale: [Scale::Log, y_scale],
-        };
-        let mut plots = vec![plot(
-            format!("Point receptance at x = {x} m: magnitude"),
+        let mut plots = vec![Plot::against_frequency(
+            &format!("Point receptance at x = {x} m: magnitude"),
             "|H| (m/N)",
             vec![
                 series("start", &|i| Some(fit.start_model[i].0), Style::Dashed, 1),
@@ -244,8 +235,8 @@ fn report(site: &str, measured: &Measured, fit: &Fit) -> String {
             Scale::Log,
         )];
         if rows.iter().any(|&i| measured.samples[i].phase_deg.is_some()) {
-            plots.push(plot(
-                format!("Point receptance at x = {x} m: phase"),
+            plots.push(Plot::against_frequency(
+                &format!("Point receptance at x = {x} m: phase"),
                 "phase (deg)",
                 vec![
                     series("start", &|i| Some(fit.start_model[i].1), Style::Dashed, 1),
@@ -256,11 +247,7 @@ fn report(site: &str, measured: &Measured, fit: &Fit) -> String {
             ));
         }
         for p in &plots {
-            s += &format!(
-                "<figure><figcaption>{}</figcaption>{}</figure>\n",
-                escape(&p.title),
-                p.svg()
-            );
+            s += &p.figure();
         }
     }
     s + "</body></html>\n"

@@ -286,15 +286,7 @@ fn page(described: &str, c: &Curves) -> String {
         style: Style::Curve,
         colour,
     };
-    let plot = |title: &str, y_label: &str, series: Vec<Series>, y_scale: Scale| Plot {
-        title: title.into(),
-        x_label: "frequency (Hz)".into(),
-        y_label: y_label.into(),
-        series,
-        diagonal: false,
-        range: None,
-        scale: [Scale::Log, y_scale],
-    };
+    let plot = Plot::against_frequency;
     let mut magnitudes = vec![curve("|H| rail", c.magnitude, 0)];
     if let Some((wheel, rail_and_contact, _)) = &c.wheel {
         magnitudes.push(curve("|H| wheel", wheel, 1));
@@ -320,11 +312,7 @@ fn page(described: &str, c: &Curves) -> String {
         s += &format!("<p>Coupled wheel/rail resonances: {}.</p>\n", hz(coupled));
     }
     for p in &plots {
-        s += &format!(
-            "<figure><figcaption>{}</figcaption>{}</figure>\n",
-            escape(&p.title),
-            p.svg()
-        );
+        s += &p.figure();
     }
     s + "</body></html>\n"
 }
