@@ -156,7 +156,9 @@ fn the_default_rail_mesh_against_a_mesh_twice_as_fine_and_half_as_fine() {
 /// and 0.19%; the impact maxima of the shelled tread move by 1.7%, as they
 /// do when the step is refined). Shortened by 1.2 m a side, the perfect
 /// wheels move by more than 2% and less than the bound the short-window
-/// warning quotes ([`defaults::SHORT_WINDOW_CHANGE`], measured 8.3%).
+/// warning quotes ([`defaults::SHORT_WINDOW_CHANGE`], measured 8.3%). In
+/// decay lengths of the rail (0.88 m) the margins are 9.3 and 8.0: the
+/// Table 6.1 track draws the line there too (`tests/interaction.rs`).
 #[test]
 fn the_default_window_against_a_longer_and_a_shorter_one() {
     let right_wheels =
@@ -169,6 +171,18 @@ fn the_default_window_against_a_longer_and_a_shorter_one() {
             .map(|(p, q)| (p - q).abs() / a.static_load)
             .fold(0.0, f64::max)
     };
+    let in_decay_lengths = |s: Scenario| {
+        let p = run::prepare(&s).unwrap();
+        p.pass.window_margin(&p.parsed.train, &p.parsed.line) / p.parsed.line.decay_length()
+    };
+    let margins = [
+        in_decay_lengths(Scenario::default()),
+        in_decay_lengths(Scenario::default().with_window_ties(47)),
+    ];
+    assert!(
+        (9.2..9.4).contains(&margins[0]) && (7.9..8.1).contains(&margins[1]),
+        "margins in decay lengths: {margins:?}"
+    );
     let default = run_job(&Scenario::default());
     assert_eq!(
         default.contact.len(),

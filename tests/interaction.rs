@@ -496,3 +496,49 @@ fn dynamic_forces_of_two_flatted_wheels_superpose() {
         "across-wheel delay {arrival} s: {speed} m/s"
     );
 }
+
+/// How much track a moving window must leave beyond the wheel, in decay
+/// lengths of the rail (`Line::decay_length`, 0.74 m here): the Table 6.1
+/// wheel at 148 km/h (the steady-state preset) on windows of 21, 31 and
+/// 61 ties (0.6 m apart). 31 ties (9 m beyond the wheel, 12.2 decay
+/// lengths) agree with 61 within 0.5% of the static load in the peak and
+/// the minimum (measured 0.02%); 21 ties (6 m, 8.2 decay lengths) miss by
+/// more than 5% (measured 8.3%: false tie-passing dynamics). With the CP
+/// test car (`tests/convergence.rs`) 9.3 decay lengths converge and 8.0 do
+/// not, and the BR window test above passes at 9.1: about 9 decay lengths
+/// are needed on each of these tracks.
+#[test]
+fn a_window_leaves_nine_decay_lengths_beyond_the_wheel() {
+    let case = presets::interaction_preset("steady-table-6.1").unwrap().unwrap();
+    let line = wildtwin::model::track::Line::new(case.track.clone()).unwrap();
+    let decay = line.decay_length();
+    assert!((0.70..0.78).contains(&decay), "{decay}");
+    let extremes = |ties: usize| {
+        let sim = Simulation::on_line(
+            line.clone(),
+            ties,
+            case.riders.clone(),
+            case.rail_defects.clone(),
+            case.speed,
+            2e-5,
+        )
+        .unwrap();
+        let (truth, _) = run_recorded(sim, &case, 2e-5);
+        truth.wheels[0]
+    };
+    let (short, enough, long) = (extremes(21), extremes(31), extremes(61));
+    let s = long.static_load;
+    let off = |w: &wildtwin::sim::truth::WheelExtremes| {
+        ((w.peak - long.peak).abs().max((w.min - long.min).abs())) / s
+    };
+    let margin = |ties: usize| (ties - 1) as f64 * 0.6 / 2.0 / decay;
+    eprintln!(
+        "21 ties ({:.1} decay lengths): {:.2}%; 31 ({:.1}): {:.3}% of static",
+        margin(21),
+        off(&short) * 100.0,
+        margin(31),
+        off(&enough) * 100.0
+    );
+    assert!(off(&enough) < 0.005, "31 ties: {}", off(&enough));
+    assert!(off(&short) > 0.05, "21 ties: {}", off(&short));
+}

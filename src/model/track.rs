@@ -1274,16 +1274,30 @@ impl Line {
             b.end_damping_length = ties[1].x - ties[0].x;
         }
         if b.vertical_stiffness == 0.0 && b.rotational_stiffness == 0.0 {
-            let t = &ties[0];
-            let (kp, kb) = (t.pad.stiffness, t.ballast.stiffness);
-            let k_s = kp * kb / (kp + kb); // eq 3.12
-            let k_f = k_s / (ties[1].x - ties[0].x); // eq 3.11
-            let ei = self.site.rail.section.bending_rigidity();
-            let beta = (k_f / (4.0 * ei)).powf(0.25);
+            let (ei, beta) = (self.site.rail.section.bending_rigidity(), self.beta());
             b.vertical_stiffness = 4.0 * ei * beta.powi(3);
             b.rotational_stiffness = 2.0 * ei * beta;
         }
         b
+    }
+
+    /// The rail's wavenumber on the equivalent foundation of the site's
+    /// first tie (1/m): `beta = (k_f / 4 E I)^(1/4)`, `k_f = K_s / L_t`,
+    /// `K_s` the pad and ballast in series (eqs 3.11-3.12).
+    fn beta(&self) -> f64 {
+        let ties = self.site.support.ties();
+        let t = &ties[0];
+        let (kp, kb) = (t.pad.stiffness, t.ballast.stiffness);
+        let k_s = kp * kb / (kp + kb); // eq 3.12
+        let k_f = k_s / (ties[1].x - ties[0].x); // eq 3.11
+        (k_f / (4.0 * self.site.rail.section.bending_rigidity())).powf(0.25)
+    }
+
+    /// The decay length `1 / beta` of the rail's static deflection (m),
+    /// the unit a window's margin beyond its wheels is measured in: about
+    /// 0.88 m on the CP site, 0.74 m on the Table 6.1 track.
+    pub fn decay_length(&self) -> f64 {
+        1.0 / self.beta()
     }
 
     /// Index of the line's tie nearest `x`.
