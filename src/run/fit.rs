@@ -222,6 +222,12 @@ impl Measured {
         out
     }
 
+    /// The positions measured as `x1, x2, ...` (m).
+    pub fn listed_positions(&self) -> String {
+        let listed: Vec<String> = self.positions().iter().map(|x| format!("{x}")).collect();
+        listed.join(", ")
+    }
+
     /// Refuse a position off the site's ties (a hammer test is on the
     /// site), naming its first row.
     fn check_on(&self, site: &Site) -> Result<(), FitError> {
@@ -302,6 +308,8 @@ pub struct Fit {
     pub correlation: Vec<Vec<f64>>,
     site_text: String,
     site_file: String,
+    /// Whether the site's ties are beams ([`Parameter::keys`]).
+    beam_ties: bool,
 }
 
 /// Fit `settings.parameters` of the site `text` (of `file`) to `measured`.
@@ -325,10 +333,7 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
             settings.bound_factor
         )));
     }
-    let beam = matches!(
-        site.track.support.ties().first().map(|t| &t.tie),
-        Some(TieBody::Beam(_))
-    );
+    let beam = beam_ties(&site);
     let starts = settings
         .parameters
         .iter()
@@ -345,6 +350,7 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
     let bound = settings.bound_factor.ln();
     let mut p = vec![0.0; n];
     let start_model = model.receptance(&p)?;
+    let mut end_model = start_model.clone();
     let mut r = model.residuals(&start_model);
     let start_rms = rms(&r);
     let mut lambda = 1e-3;
@@ -366,7 +372,8 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
                 .zip(&step)
                 .map(|(a, d)| (a + d).clamp(-bound, bound))
                 .collect();
-            let trial_r = model.residuals(&model.receptance(&trial)?);
+            let trial_model = model.receptance(&trial)?;
+            let trial_r = model.residuals(&trial_model);
             if sum_of_squares(&trial_r) < cost {
                 let moved = trial
                     .iter()
@@ -376,6 +383,7 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
                 let relative = (cost - sum_of_squares(&trial_r)) / cost.max(f64::MIN_POSITIVE);
                 p = trial;
                 r = trial_r;
+                end_model = trial_model;
                 lambda = (lambda / 3.0).max(1e-9);
                 improved = moved > 1e-6 && relative > 1e-7;
                 break;
@@ -401,7 +409,6 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
                 .collect()
         })
         .collect();
-    let end_model = model.receptance(&p)?;
     let fitted = settings
         .parameters
         .iter()
@@ -426,6 +433,7 @@ pub fn fit(text: &str, file: &str, measured: &Measured, settings: &FitSettings) 
         correlation,
         site_text: text.to_string(),
         site_file: file.to_string(),
+        beam_ties: beam,
     })
 }
 
@@ -433,12 +441,6 @@ impl Fit {
     /// The site file with the fitted values, each with a comment giving its
     /// former value and uncertainty, under a header on the fit.
     pub fn fitted_text(&self, measured: &Measured) -> Result<String, FitError> {
-        let beam = Site::parse(&self.site_text, &self.site_file).map(|s| {
-            matches!(
-                s.track.support.ties().first().map(|t| &t.tie),
-                Some(TieBody::Beam(_))
-            )
-        })?;
         let edits: Vec<Edit> = self
             .fitted
             .iter()
@@ -453,18 +455,13 @@ impl Fit {
                 )),
             })
             .collect();
-        let body = edit_site(&self.site_text, &self.site_file, &edits, beam)?;
+        let body = edit_site(&self.site_text, &self.site_file, &edits, self.beam_ties)?;
         let mut head = format!(
             "# Fitted by wildtwin fit-site to the receptance in {} ({} samples at x = {} m):\n\
              # rms residual of ln|H| {:.4} (start {:.4}) after {} iterations.\n",
             measured.file,
             measured.samples.len(),
-            measured
-                .positions()
-                .iter()
-                .map(|x| format!("{x}"))
-                .collect::<Vec<_>>()
-                .join(", "),
+            measured.listed_positions(),
             self.rms,
             self.start_rms,
             self.iterations
@@ -647,14 +644,20 @@ fn invert_symmetric(a: &[f64], n: usize) -> Vec<f64> {
     inverse
 }
 
+/// Whether `site`'s ties are beams (whose mass a fit scales by their
+/// density) rather than rigid ties (by their mass).
+fn beam_ties(site: &Site) -> bool {
+    matches!(
+        site.track.support.ties().first().map(|t| &t.tie),
+        Some(TieBody::Beam(_))
+    )
+}
+
 /// The site `text` (of `file`) with each parameter scaled by its factor
 /// wherever the file names it, as a fit writes it.
 pub fn scaled_site(text: &str, file: &str, factors: &[(Parameter, f64)]) -> Result<String, FitError> {
     let site = Site::parse(text, file)?;
-    let beam = matches!(
-        site.track.support.ties().first().map(|t| &t.tie),
-        Some(TieBody::Beam(_))
-    );
+    let beam = beam_ties(&site);
     let edits: Vec<Edit> = factors
         .iter()
         .map(|&(parameter, factor)| Edit {

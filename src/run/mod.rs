@@ -21,7 +21,7 @@ pub use stretches::{RailThreads, STRETCH_S};
 
 use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
-use crate::model::track::{Approach, Line, Support, TieBody};
+use crate::model::track::{Approach, Line, TieBody};
 use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
 use crate::scenario::file::FileError;
@@ -414,24 +414,17 @@ impl PreparedPass {
     pub fn settings(&self) -> serde_json::Map<String, serde_json::Value> {
         use serde_json::Value;
         let site = &self.parsed.line.site;
-        let (mesh, cut_off) = match &site.support {
-            Support::Discrete {
-                elements_per_span,
-                ties,
-                ..
-            } => (
-                Value::from(*elements_per_span),
-                ties.iter().find_map(|t| match &t.tie {
-                    TieBody::Beam(b) => Some(b.modes_below_hz),
-                    TieBody::Rigid { .. } => None,
-                }),
-            ),
-            Support::Continuous { .. } => (Value::Null, None),
-        };
+        let cut_off = site.support.ties().iter().find_map(|t| match &t.tie {
+            TieBody::Beam(b) => Some(b.modes_below_hz),
+            TieBody::Rigid { .. } => None,
+        });
         [
             ("dt_s", Value::from(self.scenario.dt_s)),
             ("window_ties", Value::from(self.pass.window_ties)),
-            ("elements_per_span", mesh),
+            (
+                "elements_per_span",
+                site.elements_per_span().map_or(Value::Null, Value::from),
+            ),
             ("approach_ties", Value::from(self.parsed.line.approach.name())),
             ("rails", Value::from(site.rails.name())),
             ("tie_model", Value::from(site.tie_model.name())),

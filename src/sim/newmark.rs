@@ -123,14 +123,9 @@ impl Simulation {
                 let m = self.moments[w];
                 scatter_weights(&mut self.work, &self.links[w][..8], &self.moment_weights[w], m);
             }
-            first_loaded = first_loaded.min(
-                self.links[w]
-                    .iter()
-                    .flatten()
-                    .min()
-                    .copied()
-                    .unwrap_or(first_loaded),
-            );
+            if let Some(&g) = self.links[w].iter().flatten().min() {
+                first_loaded = first_loaded.min(g);
+            }
         }
         self.k_eff.solve_in_place_from(&mut self.work, first_loaded);
         for ((t, r), d) in self.trial.iter_mut().zip(&self.rhs).zip(&self.work) {

@@ -143,7 +143,7 @@ pub fn run(args: &FitSiteArgs) -> Result<()> {
         "{site_name} fitted to {} ({} samples at x = {} m) in {} iterations: rms residual of ln|H| {:.4} (start {:.4})",
         measured.file,
         measured.samples.len(),
-        positions(&measured),
+        measured.listed_positions(),
         result.iterations,
         result.rms,
         result.start_rms
@@ -170,11 +170,6 @@ pub fn run(args: &FitSiteArgs) -> Result<()> {
         say!("wrote {}", path.display());
     }
     Ok(())
-}
-
-fn positions(measured: &Measured) -> String {
-    let listed: Vec<String> = measured.positions().iter().map(|x| format!("{x}")).collect();
-    listed.join(", ")
 }
 
 /// The fit as an HTML page: at each position, the measured magnitude
