@@ -336,6 +336,39 @@ fn simulate_refuses_bad_input_with_status_2() {
 }
 
 #[test]
+fn a_run_past_half_the_critical_speed_is_warned_unless_its_supports_are_bonded() {
+    let fast = [
+        "simulate",
+        "--preset",
+        "steady-table-6.1",
+        "--speed-km-h",
+        "800",
+        "--distance-m",
+        "0.5",
+    ];
+    let o = wildtwin(&fast);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("of the track's critical speed"),
+        "{}",
+        stderr(&o)
+    );
+    let o = wildtwin(&[&fast[..], &["--supports", "bonded"]].concat());
+    assert!(
+        o.status.success() && !stderr(&o).contains("warning"),
+        "{}",
+        stderr(&o)
+    );
+    let o = wildtwin(&["simulate", "--supports", "bonded", "--duration-s", "0.01"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--supports applies to a single-vehicle run"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn every_simulate_preset_runs() {
     for preset in ["cp-empty-flats", "steady-table-6.1", "corrugation-table-7.1"] {
         let o = wildtwin(&["simulate", "--preset", preset, "--json", "--distance-m", "1.5"]);

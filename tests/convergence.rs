@@ -272,6 +272,7 @@ fn each_coarse_setting_is_warned_and_the_defaults_are_not() {
             Scenario::default().with_approach_ties(wildtwin::scenario::Approach::Rigid),
             "rigid approach ties",
         ),
+        (Scenario::default().with_speed_km_h(1000.0), "critical speed"),
     ] {
         let w = warnings(scenario);
         assert!(w.len() == 1 && w[0].contains(says), "{says}: {w:?}");

@@ -202,6 +202,28 @@ impl TrackSpec {
     }
 }
 
+impl TrackSpec {
+    /// The critical speed of eq 6.1 (m/s), `V_cr = (4 k_f E I / m_TR^2)^(1/4)`,
+    /// the speed of the slowest bending wave of the rail on the equivalent
+    /// foundation of the first tie: `k_f = K_s / L_t` with the pad and
+    /// ballast in series (eqs 3.11-3.12), `m_TR = m_r + M_t / L_t` with the
+    /// tie mass under one rail. 358 m/s on the Table 6.1 track at 0.7 m
+    /// spacing, as section 6.3 computes it. `None` off a discrete track.
+    pub fn critical_speed(&self) -> Option<f64> {
+        let ties = self.support.ties();
+        let [first, second, ..] = ties else { return None };
+        let spacing = second.x - first.x;
+        let (kp, kb) = (first.pad.stiffness, first.ballast.stiffness);
+        let k_f = kp * kb / (kp + kb) / spacing;
+        let tie_mass = match &first.tie {
+            TieBody::Rigid { mass, .. } => *mass,
+            TieBody::Beam(beam) => beam.mass() / 2.0,
+        };
+        let m_tr = self.rail.section.mass_per_length() + tie_mass / spacing;
+        Some((4.0 * k_f * self.rail.section.bending_rigidity() / (m_tr * m_tr)).powf(0.25))
+    }
+}
+
 /// How the track's two rails are modelled.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rails {

@@ -31,6 +31,8 @@ pub struct CaseRun {
     /// The most freedoms the simulation may have: a bigger track is
     /// refused before it is built.
     pub max_dof: usize,
+    /// Keep every pad and ballast bed bonded (no lift-off).
+    pub bonded: bool,
 }
 
 /// Why a case could not be run.
@@ -125,6 +127,9 @@ pub fn run(case: &InteractionCase, how: &CaseRun) -> Result<CaseOutcome, CaseErr
         }
         e => CaseError::Sim(e),
     })?;
+    if how.bonded {
+        sim = sim.without_lift_off().map_err(CaseError::Sim)?;
+    }
     if let Some(points) = &how.speed_profile {
         sim.set_speed_profile(points.clone())
             .map_err(|_| CaseError::BadSpeedProfile)?;

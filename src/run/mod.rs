@@ -482,6 +482,10 @@ impl PreparedPass {
                 defaults::RIGID_APPROACH_PEAK_CHANGE * 100.0
             ));
         }
+        out.extend(defaults::lift_off_speed_warning(
+            &self.parsed.site.track,
+            self.scenario.speed_km_h / 3.6,
+        ));
         out
     }
 

@@ -70,6 +70,29 @@ pub const ADAPTIVE_SPRINGS: usize = 20;
 /// Engineering judgement.
 pub const MIN_SPEED_KM_H: f64 = 1.0;
 
+/// The share of the critical speed of eq 6.1 above which a run on
+/// liftable supports is warned: 0.5. On the Table 6.1 track at 0.7 m
+/// spacing (critical speed 358 m/s) the rail ahead of a steadily running
+/// wheel lifts off its pads and ties, and its uplift grows without bound,
+/// from between 205 and 215 m/s (0.57-0.60 of it); with bonded supports the
+/// same run is steady to 400 m/s (`tests/steady_state_speed.rs`).
+pub const LIFT_OFF_SPEED_SHARE: f64 = 0.5;
+
+/// A warning for a run at `speed` (m/s) on `track`'s liftable supports at
+/// more than [`LIFT_OFF_SPEED_SHARE`] of its critical speed.
+pub fn lift_off_speed_warning(track: &crate::model::track::TrackSpec, speed: f64) -> Option<String> {
+    let critical = track.critical_speed()?;
+    (speed > LIFT_OFF_SPEED_SHARE * critical).then(|| {
+        format!(
+            "{speed:.0} m/s is {:.2} of the track's critical speed {critical:.0} m/s (eq 6.1): on liftable pads and \
+             ballast the rail ahead of a steadily running wheel lifts off and its uplift grows without bound from \
+             0.57-0.60 of it on the Table 6.1 track (a single vehicle with --supports bonded runs the linear track of \
+             section 6.3)",
+            speed / critical
+        )
+    })
+}
+
 /// The highest speed a run accepts (km/h): 2000. The thesis studies steady
 /// running up to 400 m/s (1440 km/h, section 6.3, past the critical
 /// speed); faster is a typing error.

@@ -149,9 +149,22 @@ pub struct SimulateArgs {
     /// the memory); raise it on purpose for a longer window.
     #[arg(long, default_value_t = wildtwin::scenario::defaults::MAX_DOF)]
     max_dof: usize,
+    /// The rail pads and ballast beds: liftable (unilateral, eqs 2.35-2.36)
+    /// or bonded (bilateral springs, the linear track of a steady-state
+    /// speed sweep past the speed at which a liftable track's rail lifts off
+    /// without bound; single vehicles).
+    #[arg(long, value_enum, default_value_t = Supports::Liftable)]
+    supports: Supports,
     /// Print a JSON summary instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// `--supports`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Supports {
+    Liftable,
+    Bonded,
 }
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
@@ -163,6 +176,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             ("--record-shear-at-m", !args.gauges.is_empty()),
             ("--csv", args.csv.is_some()),
             ("--speed-profile", args.speed_profile.is_some()),
+            ("--supports", args.supports == Supports::Bonded),
         ];
         if let Some((flag, _)) = only_single.iter().find(|(_, given)| *given) {
             return Err(input_error(format!(

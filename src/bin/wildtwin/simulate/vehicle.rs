@@ -99,7 +99,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         ties: args.ties.clone(),
         gauges: args.gauges.clone(),
         max_dof: args.max_dof,
+        bonded: args.supports == super::Supports::Bonded,
     };
+    if !how.bonded
+        && let Some(warning) = defaults::lift_off_speed_warning(&case.track, case.speed)
+    {
+        eprintln!("warning: {warning}");
+    }
     let started = std::time::Instant::now();
     let CaseOutcome { truth, steps, sim } = case::run(&case, &how).map_err(|e| match e {
         CaseError::NoSuchTie { .. } => input_error(format!("--record-{e}")),
