@@ -368,3 +368,91 @@ fn bad_detector_input_gets_clear_errors() {
     assert!(o.status.success());
     assert!(text(&o.stdout).contains("threshold_kips = 90.0"));
 }
+
+/// The default car empty: its 63.5 mm flat strikes inside crib A3's window
+/// (5.23 m, the window 5.05-5.32 m) and the empty wheel (31.1 kN) flies off
+/// the rail for about a millisecond before it lands with the impact.
+const EMPTY_CAR: &str = r#"
+[consist]
+name = "CP 1988 test car, empty, flat striking in crib A3"
+source = "Dong 1994, Table 4.2 (defect synthetic)"
+contact = "hertz"
+hertz_constant_n_per_m1_5 = 1.15e11
+
+[[car]]
+type = "cp-1988-test-car"
+load = "empty"
+
+[[wheel]]
+car = 1
+truck = 1
+axle = 1
+side = "left"
+tread = "haversine-flat"
+length_mm = 63.5
+strikes_at_m = 5.18
+"#;
+
+#[test]
+fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there() {
+    // The wheel's load drops below the passage's lower level during its
+    // flight. Read as the end of the passage (max_flight_ms = 0.01), the
+    // landing's impact is thrown away as a run too short for a wheel and A3
+    // reads 31 kN; bridged by the default 5 ms, A3 reads the impact:
+    // measured 123 kN of the true 148 kN inside the windows (0.83: the rest
+    // is the rail's inertia between the gauges, issue 20's note).
+    let dir = scratch("empty");
+    let consist = dir.join("empty.toml");
+    std::fs::write(&consist, EMPTY_CAR).unwrap();
+    let rec = dir.join("empty.mcap");
+    let o = wildtwin(&[
+        "simulate",
+        "--consist",
+        path_str(&consist),
+        "--approach-ties",
+        "rigid",
+        "--out",
+        path_str(&rec),
+        "--json",
+    ]);
+    json(&o);
+    let short = dir.join("no-flight.toml");
+    std::fs::write(&short, "[detector]\nmax_flight_ms = 0.01\n").unwrap();
+    let a3 = |v: &serde_json::Value| {
+        let w = &v["wheels"][0];
+        assert_eq!(
+            (w["side"].as_str(), w["axle"].as_u64(), w["truck"].as_u64()),
+            (Some("left"), Some(1), Some(1))
+        );
+        let r = w["readings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["crib"] == "A3")
+            .unwrap()
+            .clone();
+        r["maximum_n"].as_f64().unwrap()
+    };
+    let bridged = a3(&json(&wildtwin(&["detect", path_str(&rec), "--json"])));
+    let cut = a3(&json(&wildtwin(&[
+        "detect",
+        path_str(&rec),
+        "--config",
+        path_str(&short),
+        "--json",
+    ])));
+    let eval = json(&wildtwin(&["evaluate", path_str(&rec), "--json"]));
+    let truth = eval["wheels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["side"] == "left" && w["truth_wheel"] == "c1_t1_a1")
+        .unwrap()["true_peak_windows_n"]
+        .as_f64()
+        .unwrap();
+    assert!(cut < 40e3, "A3 without bridging: {cut} N");
+    assert!(
+        bridged > 0.78 * truth && bridged < truth,
+        "A3 bridged: {bridged} N of {truth} N"
+    );
+}

@@ -331,6 +331,7 @@ fn crib_signals<'a>(
             config.passage_on_n,
             config.passage_off_n,
             config.min_passage_s,
+            config.max_flight_s,
         );
         if rejected.cut > 0 {
             issues.push(Issue {

@@ -16,7 +16,10 @@
 //! filter over five samples replaces isolated spikes by the local median.
 //!
 //! A passage is a run of samples between the load rising above the
-//! hysteresis's upper level and falling below its lower level. Its time is
+//! hysteresis's upper level and falling below its lower level, through any
+//! drop below the lower level short enough to be the wheel's flight off the
+//! rail (a flat lifts an empty wheel for about a millisecond, and its
+//! impact comes as it lands): the wheel is still between the gauges. Its time is
 //! the midpoint of the two instants the load crosses half its plateau (the
 //! median load of the passage): the wheel is then at each gauge, so the
 //! midpoint is the wheel over the crib's centre, whatever an impact does
@@ -162,9 +165,11 @@ pub struct Rejected {
 }
 
 /// The passages in `load` by hysteresis between `on` and `off`, each at
-/// least `min_s` long.
-pub fn passages(load: &Series, on: f64, off: f64, min_s: f64) -> (Vec<Passage>, Rejected) {
+/// least `min_s` long, each running on through drops below `off` that end
+/// above `on` within `max_flight_s`.
+pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64) -> (Vec<Passage>, Rejected) {
     let v = &load.values;
+    let flight = (max_flight_s * load.rate_hz).floor() as usize;
     let mut out = Vec::new();
     let mut rejected = Rejected::default();
     let mut k = 0;
@@ -175,9 +180,16 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64) -> (Vec<Passage>, 
         }
         let first = k;
         let mut cut = first == 0 || !v[first - 1].is_finite();
-        while k < v.len() && (v[k].is_nan() || v[k] >= off) {
-            cut |= !v[k].is_finite();
-            k += 1;
+        loop {
+            while k < v.len() && (v[k].is_nan() || v[k] >= off) {
+                cut |= !v[k].is_finite();
+                k += 1;
+            }
+            let landing = (k..(k + flight + 1).min(v.len())).find(|&i| v[i].is_nan() || v[i] > on);
+            match landing {
+                Some(i) if v[i].is_finite() => k = i,
+                _ => break,
+            }
         }
         cut |= k == v.len();
         let end = k;
@@ -248,7 +260,7 @@ mod tests {
                 _ => 0.0,
             })
             .collect();
-        let (p, r) = passages(&series(v), 15.0, 7.5, 0.001);
+        let (p, r) = passages(&series(v), 15.0, 7.5, 0.001, 0.0);
         assert_eq!(r, Rejected::default());
         assert_eq!(p.len(), 1);
         // up: 50 at sample 11; down: 50 at sample 31
@@ -264,9 +276,34 @@ mod tests {
         for x in &mut v[30..] {
             *x = 100.0;
         }
-        let (p, r) = passages(&series(v), 15.0, 7.5, 0.002);
+        let (p, r) = passages(&series(v), 15.0, 7.5, 0.002, 0.0);
         assert!(p.is_empty());
         assert_eq!(r, Rejected { short: 1, cut: 2 });
+    }
+
+    #[test]
+    fn a_wheel_that_flies_and_lands_between_the_gauges_is_one_passage() {
+        // 30 kN from 10 to 30, airborne (0) over 18..20, the landing's
+        // impact 120 kN at 20: one passage through a 2 ms flight, two
+        // (and the second too short) when flights are not bridged
+        let mut v = vec![0.0; 50];
+        for x in &mut v[10..30] {
+            *x = 30.0;
+        }
+        v[18] = 0.0;
+        v[19] = 0.0;
+        v[20] = 120.0;
+        let (p, r) = passages(&series(v.clone()), 15.0, 7.5, 0.005, 0.005);
+        assert_eq!((p.len(), r), (1, Rejected::default()));
+        assert_eq!((p[0].first, p[0].end), (10, 30));
+        let (p, r) = passages(&series(v.clone()), 15.0, 7.5, 0.005, 0.001);
+        assert_eq!((p.len(), r.short), (2, 0), "{p:?}");
+        // a longer drop is two wheels
+        for x in &mut v[16..24] {
+            *x = 0.0;
+        }
+        let (p, _) = passages(&series(v), 15.0, 7.5, 0.005, 0.005);
+        assert_eq!(p.len(), 2, "{p:?}");
     }
 
     #[test]
