@@ -394,19 +394,32 @@ strikes_at_m = 5.18
 "#;
 
 #[test]
-fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there() {
+fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there_and_compensated_for_the_rail_s_inertia()
+{
     // The wheel's load drops below the passage's lower level during its
     // flight. Read as the end of the passage (max_flight_ms = 0.01), the
     // landing's impact is thrown away as a run too short for a wheel and A3
     // reads 31 kN; bridged by the default 5 ms, A3 reads the impact:
-    // measured 123 kN of the true 148 kN inside the windows (0.83: the rest
-    // is the rail's inertia between the gauges, issue 20's note).
+    // measured 123 kN of the true 149 kN inside the windows (0.83). The
+    // rest is the inertia of the rail between the gauges: compensated with
+    // an accelerometer in each crib, the wheel's maximum is 153 kN (1.03).
     let dir = scratch("empty");
     let consist = dir.join("empty.toml");
     std::fs::write(&consist, EMPTY_CAR).unwrap();
+    let site_text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sites/cp-mountain-sub.toml")).unwrap();
+    let site = dir.join("cp-with-crib-accelerometers.toml");
+    let with_accelerometers = site_text.replace(
+        "gauge_from_tie_m = 0.165\n",
+        "gauge_from_tie_m = 0.165\ncrib_accelerometers = true\n",
+    );
+    assert_eq!(with_accelerometers.matches("crib_accelerometers").count(), 2);
+    std::fs::write(&site, with_accelerometers).unwrap();
     let rec = dir.join("empty.mcap");
-    let o = wildtwin(&[
+    json(&wildtwin(&[
         "simulate",
+        "--site",
+        path_str(&site),
         "--consist",
         path_str(&consist),
         "--approach-ties",
@@ -414,16 +427,33 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there() {
         "--out",
         path_str(&rec),
         "--json",
-    ]);
-    json(&o);
-    let short = dir.join("no-flight.toml");
-    std::fs::write(&short, "[detector]\nmax_flight_ms = 0.01\n").unwrap();
-    let a3 = |v: &serde_json::Value| {
-        let w = &v["wheels"][0];
+    ]));
+    let config = |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let no_flight = config("no-flight.toml", "[detector]\nmax_flight_ms = 0.01\n");
+    let compensated = config(
+        "compensated.toml",
+        "[detector]\ninertia_compensation_kg_per_m = 67.57\n",
+    );
+    let flat_wheel = |v: &serde_json::Value| {
+        let w = v["wheels"][0].clone();
         assert_eq!(
             (w["side"].as_str(), w["axle"].as_u64(), w["truck"].as_u64()),
             (Some("left"), Some(1), Some(1))
         );
+        w
+    };
+    let detect = |cfg: Option<&Path>| {
+        let mut args = vec!["detect", path_str(&rec), "--json"];
+        if let Some(c) = cfg {
+            args.extend(["--config", path_str(c)]);
+        }
+        flat_wheel(&json(&wildtwin(&args)))
+    };
+    let a3 = |w: &serde_json::Value| {
         let r = w["readings"]
             .as_array()
             .unwrap()
@@ -433,14 +463,7 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there() {
             .clone();
         r["maximum_n"].as_f64().unwrap()
     };
-    let bridged = a3(&json(&wildtwin(&["detect", path_str(&rec), "--json"])));
-    let cut = a3(&json(&wildtwin(&[
-        "detect",
-        path_str(&rec),
-        "--config",
-        path_str(&short),
-        "--json",
-    ])));
+    let (bridged, cut, comp) = (detect(None), detect(Some(&no_flight)), detect(Some(&compensated)));
     let eval = json(&wildtwin(&["evaluate", path_str(&rec), "--json"]));
     let truth = eval["wheels"]
         .as_array()
@@ -450,9 +473,16 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there() {
         .unwrap()["true_peak_windows_n"]
         .as_f64()
         .unwrap();
-    assert!(cut < 40e3, "A3 without bridging: {cut} N");
+    assert!(a3(&cut) < 40e3, "A3 without bridging: {}", a3(&cut));
+    let read = bridged["maximum_n"].as_f64().unwrap();
     assert!(
-        bridged > 0.78 * truth && bridged < truth,
-        "A3 bridged: {bridged} N of {truth} N"
+        a3(&bridged) > 0.78 * truth && read < 0.9 * truth,
+        "bridged: A3 {} N, {read} N of {truth} N",
+        a3(&bridged)
+    );
+    let read = comp["maximum_n"].as_f64().unwrap();
+    assert!(
+        (read / truth - 1.0).abs() < 0.1,
+        "compensated: {read} N of {truth} N"
     );
 }

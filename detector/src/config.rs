@@ -69,6 +69,12 @@ const PLAUSIBLE: &[(&str, f64, f64, &str)] = &[
         "a distance along the site (cribs 0.6 m apart)",
     ),
     (
+        "inertia_compensation_kg_per_m",
+        5.0,
+        200.0,
+        "a rail's mass per length (136 RE 67.6 kg/m, UIC 60 60.2 kg/m), or 0 for off",
+    ),
+    (
         "threshold_kn",
         0.1,
         1e4,
@@ -167,6 +173,9 @@ pub struct Config {
     pub car_truck_gap_min_m: f64,
     pub match_tolerance_m: f64,
     pub accel_half_window_m: f64,
+    /// The rail's mass per length for the inertia-compensated load
+    /// ([`crate::signal::compensate_inertia`]); 0: off.
+    pub inertia_compensation_kg_per_m: f64,
     pub rules: Vec<Rule>,
 }
 
@@ -190,6 +199,7 @@ struct DetectorFile {
     car_truck_gap_min_m: Option<f64>,
     match_tolerance_m: Option<f64>,
     accel_half_window_m: Option<f64>,
+    inertia_compensation_kg_per_m: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -266,6 +276,12 @@ impl Config {
             car_truck_gap_min_m: setting!(car_truck_gap_min_m, car_truck_gap_min_m, 1.0),
             match_tolerance_m: setting!(match_tolerance_m, match_tolerance_m, 1.0),
             accel_half_window_m: setting!(accel_half_window_m, accel_half_window_m, 1.0),
+            // 0 turns the compensation off, and is no typing error
+            inertia_compensation_kg_per_m: match (d.inertia_compensation_kg_per_m, base) {
+                (Some(0.0), _) => 0.0,
+                (None, Some(b)) => b.inertia_compensation_kg_per_m,
+                (m, _) => pick("inertia_compensation_kg_per_m", m, None, 1.0)?,
+            },
             rules: base.map(|b| b.rules.clone()).unwrap_or_default(),
         };
         if config.passage_off_n >= config.passage_on_n {
@@ -439,5 +455,14 @@ mod tests {
             e("[detector]\nwheel_diameter_m = -1\n"),
             "mine.toml: key `detector.wheel_diameter_m`: must be positive (got -1)"
         );
+        assert!(
+            e("[detector]\ninertia_compensation_kg_per_m = 1\n")
+                .contains("out of the plausible range of a rail's mass per length")
+        );
+        assert!(
+            e("[detector]\ninertia_compensation_kg_per_m = -60\n").contains("must be positive (got -60)")
+        );
+        let off = Config::from_toml("mine.toml", "[detector]\ninertia_compensation_kg_per_m = 0\n");
+        assert_eq!(off.unwrap().inertia_compensation_kg_per_m, 0.0);
     }
 }

@@ -196,8 +196,8 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         return Err(DetectError::NoCribs);
     }
     let mut issues = recording.issues.clone();
-    let mut cribs = crib_signals(recording, config, &mut issues);
     let accels = accel_signals(recording, &mut issues);
+    let mut cribs = crib_signals(recording, &accels, config, &mut issues);
     let reference = recording.cribs.iter().map(|c| c.centre()).sum::<f64>() / recording.cribs.len() as f64;
     let rails: Vec<(Rail, Vec<Track>)> = Rail::BOTH
         .into_iter()
@@ -283,6 +283,11 @@ fn wheels_on(
     Some(link(cribs, &order, v0, config.match_tolerance_m))
 }
 
+/// Whether `x` lies between the two gauges.
+fn between(x: f64, [a, b]: [f64; 2]) -> bool {
+    a.min(b) <= x && x <= a.max(b)
+}
+
 fn source(rail: Rail, name: &str) -> String {
     format!("{}/{}", rail.name(), name)
 }
@@ -291,6 +296,7 @@ fn source(rail: Rail, name: &str) -> String {
 /// rejected runs become issues.
 fn crib_signals<'a>(
     recording: &'a Recording,
+    accels: &[AccelSignal],
     config: &Config,
     issues: &mut Vec<Issue>,
 ) -> Vec<CribSignal<'a>> {
@@ -325,6 +331,19 @@ fn crib_signals<'a>(
                     config.spike_threshold_n / 1e3
                 ),
             });
+        }
+        let mut load = load;
+        if config.inertia_compensation_kg_per_m > 0.0 {
+            match accels.iter().filter(|a| a.rail == c.rail).find(|a| between(a.x_m, c.gauges_m)) {
+                Some(a) => {
+                    let mass = config.inertia_compensation_kg_per_m * (c.gauges_m[1] - c.gauges_m[0]).abs();
+                    signal::compensate_inertia(&mut load.series, &a.series, mass);
+                }
+                None => issues.push(Issue {
+                    source: src.clone(),
+                    message: "has no accelerometer between its gauges: its load is not compensated for the rail's inertia".into(),
+                }),
+            }
         }
         let (passages, rejected) = signal::passages(
             &load.series,
@@ -717,9 +736,11 @@ fn read_wheel(
     for (c, p) in &track.passages {
         let crib = &cribs[*c];
         let (ta, tb) = (track.time_at(crib.window[0]), track.time_at(crib.window[1]));
-        let range = crib.load.indices(ta.min(tb), ta.max(tb));
-        let range = range.start.max(p.first)..range.end.min(p.end);
-        let samples = &crib.load.values[range];
+        let window = crib.load.indices(ta.min(tb), ta.max(tb));
+        // the samples in both the window and the passage (none where the
+        // fitted motion puts the window outside the passage linked to it)
+        let first = window.start.max(p.first);
+        let samples = &crib.load.values[first..window.end.min(p.end).max(first)];
         if samples.is_empty() || samples.iter().any(|v| !v.is_finite()) {
             continue;
         }

@@ -164,6 +164,35 @@ pub struct Rejected {
     pub cut: usize,
 }
 
+/// The load compensated for the inertia of the rail between the gauges,
+/// `F + m a` at each sample: `m` the rail's mass between them (kg), `a` the
+/// acceleration measured in the crib (m/s^2, down positive once negated:
+/// the accelerometer reads up positive), interpolated to the load's
+/// instants. The circuit reads the shear-force jump across the rail
+/// between its gauges, which is the contact force less the force that
+/// accelerates that rail: `Q_2 - Q_1 = P - m u''` (`u` down), so a sharp
+/// impact, which accelerates the rail at thousands of m/s^2, reads low.
+pub fn compensate_inertia(load: &mut Series, accel: &Series, mass: f64) {
+    for k in 0..load.values.len() {
+        load.values[k] -= mass * sample_at(accel, load.time(k));
+    }
+}
+
+/// `series` at time `t` by linear interpolation (`NaN` outside it).
+fn sample_at(series: &Series, t: f64) -> f64 {
+    let f = (t - series.start_s) * series.rate_hz;
+    let i = f.floor();
+    if !(i >= 0.0 && (i as usize) < series.values.len()) {
+        return f64::NAN;
+    }
+    let i = i as usize;
+    let Some(&next) = series.values.get(i + 1) else {
+        return if f == i as f64 { series.values[i] } else { f64::NAN };
+    };
+    let w = f - i as f64;
+    series.values[i] * (1.0 - w) + next * w
+}
+
 /// The passages in `load` by hysteresis between `on` and `off`, each at
 /// least `min_s` long, each running on through drops below `off` that end
 /// above `on` within `max_flight_s`.
@@ -304,6 +333,25 @@ mod tests {
         }
         let (p, _) = passages(&series(v), 15.0, 7.5, 0.005, 0.005);
         assert_eq!(p.len(), 2, "{p:?}");
+    }
+
+    #[test]
+    fn the_rail_s_inertia_is_added_back_at_the_load_s_instants() {
+        // a 20 kg rail accelerating up at 1000 m/s^2 takes 20 kN off the
+        // reading; the accelerometer's samples fall half-way between the
+        // load's
+        let mut load = series(vec![10e3; 4]);
+        let accel = Series {
+            start_s: -0.0005,
+            rate_hz: 1000.0,
+            values: vec![0.0, -2000.0, 0.0, 0.0, 1000.0],
+        };
+        compensate_inertia(&mut load, &accel, 20.0);
+        assert_eq!(load.values[..3], [30e3, 30e3, 10e3]);
+        assert_eq!(load.values[3], 0.0);
+        let mut outside = series(vec![1.0; 2]);
+        compensate_inertia(&mut outside, &series(vec![0.0]), 1.0);
+        assert!(outside.values[0] == 1.0 && outside.values[1].is_nan());
     }
 
     #[test]

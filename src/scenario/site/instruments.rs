@@ -9,7 +9,9 @@
 //!                    NAME1, NAME2, ...: name, rails = ["left", "right"],
 //!                    first_crib (crib k lies between site ties k and k+1),
 //!                    cribs, gauge_from_tie_m (each gauge this far in from
-//!                    its crib's tie centre)
+//!                    its crib's tie centre), crib_accelerometers (true: an
+//!                    accelerometer NAMEk_acc at each crib's centre, for the
+//!                    detector's inertia-compensated load; default false)
 //! [[circuit]]        one circuit at explicit positions: name, rails,
 //!                    gauges_m = [x1, x2] (m along the site, x1 < x2)
 //! [[accelerometer]]  name, rails, x_m
@@ -71,6 +73,7 @@ pub(super) struct BarFile {
     first_crib: Option<i64>,
     cribs: Option<i64>,
     gauge_from_tie_m: Option<f64>,
+    crib_accelerometers: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -264,6 +267,16 @@ impl Validator<'_> {
                     side,
                     Measurand::ShearDifference { gauges },
                 )?;
+                if b.crib_accelerometers == Some(true) {
+                    let x = 0.5 * (a + z);
+                    self.add(
+                        &key("name"),
+                        sensors,
+                        &format!("{circuit}_acc"),
+                        side,
+                        Measurand::Acceleration { x },
+                    )?;
+                }
             }
         }
         Ok(())
