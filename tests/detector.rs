@@ -486,3 +486,48 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there_and_compen
         "compensated: {read} N of {truth} N"
     );
 }
+
+#[test]
+fn the_rail_s_ringing_after_an_impact_is_not_a_wheel() {
+    // A lone loaded wheelset with a 50 mm flat at 120 km/h (a pass of the
+    // example sweep): the rail's ringing after the impacts crosses the
+    // passage level in crib after crib and links into "wheels" whose
+    // average reading is near zero. Measured: 11 such on the left rail,
+    // left out; the two wheels of the axle are all that is reported.
+    let dir = scratch("ringing");
+    let consist = dir.join("wheelset.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/consists/cp-test-wheelset.toml"
+    ))
+    .unwrap();
+    std::fs::write(&consist, text.replace("phase_deg = 0.0", "phase_deg = 90.0")).unwrap();
+    let v = json(&wildtwin(&[
+        "simulate",
+        "--consist",
+        path_str(&consist),
+        "--approach-ties",
+        "rigid",
+        "--dt-s",
+        "5e-5",
+        "--speed-km-h",
+        "120",
+        "--no-recording",
+        "--detect",
+        "--json",
+    ]));
+    let d = &v["detector"];
+    let wheels = d["wheels"].as_array().unwrap();
+    assert_eq!(wheels.len(), 2, "{d}");
+    assert!(
+        wheels
+            .iter()
+            .all(|w| w["average_n"].as_f64().unwrap() > 0.95 * STATIC_N),
+        "{d}"
+    );
+    let issues = d["issues"].to_string();
+    assert!(
+        issues.contains("linked passages read an average below 15.0 kN"),
+        "{issues}"
+    );
+}

@@ -20,6 +20,10 @@
 //!    the peak `|a|` of the rail's accelerometers while the wheel is near
 //!    them; and the coverage: the share of the circumference `pi D` that
 //!    the windows saw, the union of the windows' positions modulo `pi D`.
+//!    A linked wheel whose average is below the passage's upper level is
+//!    not a wheel (a wheel between the gauges reads its own load, 23 kN
+//!    or more for an empty car) but the rail's ringing after an impact,
+//!    linked from crib to crib: it is left out, and counted in an issue.
 //! 4. **Axles, trucks, cars.** The rails' wheels pair into axles by their
 //!    time at the site's reference point; the distance between successive
 //!    axles is the train's speed integrated between them. A car's two
@@ -199,10 +203,13 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
     let accels = accel_signals(recording, &mut issues);
     let mut cribs = crib_signals(recording, &accels, config, &mut issues);
     let reference = recording.cribs.iter().map(|c| c.centre()).sum::<f64>() / recording.cribs.len() as f64;
-    let rails: Vec<(Rail, Vec<Track>)> = Rail::BOTH
-        .into_iter()
-        .filter_map(|rail| Some((rail, wheels_on(rail, &mut cribs, config, &mut issues)?)))
-        .collect();
+    let mut rails: Vec<(Rail, Vec<Track>)> = Vec::new();
+    for rail in Rail::BOTH {
+        if let Some(tracks) = wheels_on(rail, &mut cribs, config, &mut issues) {
+            let loaded = loaded_tracks(rail, tracks, &cribs, &accels, config, &mut issues);
+            rails.push((rail, loaded));
+        }
+    }
     let direction: i8 = match rails.iter().flat_map(|(_, t)| t).map(|t| t.v).sum::<f64>() {
         s if s < 0.0 => -1,
         _ => 1,
@@ -245,6 +252,37 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         levels: config.rules.iter().map(|r| r.level.clone()).collect(),
         issues,
     })
+}
+
+/// The `tracks` on `rail` that read a wheel's load: an average below the
+/// passage's upper level is the rail's ringing linked from crib to crib.
+fn loaded_tracks(
+    rail: Rail,
+    tracks: Vec<Track>,
+    cribs: &[CribSignal],
+    accels: &[AccelSignal],
+    config: &Config,
+    issues: &mut Vec<Issue>,
+) -> Vec<Track> {
+    let count = tracks.len();
+    let kept: Vec<Track> = tracks
+        .into_iter()
+        .filter(|t| {
+            let average = read_wheel(t, cribs, accels, rail, config).average_n;
+            average.is_nan() || average >= config.passage_on_n
+        })
+        .collect();
+    if kept.len() < count {
+        issues.push(Issue {
+            source: rail.name().into(),
+            message: format!(
+                "{} linked passages read an average below {:.1} kN, less than any wheel's load (the rail's ringing after an impact): not used",
+                count - kept.len(),
+                config.passage_on_n / 1e3
+            ),
+        });
+    }
+    kept
 }
 
 /// The wheels seen on `rail`: its cribs' plausible passages linked along
