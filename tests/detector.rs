@@ -490,10 +490,13 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there_and_compen
 #[test]
 fn the_rail_s_ringing_after_an_impact_is_not_a_wheel() {
     // A lone loaded wheelset with a 50 mm flat at 120 km/h (a pass of the
-    // example sweep): the rail's ringing after the impacts crosses the
-    // passage level in crib after crib and links into "wheels" whose
-    // average reading is near zero. Measured: 11 such on the left rail,
-    // left out; the two wheels of the axle are all that is reported.
+    // example sweep): the rail rings after each impact, crossing the
+    // passage levels in runs far shorter than a wheel's. Bridging a flight
+    // between any two runs joined them into passages that linked from crib
+    // to crib into 11 "wheels" of near-zero average; a flight is now bridged
+    // only between two wheel-long runs, and a linked wheel reading below
+    // the passage level would be left out. The axle's two wheels are all
+    // that is reported, each at its static load.
     let dir = scratch("ringing");
     let consist = dir.join("wheelset.toml");
     let text = std::fs::read_to_string(concat!(
@@ -524,10 +527,5 @@ fn the_rail_s_ringing_after_an_impact_is_not_a_wheel() {
             .iter()
             .all(|w| w["average_n"].as_f64().unwrap() > 0.95 * STATIC_N),
         "{d}"
-    );
-    let issues = d["issues"].to_string();
-    assert!(
-        issues.contains("linked passages read an average below 15.0 kN"),
-        "{issues}"
     );
 }

@@ -19,7 +19,10 @@
 //! hysteresis's upper level and falling below its lower level, through any
 //! drop below the lower level short enough to be the wheel's flight off the
 //! rail (a flat lifts an empty wheel for about a millisecond, and its
-//! impact comes as it lands): the wheel is still between the gauges. Its time is
+//! impact comes as it lands) between two runs each as long as a passage's
+//! least: the wheel is still between the gauges. The rail's ringing after
+//! an impact crosses the levels in runs far shorter, which stay apart. Its
+//! time is
 //! the midpoint of the two instants the load crosses half its plateau (the
 //! median load of the passage): the wheel is then at each gauge, so the
 //! midpoint is the wheel over the crib's centre, whatever an impact does
@@ -195,7 +198,7 @@ fn sample_at(series: &Series, t: f64) -> f64 {
 
 /// The passages in `load` by hysteresis between `on` and `off`, each at
 /// least `min_s` long, each running on through drops below `off` that end
-/// above `on` within `max_flight_s`.
+/// above `on` within `max_flight_s` between two runs at least `min_s` long.
 pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64) -> (Vec<Passage>, Rejected) {
     let v = &load.values;
     let flight = (max_flight_s * load.rate_hz).floor() as usize;
@@ -214,9 +217,15 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
                 cut |= !v[k].is_finite();
                 k += 1;
             }
+            // a flight parts two wheel-long runs; the rail's ringing after
+            // an impact crosses the levels in runs far shorter
+            let least = (min_s * load.rate_hz).ceil() as usize;
+            if k - first < least {
+                break;
+            }
             let landing = (k..(k + flight + 1).min(v.len())).find(|&i| v[i].is_nan() || v[i] > on);
             match landing {
-                Some(i) if v[i].is_finite() => k = i,
+                Some(i) if v[i].is_finite() && run_above(v, i, off) >= least => k = i,
                 _ => break,
             }
         }
@@ -231,6 +240,11 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
         }
     }
     (out, rejected)
+}
+
+/// How many samples from `i` on stay at or above `off` (or are missing).
+fn run_above(v: &[f64], i: usize, off: f64) -> usize {
+    v[i..].iter().take_while(|x| x.is_nan() || **x >= off).count()
 }
 
 /// The passage `[first, end)` timed at the midpoint of its half-plateau
@@ -325,8 +339,17 @@ mod tests {
         let (p, r) = passages(&series(v.clone()), 15.0, 7.5, 0.005, 0.005);
         assert_eq!((p.len(), r), (1, Rejected::default()));
         assert_eq!((p[0].first, p[0].end), (10, 30));
+        // the rail's ringing just after the wheel has left is not joined
+        let mut rung = v.clone();
+        rung[33] = 30.0;
+        let (p, r) = passages(&series(rung), 15.0, 7.5, 0.005, 0.005);
+        assert_eq!((p.len(), p[0].end, r.short), (1, 30, 1));
         let (p, r) = passages(&series(v.clone()), 15.0, 7.5, 0.005, 0.001);
         assert_eq!((p.len(), r.short), (2, 0), "{p:?}");
+        // ringing: 1 ms runs 1 ms apart are not joined into a passage
+        let ringing: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 30.0 } else { 0.0 }).collect();
+        let (p, r) = passages(&series(ringing), 15.0, 7.5, 0.005, 0.005);
+        assert_eq!((p.len(), r.short, r.cut), (0, 19, 1));
         // a longer drop is two wheels
         for x in &mut v[16..24] {
             *x = 0.0;
