@@ -564,7 +564,9 @@ fn edit_toml(text: &str, rng: &mut Seeded) -> (String, String) {
     let settable: Vec<usize> = (0..lines.len())
         .filter(|&i| {
             let l = lines[i].trim_start();
-            !l.starts_with('#') && !l.starts_with('[') && l.contains('=')
+            // a key's line: not a comment, a table header, or a line of a
+            // multi-line array of inline tables (`{ label = ... }`)
+            !l.starts_with('#') && !l.starts_with('[') && !l.starts_with('{') && l.contains('=')
         })
         .collect();
     let at = settable[rng.below(settable.len())];
