@@ -341,7 +341,7 @@ fn crib_signals<'a>(
     let mut out = Vec::new();
     for c in &recording.cribs {
         let src = source(c.rail, &c.name);
-        let load = match signal::load(
+        let mut load = match signal::load(
             &c.series,
             c.scale.per_unit(),
             c.constant_n_per_strain,
@@ -370,7 +370,6 @@ fn crib_signals<'a>(
                 ),
             });
         }
-        let mut load = load;
         if config.inertia_compensation_kg_per_m > 0.0 {
             match accels.iter().filter(|a| a.rail == c.rail).find(|a| between(a.x_m, c.gauges_m)) {
                 Some(a) => {

@@ -202,6 +202,7 @@ fn sample_at(series: &Series, t: f64) -> f64 {
 pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64) -> (Vec<Passage>, Rejected) {
     let v = &load.values;
     let flight = (max_flight_s * load.rate_hz).floor() as usize;
+    let least = (min_s * load.rate_hz).ceil() as usize;
     let mut out = Vec::new();
     let mut rejected = Rejected::default();
     let mut k = 0;
@@ -219,7 +220,6 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
             }
             // a flight parts two wheel-long runs; the rail's ringing after
             // an impact crosses the levels in runs far shorter
-            let least = (min_s * load.rate_hz).ceil() as usize;
             if k - first < least {
                 break;
             }
@@ -233,7 +233,7 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
         let end = k;
         if cut {
             rejected.cut += 1;
-        } else if ((end - first) as f64) < min_s * load.rate_hz {
+        } else if end - first < least {
             rejected.short += 1;
         } else {
             out.push(centre(load, first, end));
