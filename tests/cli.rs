@@ -845,6 +845,66 @@ fn receptance_reports_a_hammer_test_of_the_default_site() {
     assert!(text.starts_with("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n"));
 }
 
+/// On a site with coupled rails, `--other-rail` gives the cross-rail
+/// receptance: the hammer on the left rail over the middle tie, the
+/// response on the right rail there, smaller than the point receptance at
+/// every frequency (it passes through two pads and the tie).
+#[test]
+fn receptance_on_coupled_rails_reads_the_other_rail() {
+    let dir = scratch("receptance-coupled");
+    let site = dir.join("coupled.toml");
+    let text = std::fs::read_to_string("sites/cp-mountain-sub.toml").unwrap();
+    assert!(text.contains("# rails = \"coupled\""));
+    std::fs::write(
+        &site,
+        text.replace("# rails = \"coupled\"", "rails = \"coupled\""),
+    )
+    .unwrap();
+    let magnitudes = |extra: &[&str]| {
+        let mut args = vec!["receptance", site.to_str().unwrap(), "--points", "30", "--json"];
+        args.extend(extra);
+        let o = wildtwin(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        let m: Vec<f64> = v["magnitude_m_per_n"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m.as_f64().unwrap())
+            .collect();
+        (m, v["response"].as_str().unwrap().to_string())
+    };
+    let (point, _) = magnitudes(&[]);
+    let (cross, response) = magnitudes(&["--other-rail"]);
+    assert!(response.starts_with("other rail at"), "{response}");
+    let o = wildtwin(&[
+        "receptance",
+        "--rails",
+        "coupled",
+        "--other-rail",
+        "--points",
+        "30",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["magnitude_m_per_n"].as_array().unwrap().len(), 30);
+    let flagged: Vec<f64> = v["magnitude_m_per_n"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        flagged, cross,
+        "--rails coupled is the site file's rails = \"coupled\""
+    );
+    assert!(
+        point.iter().zip(&cross).all(|(p, c)| *c > 0.0 && c < p),
+        "{point:?} {cross:?}"
+    );
+}
+
 #[test]
 fn receptance_refuses_a_bad_band_or_point_with_status_2() {
     for (args, message) in [
@@ -876,6 +936,19 @@ fn receptance_refuses_a_bad_band_or_point_with_status_2() {
         (
             vec!["receptance", "sites/fig-3-9-car-wheel-track.toml", "--on-tie"],
             "--on-tie: sites/fig-3-9-car-wheel-track.toml has no ties",
+        ),
+        (
+            vec!["receptance", "--other-rail"],
+            "models one rail (rails = \"independent\"); add --rails coupled",
+        ),
+        (
+            vec![
+                "receptance",
+                "sites/fig-3-9-car-wheel-track.toml",
+                "--rails",
+                "coupled",
+            ],
+            "--rails coupled: sites/fig-3-9-car-wheel-track.toml is a continuous foundation",
         ),
     ] {
         let o = wildtwin(&args);

@@ -38,7 +38,7 @@ fn measured(text: &str) -> Measured {
     let mut noise = Normal(0x5eed_1994);
     let mut samples = Vec::new();
     for x in [6.096, 6.4008] {
-        let point = Point::Rail { x };
+        let point = Point::Rail { rail: 0, x };
         let h = receptance::receptance(&track, &point, &point, &frequencies).unwrap();
         for (&f, v) in frequencies.iter().zip(h) {
             samples.push(Sample {

@@ -351,10 +351,11 @@ fn swing(history: &[f64], wheels: usize) -> f64 {
 /// With the flats on the left rail only (the consist as filed), the ties
 /// carry the impacts across: the right rail's perfect wheels, within 3% of
 /// their static loads on independent rails (measured 2.6%), swing by more
-/// than 10% on coupled rails (measured 22%: the first flat's strike rings
-/// the tie under the wheelset at about 400 Hz, and the right wheel of the
-/// same axle follows it). The struck wheel's own peak moves little
-/// (measured 0.5%).
+/// than 10% on coupled rails (measured 22.0%, with the ties' torsion as
+/// without it: the first flat's strike rings the tie under the wheelset at
+/// about 400 Hz, and the right wheel of the same axle follows it; the two
+/// wheels of an axle stand at the same x, so their pitches hardly twist
+/// the tie). The struck wheel's own peak moves little (measured 0.45%).
 #[test]
 fn coupled_rails_carry_an_impact_across_the_ties() {
     let train = wildtwin::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
@@ -364,10 +365,19 @@ fn coupled_rails_carry_an_impact_across_the_ties() {
     let both = contact_histories(&train, &coupled(line), distance, dt);
     let wheels = train.axles();
     let (alone, across) = (swing(&independent[1], wheels), swing(&both[1], wheels));
+    eprintln!(
+        "right rail's perfect wheels swing by {:.1}% of static (independent {:.1}%)",
+        across * 100.0,
+        alone * 100.0
+    );
     assert!(alone < 0.03, "right rail on its own: {alone}");
     assert!(across > 0.10, "right rail coupled: {across}");
     let peak = |h: &[f64]| h.iter().fold(0.0, |m: f64, p| m.max(*p));
     let (p_both, p_alone) = (peak(&both[0]), peak(&independent[0]));
+    eprintln!(
+        "struck wheel's peak coupled / independent: {:.4}",
+        p_both / p_alone
+    );
     assert!((p_both / p_alone - 1.0).abs() < 0.05, "{p_both} vs {p_alone}");
 }
 

@@ -54,6 +54,9 @@ pub enum EndCondition {
     Free,
     /// Plane of symmetry (the centre of a half tie): `phi = 0`, `u' = 0`.
     Symmetric,
+    /// Plane of antisymmetry (the centre of a half tie whose mirror image
+    /// is loaded oppositely): `u = 0`, `phi' = 0` (no moment).
+    Antisymmetric,
 }
 
 /// A beam discretised into Thomas-Abbas elements.
@@ -84,7 +87,9 @@ impl BeamMesh {
     pub fn number_node(&mut self, i: usize, counter: &mut DofCounter, end: EndCondition) {
         use beam::dof::*;
         let mut l: [Link; NODE_DOF] = [None; NODE_DOF];
-        l[U] = Some(counter.next_dof());
+        if end != EndCondition::Antisymmetric {
+            l[U] = Some(counter.next_dof());
+        }
         match end {
             EndCondition::Natural => {
                 l[PHI] = Some(counter.next_dof());
@@ -97,6 +102,10 @@ impl BeamMesh {
             }
             EndCondition::Symmetric => {
                 l[CURVATURE] = Some(counter.next_dof());
+            }
+            EndCondition::Antisymmetric => {
+                l[PHI] = Some(counter.next_dof());
+                l[SLOPE] = Some(counter.next_dof());
             }
         }
         self.links[i] = l;

@@ -37,7 +37,7 @@
 
 use crate::model::assembly::{Assembler, DofCounter};
 use crate::model::modal::{ModalError, natural_modes};
-use crate::model::tie::{NumberedTie, TieBeam};
+use crate::model::tie::{NumberedTie, TieBeam, TieSpan};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use std::ops::Range;
@@ -74,10 +74,10 @@ pub struct ReducedHalf {
 }
 
 impl ReducedTie {
-    /// The reduction of `tie` (a half tie for one rail, the whole tie for
-    /// `rails = 2`) keeping the fixed-seat modes below `modes_below_hz`.
-    pub fn new(tie: &TieBeam, rails: usize, modes_below_hz: f64) -> Result<Self, ModalError> {
-        let component = Component::of(tie, rails);
+    /// The reduction of `tie`'s `span` (a half tie for one rail, the whole
+    /// tie for two) keeping the fixed-seat modes below `modes_below_hz`.
+    pub fn new(tie: &TieBeam, span: TieSpan, modes_below_hz: f64) -> Result<Self, ModalError> {
+        let component = Component::of(tie, span);
         let n = component.dof;
         let (seats, mesh) = (&component.tie.seats, &component.tie.mesh);
         let whole = component.matrices(0..mesh.elements.len());
@@ -139,9 +139,9 @@ struct ElementSet {
 }
 
 impl Component {
-    fn of(tie: &TieBeam, rails: usize) -> Self {
+    fn of(tie: &TieBeam, span: TieSpan) -> Self {
         let mut counter = DofCounter::default();
-        let tie = tie.numbered_mesh(rails, 0.0, 0.0, &mut counter);
+        let tie = tie.numbered_mesh(span, 0.0, 0.0, &mut counter);
         Self {
             tie,
             dof: counter.count(),
@@ -267,22 +267,27 @@ mod tests {
     use crate::scenario::presets;
 
     /// The full tie's frequencies below `up_to`: the whole tie free-free
-    /// (`rails = 2`) or the half tie symmetric at its centre, on a
+    /// or the half tie symmetric or antisymmetric at its centre, on a
     /// foundation `k_f` per length.
-    fn full(tie: &TieBeam, rails: usize, k_f: f64, up_to: f64) -> Vec<f64> {
-        let model = if rails == 1 {
+    fn full(tie: &TieBeam, span: TieSpan, k_f: f64, up_to: f64) -> Vec<f64> {
+        let half = |centre| {
             let h = tie.half_mesh(k_f, 0.0);
-            ModalModel::beam(h.nodes, h.elements, EndCondition::Symmetric, EndCondition::Free)
-        } else {
-            let w = tie.whole_mesh(k_f, 0.0);
-            ModalModel::beam(w.nodes, w.elements, EndCondition::Free, EndCondition::Free)
+            ModalModel::beam(h.nodes, h.elements, centre, EndCondition::Free)
+        };
+        let model = match span {
+            TieSpan::SymmetricHalf => half(EndCondition::Symmetric),
+            TieSpan::AntisymmetricHalf => half(EndCondition::Antisymmetric),
+            TieSpan::Whole => {
+                let w = tie.whole_mesh(k_f, 0.0);
+                ModalModel::beam(w.nodes, w.elements, EndCondition::Free, EndCondition::Free)
+            }
         };
         let f = model.frequencies(model.dof()).unwrap();
         f.into_iter().filter(|&f| f < up_to).collect()
     }
 
-    fn reduced(tie: &TieBeam, rails: usize, k_f: f64) -> Vec<f64> {
-        let r = tie.reduced(rails).unwrap();
+    fn reduced(tie: &TieBeam, span: TieSpan, k_f: f64) -> Vec<f64> {
+        let r = tie.reduced(span).unwrap();
         let n = r.dof();
         let (mut k, m) = r.bare_matrices();
         for h in &r.halves {
@@ -297,8 +302,8 @@ mod tests {
 
     /// Largest relative error of the reduced tie's frequencies against
     /// the full tie's below `up_to` (rigid-body modes, under 1 Hz, skipped).
-    fn worst_error(tie: &TieBeam, rails: usize, k_f: f64, up_to: f64) -> f64 {
-        let (f, g) = (full(tie, rails, k_f, up_to), reduced(tie, rails, k_f));
+    fn worst_error(tie: &TieBeam, span: TieSpan, k_f: f64, up_to: f64) -> f64 {
+        let (f, g) = (full(tie, span, k_f, up_to), reduced(tie, span, k_f));
         assert!(
             g.len() >= f.len(),
             "{} reduced modes, {} full below {up_to} Hz",
@@ -319,20 +324,22 @@ mod tests {
         ]
     }
 
+    const SPANS: [TieSpan; 3] = [TieSpan::SymmetricHalf, TieSpan::AntisymmetricHalf, TieSpan::Whole];
+
     /// The reduced ties of Tables 3.1 and 3.2, free-free and on Table 3.2's
-    /// foundation, as the half tie and the whole: every natural frequency
-    /// below half the cut-off (3 kHz by default) within 0.5% of the full
-    /// beam's. Measured: 0.32% worst (CN, the whole tie's 14th mode at
-    /// 2951 Hz); below 1.5 kHz, 0.03%.
+    /// foundation, as the half tie (symmetric and antisymmetric) and the
+    /// whole: every natural frequency below half the cut-off (3 kHz by
+    /// default) within 0.5% of the full beam's. Measured: 0.32% worst (CN,
+    /// the whole tie's 14th mode at 2951 Hz); below 1.5 kHz, 0.03%.
     #[test]
     fn modes_below_half_the_cut_off_match_the_full_tie() {
         for (name, tie) in ties() {
             let up_to = tie.modes_below_hz / 2.0;
-            for rails in [1, 2] {
+            for span in SPANS {
                 for k_f in [0.0, presets::CT3_TBEF_FOUNDATION_N_PER_M2] {
-                    let e = worst_error(&tie, rails, k_f, up_to);
-                    eprintln!("{name}, {rails} rail(s), k_f {k_f:e}: worst {:.4}%", e * 100.0);
-                    assert!(e < 5e-3, "{name}, {rails} rail(s), k_f {k_f}: {:.3}%", e * 100.0);
+                    let e = worst_error(&tie, span, k_f, up_to);
+                    eprintln!("{name}, {span:?}, k_f {k_f:e}: worst {:.4}%", e * 100.0);
+                    assert!(e < 5e-3, "{name}, {span:?}, k_f {k_f}: {:.3}%", e * 100.0);
                 }
             }
         }
@@ -351,8 +358,8 @@ mod tests {
                     reductions: Default::default(),
                     ..tie.clone()
                 };
-                let e = worst_error(&t, 2, 0.0, 3000.0);
-                let dof = t.reduced(2).unwrap().dof();
+                let e = worst_error(&t, TieSpan::Whole, 0.0, 3000.0);
+                let dof = t.reduced(TieSpan::Whole).unwrap().dof();
                 eprintln!(
                     "{name}, cut-off {cut_off} Hz: {dof} freedoms, worst below 3 kHz {:.4}%",
                     e * 100.0
@@ -372,19 +379,22 @@ mod tests {
     #[test]
     fn a_changed_tie_is_reduced_anew() {
         let mut tie = presets::ct3_tie().unwrap();
-        let timoshenko = tie.reduced(1).unwrap();
+        let timoshenko = tie.reduced(TieSpan::SymmetricHalf).unwrap();
         assert!(
-            std::sync::Arc::ptr_eq(&timoshenko, &tie.reduced(1).unwrap()),
+            std::sync::Arc::ptr_eq(&timoshenko, &tie.reduced(TieSpan::SymmetricHalf).unwrap()),
             "built once"
         );
         tie.theory = crate::model::beam::BeamTheory::Euler;
-        let euler = tie.reduced(1).unwrap();
+        let euler = tie.reduced(TieSpan::SymmetricHalf).unwrap();
         assert!(euler.mode_frequencies_hz[1] > 1.01 * timoshenko.mode_frequencies_hz[1]);
         tie.modes_below_hz = 3000.0;
-        assert!(tie.reduced(1).unwrap().dof() < euler.dof());
+        assert!(tie.reduced(TieSpan::SymmetricHalf).unwrap().dof() < euler.dof());
         let copy = tie.clone();
         assert!(
-            std::sync::Arc::ptr_eq(&copy.reduced(1).unwrap(), &tie.reduced(1).unwrap()),
+            std::sync::Arc::ptr_eq(
+                &copy.reduced(TieSpan::SymmetricHalf).unwrap(),
+                &tie.reduced(TieSpan::SymmetricHalf).unwrap()
+            ),
             "shared by a copy"
         );
     }
@@ -396,13 +406,13 @@ mod tests {
     #[test]
     fn rigid_motion_carries_the_whole_mass_and_length() {
         for (name, tie) in ties() {
-            for rails in [1, 2] {
-                let r = tie.reduced(rails).unwrap();
+            for span in [TieSpan::SymmetricHalf, TieSpan::Whole] {
+                let r = tie.reduced(span).unwrap();
                 let mass: f64 = r.halves.iter().flat_map(|h| &h.mass_load[..r.seats]).sum();
-                let expected = tie.mass() * rails as f64 / 2.0;
+                let expected = tie.mass() * span.seats() as f64 / 2.0;
                 assert!(
                     (mass - expected).abs() < 1e-3 * expected,
-                    "{name}, {rails}: {mass} vs {expected}"
+                    "{name}, {span:?}: {mass} vs {expected}"
                 );
                 for h in &r.halves {
                     let length: f64 = h.unit_load[..r.seats].iter().sum();

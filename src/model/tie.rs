@@ -12,6 +12,20 @@
 //! ballast under it is an elastic foundation along the tie
 //! (`k_f = K_b / (L/2)`), and its pitch is a rigid rotation with the pitch
 //! inertia of the half tie, on the rotational ballast stiffness of eq 2.33.
+//! A track with both rails ([`TieSpan::Whole`]) has the whole tie, free at
+//! both ends; its antisymmetric half ([`TieSpan::AntisymmetricHalf`]: the
+//! other rail's load the negative of this one's) the half tie with
+//! `u = 0` and `phi' = 0` (no moment) at the centre. The symmetric and the
+//! antisymmetric half together make up the whole tie exactly.
+//!
+//! The two halves' pitches twist the tie between its rail seats: Saint-Venant
+//! torsion, `1 / k_t = int_{-s}^{s} dy / (G J(y))` over the seats `+-s`
+//! ([`TieBeam::torsional_stiffness`]), `J = a b^3 (1/3 - 0.21 (b/a) (1 -
+//! b^4 / (12 a^4)))` of the rectangle `a x b` (`a >= b`) of the section's
+//! mean width and height (Roark, Table 10.7, case 4: within 4% of the series
+//! solution). The symmetric half does not twist; the antisymmetric half's
+//! pitch is held by `2 k_t` (the energy `k_t (2 theta)^2 / 2` shared by
+//! two halves).
 //!
 //! Sections are constant along a beam (`Uniform`) or interpolated linearly
 //! between stations of a trapezoidal cross-section (`Trapezoid`: height,
@@ -58,6 +72,13 @@ impl Station {
         density * self.area() * (w * w + self.height * self.height) / 12.0
     }
 
+    /// Saint-Venant torsion constant of the rectangle of the mean width
+    /// and the height (m^4), Roark's approximation (module doc).
+    pub fn torsion_constant(&self) -> f64 {
+        let w = (self.bottom_width + self.top_width) / 2.0;
+        rectangle_torsion_constant(w, self.height)
+    }
+
     fn lerp(a: &Station, b: &Station, y: f64) -> Station {
         let t = (y - a.from_centre) / (b.from_centre - a.from_centre);
         let mix = |p: f64, q: f64| p + t * (q - p);
@@ -66,6 +87,45 @@ impl Station {
             height: mix(a.height, b.height),
             bottom_width: mix(a.bottom_width, b.bottom_width),
             top_width: mix(a.top_width, b.top_width),
+        }
+    }
+}
+
+/// Saint-Venant torsion constant of a `w x h` rectangle (m^4):
+/// `a b^3 (1/3 - 0.21 (b/a) (1 - b^4 / (12 a^4)))`, `a >= b` its sides.
+fn rectangle_torsion_constant(w: f64, h: f64) -> f64 {
+    let (a, b) = (w.max(h), w.min(h));
+    let r = b / a;
+    a * b.powi(3) * (1.0 / 3.0 - 0.21 * r * (1.0 - r.powi(4) / 12.0))
+}
+
+/// The part of a tie a track's support models (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TieSpan {
+    /// The half under one rail of a track symmetric about its centre line:
+    /// `phi = 0`, `u' = 0` at the tie centre.
+    SymmetricHalf,
+    /// The half under one rail of a track whose other rail is loaded by
+    /// the negative mirror image: `u = 0`, `phi' = 0` at the centre.
+    AntisymmetricHalf,
+    /// The whole tie under both rails, free at both ends.
+    Whole,
+}
+
+impl TieSpan {
+    /// The rail seats it has: 1 or 2.
+    pub fn seats(self) -> usize {
+        match self {
+            TieSpan::SymmetricHalf | TieSpan::AntisymmetricHalf => 1,
+            TieSpan::Whole => 2,
+        }
+    }
+
+    /// The condition at the tie centre of a half tie.
+    fn centre(self) -> EndCondition {
+        match self {
+            TieSpan::AntisymmetricHalf => EndCondition::Antisymmetric,
+            _ => EndCondition::Symmetric,
         }
     }
 }
@@ -114,8 +174,8 @@ pub struct TieBeam {
 #[derive(Default)]
 pub struct Reductions(Mutex<Vec<Reduction>>);
 
-/// One reduction: the rail count, the tie as it was, the result.
-type Reduction = (usize, Box<TieBeam>, Arc<ReducedTie>);
+/// One reduction: the span, the tie as it was, the result.
+type Reduction = (TieSpan, Box<TieBeam>, Arc<ReducedTie>);
 
 impl Reductions {
     fn built(&self) -> std::sync::MutexGuard<'_, Vec<Reduction>> {
@@ -138,29 +198,38 @@ impl PartialEq for Reductions {
 
 impl std::fmt::Debug for Reductions {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let rails: Vec<usize> = self.built().iter().map(|r| r.0).collect();
-        write!(f, "Reductions {{ built for rails: {rails:?} }}")
+        let spans: Vec<TieSpan> = self.built().iter().map(|r| r.0).collect();
+        write!(f, "Reductions {{ built for: {spans:?} }}")
     }
 }
 
 impl TieBeam {
-    /// The Craig-Bampton reduction of the half tie (`rails = 1`) or the
-    /// whole tie (`rails = 2`) with its modes below [`Self::modes_below_hz`],
-    /// built once ([`crate::model::reduced_tie`]).
-    pub fn reduced(&self, rails: usize) -> Result<Arc<ReducedTie>, ModalError> {
-        let rails = rails.clamp(1, 2);
+    /// The Craig-Bampton reduction of the tie's `span` with its modes below
+    /// [`Self::modes_below_hz`], built once ([`crate::model::reduced_tie`]).
+    pub fn reduced(&self, span: TieSpan) -> Result<Arc<ReducedTie>, ModalError> {
         {
             let mut built = self.reductions.built();
             // the ties compare without their caches
-            built.retain(|(r, tie, _)| *r != rails || **tie == *self);
-            if let Some((_, _, reduced)) = built.iter().find(|(r, _, _)| *r == rails) {
+            built.retain(|(r, tie, _)| *r != span || **tie == *self);
+            if let Some((_, _, reduced)) = built.iter().find(|(r, _, _)| *r == span) {
                 return Ok(reduced.clone());
             }
         }
-        let reduced = Arc::new(ReducedTie::new(self, rails, self.modes_below_hz)?);
+        let reduced = Arc::new(ReducedTie::new(self, span, self.modes_below_hz)?);
         let snapshot = Box::new(self.without_reductions());
-        self.reductions.built().push((rails, snapshot, reduced.clone()));
+        self.reductions.built().push((span, snapshot, reduced.clone()));
         Ok(reduced)
+    }
+
+    /// The torsional stiffness between the two rail seats (N m/rad),
+    /// `1 / int_{-s}^{s} dy / (G J(y))` (module doc).
+    pub fn torsional_stiffness(&self) -> f64 {
+        let s = self.rail_seat_from_centre;
+        let compliance = 2.0
+            * Self::integrate(0.0, s, 2000, |y| {
+                1.0 / (self.shear_modulus * self.station(y).torsion_constant())
+            });
+        1.0 / compliance
     }
 
     /// The tie with an empty cache of reductions.
@@ -308,11 +377,10 @@ impl TieBeam {
         }
     }
 
-    /// The beam under `rails` rails (1: the half tie, 2: the whole) on the
-    /// foundation `k_f`, `c_f` per length, its freedoms numbered from
-    /// `counter`.
-    pub fn numbered_mesh(&self, rails: usize, k_f: f64, c_f: f64, counter: &mut DofCounter) -> NumberedTie {
-        let (mut mesh, seat_nodes, halves, ends) = if rails == 1 {
+    /// The beam of `span` on the foundation `k_f`, `c_f` per length, its
+    /// freedoms numbered from `counter`.
+    pub fn numbered_mesh(&self, span: TieSpan, k_f: f64, c_f: f64, counter: &mut DofCounter) -> NumberedTie {
+        let (mut mesh, seat_nodes, halves, ends) = if span.seats() == 1 {
             let half = self.half_mesh(k_f, c_f);
             let all = std::iter::once(0..half.elements.len()).collect();
             let mesh = BeamMesh::new(half.nodes, half.elements);
@@ -320,7 +388,7 @@ impl TieBeam {
                 mesh,
                 vec![half.seat_node],
                 all,
-                (EndCondition::Symmetric, EndCondition::Free),
+                (span.centre(), EndCondition::Free),
             )
         } else {
             let whole = self.whole_mesh(k_f, c_f);
@@ -361,8 +429,8 @@ impl TieBeam {
 }
 
 /// A tie's beam numbered for a track: the half tie under one rail
-/// (symmetric at the centre, free at its end) or the whole tie under two
-/// (free at both ends), with each rail's seat freedom and the elements
+/// (symmetric or antisymmetric at the centre, free at its end) or the whole
+/// tie under two (free at both ends), with each rail's seat freedom and the elements
 /// each rail's support owns.
 #[derive(Clone, Debug)]
 pub struct NumberedTie {

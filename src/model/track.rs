@@ -30,7 +30,18 @@
 //! same nodes, numbered node by node, and every tie two supports (a pad,
 //! a seat and a pitch under each rail): a beam tie is one beam from end to
 //! end, each half of it owned by the support under its rail, its rail seats
-//! nodes; a rigid tie is a rigid half tie under each rail.
+//! nodes; a rigid tie is a rigid half tie under each rail. The two
+//! halves' pitches twist the beam tie between its seats (its torsional
+//! stiffness, [`crate::model::tie::TieBeam::torsional_stiffness`]).
+//!
+//! The antisymmetric half ([`Rails::Antisymmetric`]) is the single-rail
+//! track whose other rail carries the negative mirror image of its loads:
+//! the half tie pinned at the centre, its pitch held by twice the
+//! torsional stiffness. With the single-rail (symmetric) track it makes up
+//! the coupled track exactly: a load `F` on the left rail of the coupled
+//! track moves the left rail by `(H_s + H_a) F / 2` and the right by
+//! `(H_s - H_a) F / 2`. It is a linear model (receptance, modes): under
+//! gravity it would carry the two rails' weights in opposite directions.
 //!
 //! A beam tie enters either as its full mesh or, by default
 //! ([`TieModel`]), as its Craig-Bampton reduction
@@ -50,7 +61,7 @@ use crate::model::assembly::{
 };
 use crate::model::beam::{self, BeamField, BeamTheory, ElementProperties, GAUSS_4, Section, dof};
 use crate::model::reduced_tie::ReducedTie;
-use crate::model::tie::TieBeam;
+use crate::model::tie::{TieBeam, TieSpan};
 use faer::sparse::SparseColMat;
 use std::sync::Arc;
 
@@ -235,10 +246,14 @@ pub enum Rails {
     /// Both rails on one track, coupled through the ties: a beam tie is one
     /// beam under both rails, free at both ends (the thesis's
     /// recommendation for a three-dimensional model, section 8.3), each
-    /// rail's half pitching on its own as in the single-rail model (the tie
-    /// carries no torsion); a rigid tie stays a rigid half tie under each
-    /// rail, so rigid ties do not couple the rails.
+    /// rail's half pitching rigidly with the tie's torsion between the two;
+    /// a rigid tie stays a rigid half tie under each rail, so rigid ties do
+    /// not couple the rails.
     Coupled,
+    /// One rail, the other the negative of its mirror image: the
+    /// antisymmetric half of a coupled track, for linear analyses (module
+    /// doc). Not a site's choice: a simulation refuses it.
+    Antisymmetric,
 }
 
 impl Rails {
@@ -254,19 +269,26 @@ impl Rails {
         }
     }
 
-    /// Its name in [`Self::NAMES`].
+    /// Its name: in [`Self::NAMES`], or "antisymmetric".
     pub fn name(self) -> &'static str {
         match self {
             Rails::Independent => "independent",
             Rails::Coupled => "coupled",
+            Rails::Antisymmetric => "antisymmetric",
         }
     }
 
     /// Rails on one track: 1 or 2.
     pub fn count(self) -> usize {
+        self.tie_span().seats()
+    }
+
+    /// The part of a beam tie each support models.
+    pub fn tie_span(self) -> TieSpan {
         match self {
-            Rails::Independent => 1,
-            Rails::Coupled => 2,
+            Rails::Independent => TieSpan::SymmetricHalf,
+            Rails::Coupled => TieSpan::Whole,
+            Rails::Antisymmetric => TieSpan::AntisymmetricHalf,
         }
     }
 }
@@ -396,7 +418,14 @@ impl Track {
     pub fn build(spec: TrackSpec) -> Self {
         let mut rails = vec![rail_mesh(&spec); spec.rails.count()];
         let mut counter = DofCounter::default();
-        let ties = number(&mut rails, spec.support.ties(), spec.tie_model, &mut counter);
+        let span = spec.rails.tie_span();
+        let ties = number(
+            &mut rails,
+            spec.support.ties(),
+            span,
+            spec.tie_model,
+            &mut counter,
+        );
         let n = counter.count();
         Track {
             matrices: assemble(&spec, &rails, &ties, n),
@@ -632,6 +661,7 @@ impl Support {
 fn number(
     rails: &mut [BeamMesh],
     supports: &[TieSupport],
+    span: TieSpan,
     model: TieModel,
     counter: &mut DofCounter,
 ) -> Vec<TieDofs> {
@@ -643,7 +673,7 @@ fn number(
             rail.number_node(i, counter, EndCondition::Natural);
         }
         while next < supports.len() && (supports[next].x <= rails[0].nodes[i] + 1e-9 || i == last) {
-            ties.extend(number_tie(next, &supports[next], rails.len(), model, counter));
+            ties.extend(number_tie(next, &supports[next], span, model, counter));
             next += 1;
         }
     }
@@ -662,7 +692,34 @@ fn assemble(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs], dof: usize) 
         assemble_pad(&mut asm, rail, support, d);
         assemble_fastener(&mut asm, rail, support, d);
     }
+    assemble_torsion(&mut asm, spec, ties);
     asm.finish(dof)
+}
+
+/// The beam ties' torsion between their halves' pitches: `k_t` between
+/// the two of a whole tie, `2 k_t` holding an antisymmetric half's, none
+/// in a symmetric half (module doc of [`crate::model::tie`]).
+fn assemble_torsion(asm: &mut Assembler, spec: &TrackSpec, ties: &[TieDofs]) {
+    let rails = spec.rails.count();
+    for supports in ties.chunks(rails) {
+        let TieBody::Beam(tb) = &spec.support.ties()[supports[0].tie].tie else {
+            continue;
+        };
+        let k_t = tb.torsional_stiffness();
+        match (spec.rails, supports) {
+            (Rails::Coupled, [left, right]) => {
+                if let (Some(l), Some(r)) = (left.pitch, right.pitch) {
+                    asm.add_coupling(Target::Stiffness, &[Some(l), Some(r)], &[1.0, -1.0], k_t);
+                }
+            }
+            (Rails::Antisymmetric, [half]) => {
+                if let Some(p) = half.pitch {
+                    asm.add_diagonal(Target::Stiffness, p, 2.0 * k_t);
+                }
+            }
+            _ => {}
+        }
+    }
 }
 
 fn support_blocks(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs]) -> Vec<SupportBlocks> {
@@ -780,17 +837,19 @@ fn has_pitch(s: &TieSupport) -> bool {
         || s.fastener.is_some_and(|f| f.rotational_stiffness > 0.0)
 }
 
-/// The supports of tie `tie` under `rails` rails: a rigid half tie under
-/// each; a half-tie beam (symmetric at the centre, free at its end) under
-/// one rail, or one whole-tie beam (free at both ends) under two, full or
-/// reduced as `model` says; each support with its pitch if modelled.
+/// The supports of tie `tie` over `span`: a rigid half tie under each
+/// rail; a half-tie beam (symmetric or antisymmetric at the centre, free at
+/// its end) under one rail, or one whole-tie beam (free at both ends) under
+/// two, full or reduced as `model` says; each support with its pitch if
+/// modelled.
 fn number_tie(
     tie: usize,
     s: &TieSupport,
-    rails: usize,
+    span: TieSpan,
     model: TieModel,
     counter: &mut DofCounter,
 ) -> Vec<TieDofs> {
+    let rails = span.seats();
     let support = |rail: usize, seat: usize, body: TieFreedoms| TieDofs {
         tie,
         rail,
@@ -803,16 +862,14 @@ fn number_tie(
         (TieBody::Rigid { .. }, _) => (0..rails)
             .map(|rail| support(rail, counter.next_dof(), TieFreedoms::Rigid))
             .collect(),
-        (TieBody::Beam(tb), TieModel::Full) => {
-            number_full_beam(tb, ballast_per_length(s, tb), rails, counter)
-                .into_iter()
-                .enumerate()
-                .map(|(rail, (seat, body))| support(rail, seat, body))
-                .collect()
-        }
+        (TieBody::Beam(tb), TieModel::Full) => number_full_beam(tb, ballast_per_length(s, tb), span, counter)
+            .into_iter()
+            .enumerate()
+            .map(|(rail, (seat, body))| support(rail, seat, body))
+            .collect(),
         (TieBody::Beam(tb), TieModel::Reduced) => {
             let reduced = tb
-                .reduced(rails)
+                .reduced(span)
                 .expect("a bare tie with its seats held is positive definite (its site was checked)");
             let dofs = number_reduced(reduced.seats, reduced.dof(), counter);
             (0..rails)
@@ -846,15 +903,15 @@ fn number_reduced(seats: usize, dof: usize, counter: &mut DofCounter) -> Vec<usi
     seats.chain(modes).collect()
 }
 
-/// The full beam of a tie under `rails` rails on its ballast `(k_f, c_f)`
-/// per length, numbered: each support's seat freedom and body.
+/// The full beam of a tie's `span` on its ballast `(k_f, c_f)` per length,
+/// numbered: each support's seat freedom and body.
 fn number_full_beam(
     tb: &TieBeam,
     (k_f, c_f): (f64, f64),
-    rails: usize,
+    span: TieSpan,
     counter: &mut DofCounter,
 ) -> Vec<(usize, TieFreedoms)> {
-    let tie = tb.numbered_mesh(rails, k_f, c_f, counter);
+    let tie = tb.numbered_mesh(span, k_f, c_f, counter);
     tie.seats
         .into_iter()
         .zip(tie.halves)

@@ -526,7 +526,7 @@ impl Model<'_> {
                 .iter()
                 .map(|&i| self.measured.samples[i].frequency_hz)
                 .collect();
-            let point = Point::Rail { x };
+            let point = Point::Rail { rail: 0, x };
             let h = receptance::receptance(&track, &point, &point, &frequencies).map_err(|source| {
                 FitError::Receptance {
                     file: self.file.to_string(),

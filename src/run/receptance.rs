@@ -32,11 +32,11 @@ use std::f64::consts::PI;
 /// Where a force is applied or a response taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Point {
-    /// On the rail (the first, with coupled rails the left) at `x` (m, the
-    /// track's coordinates).
-    Rail { x: f64 },
-    /// On tie `tie` (0-based) at its rail seat under the first rail.
-    Tie { tie: usize },
+    /// On rail `rail` (0, or with coupled rails 0 the left and 1 the right)
+    /// at `x` (m, the track's coordinates).
+    Rail { rail: usize, x: f64 },
+    /// On tie `tie` (0-based) at its rail seat under rail `rail`.
+    Tie { tie: usize, rail: usize },
 }
 
 /// A point the track does not have.
@@ -46,6 +46,8 @@ pub enum ReceptanceError {
     OffRail { x: f64, from: f64, to: f64 },
     #[error("tie {tie}: the track has ties 0 to {last}")]
     NoSuchTie { tie: usize, last: usize },
+    #[error("rail {rail}: the track has {rails} rail(s) (two only with coupled rails)")]
+    NoSuchRail { rail: usize, rails: usize },
     #[error("a frequency must be a finite number > 0 Hz (got {0})")]
     BadFrequency(f64),
     #[error("the dynamic stiffness at {0} Hz cannot be factorised: the track is unsupported there")]
@@ -72,11 +74,15 @@ pub fn hammer_track(site: &Site, extra_ties: usize) -> Track {
 /// The global freedoms and weights that make up the displacement at
 /// `point` (and the consistent load of a unit force there).
 fn weights(track: &Track, point: &Point) -> Result<Vec<(usize, f64)>, ReceptanceError> {
+    let rails = track.rails.len();
     match *point {
-        Point::Rail { x } => rail_weights(&track.rails[0], x),
-        Point::Tie { tie } => {
+        Point::Rail { rail, .. } | Point::Tie { rail, .. } if rail >= rails => {
+            Err(ReceptanceError::NoSuchRail { rail, rails })
+        }
+        Point::Rail { rail, x } => rail_weights(&track.rails[rail], x),
+        Point::Tie { tie, rail } => {
             let last = track.ties.iter().map(|t| t.tie).max();
-            let seat = track.ties.iter().find(|t| t.tie == tie && t.rail == 0);
+            let seat = track.ties.iter().find(|t| t.tie == tie && t.rail == rail);
             seat.map(|t| vec![(t.seat, 1.0)])
                 .ok_or(ReceptanceError::NoSuchTie {
                     tie,
@@ -449,7 +455,7 @@ mod against_closed_form {
                 foundation_stiffness: 5.0e7,
                 foundation_damping: 5.0e4,
             };
-            let at = Point::Rail { x: 60.0 }; // a node
+            let at = Point::Rail { rail: 0, x: 60.0 }; // a node
             let fe = receptance(&track, &at, &at, &frequencies).unwrap();
             let worst = frequencies
                 .iter()
@@ -490,6 +496,7 @@ mod against_modes {
             let ties = site.track.support.ties();
             let middle = ties.len() / 2;
             let midspan = Point::Rail {
+                rail: 0,
                 x: (ties[middle].x + ties[middle + 1].x) / 2.0,
             };
             let frequencies = log_spaced(0.7 * pinned_pinned, 1.3 * pinned_pinned, 121);
@@ -515,7 +522,7 @@ mod against_modes {
     fn a_point_receptance_is_reciprocal_and_bad_points_are_named() {
         let site = builtin_site("cp-mountain-sub.toml").unwrap();
         let track = hammer_track(&site, 10);
-        let (a, b) = (Point::Rail { x: 3.1 }, Point::Rail { x: 4.0 });
+        let (a, b) = (Point::Rail { rail: 0, x: 3.1 }, Point::Rail { rail: 0, x: 4.0 });
         let f = [150.0, 900.0];
         let (ab, ba) = (
             receptance(&track, &a, &b, &f).unwrap(),
@@ -525,11 +532,11 @@ mod against_modes {
             assert!((p - q).norm() < 1e-9 * p.norm(), "{p} against {q}");
         }
         assert!(matches!(
-            receptance(&track, &Point::Rail { x: 1e4 }, &a, &f),
+            receptance(&track, &Point::Rail { rail: 0, x: 1e4 }, &a, &f),
             Err(ReceptanceError::OffRail { .. })
         ));
         assert!(matches!(
-            receptance(&track, &Point::Tie { tie: 999 }, &a, &f),
+            receptance(&track, &Point::Tie { tie: 999, rail: 0 }, &a, &f),
             Err(ReceptanceError::NoSuchTie { .. })
         ));
         assert!(matches!(
@@ -561,7 +568,7 @@ mod coupled_wheel {
         };
         let mode = modes::analyse(&subject, 1, false).unwrap().frequencies[0];
         let track = hammer_track(&site, 0);
-        let at = Point::Rail { x: 8.12 };
+        let at = Point::Rail { rail: 0, x: 8.12 };
         let frequencies = log_spaced(20.0, 120.0, 41);
         let rail = receptance(&track, &at, &at, &frequencies).unwrap();
         let wheel = WheelOnRail {

@@ -104,7 +104,7 @@ use crate::model::assembly::{Assembler, Link, Target, value_index};
 use crate::model::beam;
 use crate::model::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::model::irregularity::{RailDefect, WheelDefect};
-use crate::model::track::{Line, Track};
+use crate::model::track::{Line, Rails, Track};
 use crate::model::vehicle::Vehicle;
 use crate::numerics::dense;
 use crate::numerics::envelope::Envelope;
@@ -148,6 +148,10 @@ pub enum SimError {
     Unrestrained(dense::Singular),
     #[error("a vehicle runs on rail {rail}, but the track has {rails} rail(s)")]
     NoSuchRail { rail: usize, rails: usize },
+    #[error(
+        "the antisymmetric half of a track is a linear model (receptance, modes): under gravity and wheels it would load its mirror rail upwards"
+    )]
+    AntisymmetricHalf,
 }
 
 impl SimError {
@@ -317,6 +321,9 @@ impl Simulation {
     ) -> Result<Self, SimError> {
         if !(speed.is_finite() && speed >= 0.0) {
             return Err(SimError::BadSpeed(speed));
+        }
+        if track.spec.rails == Rails::Antisymmetric {
+            return Err(SimError::AntisymmetricHalf);
         }
         let rails = track.rails.len();
         if let Some(r) = riders.iter().find(|r| r.rail >= rails) {

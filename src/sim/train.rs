@@ -10,8 +10,9 @@
 //!   half-tie beam on its symmetry plane) with its truck sides on it, as the
 //!   thesis's validated model assumes; the two run on two threads;
 //! - coupled: both rails and all truck sides on one track whose beam ties
-//!   are whole beams under both rails (the thesis's 3-D recommendation, section 8.3), so
-//!   an impact on one rail reaches the other through the ties; one thread.
+//!   are whole beams under both rails, twisting between their seats (the
+//!   thesis's 3-D recommendation, section 8.3), so an impact on one rail
+//!   reaches the other through the ties; one thread.
 //!
 //! The carbody's roll and the wheelset's axle, which would also couple the
 //! rails, are not modelled.
@@ -512,7 +513,8 @@ impl Pass {
             .map_err(|source| TrainError::Sim { side, source })
         };
         match line.site.rails {
-            Rails::Independent => std::thread::scope(|scope| {
+            // an antisymmetric track is refused by its simulations
+            Rails::Independent | Rails::Antisymmetric => std::thread::scope(|scope| {
                 let handles: Vec<_> = Side::BOTH
                     .into_iter()
                     .map(|side| {

@@ -6,6 +6,7 @@ use super::simulate::site_input;
 use super::{check_output, input_error, write_atomically};
 use anyhow::Result;
 use std::path::PathBuf;
+use wildtwin::model::track::Rails;
 use wildtwin::plot::{Plot, Scale, Series, Style, escape, page_head};
 use wildtwin::run::receptance::{self, Point, WheelOnRail};
 use wildtwin::scenario::file::implausible;
@@ -16,6 +17,7 @@ use wildtwin::scenario::file::implausible;
   wildtwin receptance sites/br-newton-clark.toml --midspan --json
   wildtwin receptance --at-m 6.096 --response-at-m 6.4 --csv receptance.csv
   wildtwin receptance --on-tie --from-hz 50 --to-hz 500 --points 40
+  wildtwin receptance --rails coupled --other-rail   # cross-rail: hammer on the left rail, response on the right
   wildtwin receptance --midspan --plot receptance.html  # magnitude and phase plots
   wildtwin receptance --wheel-mass-kg 650 --contact-stiffness-n-per-m 1.4e9 --from-hz 20 --to-hz 500")]
 pub struct ReceptanceArgs {
@@ -36,6 +38,15 @@ pub struct ReceptanceArgs {
     /// instead of the rail [default: off].
     #[arg(long, conflicts_with = "response_at_m")]
     on_tie: bool,
+    /// The rails: independent (the site's single-rail model) or coupled
+    /// (both on whole beam ties) [default: the site file's `track.rails`].
+    #[arg(long, value_parser = Rails::NAMES)]
+    rails: Option<String>,
+    /// Take the response on the other rail (the right; the hammer strikes
+    /// the left), for the cross-rail receptance of coupled rails [default:
+    /// off].
+    #[arg(long)]
+    other_rail: bool,
     /// The lowest frequency (Hz).
     #[arg(long, default_value_t = 20.0)]
     from_hz: f64,
@@ -134,19 +145,36 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
     for path in [&args.csv, &args.plot].into_iter().flatten() {
         check_output(path)?;
     }
-    let (input, site) = site_input(args.site.as_deref())?;
+    let (input, mut site) = site_input(args.site.as_deref())?;
+    if let Some(rails) = args.rails.as_deref().and_then(Rails::from_name) {
+        if rails == Rails::Coupled && site.track.support.ties().is_empty() {
+            return Err(input_error(format!(
+                "--rails coupled: {} is a continuous foundation, with no ties to couple the rails",
+                input.name
+            )));
+        }
+        site.track.rails = rails;
+    }
     let extra = if site.line().is_some() { args.extra_ties } else { 0 };
     let track = receptance::hammer_track(&site, extra);
     let (drive_x, tie) = strike(&site, args);
     let drive_x = (drive_x * 1e6).round() / 1e6; // no float noise in what is printed
-    let drive = Point::Rail { x: drive_x };
+    let drive = Point::Rail { rail: 0, x: drive_x };
+    let rail = usize::from(args.other_rail);
+    if track.rails.len() <= rail {
+        return Err(input_error(format!(
+            "--other-rail: {} models one rail (rails = \"{}\"); add --rails coupled",
+            input.name,
+            site.track.rails.name()
+        )));
+    }
     let response = match (args.response_at_m, args.on_tie) {
-        (Some(x), _) => Point::Rail { x },
+        (Some(x), _) => Point::Rail { rail, x },
         (None, true) => match tie {
-            Some(t) => Point::Tie { tie: t + extra },
+            Some(t) => Point::Tie { tie: t + extra, rail },
             None => return Err(input_error(format!("--on-tie: {} has no ties", input.name))),
         },
-        (None, false) => drive,
+        (None, false) => Point::Rail { rail, x: drive_x },
     };
     let frequencies = receptance::log_spaced(args.from_hz, args.to_hz, args.points);
     let h = receptance::receptance(&track, &drive, &response, &frequencies)
@@ -163,9 +191,10 @@ pub fn run(args: &ReceptanceArgs) -> Result<()> {
     };
     let magnitude: Vec<f64> = h.iter().map(|v| v.norm()).collect();
     let phase: Vec<f64> = h.iter().map(|v| v.arg().to_degrees()).collect();
+    let side = ["", " under the other rail"][rail];
     let response_name = match response {
-        Point::Tie { tie } => format!("tie {} (rail seat)", tie - extra),
-        Point::Rail { x } => format!("rail at {x} m"),
+        Point::Tie { tie, .. } => format!("tie {} (rail seat{side})", tie - extra),
+        Point::Rail { x, .. } => format!("{}rail at {x} m", ["", "other "][rail]),
     };
     if let Some(path) = &args.csv {
         let mut text = String::from("frequency_hz,magnitude_m_per_n,phase_deg,real_m_per_n,imag_m_per_n\n");

@@ -49,7 +49,7 @@ pub use instruments::{DEFAULT_SAMPLE_RATE_HZ, INSTRUMENTED_ELEMENTS_PER_SPAN};
 
 use crate::instrument::Instrumentation;
 use crate::model::beam::{BeamTheory, Section};
-use crate::model::tie::{Profile, Station, TieBeam};
+use crate::model::tie::{Profile, Station, TieBeam, TieSpan};
 use crate::model::track::{
     Approach, Ballast, Boundary, Fastener, Line, Pad, PadModel, RailSpec, Rails, Support, TieBody, TieModel,
     TieSupport, TrackSpec,
@@ -691,8 +691,8 @@ impl Validator<'_> {
     /// that cannot be reduced is refused here rather than when a track is
     /// assembled.
     fn reducible(&self, tie: TieBeam) -> Result<TieBeam> {
-        for rails in [1, 2] {
-            if let Err(e) = tie.reduced(rails) {
+        for span in [TieSpan::SymmetricHalf, TieSpan::Whole] {
+            if let Err(e) = tie.reduced(span) {
                 return Err(self.invalid(
                     "tie",
                     format!("cannot be reduced to its rail seats and modes: {e}"),
