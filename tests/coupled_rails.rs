@@ -19,6 +19,7 @@ use wildtwin::model::beam::BeamTheory;
 use wildtwin::model::modal::ModalModel;
 use wildtwin::model::tie::{TieBeam, TieSpan};
 use wildtwin::model::track::{Rails, TieModel, Track};
+use wildtwin::model::wheelset::Wheelset;
 use wildtwin::run::receptance::{Point, hammer_track, log_spaced, receptance};
 use wildtwin::scenario::presets::{self, CT3_TBEF_FOUNDATION_N_PER_M2, builtin_site};
 
@@ -372,4 +373,151 @@ fn the_ties_torsion_holds_the_antisymmetric_pitch_and_joins_the_coupled_pitches(
     let across = entry(&coupled, left, right);
     assert!((across + k_t).abs() < 1e-9 * k_t, "{across} vs -{k_t}");
     eprintln!("CT-3 tie's torsional stiffness between its seats: {k_t:.4e} N m/rad");
+}
+
+/// Table 3.3, the AAR Type C wheelset as a Timoshenko beam with lumped
+/// wheels: free-free (FTB) and on the bearing springs of 2.2 MN/m (TBS).
+/// Its axle's geometry (Fig 3.5, not in the text) is fitted to six of the
+/// table's numbers within 5% (measured: 115 +3.4%, 287 -4.5%, 1027 and
+/// 1032 -2.0%, 9.3 -1.7%, 12.9 -0.1%); the other three check it within 10%
+/// (measured: 679 -9.7%, 1327 -7.8%, 2112 -5.3%). Its mass, 1319 kg, is
+/// the CP car's two 650 kg wheels' within 1.5%; its roll inertia 0.956 of
+/// `m (b/2)^2`.
+#[test]
+fn table_3_3_wheelset_frequencies() {
+    let wheelset = Wheelset::aar_type_c();
+    let model = wheelset.model();
+    let free = model.frequencies(0.0, 9).unwrap();
+    let springs = model.frequencies(2.2e6, 2).unwrap();
+    assert!(
+        free[0].abs() < 0.5 && free[1].abs() < 0.5,
+        "bounce and roll: {free:?}"
+    );
+    let error = |got: f64, want: f64| (got - want) / want;
+    let fitted = [
+        (free[2], 115.0),
+        (free[3], 287.0),
+        (free[5], 1027.0),
+        (free[6], 1032.0),
+        (springs[0], 9.3),
+        (springs[1], 12.9),
+    ];
+    let checks = [(free[4], 679.0), (free[7], 1327.0), (free[8], 2112.0)];
+    for (got, want) in fitted {
+        eprintln!("fitted {want} Hz: {got:.1} ({:+.1}%)", 100.0 * error(got, want));
+        assert!(
+            error(got, want).abs() < 0.05,
+            "{got} vs {want}: {free:?} {springs:?}"
+        );
+    }
+    for (got, want) in checks {
+        eprintln!("check {want} Hz: {got:.1} ({:+.1}%)", 100.0 * error(got, want));
+        assert!(error(got, want).abs() < 0.10, "{got} vs {want}: {free:?}");
+    }
+    let m = wheelset.mass();
+    let point_masses = m * wheelset.wheel_from_centre.powi(2);
+    eprintln!(
+        "mass {m:.0} kg, roll inertia {:.0} kg m^2 = {:.3} m (b/2)^2",
+        wheelset.roll_inertia(),
+        wheelset.roll_inertia() / point_masses
+    );
+}
+
+/// `(A^-1 r)` for the 2x2 complex `a` and `r = (1, 0)`: the contact forces
+/// of a unit irregularity under the left wheel.
+fn forces_of_a_left_irregularity(a: [[c64; 2]; 2]) -> [c64; 2] {
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    [a[1][1] / det, -a[1][0] / det]
+}
+
+/// What crosses to the right wheel of an axle when an irregularity under
+/// the left one excites it, in the frequency domain: the contact forces
+/// `P = (H_wheels + H_contact + H_track)^-1 r` of the two wheels of a CP
+/// car's axle on the CP site over its middle tie, for `r` a unit
+/// irregularity on the left, the contact linearised
+/// (`k_H = 1.5 C_H^(2/3) P_0^(1/3)`, 146.8 kN). The wheels are the model's
+/// (each half the wheelset's mass on the primary spring to a held side
+/// frame) or the complete wheelset (Table 3.3's, its journals on the same
+/// springs); the track independent (`H_s` under each rail) or coupled
+/// (`(H_s +- H_a) / 2`, with the ties' torsion). In three bands, the share
+/// `sqrt(sum |P_R|^2 / sum |P_L|^2)` over 80 log-spaced frequencies
+/// (measured):
+///
+/// | wheels, rails | 20-200 Hz | 200-600 Hz | 600 Hz-3 kHz |
+/// | --- | --- | --- | --- |
+/// | independent, independent | 0 | 0 | 0 |
+/// | independent, coupled | 0.104 | 0.323 | 0.020 |
+/// | wheelset, independent | 0.692 | 0.294 | 0.062 |
+/// | wheelset, coupled | 0.711 | 0.311 | 0.061 |
+///
+/// So below 200 Hz (the P2 band) the axle carries most of what crosses
+/// (at its coupled resonances near 71 and 196 Hz more than the left's own
+/// force) and the ties a tenth; from 200 to 600 Hz each carries about a
+/// third (the ties' ringing peaks near 290 Hz); above 600 Hz (the impact's
+/// P1 band) each under a tenth. Asserted: those bounds, with margins.
+#[test]
+fn what_the_axle_and_the_ties_carry_to_the_other_wheel() {
+    let site = builtin_site("cp-mountain-sub.toml").unwrap();
+    let ties = site.track.support.ties();
+    let x = ties[ties.len() / 2].x;
+    let at = Point::Rail { rail: 0, x };
+    let frequencies = log_spaced(20.0, 3000.0, 80);
+    let h = |rails| receptance(&cp_track(rails, TieModel::Reduced), &at, &at, &frequencies).unwrap();
+    let (hs, ha) = (h(Rails::Independent), h(Rails::Antisymmetric));
+    let k_h = 1.5 * 1.15e11_f64.powf(2.0 / 3.0) * 146.8e3_f64.powf(1.0 / 3.0);
+    let wheelset = Wheelset::aar_type_c().model();
+    let half_mass = Wheelset::aar_type_c().mass() / 2.0;
+    let primary = (788e6, 3.5e3);
+    let zero = c64::new(0.0, 0.0);
+    let bands = [20.0, 200.0, 600.0, 3001.0];
+    // energy[case][band] = (sum |P_L|^2, sum |P_R|^2), case = 2 * wheelset + coupled
+    let mut energy = [[[0.0_f64; 2]; 3]; 4];
+    for (i, &f) in frequencies.iter().enumerate() {
+        let omega = 2.0 * PI * f;
+        let lone = c64::new(1.0, 0.0) / c64::new(primary.0 - half_mass * omega * omega, omega * primary.1);
+        let wheels = [[[lone, zero], [zero, lone]], wheelset.receptance(f, primary)];
+        let c = c64::new(1.0 / k_h, 0.0);
+        let (sum, difference) = ((hs[i] + ha[i]) * 0.5, (hs[i] - ha[i]) * 0.5);
+        let tracks = [
+            [[hs[i], zero], [zero, hs[i]]],
+            [[sum, difference], [difference, sum]],
+        ];
+        let band = bands.windows(2).position(|b| (b[0]..b[1]).contains(&f)).unwrap();
+        for (w, wheel) in wheels.iter().enumerate() {
+            for (t, track) in tracks.iter().enumerate() {
+                let a = [
+                    [wheel[0][0] + track[0][0] + c, wheel[0][1] + track[0][1]],
+                    [wheel[1][0] + track[1][0], wheel[1][1] + track[1][1] + c],
+                ];
+                let p = forces_of_a_left_irregularity(a);
+                let cell = &mut energy[2 * w + t][band];
+                cell[0] += p[0].norm_sqr();
+                cell[1] += p[1].norm_sqr();
+            }
+        }
+    }
+    let share = energy.map(|case| case.map(|[left, right]| (right / left).sqrt()));
+    let names = [
+        "independent, independent",
+        "independent, coupled",
+        "wheelset, independent",
+        "wheelset, coupled",
+    ];
+    for (name, row) in names.iter().zip(share) {
+        eprintln!("| {name} | {:.3} | {:.3} | {:.3} |", row[0], row[1], row[2]);
+    }
+    let [alone, ties_only, axle_only, both] = share;
+    assert!(alone.iter().all(|&r| r < 1e-12), "nothing crosses: {alone:?}");
+    assert!(
+        ties_only[0] < 0.2 && axle_only[0] > 0.5 && both[0] > 0.5,
+        "P2 band: {share:?}"
+    );
+    assert!(
+        ties_only[1] > 0.2 && axle_only[1] > 0.2 && both[1] > 0.2,
+        "200-600 Hz: {share:?}"
+    );
+    assert!(
+        ties_only[2] < 0.1 && axle_only[2] < 0.1 && both[2] < 0.1,
+        "P1 band: {share:?}"
+    );
 }

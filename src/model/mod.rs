@@ -13,3 +13,4 @@ pub mod tie;
 pub mod track;
 pub mod treads;
 pub mod vehicle;
+pub mod wheelset;
