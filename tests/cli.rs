@@ -368,6 +368,44 @@ fn a_run_past_half_the_critical_speed_is_warned_unless_its_supports_are_bonded()
     );
 }
 
+/// Complete wheelsets run on coupled rails, and say so in `--json`'s
+/// settings; elsewhere they are refused with exit 2, naming the rule.
+#[test]
+fn complete_wheelsets_run_on_coupled_rails_only() {
+    let short = ["--no-recording", "--distance-m", "0.3", "--json"];
+    let o = wildtwin(
+        &[
+            &["simulate", "--rails", "coupled", "--wheelsets", "complete"],
+            &short[..],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["settings"]["wheelsets"], "complete");
+    assert_eq!(v["wheels"].as_array().unwrap().len(), 8);
+    for (args, message) in [
+        (
+            vec!["simulate", "--wheelsets", "complete", "--no-recording"],
+            "--wheelsets complete: joins the two rails' wheels: needs rails = \"coupled\"",
+        ),
+        (
+            vec![
+                "simulate",
+                "--preset",
+                "cp-empty-flats",
+                "--wheelsets",
+                "complete",
+            ],
+            "--wheelsets applies to train runs",
+        ),
+    ] {
+        let o = wildtwin(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+}
+
 #[test]
 fn every_simulate_preset_runs() {
     for preset in ["cp-empty-flats", "steady-table-6.1", "corrugation-table-7.1"] {

@@ -78,20 +78,9 @@ impl ReducedTie {
     /// tie for two) keeping the fixed-seat modes below `modes_below_hz`.
     pub fn new(tie: &TieBeam, span: TieSpan, modes_below_hz: f64) -> Result<Self, ModalError> {
         let component = Component::of(tie, span);
-        let n = component.dof;
         let (seats, mesh) = (&component.tie.seats, &component.tie.mesh);
         let whole = component.matrices(0..mesh.elements.len());
-        let interior: Vec<usize> = (0..n).filter(|i| !seats.contains(i)).collect();
-        let k_ii = submatrix(&whole.stiffness, &interior, &interior);
-        let m_ii = submatrix(&whole.mass, &interior, &interior);
-        let k_ib = submatrix(&whole.stiffness, &interior, seats);
-        let constraint = constraint_modes(&k_ii, &k_ib)?;
-        let modes: Vec<_> = natural_modes(&k_ii, &m_ii, interior.len())?
-            .into_iter()
-            .take_while(|m| m.frequency_hz < modes_below_hz)
-            .collect();
-        let shapes: Vec<&[f64]> = modes.iter().map(|m| m.shape.as_slice()).collect();
-        let t = transformation(n, seats, &interior, &constraint, &shapes, &m_ii);
+        let (t, mode_frequencies_hz) = craig_bampton(&whole.stiffness, &whole.mass, seats, modes_below_hz)?;
         let halves = component
             .tie
             .halves
@@ -100,7 +89,7 @@ impl ReducedTie {
             .collect();
         Ok(Self {
             seats: seats.len(),
-            mode_frequencies_hz: modes.iter().map(|m| m.frequency_hz).collect(),
+            mode_frequencies_hz,
             halves,
         })
     }
@@ -190,6 +179,30 @@ impl Component {
     }
 }
 
+/// The Craig-Bampton transformation of a structure `(k, m)` onto its
+/// `interface` freedoms and its fixed-interface modes below
+/// `modes_below_hz` (module doc): `T`, and the modes' frequencies (Hz).
+pub(crate) fn craig_bampton(
+    k: &Mat<f64>,
+    m: &Mat<f64>,
+    interface: &[usize],
+    modes_below_hz: f64,
+) -> Result<(Mat<f64>, Vec<f64>), ModalError> {
+    let n = k.nrows();
+    let interior: Vec<usize> = (0..n).filter(|i| !interface.contains(i)).collect();
+    let k_ii = submatrix(k, &interior, &interior);
+    let m_ii = submatrix(m, &interior, &interior);
+    let k_ib = submatrix(k, &interior, interface);
+    let constraint = constraint_modes(&k_ii, &k_ib)?;
+    let modes: Vec<_> = natural_modes(&k_ii, &m_ii, interior.len())?
+        .into_iter()
+        .take_while(|m| m.frequency_hz < modes_below_hz)
+        .collect();
+    let shapes: Vec<&[f64]> = modes.iter().map(|m| m.shape.as_slice()).collect();
+    let t = transformation(n, interface, &interior, &constraint, &shapes, &m_ii);
+    Ok((t, modes.iter().map(|m| m.frequency_hz).collect()))
+}
+
 /// `T = [[I, 0], [Psi, Phi]]` over the component's `n` freedoms: each seat
 /// maps to itself, the interior to the constraint modes and the
 /// fixed-seat mode shapes, each scaled to unit modal mass on `m_ii`.
@@ -240,7 +253,7 @@ fn quadratic(m: &Mat<f64>, x: &[f64]) -> f64 {
 }
 
 /// `T^T A T`, row-major, symmetrised.
-fn project(t: &Mat<f64>, a: &Mat<f64>) -> Vec<f64> {
+pub(crate) fn project(t: &Mat<f64>, a: &Mat<f64>) -> Vec<f64> {
     let p = t.transpose() * a * t;
     let r = p.nrows();
     let mut out = vec![0.0; r * r];
@@ -253,7 +266,7 @@ fn project(t: &Mat<f64>, a: &Mat<f64>) -> Vec<f64> {
 }
 
 /// `T^T f`.
-fn project_vector(t: &Mat<f64>, f: &[f64]) -> Vec<f64> {
+pub(crate) fn project_vector(t: &Mat<f64>, f: &[f64]) -> Vec<f64> {
     (0..t.ncols())
         .map(|c| (0..t.nrows()).map(|r| t[(r, c)] * f[r]).sum())
         .collect()

@@ -2,8 +2,8 @@
 //!
 //! Coordinates are vertical displacements, positive up, and pitch angles,
 //! positive nose up. Each model is a small linear system `M q'' + C q' + K q =
-//! F + contact forces` with a diagonal mass matrix and springs and dampers
-//! written as couplings `k (w . q)^2 / 2`:
+//! F + contact forces` with springs and dampers written as couplings
+//! `k (w . q)^2 / 2`, its mass matrix diagonal but for a complete wheelset's:
 //!
 //! - Model I (eq 2.1): a loaded wheel, `M_w u_w'' = -P_0 + P_c`; `P_0` is the
 //!   whole static wheel load (the wheel's own weight included).
@@ -15,8 +15,17 @@
 //!   suspension, and the pitch stiffness `K_theta` between body and bogie.
 //!   The body share is taken from the static wheel load:
 //!   `M_c = 2 P_0 / g - 2 M_w - M_b`.
+//! - A truck on complete wheelsets ([`Vehicle::truck`]): the two sides of
+//!   Model III, each with its bogie side and body share, on two wheelsets
+//!   ([`crate::model::wheelset`], reduced to their wheels, journals and
+//!   modes) whose journals carry the primary springs; the wheels run on
+//!   both rails. Each side's body share is `2 P_0 / g - m_ws - M_b` for
+//!   the wheelset mass `m_ws`, and the wheels' static loads are the truck's
+//!   reactions on a level track (the axle's lever shifts a side-to-side
+//!   imbalance a little between the wheels).
 
 use crate::model::track::GRAVITY;
+use crate::model::wheelset::ReducedWheelset;
 
 /// A wheel of a vehicle.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,13 +38,29 @@ pub struct VehicleWheel {
     pub static_load: f64,
     /// Rolling radius (m).
     pub radius: f64,
+    /// The rail it runs on, counted from its vehicle's (0, or 1 for the
+    /// right wheels of a truck on both rails).
+    pub rail: usize,
+    /// The primary spring-damper at its journal, for a wheel of a complete
+    /// wheelset; `None` where the wheel's own freedom carries the primary
+    /// suspension (Models I-III).
+    pub bearing: Option<Coupling>,
+}
+
+/// A spring-damper `(k, c)` on the relative displacement `w . q` of
+/// vehicle freedoms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coupling {
+    pub weights: Vec<(usize, f64)>,
+    pub stiffness: f64,
+    pub damping: f64,
 }
 
 /// A linear vehicle model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vehicle {
-    /// Mass or inertia of each freedom.
-    pub mass: Vec<f64>,
+    /// Dense mass, `n x n` (diagonal but for a complete wheelset's).
+    pub mass: Vec<Vec<f64>>,
     /// Dense stiffness and damping, `n x n`.
     pub stiffness: Vec<Vec<f64>>,
     pub damping: Vec<Vec<f64>>,
@@ -57,6 +82,10 @@ pub enum VehicleError {
     LoadTooSmall { load: f64, unsprung: f64 },
     #[error("a load imbalance of {imbalance} N would lift a wheel carrying {load} N on average")]
     Imbalance { imbalance: f64, load: f64 },
+    #[error("the truck's suspension leaves a freedom unrestrained with its wheels held")]
+    Unrestrained,
+    #[error("a lone loaded wheel has no truck to stand on complete wheelsets")]
+    NoTruck,
 }
 
 fn positive(name: &'static str, value: f64) -> Result<f64, VehicleError> {
@@ -109,12 +138,20 @@ impl Vehicle {
         (vec![vec![0.0; n]; n], vec![vec![0.0; n]; n])
     }
 
+    /// The diagonal mass matrix of `masses`.
+    fn diagonal(masses: &[f64]) -> Vec<Vec<f64>> {
+        let n = masses.len();
+        (0..n)
+            .map(|i| (0..n).map(|j| if i == j { masses[i] } else { 0.0 }).collect())
+            .collect()
+    }
+
     /// Model I: a wheel of mass `wheel_mass` pressed on the rail by a
     /// constant `static_load` (eq 2.1).
     pub fn loaded_wheel(wheel_mass: f64, static_load: f64, radius: f64) -> Result<Self, VehicleError> {
         let (stiffness, damping) = Self::zeros(1);
         Ok(Self {
-            mass: vec![positive("wheel mass", wheel_mass)?],
+            mass: Self::diagonal(&[positive("wheel mass", wheel_mass)?]),
             stiffness,
             damping,
             load: vec![-positive("static wheel load", static_load)?],
@@ -123,6 +160,8 @@ impl Vehicle {
                 offset: 0.0,
                 static_load,
                 radius: positive("wheel radius", radius)?,
+                rail: 0,
+                bearing: None,
             }],
         })
     }
@@ -164,7 +203,7 @@ impl Vehicle {
             non_negative("secondary damping", secondary.1)?,
         );
         Ok(Self {
-            mass: masses.to_vec(),
+            mass: Self::diagonal(&masses),
             stiffness: k,
             damping: c,
             load: masses.iter().map(|m| -m * GRAVITY).collect(),
@@ -173,6 +212,8 @@ impl Vehicle {
                 offset: 0.0,
                 static_load: masses.iter().sum::<f64>() * GRAVITY,
                 radius: positive("wheel radius", radius)?,
+                rail: 0,
+                bearing: None,
             }],
         })
     }
@@ -220,7 +261,7 @@ impl Vehicle {
             &[0.0, 0.0, 0.0, 1.0, 0.0],
             non_negative("pitch stiffness", p.pitch_stiffness)?,
         );
-        let mass = vec![m_w, m_w, m_b, j_b, m_c];
+        let mass = Self::diagonal(&[m_w, m_w, m_b, j_b, m_c]);
         let radius = positive("wheel radius", p.wheel_radius)?;
         let imbalance = p.load_imbalance;
         if !(imbalance.is_finite() && imbalance.abs() < 2.0 * (load - m_w * GRAVITY)) {
@@ -231,6 +272,8 @@ impl Vehicle {
             offset,
             static_load,
             radius,
+            rail: 0,
+            bearing: None,
         };
         // a nose-down moment presses the leading primary spring harder
         let moment = -imbalance * half;
@@ -250,6 +293,138 @@ impl Vehicle {
                 wheel(1, -half, load - imbalance / 2.0),
             ],
         })
+    }
+
+    /// A truck on complete wheelsets running on both rails (module doc):
+    /// `sides` the left and the right bogie side (Model III, each with its
+    /// own static wheel load; their wheel masses are the wheelset's),
+    /// `wheelset` each axle's. Freedoms: the leading axle's reduced
+    /// wheelset, the trailing's, then per side `[u_b, theta_b, u_c]`; wheels
+    /// left leading, left trailing, right leading, right trailing.
+    pub fn truck(sides: [&BogieSide; 2], wheelset: &ReducedWheelset) -> Result<Self, VehicleError> {
+        let r = wheelset.dof();
+        let n = 2 * r + 6;
+        let (mut k, mut c) = Self::zeros(n);
+        let mut mass = vec![vec![0.0; n]; n];
+        let mut load = vec![0.0; n];
+        for axle in 0..2 {
+            let at = axle * r;
+            for i in 0..r {
+                load[at + i] = wheelset.weight[i];
+                for j in 0..r {
+                    mass[at + i][at + j] = wheelset.mass[i][j];
+                    k[at + i][at + j] = wheelset.stiffness[i][j];
+                }
+            }
+        }
+        let mut wheels = Vec::new();
+        for (side, p) in sides.iter().enumerate() {
+            let m_b = positive("bogie mass", p.bogie_mass)?;
+            let j_b = positive("bogie pitch inertia", p.bogie_pitch_inertia)?;
+            let half = positive("axle spacing", p.axle_spacing)? / 2.0;
+            let static_load = positive("static wheel load", p.static_load)?;
+            let unsprung = (wheelset.total_mass + m_b) * GRAVITY;
+            let m_c = (2.0 * static_load - unsprung) / GRAVITY;
+            if m_c <= 0.0 {
+                return Err(VehicleError::LoadTooSmall {
+                    load: static_load,
+                    unsprung: unsprung / 2.0,
+                });
+            }
+            let (k1, c1) = (
+                positive("primary stiffness", p.primary_stiffness)?,
+                non_negative("primary damping", p.primary_damping)?,
+            );
+            let (bounce, pitch, body) = (2 * r + 3 * side, 2 * r + 3 * side + 1, 2 * r + 3 * side + 2);
+            let radius = positive("wheel radius", p.wheel_radius)?;
+            // leading journal under u_b + half theta, trailing under u_b - half theta
+            for (axle, lever) in [(0, -half), (1, half)] {
+                let journal = axle * r + wheelset.journals[side];
+                let weights = vec![(journal, 1.0), (bounce, -1.0), (pitch, lever)];
+                let mut w = vec![0.0; n];
+                for &(i, v) in &weights {
+                    w[i] = v;
+                }
+                couple(&mut k, &w, k1);
+                couple(&mut c, &w, c1);
+                wheels.push(VehicleWheel {
+                    dof: axle * r + wheelset.wheels[side],
+                    offset: -lever,
+                    static_load,
+                    radius,
+                    rail: side,
+                    bearing: Some(Coupling {
+                        weights,
+                        stiffness: k1,
+                        damping: c1,
+                    }),
+                });
+            }
+            let mut secondary = vec![0.0; n];
+            (secondary[bounce], secondary[body]) = (1.0, -1.0);
+            couple(
+                &mut k,
+                &secondary,
+                positive("secondary stiffness", p.secondary_stiffness)?,
+            );
+            couple(
+                &mut c,
+                &secondary,
+                non_negative("secondary damping", p.secondary_damping)?,
+            );
+            let mut pitch_spring = vec![0.0; n];
+            pitch_spring[pitch] = 1.0;
+            couple(
+                &mut k,
+                &pitch_spring,
+                non_negative("pitch stiffness", p.pitch_stiffness)?,
+            );
+            for (i, m) in [(bounce, m_b), (pitch, j_b), (body, m_c)] {
+                mass[i][i] = m;
+                if i != pitch {
+                    load[i] = -m * GRAVITY;
+                }
+            }
+        }
+        let mut truck = Self {
+            mass,
+            stiffness: k,
+            damping: c,
+            load,
+            wheels,
+        };
+        for (w, reaction) in truck.level_reactions()?.into_iter().enumerate() {
+            truck.wheels[w].static_load = reaction;
+        }
+        Ok(truck)
+    }
+
+    /// The wheels' reactions with every wheel held at the same height and
+    /// the rest settled on its springs under the loads (N, up).
+    fn level_reactions(&self) -> Result<Vec<f64>, VehicleError> {
+        let n = self.dof();
+        let held: Vec<bool> = (0..n).map(|i| self.wheels.iter().any(|w| w.dof == i)).collect();
+        let rest: Vec<usize> = (0..n).filter(|&i| !held[i]).collect();
+        let m = rest.len();
+        let mut a: Vec<f64> = rest
+            .iter()
+            .flat_map(|&i| rest.iter().map(move |&j| (i, j)))
+            .map(|(i, j)| self.stiffness[i][j])
+            .collect();
+        let mut u: Vec<f64> = rest.iter().map(|&i| self.load[i]).collect();
+        crate::numerics::dense::solve(&mut a, &mut u, m).map_err(|_| VehicleError::Unrestrained)?;
+        Ok(self
+            .wheels
+            .iter()
+            .map(|w| {
+                let elastic: f64 = rest
+                    .iter()
+                    .zip(&u)
+                    .map(|(&j, x)| self.stiffness[w.dof][j] * x)
+                    .sum();
+                elastic - self.load[w.dof]
+            })
+            .collect())
     }
 
     /// Number of freedoms.

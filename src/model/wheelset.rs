@@ -12,7 +12,11 @@
 //! journals: a spring-damper `K_1, C_1` to the side frame at each (the
 //! thesis's TBS model; its FTB model is the free-free beam).
 //!
-//! Its receptance at the two rolling circles ([`Wheelset::receptance`],
+//! In the time domain a truck stands on two of them
+//! ([`crate::model::vehicle::Vehicle::truck`]), each reduced to its
+//! wheels, journals and fixed-interface modes ([`ReducedWheelset`]).
+//!
+//! Its receptance at the two rolling circles ([`WheelsetModel::receptance`],
 //! `(K - omega^2 M + i omega C)^-1` on the wheels' vertical freedoms, the
 //! side frames held) is what the wheels of one axle present to the two
 //! rails. A rigid axle whose roll inertia is `m (b/2)^2` (`m` its mass, `b`
@@ -34,10 +38,45 @@
 use crate::model::assembly::{Assembler, BeamMesh, DofCounter, EndCondition, Target};
 use crate::model::beam::{BeamTheory, ElementProperties, Section, dof};
 use crate::model::modal::{ModalError, natural_frequencies};
+use crate::model::reduced_tie::{craig_bampton, project, project_vector};
+use crate::model::track::GRAVITY;
 use faer::Mat;
 use faer::c64;
 use faer::linalg::solvers::Solve;
 use std::f64::consts::PI;
+
+/// How a train's trucks carry their wheels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Wheelsets {
+    /// Each truck side's wheels on their own (Model III, the thesis's).
+    #[default]
+    Split,
+    /// The complete wheelset under each axle ([`Wheelset::aar_type_c`]),
+    /// joining the two rails' wheels (coupled rails only).
+    Complete,
+}
+
+impl Wheelsets {
+    /// The names of a scenario and the command line.
+    pub const NAMES: [&'static str; 2] = ["split", "complete"];
+
+    /// The choice of a name in [`Self::NAMES`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "split" => Some(Wheelsets::Split),
+            "complete" => Some(Wheelsets::Complete),
+            _ => None,
+        }
+    }
+
+    /// Its name in [`Self::NAMES`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Wheelsets::Split => "split",
+            Wheelsets::Complete => "complete",
+        }
+    }
+}
 
 /// A stretch of the axle of one diameter, from the centre outwards.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,6 +108,37 @@ pub struct Wheelset {
     pub journal_from_centre: f64,
     /// Elements over the whole axle, about.
     pub elements: usize,
+    /// The reduced wheelset keeps its fixed-interface modes below this (Hz).
+    pub modes_below_hz: f64,
+}
+
+/// A wheelset reduced to its wheels' and journals' vertical freedoms and
+/// its fixed-interface modes below a cut-off: the Craig-Bampton reduction
+/// the ties have ([`crate::model::reduced_tie`]), `K_r = T^T K T`,
+/// `M_r = T^T M T` and its weight `-g T^T M 1_u` (1 on every vertical
+/// freedom: the consistent load of the axle's weight and the wheels').
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReducedWheelset {
+    /// The reduced freedoms of the left and the right wheel (the first
+    /// two), and of the left and the right journal (the next two, or the
+    /// wheels' own where a journal stands at its wheel); then the modes.
+    pub wheels: [usize; 2],
+    pub journals: [usize; 2],
+    pub stiffness: Vec<Vec<f64>>,
+    pub mass: Vec<Vec<f64>>,
+    /// Its weight on each reduced freedom (N, up).
+    pub weight: Vec<f64>,
+    /// The whole wheelset's mass (kg).
+    pub total_mass: f64,
+    /// The retained modes' frequencies (Hz), ascending.
+    pub mode_frequencies_hz: Vec<f64>,
+}
+
+impl ReducedWheelset {
+    /// Reduced freedoms: wheels, journals, modes.
+    pub fn dof(&self) -> usize {
+        self.mass.len()
+    }
 }
 
 /// The wheelset assembled: its mesh and matrices, and where its wheels and
@@ -118,6 +188,7 @@ impl Wheelset {
             wheel_from_centre: 0.75,
             journal_from_centre: 1.03,
             elements: 96,
+            modes_below_hz: 6000.0,
         }
     }
 
@@ -252,6 +323,49 @@ impl Wheelset {
 }
 
 impl WheelsetModel {
+    /// The Craig-Bampton reduction (see [`ReducedWheelset`]) keeping the
+    /// fixed-interface modes below `modes_below_hz`.
+    pub fn reduced(&self, modes_below_hz: f64) -> Result<ReducedWheelset, ModalError> {
+        let mut interface = self.wheels.to_vec();
+        for j in self.journals {
+            if !interface.contains(&j) {
+                interface.push(j);
+            }
+        }
+        let place = |dof: usize| {
+            interface
+                .iter()
+                .position(|&i| i == dof)
+                .expect("on the interface")
+        };
+        let (t, mode_frequencies_hz) =
+            craig_bampton(&self.stiffness, &self.mass, &interface, modes_below_hz)?;
+        let n = self.mass.nrows();
+        let vertical: Vec<f64> = (0..n)
+            .map(|i| {
+                let node_u = self.mesh.links.iter().any(|l| l[dof::U] == Some(i));
+                if node_u { 1.0 } else { 0.0 }
+            })
+            .collect();
+        let weight: Vec<f64> = (0..n)
+            .map(|i| -GRAVITY * (0..n).map(|j| self.mass[(i, j)] * vertical[j]).sum::<f64>())
+            .collect();
+        let square = |flat: Vec<f64>| {
+            let r = t.ncols();
+            (0..r).map(|i| flat[i * r..(i + 1) * r].to_vec()).collect()
+        };
+        let total_mass = -vertical.iter().zip(&weight).map(|(v, w)| v * w).sum::<f64>() / GRAVITY;
+        Ok(ReducedWheelset {
+            wheels: self.wheels.map(place),
+            journals: self.journals.map(place),
+            stiffness: square(project(&t, &self.stiffness)),
+            mass: square(project(&t, &self.mass)),
+            weight: project_vector(&t, &weight),
+            total_mass,
+            mode_frequencies_hz,
+        })
+    }
+
     /// The lowest `count` natural frequencies (Hz), free-free or (with
     /// `journal_spring` N/m) on a spring to ground at each journal.
     pub fn frequencies(&self, journal_spring: f64, count: usize) -> Result<Vec<f64>, ModalError> {

@@ -284,6 +284,7 @@ fn metadata(scenario: &Scenario, parsed: &Parsed) -> BTreeMap<String, String> {
         ("dt_s", scenario.dt_s.to_string()),
         ("rails", parsed.line.site.rails.name().to_string()),
         ("tie_model", parsed.line.site.tie_model.name().to_string()),
+        ("wheelsets", scenario.wheelsets.name().to_string()),
         ("approach_ties", parsed.line.approach.name().to_string()),
     ]
     .into_iter()
@@ -428,6 +429,7 @@ impl PreparedPass {
             ("approach_ties", Value::from(self.parsed.line.approach.name())),
             ("rails", Value::from(site.rails.name())),
             ("tie_model", Value::from(site.tie_model.name())),
+            ("wheelsets", Value::from(self.scenario.wheelsets.name())),
             ("tie_modes_below_hz", cut_off.map_or(Value::Null, Value::from)),
             ("contact", Value::from(self.parsed.train.contact.describe())),
         ]

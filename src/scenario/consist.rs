@@ -279,6 +279,7 @@ impl Reader<'_> {
             cars,
             contact,
             treads,
+            wheelset: None,
         })
     }
 

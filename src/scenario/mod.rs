@@ -16,6 +16,7 @@
 //! approach_ties = "rigid"                 # optional: the site's
 //! rails = "coupled"                       # optional: the site's
 //! tie_model = "full"                      # optional: the site's (beam ties reduced or full)
+//! wheelsets = "complete"                  # optional: "split" (each truck side's wheels on their own)
 //! window_ties = 40                        # optional: the train's own
 //! elements_per_span = 8                   # optional: the site's
 //! start_m = 1.0                           # optional: the leading axle's start (m, tie 0 at 0)
@@ -43,6 +44,7 @@ use crate::model::irregularity::RailDefect;
 pub use crate::model::track::{Approach, Rails, TieModel};
 
 use crate::model::track::Line;
+use crate::model::wheelset::{Wheelset, Wheelsets};
 use crate::sim::train::Train;
 use file::FileError;
 use grammar::GrammarError;
@@ -166,6 +168,9 @@ pub struct Scenario {
     pub rails: Option<Rails>,
     /// The beam-tie model; `None`: the site's.
     pub tie_model: Option<TieModel>,
+    /// The trucks' wheels: each side's on their own, or complete wheelsets
+    /// (coupled rails only).
+    pub wheelsets: Wheelsets,
     /// The moving window's ties; `None`: the train plus its margins.
     pub window_ties: Option<usize>,
     /// Rail elements per tie span; `None`: the site's.
@@ -202,6 +207,7 @@ pub enum Key {
     ApproachTies,
     Rails,
     TieModel,
+    Wheelsets,
     WindowTies,
     ElementsPerSpan,
     StartM,
@@ -213,12 +219,13 @@ pub enum Key {
 }
 
 impl Key {
-    pub const ALL: [Key; 13] = [
+    pub const ALL: [Key; 14] = [
         Key::SpeedKmH,
         Key::DtS,
         Key::ApproachTies,
         Key::Rails,
         Key::TieModel,
+        Key::Wheelsets,
         Key::WindowTies,
         Key::ElementsPerSpan,
         Key::StartM,
@@ -237,6 +244,7 @@ impl Key {
             Key::ApproachTies => "approach_ties",
             Key::Rails => "rails",
             Key::TieModel => "tie_model",
+            Key::Wheelsets => "wheelsets",
             Key::WindowTies => "window_ties",
             Key::ElementsPerSpan => "elements_per_span",
             Key::StartM => "start_m",
@@ -256,6 +264,7 @@ impl Key {
             Key::ApproachTies => "--approach-ties",
             Key::Rails => "--rails",
             Key::TieModel => "--tie-model",
+            Key::Wheelsets => "--wheelsets",
             Key::WindowTies => "--window-ties",
             Key::ElementsPerSpan => "--elements-per-span",
             Key::StartM => "--at-m",
@@ -352,6 +361,7 @@ impl Scenario {
             approach_ties: None,
             rails: None,
             tie_model: None,
+            wheelsets: Wheelsets::Split,
             window_ties: None,
             elements_per_span: None,
             start_m: None,
@@ -489,6 +499,16 @@ impl Scenario {
                 source,
             })?;
         let line = self.line(&site)?;
+        if self.wheelsets == Wheelsets::Complete {
+            if line.site.rails != Rails::Coupled {
+                return Err(key_error(
+                    Key::Wheelsets,
+                    "complete",
+                    "joins the two rails' wheels: needs rails = \"coupled\"",
+                ));
+            }
+            train.wheelset = Some(Wheelset::aar_type_c());
+        }
         Ok(Parsed {
             site,
             line,
@@ -611,6 +631,12 @@ impl Scenario {
                     .ok_or_else(|| key_error(key, value, &format!("must be one of {:?}", TieModel::NAMES)))?;
                 self.tie_model = Some(m);
             }
+            Key::Wheelsets => {
+                let name = name_of(&Wheelsets::NAMES)?;
+                self.wheelsets = Wheelsets::from_name(&name).ok_or_else(|| {
+                    key_error(key, value, &format!("must be one of {:?}", Wheelsets::NAMES))
+                })?;
+            }
             Key::WindowTies => self.window_ties = Some(count()?),
             Key::ElementsPerSpan => self.elements_per_span = Some(count()?),
             Key::StartM => self.start_m = Some(number()?),
@@ -649,6 +675,10 @@ impl Scenario {
         );
         some(Key::Rails, self.rails.map(|r| V::String(r.name().into())));
         some(Key::TieModel, self.tie_model.map(|m| V::String(m.name().into())));
+        some(
+            Key::Wheelsets,
+            (self.wheelsets != Wheelsets::Split).then(|| V::String(self.wheelsets.name().into())),
+        );
         some(Key::WindowTies, self.window_ties.map(|n| V::Integer(n as i64)));
         some(
             Key::ElementsPerSpan,

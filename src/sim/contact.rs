@@ -124,20 +124,23 @@ impl Simulation {
         Ok(())
     }
 
-    /// Newton's method on one group's wheels.
+    /// Newton's method on one group's wheels (`group` a range of
+    /// `group_members`).
     pub(super) fn solve_group_contact(&mut self, group: std::ops::Range<usize>) -> Result<(), SimError> {
         let nw = self.wheels.len();
         let size = 2 * group.len();
         let scale = self.wheels.iter().map(|w| w.static_load).fold(1.0, f64::max);
         for _ in 0..60 {
             let mut worst = 0.0_f64;
-            for (i, w) in group.clone().enumerate() {
+            for (i, gw) in group.clone().enumerate() {
+                let w = self.group_members[gw];
                 let f = self.patch_forces(w, group.clone());
                 let (rp, rm) = (self.forces[w] - f.force, self.moments[w] - f.moment);
                 worst = worst.max(rp.abs()).max(rm.abs() / 0.1);
                 self.newton.step[2 * i] = -rp;
                 self.newton.step[2 * i + 1] = -rm;
-                for (j, v) in group.clone().enumerate() {
+                for (j, gv) in group.clone().enumerate() {
+                    let v = self.group_members[gv];
                     let [a, b, c, d] = self.newton.compliance[w * nw + v];
                     let jac = &mut self.newton.jacobian;
                     let unit = if i == j { 1.0 } else { 0.0 };
@@ -159,7 +162,8 @@ impl Simulation {
                 time: self.time,
                 what: format!("the contact Newton's Jacobian: {e}"),
             })?;
-            for (i, w) in group.clone().enumerate() {
+            for (i, gw) in group.clone().enumerate() {
+                let w = self.group_members[gw];
                 self.forces[w] = (self.forces[w] + self.newton.step[2 * i]).max(0.0);
                 self.moments[w] += self.newton.step[2 * i + 1];
             }
@@ -185,8 +189,9 @@ impl Simulation {
             }
         }
         for g in 0..self.groups.len() {
-            for w in self.groups[g].clone() {
-                for v in self.groups[g].clone() {
+            for gw in self.groups[g].clone() {
+                for gv in self.groups[g].clone() {
+                    let (w, v) = (self.group_members[gw], self.group_members[gv]);
                     self.newton.compliance[w * nw + v] = if self.solved_influences {
                         self.solved_compliance(w, v)
                     } else {
@@ -197,8 +202,9 @@ impl Simulation {
         }
     }
 
-    /// Patch forces of wheel `w` for the current `(P, M)` of its group,
-    /// leaving the overlaps in `self.overlap[w]`.
+    /// Patch forces of wheel `w` for the current `(P, M)` of its group
+    /// (a range of `group_members`), leaving the overlaps in
+    /// `self.overlap[w]`.
     pub(super) fn patch_forces(
         &mut self,
         w: usize,
@@ -206,7 +212,8 @@ impl Simulation {
     ) -> crate::model::contact::PatchForces {
         let nw = self.wheels.len();
         let (mut rise, mut tilt) = (0.0, 0.0);
-        for v in group {
+        for gv in group {
+            let v = self.group_members[gv];
             let [a, b, c, d] = self.newton.compliance[w * nw + v];
             rise += a * self.forces[v] + b * self.moments[v];
             tilt += c * self.forces[v] + d * self.moments[v];

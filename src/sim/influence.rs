@@ -103,13 +103,24 @@ impl Simulation {
         decay_length(&self.track, self.dt)
     }
 
-    /// The wheels (in the simulation's order) whose freedoms lie in the
-    /// vehicle freedoms `local` (counted from the first vehicle's).
-    pub(super) fn wheel_range(&self, local: std::ops::Range<usize>) -> std::ops::Range<usize> {
-        let inside = |w: &ContactWheel| local.contains(&w.local);
-        let first = self.wheels.iter().position(inside).unwrap_or(0);
-        let count = self.wheels.iter().filter(|w| inside(w)).count();
-        first..first + count
+    /// The wheels that load each other within a step (module doc): each
+    /// vehicle's (whose wheels may be on both rails, so apart in the
+    /// simulation's order), or all of them with solved influences; each
+    /// group a range of [`Simulation::group_members`].
+    pub(super) fn set_groups(&mut self) {
+        self.group_members.clear();
+        self.groups.clear();
+        if self.solved_influences {
+            self.group_members.extend(0..self.wheels.len());
+            self.groups.push(0..self.wheels.len());
+            return;
+        }
+        for local in vehicle_ranges(&self.riders, 0) {
+            let start = self.group_members.len();
+            let inside = (0..self.wheels.len()).filter(|&w| local.contains(&self.wheels[w].local));
+            self.group_members.extend(inside);
+            self.groups.push(start..self.group_members.len());
+        }
     }
 
     /// Each wheel's `g_w = K_eff^-1 b_w` in column `w`, and its

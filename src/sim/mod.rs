@@ -56,8 +56,12 @@
 //! `u_n+1 = u* + sum (P_w g_w + M_w h_w)` needs no further solve.
 //! A step allocates nothing.
 //!
-//! Each vehicle runs on one rail of the track ([`Rider::rail`]); an
-//! observer sees one rail and its wheels at a time ([`RailView`]).
+//! Each vehicle runs on one rail of the track ([`Rider::rail`]), or a truck
+//! on complete wheelsets on two (each wheel's rail counted from its
+//! vehicle's, [`crate::model::vehicle::VehicleWheel::rail`]); the wheels
+//! are numbered rail by rail, and a vehicle's wheels load each other within
+//! the step whichever rails they run on. An observer sees one rail and its
+//! wheels at a time ([`RailView`]).
 //!
 //! The run starts from static equilibrium under gravity and the static wheel
 //! loads: the track carries its weight and the wheel loads, each wheel sits
@@ -189,6 +193,9 @@ struct ContactWheel {
     /// `local` within the vehicles' block.
     dof: usize,
     local: usize,
+    /// The primary spring at its journal, its freedoms counted as `local`
+    /// (a complete wheelset's wheel; see [`Simulation::bearing_force`]).
+    bearing: Option<crate::model::vehicle::Coupling>,
     rail: usize,
     start: f64,
     radius: f64,
@@ -256,10 +263,11 @@ pub struct Simulation {
     inverse_end: usize,
     /// How far the leading wheel may run with the present inverse (m).
     inverse_covers: f64,
-    /// The wheels that load each other within a step: each vehicle's (in
-    /// the wheel order, vehicle by vehicle), or all of them with solved
-    /// influences.
+    /// The wheels that load each other within a step: each vehicle's, or
+    /// all of them with solved influences ([`Simulation::set_groups`]): the
+    /// wheels of group `g` are `group_members[groups[g]]`.
     groups: Vec<std::ops::Range<usize>>,
+    group_members: Vec<usize>,
     /// Each wheel's contact vectors: links, force weights `b_w`, moment
     /// weights `m_w` (rail entries only).
     links: Vec<[Link; 9]>,
@@ -326,10 +334,13 @@ impl Simulation {
             return Err(SimError::AntisymmetricHalf);
         }
         let rails = track.rails.len();
-        if let Some(r) = riders.iter().find(|r| r.rail >= rails) {
-            return Err(SimError::NoSuchRail { rail: r.rail, rails });
+        let wheel_rails = riders
+            .iter()
+            .flat_map(|r| r.vehicle.wheels.iter().map(|w| r.rail + w.rail));
+        if let Some(rail) = wheel_rails.clone().find(|&rail| rail >= rails) {
+            return Err(SimError::NoSuchRail { rail, rails });
         }
-        // wheels are numbered rail by rail
+        // wheels are numbered rail by rail (in vehicle order on each)
         let mut riders = riders;
         riders.sort_by_key(|r| r.rail);
         let mut wheels = Vec::new();
@@ -337,10 +348,17 @@ impl Simulation {
         for r in &riders {
             for (k, w) in r.vehicle.wheels.iter().enumerate() {
                 let patch = r.contact.patch(w.radius, w.static_load);
+                let bearing = w.bearing.clone().map(|mut b| {
+                    for (i, _) in &mut b.weights {
+                        *i += offset;
+                    }
+                    b
+                });
                 wheels.push(ContactWheel {
                     dof: offset + w.dof,
                     local: offset + w.dof,
-                    rail: r.rail,
+                    bearing,
+                    rail: r.rail + w.rail,
                     start: r.start + w.offset,
                     radius: w.radius,
                     static_load: w.static_load,
@@ -352,6 +370,7 @@ impl Simulation {
             }
             offset += r.vehicle.dof();
         }
+        wheels.sort_by_key(|w| w.rail);
         check_time_step(&track, &wheels, dt)?;
         let nw = wheels.len();
         let empty = || SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
@@ -388,6 +407,7 @@ impl Simulation {
             inverse_end: 0,
             inverse_covers: f64::INFINITY,
             groups: Vec::new(),
+            group_members: Vec::new(),
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
             element: vec![0; nw],
@@ -575,8 +595,14 @@ impl Simulation {
     /// Bearing (primary suspension) force on wheel `w`, positive in
     /// compression: the spring and damper forces the vehicle exerts on the
     /// wheel, `-(K q + C q')_wheel` (for a loaded wheel, Model I, its load
-    /// less its weight).
+    /// less its weight); on a complete wheelset, the force of the primary
+    /// spring-damper at the wheel's journal, `k (w . q) + c (w . q')`.
     pub fn bearing_force(&self, w: usize) -> f64 {
+        if let Some(b) = &self.wheels[w].bearing {
+            let n_track = self.track.dof();
+            let along = |x: &[f64]| b.weights.iter().map(|&(i, c)| c * x[n_track + i]).sum::<f64>();
+            return b.stiffness * along(&self.u) + b.damping * along(&self.v);
+        }
         let d = self.wheels[w].dof;
         let elastic = row_dot(&self.stiffness, d, &self.u) + row_dot(&self.damping, d, &self.v);
         elastic - (self.load[d] + diagonal(&self.mass, d) * crate::model::track::GRAVITY)

@@ -214,7 +214,7 @@ impl Simulation {
         let mass: f64 = self
             .riders
             .iter()
-            .map(|r| r.vehicle.mass.iter().sum::<f64>())
+            .map(|r| (0..r.vehicle.dof()).map(|i| r.vehicle.mass[i][i]).sum::<f64>())
             .sum();
         0.5 * mass * self.speed * self.speed
     }

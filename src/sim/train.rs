@@ -14,8 +14,11 @@
 //!   thesis's 3-D recommendation, section 8.3), so an impact on one rail
 //!   reaches the other through the ties; one thread.
 //!
-//! The carbody's roll and the wheelset's axle, which would also couple the
-//! rails, are not modelled.
+//! On coupled rails the trucks may stand on complete wheelsets
+//! ([`Train::wheelset`], [`Vehicle::truck`]): one vehicle a truck, both
+//! sides and both axles, its wheels on both rails, so the axle joins them
+//! too. The carbody's roll, which would also couple the rails, is not
+//! modelled.
 //! Wheels of one rail interact through that rail: the across-wheel force
 //! of section 4.6 reaches the next wheel with the rail wave delay.
 //!
@@ -32,6 +35,7 @@ use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{RailDefect, WheelDefect};
 use crate::model::track::{Line, Rails};
 use crate::model::vehicle::{BogieSide, Vehicle, VehicleError};
+use crate::model::wheelset::{ReducedWheelset, Wheelset};
 use crate::sim::truth::Observer;
 use crate::sim::{RailView, Rider, SimError, Simulation};
 
@@ -222,6 +226,9 @@ pub struct Train {
     pub cars: Vec<Car>,
     pub contact: ContactModel,
     pub treads: BTreeMap<WheelId, Vec<TreadDefect>>,
+    /// Complete wheelsets under every truck (on coupled rails only), or
+    /// `None`: each truck side's wheels on their own (Model III).
+    pub wheelset: Option<Wheelset>,
 }
 
 /// A wheel of a train as placed on one rail.
@@ -360,7 +367,70 @@ impl Train {
         }
         Ok((riders, wheels))
     }
+
+    /// The trucks on complete wheelsets `wheelset`, on both rails of a
+    /// coupled track, with the leading axle at `lead_x`: one vehicle a
+    /// truck ([`Vehicle::truck`]), and each side's wheels.
+    pub fn truck_riders(
+        &self,
+        wheelset: &ReducedWheelset,
+        lead_x: f64,
+    ) -> Result<TruckRiders, (WheelId, VehicleError)> {
+        let Some(&first) = self.axle_offsets().first() else {
+            return Ok((Vec::new(), [Vec::new(), Vec::new()]));
+        };
+        let (mut riders, mut wheels) = (Vec::new(), [Vec::new(), Vec::new()]);
+        for t in self.trucks() {
+            let id = |axle, side| WheelId {
+                car: t.car,
+                truck: t.truck,
+                axle,
+                side,
+            };
+            let RunningGear::Trucks(gear) = t.kind.kind.gear else {
+                return Err((id(1, Side::Left), VehicleError::NoTruck));
+            };
+            let side = |s: Side| BogieSide {
+                static_load: t.kind.side_load(t.truck, s),
+                load_imbalance: 0.0,
+                ..gear
+            };
+            let (left, right) = (side(Side::Left), side(Side::Right));
+            let vehicle = Vehicle::truck([&left, &right], wheelset).map_err(|e| (id(1, Side::Left), e))?;
+            let centre = lead_x - (t.offset - first);
+            let mut defects = Vec::new();
+            for (k, w) in vehicle.wheels.iter().enumerate() {
+                let (axle, s) = (k % 2 + 1, Side::BOTH[w.rail]);
+                let id = id(axle, s);
+                let x = centre + w.offset;
+                defects.push(
+                    self.treads
+                        .get(&id)
+                        .map(|ts| ts.iter().map(|t| t.placed(x, w.radius)).collect())
+                        .unwrap_or_default(),
+                );
+                wheels[w.rail].push(PlacedWheel {
+                    id,
+                    x,
+                    static_load: w.static_load,
+                    radius: w.radius,
+                });
+            }
+            riders.push(Rider {
+                vehicle,
+                start: centre,
+                contact: self.contact,
+                defects,
+                rail: 0,
+            });
+        }
+        Ok((riders, wheels))
+    }
 }
+
+/// The trucks of a train on complete wheelsets, and the left and the
+/// right rail's wheels ([`Train::truck_riders`]).
+pub type TruckRiders = (Vec<Rider>, [Vec<PlacedWheel>; 2]);
 
 /// Track beyond the outermost wheels in a window sized for the train (m):
 /// eight times the decay length (about 1 m) of the rail's static
@@ -390,6 +460,16 @@ pub enum TrainError {
     },
     #[error("a train runs on discrete ties (the site's track is continuously supported)")]
     NotDiscrete,
+    #[error(
+        "complete wheelsets join the two rails' wheels: they need coupled rails (the site's track.rails = \"independent\")"
+    )]
+    WheelsetNeedsCoupledRails,
+    #[error(
+        "complete wheelsets carry wheels of two loads, which one linearised Hertz law cannot: use contact = \"hertz\""
+    )]
+    WheelsetNeedsOneContactLaw,
+    #[error("the wheelset cannot be reduced to its wheels, journals and modes: {0}")]
+    Wheelset(String),
     #[error("{id}: {source}")]
     Vehicle { id: WheelId, source: VehicleError },
     /// A simulation failed: of one side's rail, or (`None`) of both rails
@@ -512,9 +592,33 @@ impl Pass {
             )
             .map_err(|source| TrainError::Sim { side, source })
         };
-        match line.site.rails {
+        match (line.site.rails, &train.wheelset) {
+            (Rails::Coupled, Some(wheelset)) => {
+                if matches!(train.contact, ContactModel::Point(ContactLaw::LinearHertz { .. })) {
+                    return Err(TrainError::WheelsetNeedsOneContactLaw);
+                }
+                let reduced = wheelset
+                    .model()
+                    .reduced(wheelset.modes_below_hz)
+                    .map_err(|e| TrainError::Wheelset(e.to_string()))?;
+                let (riders, [left, right]) = train
+                    .truck_riders(&reduced, self.lead_x)
+                    .map_err(|(id, source)| TrainError::Vehicle { id, source })?;
+                let mut run = TrainRun::default();
+                for (rail, (side, wheels)) in Side::BOTH.into_iter().zip([left, right]).enumerate() {
+                    run.rails.push(RailRun {
+                        side,
+                        wheels,
+                        sim: 0,
+                        rail,
+                    });
+                }
+                run.sims.push(simulate(riders, None)?);
+                Ok(run)
+            }
+            (_, Some(_)) => Err(TrainError::WheelsetNeedsCoupledRails),
             // an antisymmetric track is refused by its simulations
-            Rails::Independent | Rails::Antisymmetric => std::thread::scope(|scope| {
+            (Rails::Independent | Rails::Antisymmetric, None) => std::thread::scope(|scope| {
                 let handles: Vec<_> = Side::BOTH
                     .into_iter()
                     .map(|side| {
@@ -537,7 +641,7 @@ impl Pass {
                 }
                 Ok(run)
             }),
-            Rails::Coupled => {
+            (Rails::Coupled, None) => {
                 let mut all = Vec::new();
                 let mut run = TrainRun::default();
                 for (rail, side) in Side::BOTH.into_iter().enumerate() {
@@ -720,6 +824,7 @@ mod tests {
             cars: (0..cars).map(|_| car(146.8e3)).collect(),
             contact: ContactModel::Point(ContactLaw::Hertz { constant: 1e11 }),
             treads: BTreeMap::new(),
+            wheelset: None,
         }
     }
 

@@ -150,9 +150,9 @@ impl Simulation {
             let v = &r.vehicle;
             let links: Vec<Link> = (0..v.dof()).map(|i| Some(offset + i)).collect();
             for i in 0..v.dof() {
-                asm.add_diagonal(Target::Mass, offset + i, v.mass[i]);
                 load[offset + i] += v.load[i];
             }
+            asm.add_block(Target::Mass, &links, |i, j| v.mass[i][j]);
             asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
             asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
             offset += v.dof();
@@ -197,13 +197,7 @@ impl Simulation {
         self.histories.clear();
         self.histories.resize(n, [0.0; 2]);
         self.solved_influences = self.exact_influences || !wheels_apart(&self.track, &self.wheels, self.dt);
-        self.groups = if self.solved_influences {
-            std::iter::once(0..self.wheels.len()).collect()
-        } else {
-            vehicle_ranges(&self.riders, 0)
-                .map(|r| self.wheel_range(r))
-                .collect()
-        };
+        self.set_groups();
         let count = self.column_count();
         self.columns.clear();
         self.columns.resize(n * count, 0.0);

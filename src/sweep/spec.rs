@@ -40,7 +40,7 @@
 //! documents, `site.`, `consist.` or `detector.` (a number steps into an
 //! array: `consist.wheel.0`), or one of the scenario's own keys
 //! ([`crate::scenario::Key`]: `speed_km_h`, `dt_s`, `approach_ties`,
-//! `rails`, `tie_model`, `window_ties`, `elements_per_span`, `start_m`, `distance_m`,
+//! `rails`, `tie_model`, `wheelsets`, `window_ties`, `elements_per_span`, `start_m`, `distance_m`,
 //! `duration_s`, `rail_defects`, `contact`, `springs`). Every run's documents are parsed and
 //! validated when the sweep is planned, so a bad value is found before any
 //! run starts, and named with its dimension.

@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+use wildtwin::model::wheelset::Wheelsets;
 use wildtwin::record::Output;
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
@@ -53,6 +54,9 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     s.approach_ties = args.approach_ties.as_deref().and_then(Approach::from_name);
     s.rails = args.rails.as_deref().and_then(Rails::from_name);
     s.tie_model = args.tie_model.as_deref().and_then(TieModel::from_name);
+    if let Some(w) = args.wheelsets.as_deref().and_then(Wheelsets::from_name) {
+        s.wheelsets = w;
+    }
     s.window_ties = args.window;
     s.elements_per_span = args.elements_per_span;
     s.length = match (args.distance_m, args.duration_s) {

@@ -10,6 +10,7 @@ pub use consist::site_input;
 use super::input_error;
 use anyhow::Result;
 use std::path::PathBuf;
+use wildtwin::model::wheelset::Wheelsets;
 use wildtwin::scenario::{Approach, Rails, TieModel};
 
 #[derive(clap::Args)]
@@ -52,6 +53,11 @@ pub struct SimulateArgs {
     /// beam [default: the site file's `track.tie_model`].
     #[arg(long, value_parser = TieModel::NAMES)]
     tie_model: Option<String>,
+    /// The trucks' wheels: split (each truck side's on their own, Model
+    /// III) or complete (each axle the Table 3.3 wheelset joining its two
+    /// wheels; needs coupled rails) [default: split].
+    #[arg(long, value_parser = Wheelsets::NAMES)]
+    wheelsets: Option<String>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
@@ -188,6 +194,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if args.out.is_some() || args.no_recording || args.rerun.is_some() || args.detect {
         return Err(input_error(
             "--out, --rerun, --no-recording and --detect apply to train runs; a --preset or --vehicle run has no site channels",
+        ));
+    }
+    if args.wheelsets.is_some() {
+        return Err(input_error(
+            "--wheelsets applies to train runs: a --preset or --vehicle run has no trucks on two rails",
         ));
     }
     vehicle::run(args)
