@@ -104,6 +104,18 @@ fn non_negative(name: &'static str, value: f64) -> Result<f64, VehicleError> {
     }
 }
 
+/// The secondary suspension `(K_2, C_2)` of `p` on `w . q`.
+fn couple_secondary(
+    k: &mut [Vec<f64>],
+    c: &mut [Vec<f64>],
+    w: &[f64],
+    p: &BogieSide,
+) -> Result<(), VehicleError> {
+    couple(k, w, positive("secondary stiffness", p.secondary_stiffness)?);
+    couple(c, w, non_negative("secondary damping", p.secondary_damping)?);
+    Ok(())
+}
+
 /// A spring or damper between vehicle freedoms: `value * w w^T`.
 fn couple(m: &mut [Vec<f64>], w: &[f64], value: f64) {
     for i in 0..w.len() {
@@ -245,17 +257,7 @@ impl Vehicle {
             couple(&mut k, &w, k1);
             couple(&mut c, &w, c1);
         }
-        let secondary = [0.0, 0.0, 1.0, 0.0, -1.0];
-        couple(
-            &mut k,
-            &secondary,
-            positive("secondary stiffness", p.secondary_stiffness)?,
-        );
-        couple(
-            &mut c,
-            &secondary,
-            non_negative("secondary damping", p.secondary_damping)?,
-        );
+        couple_secondary(&mut k, &mut c, &[0.0, 0.0, 1.0, 0.0, -1.0], p)?;
         couple(
             &mut k,
             &[0.0, 0.0, 0.0, 1.0, 0.0],
@@ -362,16 +364,7 @@ impl Vehicle {
             }
             let mut secondary = vec![0.0; n];
             (secondary[bounce], secondary[body]) = (1.0, -1.0);
-            couple(
-                &mut k,
-                &secondary,
-                positive("secondary stiffness", p.secondary_stiffness)?,
-            );
-            couple(
-                &mut c,
-                &secondary,
-                non_negative("secondary damping", p.secondary_damping)?,
-            );
+            couple_secondary(&mut k, &mut c, &secondary, p)?;
             let mut pitch_spring = vec![0.0; n];
             pitch_spring[pitch] = 1.0;
             couple(

@@ -34,7 +34,7 @@
 use crate::model::contact::{ContactLaw, ContactModel};
 use crate::model::irregularity::{RailDefect, WheelDefect};
 use crate::model::track::{Line, Rails};
-use crate::model::vehicle::{BogieSide, Vehicle, VehicleError};
+use crate::model::vehicle::{BogieSide, Vehicle, VehicleError, VehicleWheel};
 use crate::model::wheelset::{ReducedWheelset, Wheelset};
 use crate::sim::truth::Observer;
 use crate::sim::{RailView, Rider, SimError, Simulation};
@@ -342,20 +342,9 @@ impl Train {
             let centre = lead_x - (t.offset - first);
             let mut defects = Vec::new();
             for (a, w) in vehicle.wheels.iter().enumerate() {
-                let id = id(a + 1);
-                let x = centre + w.offset;
-                defects.push(
-                    self.treads
-                        .get(&id)
-                        .map(|ts| ts.iter().map(|t| t.placed(x, w.radius)).collect())
-                        .unwrap_or_default(),
-                );
-                wheels.push(PlacedWheel {
-                    id,
-                    x,
-                    static_load: w.static_load,
-                    radius: w.radius,
-                });
+                let (treads, placed) = self.place_wheel(id(a + 1), centre, w);
+                defects.push(treads);
+                wheels.push(placed);
             }
             riders.push(Rider {
                 vehicle,
@@ -366,6 +355,24 @@ impl Train {
             });
         }
         Ok((riders, wheels))
+    }
+
+    /// Wheel `id` of a vehicle whose reference point is at `centre`: its
+    /// tread defects placed where it rolls, and its place.
+    fn place_wheel(&self, id: WheelId, centre: f64, w: &VehicleWheel) -> (Vec<WheelDefect>, PlacedWheel) {
+        let x = centre + w.offset;
+        let treads = self
+            .treads
+            .get(&id)
+            .map(|ts| ts.iter().map(|t| t.placed(x, w.radius)).collect())
+            .unwrap_or_default();
+        let placed = PlacedWheel {
+            id,
+            x,
+            static_load: w.static_load,
+            radius: w.radius,
+        };
+        (treads, placed)
     }
 
     /// The trucks on complete wheelsets `wheelset`, on both rails of a
@@ -400,21 +407,9 @@ impl Train {
             let centre = lead_x - (t.offset - first);
             let mut defects = Vec::new();
             for (k, w) in vehicle.wheels.iter().enumerate() {
-                let (axle, s) = (k % 2 + 1, Side::BOTH[w.rail]);
-                let id = id(axle, s);
-                let x = centre + w.offset;
-                defects.push(
-                    self.treads
-                        .get(&id)
-                        .map(|ts| ts.iter().map(|t| t.placed(x, w.radius)).collect())
-                        .unwrap_or_default(),
-                );
-                wheels[w.rail].push(PlacedWheel {
-                    id,
-                    x,
-                    static_load: w.static_load,
-                    radius: w.radius,
-                });
+                let (treads, placed) = self.place_wheel(id(k % 2 + 1, Side::BOTH[w.rail]), centre, w);
+                defects.push(treads);
+                wheels[w.rail].push(placed);
             }
             riders.push(Rider {
                 vehicle,
