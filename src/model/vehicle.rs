@@ -26,6 +26,7 @@
 
 use crate::model::track::GRAVITY;
 use crate::model::wheelset::ReducedWheelset;
+use crate::numerics::dense;
 
 /// A wheel of a vehicle.
 #[derive(Clone, Debug, PartialEq)]
@@ -393,31 +394,52 @@ impl Vehicle {
     }
 
     /// The wheels' reactions with every wheel held at the same height and
-    /// the rest settled on its springs under the loads (N, up).
+    /// the rest settled on its springs under the loads (N, up): at a wheel,
+    /// `P = (K u)_wheel - F_wheel`.
     fn level_reactions(&self) -> Result<Vec<f64>, VehicleError> {
-        let n = self.dof();
-        let held: Vec<bool> = (0..n).map(|i| self.wheels.iter().any(|w| w.dof == i)).collect();
-        let rest: Vec<usize> = (0..n).filter(|&i| !held[i]).collect();
-        let m = rest.len();
-        let mut a: Vec<f64> = rest
-            .iter()
-            .flat_map(|&i| rest.iter().map(move |&j| (i, j)))
-            .map(|(i, j)| self.stiffness[i][j])
-            .collect();
-        let mut u: Vec<f64> = rest.iter().map(|&i| self.load[i]).collect();
-        crate::numerics::dense::solve(&mut a, &mut u, m).map_err(|_| VehicleError::Unrestrained)?;
+        let mut u = vec![0.0; self.dof()];
+        self.settle_on_held_wheels(&mut u)
+            .map_err(|_| VehicleError::Unrestrained)?;
         Ok(self
             .wheels
             .iter()
             .map(|w| {
-                let elastic: f64 = rest
-                    .iter()
-                    .zip(&u)
-                    .map(|(&j, x)| self.stiffness[w.dof][j] * x)
-                    .sum();
+                let elastic: f64 = (0..self.dof()).map(|j| self.stiffness[w.dof][j] * u[j]).sum();
                 elastic - self.load[w.dof]
             })
             .collect())
+    }
+
+    /// Settle the freedoms other than the wheels' on their springs under
+    /// the loads, the wheels held where `u` has them: `K_rr u_r = F_r -
+    /// K_rw u_w`. Singular when the springs leave a freedom unrestrained.
+    pub fn settle_on_held_wheels(&self, u: &mut [f64]) -> Result<(), dense::Singular> {
+        let wheel: Vec<bool> = (0..self.dof())
+            .map(|i| self.wheels.iter().any(|w| w.dof == i))
+            .collect();
+        let rest: Vec<usize> = (0..self.dof()).filter(|&i| !wheel[i]).collect();
+        let n = rest.len();
+        if n == 0 {
+            return Ok(());
+        }
+        let mut a = vec![0.0; n * n];
+        let mut b = vec![0.0; n];
+        for (r, &i) in rest.iter().enumerate() {
+            b[r] = self.load[i];
+            for j in 0..self.dof() {
+                if wheel[j] {
+                    b[r] -= self.stiffness[i][j] * u[j];
+                }
+            }
+            for (c, &j) in rest.iter().enumerate() {
+                a[r * n + c] = self.stiffness[i][j];
+            }
+        }
+        dense::solve(&mut a, &mut b, n)?;
+        for (r, &i) in rest.iter().enumerate() {
+            u[i] = b[r];
+        }
+        Ok(())
     }
 
     /// Number of freedoms.

@@ -218,34 +218,31 @@ impl Wheelset {
 
     /// The whole wheelset's mass (kg): the axle and the two wheels.
     pub fn mass(&self) -> f64 {
-        let mut inner = 0.0;
-        let axle: f64 = self
+        self.axle_moment(0) + 2.0 * self.wheel_mass
+    }
+
+    /// Its roll inertia about the axle's centre (kg m^2), the axle a
+    /// slender rod, plus the wheels' `2 M_w (b/2)^2 + 2 J_w`.
+    pub fn roll_inertia(&self) -> f64 {
+        self.axle_moment(2)
+            + 2.0 * (self.wheel_mass * self.wheel_from_centre.powi(2) + self.wheel_rotary_inertia)
+    }
+
+    /// The axle's `k`-th moment of mass about its centre, both halves:
+    /// `2 sum rho A (y_1^(k+1) - y_0^(k+1)) / (k + 1)` over its steps.
+    fn axle_moment(&self, k: i32) -> f64 {
+        let mut inner = 0.0_f64;
+        let half: f64 = self
             .steps
             .iter()
             .map(|s| {
-                let m = self.section(s.to).mass_per_length() * (s.to - inner);
+                let m = self.section(s.to).mass_per_length() * (s.to.powi(k + 1) - inner.powi(k + 1))
+                    / f64::from(k + 1);
                 inner = s.to;
                 m
             })
             .sum();
-        2.0 * axle + 2.0 * self.wheel_mass
-    }
-
-    /// Its roll inertia about the axle's centre (kg m^2), the axle a
-    /// slender rod: `sum rho A (y_1^3 - y_0^3) / 3` over both halves, plus
-    /// the wheels' `2 M_w (b/2)^2 + 2 J_w`.
-    pub fn roll_inertia(&self) -> f64 {
-        let mut inner = 0.0_f64;
-        let axle: f64 = self
-            .steps
-            .iter()
-            .map(|s| {
-                let i = self.section(s.to).mass_per_length() * (s.to.powi(3) - inner.powi(3)) / 3.0;
-                inner = s.to;
-                i
-            })
-            .sum();
-        2.0 * axle + 2.0 * (self.wheel_mass * self.wheel_from_centre.powi(2) + self.wheel_rotary_inertia)
+        2.0 * half
     }
 
     /// Node coordinates from `-L/2` to `L/2`: every step's end, the rolling

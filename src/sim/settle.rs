@@ -32,37 +32,6 @@ pub(super) fn check_time_step(track: &Track, wheels: &[ContactWheel], dt: f64) -
     Ok(())
 }
 
-/// Settle a vehicle's non-wheel freedoms on their springs, wheels held; a
-/// vehicle whose springs leave a freedom unrestrained is refused.
-pub(super) fn settle_vehicle(v: &Vehicle, u: &mut [f64]) -> Result<(), SimError> {
-    let wheel: Vec<bool> = (0..v.dof())
-        .map(|i| v.wheels.iter().any(|w| w.dof == i))
-        .collect();
-    let rest: Vec<usize> = (0..v.dof()).filter(|&i| !wheel[i]).collect();
-    let n = rest.len();
-    if n == 0 {
-        return Ok(());
-    }
-    let mut a = vec![0.0; n * n];
-    let mut b = vec![0.0; n];
-    for (r, &i) in rest.iter().enumerate() {
-        b[r] = v.load[i];
-        for j in 0..v.dof() {
-            if wheel[j] {
-                b[r] -= v.stiffness[i][j] * u[j];
-            }
-        }
-        for (c, &j) in rest.iter().enumerate() {
-            a[r * n + c] = v.stiffness[i][j];
-        }
-    }
-    dense::solve(&mut a, &mut b, n).map_err(SimError::Unrestrained)?;
-    for (r, &i) in rest.iter().enumerate() {
-        u[i] = b[r];
-    }
-    Ok(())
-}
-
 impl Simulation {
     /// Static equilibrium (module doc), with every pad and ballast bed that
     /// the static loads would put in tension lifted off.
@@ -110,7 +79,9 @@ impl Simulation {
             }
             let mut offset = n_track;
             for r in riders {
-                settle_vehicle(&r.vehicle, &mut self.u[offset..offset + r.vehicle.dof()])?;
+                r.vehicle
+                    .settle_on_held_wheels(&mut self.u[offset..offset + r.vehicle.dof()])
+                    .map_err(SimError::Unrestrained)?;
                 offset += r.vehicle.dof();
             }
             // wheel equilibrium: the contact force the vehicle needs

@@ -596,20 +596,10 @@ impl Pass {
                     .model()
                     .reduced(wheelset.modes_below_hz)
                     .map_err(|e| TrainError::Wheelset(e.to_string()))?;
-                let (riders, [left, right]) = train
+                let (riders, wheels) = train
                     .truck_riders(&reduced, self.lead_x)
                     .map_err(|(id, source)| TrainError::Vehicle { id, source })?;
-                let mut run = TrainRun::default();
-                for (rail, (side, wheels)) in Side::BOTH.into_iter().zip([left, right]).enumerate() {
-                    run.rails.push(RailRun {
-                        side,
-                        wheels,
-                        sim: 0,
-                        rail,
-                    });
-                }
-                run.sims.push(simulate(riders, None)?);
-                Ok(run)
+                Ok(TrainRun::on_both_rails(simulate(riders, None)?, wheels))
             }
             (_, Some(_)) => Err(TrainError::WheelsetNeedsCoupledRails),
             // an antisymmetric track is refused by its simulations
@@ -637,20 +627,13 @@ impl Pass {
                 Ok(run)
             }),
             (Rails::Coupled, None) => {
-                let mut all = Vec::new();
-                let mut run = TrainRun::default();
+                let (mut all, mut wheels) = (Vec::new(), [Vec::new(), Vec::new()]);
                 for (rail, side) in Side::BOTH.into_iter().enumerate() {
-                    let (riders, wheels) = riders(side, rail)?;
+                    let (riders, placed) = riders(side, rail)?;
                     all.extend(riders);
-                    run.rails.push(RailRun {
-                        side,
-                        wheels,
-                        sim: 0,
-                        rail,
-                    });
+                    wheels[rail] = placed;
                 }
-                run.sims.push(simulate(all, None)?);
-                Ok(run)
+                Ok(TrainRun::on_both_rails(simulate(all, None)?, wheels))
             }
         }
     }
@@ -675,6 +658,26 @@ pub struct RailRun {
 }
 
 impl TrainRun {
+    /// One simulation of both rails of a coupled track, with the left and
+    /// the right rail's wheels.
+    fn on_both_rails(sim: Simulation, wheels: [Vec<PlacedWheel>; 2]) -> Self {
+        let rails = Side::BOTH
+            .into_iter()
+            .zip(wheels)
+            .enumerate()
+            .map(|(rail, (side, wheels))| RailRun {
+                side,
+                wheels,
+                sim: 0,
+                rail,
+            })
+            .collect();
+        Self {
+            sims: vec![sim],
+            rails,
+        }
+    }
+
     /// Rail `r` as its observer sees it.
     pub fn view(&self, r: usize) -> RailView<'_> {
         let rail = &self.rails[r];
