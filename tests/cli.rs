@@ -406,6 +406,55 @@ fn complete_wheelsets_run_on_coupled_rails_only() {
     }
 }
 
+/// `--segments N` cuts a consist into groups and says so; a single
+/// vehicle, a count of 0 and a fixed window are refused with exit 2.
+#[test]
+fn segments_cut_a_consist_and_are_refused_where_they_cannot_apply() {
+    let o = wildtwin(&[
+        "simulate",
+        "--consist",
+        "consists/cp-1988-test-loaded.toml",
+        "--segments",
+        "5",
+        "--approach-ties",
+        "rigid",
+        "--dt-s",
+        "5e-5",
+        "--no-recording",
+        "--distance-m",
+        "0.5",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["settings"]["segments"], "5");
+    assert_eq!(v["settings"]["groups"], 5);
+    assert_eq!(v["wheels"].as_array().unwrap().len(), 40);
+    for (args, message) in [
+        (
+            vec!["simulate", "--preset", "cp-empty-flats", "--segments", "2"],
+            "--segments applies to train runs",
+        ),
+        (vec!["simulate", "--segments", "0"], "a number of groups >= 1"),
+        (
+            vec![
+                "simulate",
+                "--consist",
+                "consists/cp-1988-test-loaded.toml",
+                "--segments",
+                "2",
+                "--window-ties",
+                "200",
+            ],
+            "sizes one window for the whole train",
+        ),
+    ] {
+        let o = wildtwin(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+}
+
 #[test]
 fn every_simulate_preset_runs() {
     for preset in ["cp-empty-flats", "steady-table-6.1", "corrugation-table-7.1"] {

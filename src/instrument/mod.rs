@@ -318,9 +318,6 @@ fn gaussian(rng: &mut SplitMix64) -> f64 {
 #[derive(Clone, Debug)]
 struct Channel {
     stages: Stages,
-    /// The sensor's reading in the unloaded track, used while it lies
-    /// outside the moving window (where the track is at rest).
-    baseline: f64,
     filter: Vec<[f64; 2]>,
     rng: SplitMix64,
     /// The filtered output at the previous simulation step.
@@ -367,6 +364,10 @@ pub struct Daq {
     /// Samples taken since the last [`Daq::take`].
     pub samples: DaqSamples,
     current: Vec<f64>,
+    /// The sensors' unloaded readings ([`Self::baselines`]), and the
+    /// physical values of the step being observed.
+    baselines: Vec<f64>,
+    physical: Vec<f64>,
 }
 
 /// The DAQ rate is above the simulation's: it cannot be resampled.
@@ -407,11 +408,9 @@ impl Daq {
             .map_or_else(Vec::new, |f| butterworth_sections(&f, sim_rate));
         let channels = sensors
             .iter()
-            .zip(baselines)
             .enumerate()
-            .map(|(i, (s, &baseline))| Channel {
+            .map(|(i, s)| Channel {
                 stages: *chain.stages(s.kind()),
-                baseline,
                 filter: vec![[0.0; 2]; sections.len()],
                 rng: SplitMix64(chain.seed ^ (rail << 48) ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
                 previous: 0.0,
@@ -420,6 +419,8 @@ impl Daq {
         let sensors_len = sensors.len();
         Ok(Self {
             current: vec![0.0; sensors_len],
+            baselines: baselines.to_vec(),
+            physical: vec![0.0; sensors_len],
             sensors,
             sections,
             channels,
@@ -450,13 +451,10 @@ impl Daq {
     }
 
     /// The analog chain up to the filter's output, for each channel's
-    /// physical value at this step.
-    fn analog(&mut self, sim: &RailView) {
-        let (u, _, a) = sim.state();
-        let track = sim.track();
-        for (i, (s, c)) in self.sensors.iter().zip(&mut self.channels).enumerate() {
-            let physical = s.read(track, sim.index(), u, a).unwrap_or(c.baseline);
-            let x = (physical + c.stages.offset) * c.stages.scale();
+    /// physical value `physical` at this step.
+    fn analog(&mut self, physical: &[f64]) {
+        for (i, (c, &value)) in self.channels.iter_mut().zip(physical).enumerate() {
+            let x = (value + c.stages.offset) * c.stages.scale();
             if !self.started {
                 for (state, section) in c.filter.iter_mut().zip(&self.sections) {
                     *state = section.settled(x);
@@ -468,6 +466,25 @@ impl Daq {
             }
             self.current[i] = y;
         }
+    }
+
+    /// The sensors' unloaded readings, which they give while outside the
+    /// moving window (where the track is at rest).
+    pub fn baselines(&self) -> &[f64] {
+        &self.baselines
+    }
+
+    /// Run the chain on the sensors' physical values `physical` at time
+    /// `t` (the next simulation step's): what observing that step does,
+    /// for values read elsewhere (the groups of a segmented pass).
+    pub fn observe_values(&mut self, t: f64, physical: &[f64]) {
+        self.analog(physical);
+        self.sample(t);
+        for (c, &now) in self.channels.iter_mut().zip(&self.current) {
+            c.previous = now;
+        }
+        self.previous_time = t;
+        self.started = true;
     }
 
     /// Take the samples due in `(previous step, t]`, each interpolated
@@ -498,16 +515,22 @@ impl Daq {
     }
 }
 
+/// Each of `sensors`' physical value on `sim` into `out`, or its
+/// `baselines` value where it lies outside the window.
+pub fn read_sensors(sensors: &[Sensor], baselines: &[f64], sim: &RailView, out: &mut [f64]) {
+    let (u, _, a) = sim.state();
+    let track = sim.track();
+    for ((s, &baseline), value) in sensors.iter().zip(baselines).zip(out) {
+        *value = s.read(track, sim.index(), u, a).unwrap_or(baseline);
+    }
+}
+
 impl Observer for Daq {
     fn observe(&mut self, sim: &RailView) {
-        self.analog(sim);
-        let t = sim.time();
-        self.sample(t);
-        for (c, &now) in self.channels.iter_mut().zip(&self.current) {
-            c.previous = now;
-        }
-        self.previous_time = t;
-        self.started = true;
+        let mut physical = std::mem::take(&mut self.physical);
+        read_sensors(&self.sensors, &self.baselines, sim, &mut physical);
+        self.observe_values(sim.time(), &physical);
+        self.physical = physical;
     }
 }
 

@@ -15,6 +15,7 @@ pub mod fit;
 pub mod modes;
 pub mod observers;
 pub mod receptance;
+pub mod segmented;
 pub mod stretches;
 
 pub use stretches::{RailThreads, STRETCH_S};
@@ -26,9 +27,9 @@ use crate::record::memory::{DaqMemory, detector_recording};
 use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
 use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
-use crate::scenario::{Parsed, RunLength, Scenario, ScenarioError, defaults};
+use crate::scenario::{Key, Parsed, RunLength, Scenario, ScenarioError, defaults};
 use crate::sim::SimError;
-use crate::sim::train::{Pass, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
+use crate::sim::train::{Pass, RailRun, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
 use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
 use std::collections::BTreeMap;
@@ -47,6 +48,9 @@ pub enum PassError {
     Calibration(#[from] CalibrationError),
     #[error(transparent)]
     Rate(#[from] RateTooHigh),
+    /// A group of a segmented pass could not be put on the track.
+    #[error(transparent)]
+    Group(#[from] TrainError),
 }
 
 /// Why a scenario could not be run.
@@ -169,8 +173,27 @@ pub struct PreparedPass {
     pub steps: usize,
     pub calibration: Vec<CircuitCalibration>,
     pub setup: Setup,
-    rails: TrainRun,
-    observers: Vec<RailObserver>,
+    engine: Engine,
+}
+
+/// How a prepared pass runs: the whole train in one window, settled, with
+/// each rail's observers; or in groups ([`segmented`]), built as they run.
+enum Engine {
+    Whole {
+        rails: TrainRun,
+        observers: Vec<RailObserver>,
+    },
+    Segmented(Box<segmented::SegmentedPass>),
+}
+
+impl Engine {
+    /// The whole train's rails and wheels.
+    fn rails(&self) -> &[RailRun] {
+        match self {
+            Engine::Whole { rails, .. } => &rails.rails,
+            Engine::Segmented(s) => &s.rails,
+        }
+    }
 }
 
 /// The static calibration of `site`'s load circuits (`file` names it), as a detector is
@@ -222,14 +245,16 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
     } = &parsed;
     let pass = Pass::over_site(train, line, scenario.start_m, distance, scenario.window_ties)
         .map_err(consist_error)?;
-    let estimate = pass.window_freedoms(line);
-    if estimate > scenario.max_dof {
-        return Err(RunError::TooLarge {
-            file: scenario.consist.name.clone(),
-            ties: pass.window_ties,
-            estimate,
-            limit: scenario.max_dof,
-        });
+    let groups = scenario.segments.groups_for(train.cars.len());
+    if groups > 1 && scenario.window_ties.is_some() {
+        return Err(RunError::Scenario(ScenarioError::Key {
+            key: Key::WindowTies,
+            value: pass.window_ties.to_string(),
+            rule: format!(
+                "sizes one window for the whole train, and this pass runs in {groups} groups of cars, each in a \
+                 window of its own: set segments = \"whole\" to use it"
+            ),
+        }));
     }
     let steps = steps_for(pass.distance, speed, dt);
     let (mut statics, calibration) = statically_calibrated(line, site)?;
@@ -240,25 +265,31 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
         },
         e => e.into(),
     })?;
-    let rails = pass
-        .build(train, line, &parsed.rail_defects, speed, dt)
-        .map_err(|e| match e {
-            TrainError::Sim { side, source }
-                if source.is_numerical() || matches!(source, SimError::TimeStepTooCoarse { .. }) =>
-            {
-                RunError::Numerical {
-                    context: format!("{}: ", crate::sim::train::rails_label(side)),
-                    failure: source,
-                    suspects: scenario.numerical_suspects(),
-                }
-            }
-            e => consist_error(e),
-        })?;
+    let engine = if groups > 1 {
+        let cx = segmented::Context {
+            train,
+            line,
+            rail_defects: &parsed.rail_defects,
+            speed,
+            dt,
+        };
+        let plan = segmented::Plan::new(&cx, &pass, groups, scenario.cut, reach(site, line), steps);
+        let widest = plan.groups.iter().map(|g| &g.pass).max_by_key(|p| p.window_ties);
+        check_size(scenario, widest.unwrap_or(&pass), line)?;
+        let rails = pass.rail_runs(train).map_err(consist_error)?;
+        Engine::Segmented(Box::new(segmented::SegmentedPass::new(plan, rails, observers)))
+    } else {
+        check_size(scenario, &pass, line)?;
+        let rails = pass
+            .build(train, line, &parsed.rail_defects, speed, dt)
+            .map_err(|e| train_error(scenario, e))?;
+        Engine::Whole { rails, observers }
+    };
     let setup = observers::setup(
         site,
         line,
         train,
-        &rails.rails,
+        engine.rails(),
         &calibration,
         metadata(scenario, &parsed),
         attachments(scenario),
@@ -270,9 +301,56 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
         steps,
         calibration,
         setup,
-        rails,
-        observers,
+        engine,
     })
+}
+
+/// Refuse `pass` if its window would take more freedoms than the scenario
+/// allows.
+fn check_size(scenario: &Scenario, pass: &Pass, line: &Line) -> Result<(), RunError> {
+    let estimate = pass.window_freedoms(line);
+    if estimate > scenario.max_dof {
+        return Err(RunError::TooLarge {
+            file: scenario.consist.name.clone(),
+            ties: pass.window_ties,
+            estimate,
+            limit: scenario.max_dof,
+        });
+    }
+    Ok(())
+}
+
+/// A train that could not be put on the track, as the run reports it: a
+/// simulation's numerical failure with its likely inputs, else the
+/// consist's.
+fn train_error(scenario: &Scenario, e: TrainError) -> RunError {
+    match e {
+        TrainError::Sim { side, source }
+            if source.is_numerical() || matches!(source, SimError::TimeStepTooCoarse { .. }) =>
+        {
+            RunError::Numerical {
+                context: format!("{}: ", crate::sim::train::rails_label(side)),
+                failure: source,
+                suspects: scenario.numerical_suspects(),
+            }
+        }
+        e => RunError::Train {
+            file: scenario.consist.name.clone(),
+            source: e,
+        },
+    }
+}
+
+/// The stretch of track a segmented pass stitches: the scene's rail
+/// stations and every sensor's gauges (m).
+fn reach(site: &Site, line: &Line) -> [f64; 2] {
+    let stations = observers::shape_stations(line);
+    let points = site.instruments.sensors.iter().flat_map(|s| s.positions());
+    points
+        .chain(stations)
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], x| {
+            [a.min(x), b.max(x)]
+        })
 }
 
 /// The scenario as the recording's `scenario` metadata gives it.
@@ -308,30 +386,53 @@ impl PreparedPass {
     /// Run to the end (or the interrupt), each stretch to `sink`.
     pub fn run(&mut self, sink: &mut impl Sink, control: &RunControl) -> Result<PassOutcome, RunError> {
         let dt = self.scenario.dt_s;
-        let done = stretches::run(
-            &mut self.rails,
-            &mut self.observers,
-            self.steps,
-            dt,
-            sink,
-            &control.interrupt,
-            &control.progress,
-            control.threads,
-        )
+        let done = match &mut self.engine {
+            Engine::Whole { rails, observers } => stretches::run(
+                rails,
+                observers,
+                self.steps,
+                dt,
+                sink,
+                &control.interrupt,
+                &control.progress,
+                control.threads,
+            ),
+            Engine::Segmented(pass) => {
+                let Parsed {
+                    line,
+                    train,
+                    rail_defects,
+                    ..
+                } = &self.parsed;
+                let cx = segmented::Context {
+                    train,
+                    line,
+                    rail_defects,
+                    speed: self.scenario.speed_m_s(),
+                    dt,
+                };
+                pass.run(cx, self.steps, sink, control)
+            }
+        }
         .map_err(|e| match e {
             PassError::Sim(failure) if failure.is_numerical() => RunError::Numerical {
                 context: String::new(),
                 failure,
                 suspects: self.scenario.numerical_suspects(),
             },
+            PassError::Group(e) => train_error(&self.scenario, e),
             e => e.into(),
         })?;
+        let extremes = match &self.engine {
+            Engine::Whole { observers, .. } => observers.iter().map(|(_, t)| t.extremes.clone()).collect(),
+            Engine::Segmented(pass) => pass.extremes.clone(),
+        };
         Ok(PassOutcome {
             steps: done,
             planned_steps: self.steps,
             simulated_s: done as f64 * dt,
             interrupted: done < self.steps,
-            extremes: self.observers.iter().map(|(_, t)| t.extremes.clone()).collect(),
+            extremes,
         })
     }
 
@@ -375,37 +476,83 @@ impl PreparedPass {
 
     /// The steps of all rails, as [`RunControl::progress`] counts them.
     pub fn progress_total(&self) -> usize {
-        self.steps * self.rails.rails.len()
+        match &self.engine {
+            Engine::Whole { rails, .. } => self.steps * rails.rails.len(),
+            Engine::Segmented(pass) => {
+                pass.plan.groups.iter().map(|g| g.steps()).sum::<usize>() * pass.rails.len()
+            }
+        }
     }
 
-    /// Freedoms per rail of the first simulation's window (now).
+    /// The ties of the pass's window (of a segmented pass, its widest
+    /// group's).
+    pub fn window_ties(&self) -> usize {
+        match &self.engine {
+            Engine::Whole { .. } => self.pass.window_ties,
+            Engine::Segmented(pass) => pass
+                .plan
+                .groups
+                .iter()
+                .map(|g| g.pass.window_ties)
+                .max()
+                .unwrap_or(0),
+        }
+    }
+
+    /// The groups of cars the pass runs in (1: the whole train).
+    pub fn groups(&self) -> usize {
+        match &self.engine {
+            Engine::Whole { .. } => 1,
+            Engine::Segmented(pass) => pass.plan.groups.len(),
+        }
+    }
+
+    /// Freedoms per rail of the first simulation's window (now; of a
+    /// segmented pass, the most a group's window has had).
     pub fn dof_per_rail(&self) -> usize {
-        let first = &self.rails.sims[0];
-        first.dof() / first.track().rails.len()
+        match &self.engine {
+            Engine::Whole { rails, .. } => {
+                let first = &rails.sims[0];
+                first.dof() / first.track().rails.len()
+            }
+            Engine::Segmented(_) => self.dof_per_rail_range().1,
+        }
     }
 
     /// The fewest and the most freedoms per rail the first simulation's
-    /// window has had so far.
+    /// window has had so far (of a segmented pass, over its groups').
     pub fn dof_per_rail_range(&self) -> (usize, usize) {
-        let first = &self.rails.sims[0];
-        let (lo, hi) = first.dof_range();
-        let rails = first.track().rails.len();
-        (lo / rails, hi / rails)
+        match &self.engine {
+            Engine::Whole { rails, .. } => {
+                let first = &rails.sims[0];
+                let (lo, hi) = first.dof_range();
+                let rails = first.track().rails.len();
+                (lo / rails, hi / rails)
+            }
+            Engine::Segmented(pass) => pass.dof_range.unwrap_or((0, 0)),
+        }
     }
 
     /// The distance the train has run so far (m).
     pub fn distance_run(&self) -> f64 {
-        self.rails.sims[0].distance()
+        match &self.engine {
+            Engine::Whole { rails, .. } => rails.sims[0].distance(),
+            Engine::Segmented(pass) => pass.distance_run(),
+        }
     }
 
-    /// How often the first simulation's window has moved.
+    /// How often the first simulation's window has moved (of a segmented
+    /// pass, its groups' windows all together).
     pub fn window_shifts(&self) -> usize {
-        self.rails.sims[0].window_shifts()
+        match &self.engine {
+            Engine::Whole { rails, .. } => rails.sims[0].window_shifts(),
+            Engine::Segmented(pass) => pass.shifts,
+        }
     }
 
     /// The train's speed at the start (m/s).
     pub fn start_speed(&self) -> f64 {
-        self.rails.sims[0].speed_at(0.0)
+        self.scenario.speed_m_s()
     }
 
     /// The settings the pass runs with, by the names of the scenario's keys:
@@ -421,7 +568,9 @@ impl PreparedPass {
         });
         [
             ("dt_s", Value::from(self.scenario.dt_s)),
-            ("window_ties", Value::from(self.pass.window_ties)),
+            ("window_ties", Value::from(self.window_ties())),
+            ("segments", Value::from(self.scenario.segments.name())),
+            ("groups", Value::from(self.groups())),
             (
                 "elements_per_span",
                 site.elements_per_span().map_or(Value::Null, Value::from),
@@ -494,8 +643,11 @@ impl PreparedPass {
     /// Every wheel's result after `outcome`, by wheel.
     pub fn wheel_results(&self, outcome: &PassOutcome) -> Vec<WheelResult> {
         let mut out = Vec::new();
-        for (r, (rail, extremes)) in self.rails.rails.iter().zip(&outcome.extremes).enumerate() {
-            let work = self.rails.view(r).longitudinal_work().to_vec();
+        for (r, (rail, extremes)) in self.engine.rails().iter().zip(&outcome.extremes).enumerate() {
+            let work = match &self.engine {
+                Engine::Whole { rails, .. } => rails.view(r).longitudinal_work().to_vec(),
+                Engine::Segmented(pass) => pass.work[r].clone(),
+            };
             for (w, (placed, e)) in rail.wheels.iter().zip(extremes).enumerate() {
                 out.push(WheelResult {
                     id: placed.id,

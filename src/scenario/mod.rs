@@ -17,6 +17,7 @@
 //! rails = "coupled"                       # optional: the site's
 //! tie_model = "full"                      # optional: the site's (beam ties reduced or full)
 //! wheelsets = "complete"                  # optional: "split" (each truck side's wheels on their own)
+//! segments = 4                            # optional: "auto" ("whole", or groups of cars; run::segmented)
 //! window_ties = 40                        # optional: the train's own
 //! elements_per_span = 8                   # optional: the site's
 //! start_m = 1.0                           # optional: the leading axle's start (m, tie 0 at 0)
@@ -45,7 +46,7 @@ pub use crate::model::track::{Approach, Rails, TieModel};
 
 use crate::model::track::Line;
 use crate::model::wheelset::{Wheelset, Wheelsets};
-use crate::sim::train::Train;
+use crate::sim::train::{Cut, Segments, Train};
 use file::FileError;
 use grammar::GrammarError;
 use site::Site;
@@ -171,6 +172,12 @@ pub struct Scenario {
     /// The trucks' wheels: each side's on their own, or complete wheelsets
     /// (coupled rails only).
     pub wheelsets: Wheelsets,
+    /// One window for the whole train, or groups of cars stitched into one
+    /// pass ([`crate::run::segmented`]).
+    pub segments: Segments,
+    /// How a segmented pass's groups are cut; not a key (the files and the
+    /// command line take the default), for studies of the cut from Rust.
+    pub cut: Cut,
     /// The moving window's ties; `None`: the train plus its margins.
     pub window_ties: Option<usize>,
     /// Rail elements per tie span; `None`: the site's.
@@ -208,6 +215,7 @@ pub enum Key {
     Rails,
     TieModel,
     Wheelsets,
+    Segments,
     WindowTies,
     ElementsPerSpan,
     StartM,
@@ -219,13 +227,14 @@ pub enum Key {
 }
 
 impl Key {
-    pub const ALL: [Key; 14] = [
+    pub const ALL: [Key; 15] = [
         Key::SpeedKmH,
         Key::DtS,
         Key::ApproachTies,
         Key::Rails,
         Key::TieModel,
         Key::Wheelsets,
+        Key::Segments,
         Key::WindowTies,
         Key::ElementsPerSpan,
         Key::StartM,
@@ -245,6 +254,7 @@ impl Key {
             Key::Rails => "rails",
             Key::TieModel => "tie_model",
             Key::Wheelsets => "wheelsets",
+            Key::Segments => "segments",
             Key::WindowTies => "window_ties",
             Key::ElementsPerSpan => "elements_per_span",
             Key::StartM => "start_m",
@@ -265,6 +275,7 @@ impl Key {
             Key::Rails => "--rails",
             Key::TieModel => "--tie-model",
             Key::Wheelsets => "--wheelsets",
+            Key::Segments => "--segments",
             Key::WindowTies => "--window-ties",
             Key::ElementsPerSpan => "--elements-per-span",
             Key::StartM => "--at-m",
@@ -362,6 +373,8 @@ impl Scenario {
             rails: None,
             tie_model: None,
             wheelsets: Wheelsets::Split,
+            segments: Segments::Auto,
+            cut: Cut::default(),
             window_ties: None,
             elements_per_span: None,
             start_m: None,
@@ -637,6 +650,16 @@ impl Scenario {
                     key_error(key, value, &format!("must be one of {:?}", Wheelsets::NAMES))
                 })?;
             }
+            Key::Segments => {
+                let text = match value {
+                    toml::Value::Integer(n) => Some(n.to_string()),
+                    v => v.as_str().map(str::to_string),
+                };
+                self.segments = text
+                    .as_deref()
+                    .and_then(Segments::parse)
+                    .ok_or_else(|| key_error(key, value, Segments::RULE))?;
+            }
             Key::WindowTies => self.window_ties = Some(count()?),
             Key::ElementsPerSpan => self.elements_per_span = Some(count()?),
             Key::StartM => self.start_m = Some(number()?),
@@ -678,6 +701,14 @@ impl Scenario {
         some(
             Key::Wheelsets,
             (self.wheelsets != Wheelsets::Split).then(|| V::String(self.wheelsets.name().into())),
+        );
+        some(
+            Key::Segments,
+            match self.segments {
+                Segments::Auto => None,
+                Segments::Whole => Some(V::String("whole".into())),
+                Segments::Groups(n) => Some(V::Integer(n as i64)),
+            },
         );
         some(Key::WindowTies, self.window_ties.map(|n| V::Integer(n as i64)));
         some(
@@ -788,6 +819,8 @@ impl Scenario {
         let later = [
             Key::Rails,
             Key::TieModel,
+            Key::Wheelsets,
+            Key::Segments,
             Key::ElementsPerSpan,
             Key::DurationS,
             Key::RailDefects,
@@ -980,6 +1013,24 @@ mod tests {
         assert!(canonical.ends_with("distance_m=None\n"), "{canonical}");
         let with = s.clone().with_rails(Rails::Coupled);
         assert_ne!(with.identity(), s.identity());
+    }
+
+    #[test]
+    fn segments_are_whole_auto_or_a_count_and_part_of_the_identity() {
+        let mut s = Scenario::default();
+        assert_eq!(s.segments, Segments::Auto);
+        s.set("segments", &toml::Value::Integer(4)).unwrap();
+        assert_eq!(s.segments, Segments::Groups(4));
+        assert_ne!(s.identity(), Scenario::default().identity());
+        s.set("segments", &toml::Value::String("whole".into())).unwrap();
+        assert_eq!(s.segments, Segments::Whole);
+        let text = s.to_toml();
+        let back = Scenario::from_toml(&text, "s.toml", &OnDisk(PathBuf::from("."))).unwrap();
+        assert_eq!(back.segments, Segments::Whole, "{text}");
+        for bad in [toml::Value::Integer(0), toml::Value::String("some".into())] {
+            let e = s.set("segments", &bad).unwrap_err().to_string();
+            assert!(e.contains("key `segments`") && e.contains(Segments::RULE), "{e}");
+        }
     }
 
     #[test]

@@ -234,6 +234,8 @@ pub struct Simulation {
     dt: f64,
     speed: f64,
     time: f64,
+    /// Steps taken: the time is `steps_taken dt`.
+    steps_taken: u64,
     distance: f64,
     u: Vec<f64>,
     v: Vec<f64>,
@@ -390,6 +392,7 @@ impl Simulation {
             dt,
             speed,
             time: 0.0,
+            steps_taken: 0,
             distance: 0.0,
             u: Vec::new(),
             v: Vec::new(),

@@ -64,7 +64,10 @@ impl Simulation {
     pub fn step(&mut self) -> Result<(), SimError> {
         let c = Newmark::new(self.dt);
         let v0 = self.speed_at(self.time);
-        self.time += self.dt;
+        // counted, not summed: step k is at k dt exactly, as the DAQ's
+        // samples and a segmented pass's groups count it
+        self.steps_taken += 1;
+        self.time = self.steps_taken as f64 * self.dt;
         self.speed = self.speed_at(self.time);
         self.distance += 0.5 * (v0 + self.speed) * self.dt;
         self.follow_vehicles()?;

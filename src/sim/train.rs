@@ -162,14 +162,17 @@ pub struct TreadDefect {
 
 impl TreadDefect {
     /// The defect with its start at the arc position the placement gives,
-    /// for a wheel of radius `r` whose contact starts at track position `x0`.
-    fn placed(&self, x0: f64, r: f64) -> WheelDefect {
+    /// for a wheel of radius `r` whose contact starts at track position `x0`
+    /// in the whole train's run, on a run that starts after the wheel has
+    /// rolled `rolled` (m; a group of a segmented pass): the arc it has
+    /// rolled is taken off the start.
+    fn placed(&self, x0: f64, r: f64, rolled: f64) -> WheelDefect {
         let circumference = 2.0 * std::f64::consts::PI * r;
         let start = match self.placement {
             Placement::Phase(angle) => angle * r,
             Placement::StrikesAt(x) => x - x0,
-        }
-        .rem_euclid(circumference);
+        };
+        let start = (start - rolled).rem_euclid(circumference);
         let mut d = self.defect.clone();
         match &mut d {
             WheelDefect::Haversine { start: s, .. }
@@ -241,6 +244,27 @@ pub struct PlacedWheel {
     pub radius: f64,
 }
 
+/// Which of a train's trucks a simulation carries, and how far the train
+/// has run when it starts: the whole train from the start, or a group of
+/// a segmented pass (`crate::run::segmented`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    /// Trucks in train order ([`Train::truck_count`]).
+    pub trucks: std::ops::Range<usize>,
+    /// The distance the train has run (m) when this part's run starts.
+    pub rolled: f64,
+}
+
+impl Part {
+    /// Every truck of `train`, from the start.
+    pub fn whole(train: &Train) -> Self {
+        Self {
+            trucks: 0..train.truck_count(),
+            rolled: 0.0,
+        }
+    }
+}
+
 /// A truck (or lone test wheel) of a train: which car and truck, and its
 /// centre's distance behind the train's front coupler (m).
 struct TruckPlace<'a> {
@@ -269,9 +293,41 @@ impl Train {
         out
     }
 
+    /// The number of trucks (a lone test wheel counts as one).
+    pub fn truck_count(&self) -> usize {
+        self.trucks().len()
+    }
+
+    /// Each truck's car (counted from 0), in train order.
+    pub fn truck_cars(&self) -> Vec<usize> {
+        self.trucks().iter().map(|t| t.car - 1).collect()
+    }
+
+    /// Each car's front coupler's distance behind the train's front
+    /// coupler (m), and the train's rear coupler's last.
+    pub fn coupler_offsets(&self) -> Vec<f64> {
+        let mut at = 0.0;
+        let mut out = vec![0.0];
+        for car in &self.cars {
+            at += car.kind.length_over_couplers;
+            out.push(at);
+        }
+        out
+    }
+
+    /// The leading axle's distance behind the front coupler (m).
+    pub fn lead_axle_offset(&self) -> f64 {
+        self.axle_offsets().first().copied().unwrap_or(0.0)
+    }
+
     /// Every axle's distance behind the front coupler (m), in train order.
     fn axle_offsets(&self) -> Vec<f64> {
-        self.trucks()
+        self.axle_offsets_of(&(0..self.truck_count()))
+    }
+
+    /// The axles of `trucks`, as [`Self::axle_offsets`].
+    fn axle_offsets_of(&self, trucks: &std::ops::Range<usize>) -> Vec<f64> {
+        self.trucks()[trucks.clone()]
             .iter()
             .flat_map(|t| {
                 t.kind
@@ -317,20 +373,21 @@ impl Train {
         }
     }
 
-    /// The vehicles of one rail with the leading axle at `lead_x`: the
-    /// riders (one per truck side, in train order, on track rail `rail`)
-    /// and their wheels.
+    /// The vehicles of one rail of `part` of the train, whose leading
+    /// axle starts the whole train's run at `lead_x`: the riders (one per
+    /// truck side, in train order, on track rail `rail`) and their wheels.
     pub fn riders(
         &self,
         side: Side,
         rail: usize,
         lead_x: f64,
+        part: &Part,
     ) -> Result<(Vec<Rider>, Vec<PlacedWheel>), (WheelId, VehicleError)> {
         let Some(&first) = self.axle_offsets().first() else {
             return Ok((Vec::new(), Vec::new()));
         };
         let (mut riders, mut wheels) = (Vec::new(), Vec::new());
-        for t in self.trucks() {
+        for t in self.trucks().drain(part.trucks.clone()) {
             let id = |axle| WheelId {
                 car: t.car,
                 truck: t.truck,
@@ -342,13 +399,13 @@ impl Train {
             let centre = lead_x - (t.offset - first);
             let mut defects = Vec::new();
             for (a, w) in vehicle.wheels.iter().enumerate() {
-                let (treads, placed) = self.place_wheel(id(a + 1), centre, w);
+                let (treads, placed) = self.place_wheel(id(a + 1), centre, w, part.rolled);
                 defects.push(treads);
                 wheels.push(placed);
             }
             riders.push(Rider {
                 vehicle,
-                start: centre,
+                start: centre + part.rolled,
                 contact: self.contact_for(load),
                 defects,
                 rail,
@@ -357,14 +414,22 @@ impl Train {
         Ok((riders, wheels))
     }
 
-    /// Wheel `id` of a vehicle whose reference point is at `centre`: its
-    /// tread defects placed where it rolls, and its place.
-    fn place_wheel(&self, id: WheelId, centre: f64, w: &VehicleWheel) -> (Vec<WheelDefect>, PlacedWheel) {
+    /// Wheel `id` of a vehicle whose reference point starts the whole
+    /// train's run at `centre`, on a run that starts `rolled` later: its
+    /// tread defects placed where it rolls, and its place (in the whole
+    /// train's run).
+    fn place_wheel(
+        &self,
+        id: WheelId,
+        centre: f64,
+        w: &VehicleWheel,
+        rolled: f64,
+    ) -> (Vec<WheelDefect>, PlacedWheel) {
         let x = centre + w.offset;
         let treads = self
             .treads
             .get(&id)
-            .map(|ts| ts.iter().map(|t| t.placed(x, w.radius)).collect())
+            .map(|ts| ts.iter().map(|t| t.placed(x, w.radius, rolled)).collect())
             .unwrap_or_default();
         let placed = PlacedWheel {
             id,
@@ -382,12 +447,13 @@ impl Train {
         &self,
         wheelset: &ReducedWheelset,
         lead_x: f64,
+        part: &Part,
     ) -> Result<TruckRiders, (WheelId, VehicleError)> {
         let Some(&first) = self.axle_offsets().first() else {
             return Ok((Vec::new(), [Vec::new(), Vec::new()]));
         };
         let (mut riders, mut wheels) = (Vec::new(), [Vec::new(), Vec::new()]);
-        for t in self.trucks() {
+        for t in self.trucks().drain(part.trucks.clone()) {
             let id = |axle, side| WheelId {
                 car: t.car,
                 truck: t.truck,
@@ -407,13 +473,14 @@ impl Train {
             let centre = lead_x - (t.offset - first);
             let mut defects = Vec::new();
             for (k, w) in vehicle.wheels.iter().enumerate() {
-                let (treads, placed) = self.place_wheel(id(k % 2 + 1, Side::BOTH[w.rail]), centre, w);
+                let (treads, placed) =
+                    self.place_wheel(id(k % 2 + 1, Side::BOTH[w.rail]), centre, w, part.rolled);
                 defects.push(treads);
                 wheels[w.rail].push(placed);
             }
             riders.push(Rider {
                 vehicle,
-                start: centre,
+                start: centre + part.rolled,
                 contact: self.contact,
                 defects,
                 rail: 0,
@@ -440,6 +507,75 @@ pub const LEAD_IN: f64 = 3.0;
 
 /// How far past the site's last tie the trailing axle ends (m).
 pub const LEAD_OUT: f64 = 1.0;
+
+/// Trains of more cars than this are segmented by `auto`.
+pub const AUTO_CARS: usize = 8;
+
+/// Cars a group of an `auto` segmentation holds (the last may hold fewer).
+pub const AUTO_GROUP_CARS: usize = 2;
+
+/// How a train's pass is run: in one window, or cut at couplings into
+/// groups of cars (`crate::run::segmented`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Segments {
+    /// One window for the whole train.
+    Whole,
+    /// Whole up to [`AUTO_CARS`] cars, else groups of [`AUTO_GROUP_CARS`].
+    Auto,
+    /// This many groups of cars, as even as the cars allow.
+    Groups(usize),
+}
+
+impl Segments {
+    /// The scenario key's rule.
+    pub const RULE: &'static str = "must be \"whole\", \"auto\" or a number of groups >= 1";
+
+    /// Its name in a scenario (the number of groups as a number).
+    pub fn name(self) -> String {
+        match self {
+            Segments::Whole => "whole".into(),
+            Segments::Auto => "auto".into(),
+            Segments::Groups(n) => n.to_string(),
+        }
+    }
+
+    /// `whole`, `auto` or a number of groups.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text {
+            "whole" => Some(Segments::Whole),
+            "auto" => Some(Segments::Auto),
+            n => n.parse().ok().filter(|&n| n >= 1).map(Segments::Groups),
+        }
+    }
+
+    /// The groups a train of `cars` cars runs in (1: the whole train).
+    pub fn groups_for(self, cars: usize) -> usize {
+        match self {
+            Segments::Whole => 1,
+            Segments::Auto if cars > AUTO_CARS => cars.div_ceil(AUTO_GROUP_CARS),
+            Segments::Auto => 1,
+            Segments::Groups(n) => n.min(cars).max(1),
+        }
+    }
+}
+
+/// How the groups of a segmented pass are cut: the trucks of each
+/// neighbouring group a group carries as guards, and the track its run
+/// covers before it is first needed (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cut {
+    pub guard_trucks: usize,
+    pub run_in_m: f64,
+}
+
+impl Default for Cut {
+    fn default() -> Self {
+        Self {
+            guard_trucks: 1,
+            run_in_m: 10.0,
+        }
+    }
+}
 
 /// Errors in putting a train on the track.
 #[derive(Debug, thiserror::Error)]
@@ -535,6 +671,22 @@ impl Pass {
         })
     }
 
+    /// This pass for `trucks` of `train` alone: the same start and
+    /// distance, in a window that leaves [`WINDOW_MARGIN`] beyond their
+    /// outermost wheels at each end. A window is centred on its wheels'
+    /// mean position ([`Simulation::on_line`]), which for a group with
+    /// guards lies off the middle of its span, so the window spans twice
+    /// the farther end's distance from the mean.
+    pub fn for_trucks(&self, train: &Train, line: &Line, trucks: &std::ops::Range<usize>) -> Self {
+        let axles = train.axle_offsets_of(trucks);
+        let mean = axles.iter().sum::<f64>() / axles.len().max(1) as f64;
+        let half = axles.iter().map(|a| (a - mean).abs()).fold(0.0, f64::max);
+        Self {
+            window_ties: ((2.0 * (half + WINDOW_MARGIN)) / site_spacing(line)).ceil() as usize + 1,
+            ..self.clone()
+        }
+    }
+
     /// The track beyond `train`'s outermost wheels at each end of the
     /// window (m): at least [`WINDOW_MARGIN`] by default.
     pub fn window_margin(&self, train: &Train, line: &Line) -> f64 {
@@ -568,12 +720,53 @@ impl Pass {
         speed: f64,
         dt: f64,
     ) -> Result<TrainRun, TrainError> {
+        self.build_part(train, line, rail_defects, speed, dt, &Part::whole(train))
+    }
+
+    /// The whole train's wheels on each rail, left then right, in the
+    /// order its simulations number them ([`Self::build`]), without
+    /// building them; each [`RailRun`] names rail `k` of simulation 0.
+    pub fn rail_runs(&self, train: &Train) -> Result<Vec<RailRun>, TrainError> {
+        let whole = Part::whole(train);
+        let vehicle = |(id, source)| TrainError::Vehicle { id, source };
+        let wheels = match &train.wheelset {
+            Some(wheelset) => {
+                train
+                    .truck_riders(&reduced_wheelset(wheelset)?, self.lead_x, &whole)
+                    .map_err(vehicle)?
+                    .1
+            }
+            None => {
+                let side = |s| {
+                    train
+                        .riders(s, 0, self.lead_x, &whole)
+                        .map(|(_, w)| w)
+                        .map_err(vehicle)
+                };
+                [side(Side::Left)?, side(Side::Right)?]
+            }
+        };
+        Ok(both_rails(wheels))
+    }
+
+    /// [`Self::build`] for `part` of the train: its trucks alone, placed
+    /// where the whole train has them after it has run `part.rolled` (this
+    /// pass's `lead_x` is the whole train's start).
+    pub fn build_part(
+        &self,
+        train: &Train,
+        line: &Line,
+        rail_defects: &[RailDefect],
+        speed: f64,
+        dt: f64,
+        part: &Part,
+    ) -> Result<TrainRun, TrainError> {
         if line.site.support.ties().len() < 2 {
             return Err(TrainError::NotDiscrete);
         }
         let riders = |side: Side, rail: usize| {
             train
-                .riders(side, rail, self.lead_x)
+                .riders(side, rail, self.lead_x, part)
                 .map_err(|(id, source)| TrainError::Vehicle { id, source })
         };
         let simulate = |riders: Vec<Rider>, side: Option<Side>| {
@@ -592,12 +785,9 @@ impl Pass {
                 if matches!(train.contact, ContactModel::Point(ContactLaw::LinearHertz { .. })) {
                     return Err(TrainError::WheelsetNeedsOneContactLaw);
                 }
-                let reduced = wheelset
-                    .model()
-                    .reduced(wheelset.modes_below_hz)
-                    .map_err(|e| TrainError::Wheelset(e.to_string()))?;
+                let reduced = reduced_wheelset(wheelset)?;
                 let (riders, wheels) = train
-                    .truck_riders(&reduced, self.lead_x)
+                    .truck_riders(&reduced, self.lead_x, part)
                     .map_err(|(id, source)| TrainError::Vehicle { id, source })?;
                 Ok(TrainRun::on_both_rails(simulate(riders, None)?, wheels))
             }
@@ -639,6 +829,29 @@ impl Pass {
     }
 }
 
+/// `wheelset` reduced to its wheels, journals and modes below its cut-off.
+fn reduced_wheelset(wheelset: &Wheelset) -> Result<ReducedWheelset, TrainError> {
+    wheelset
+        .model()
+        .reduced(wheelset.modes_below_hz)
+        .map_err(|e| TrainError::Wheelset(e.to_string()))
+}
+
+/// The left and the right rail's `wheels` as rails 0 and 1 of simulation 0.
+fn both_rails(wheels: [Vec<PlacedWheel>; 2]) -> Vec<RailRun> {
+    Side::BOTH
+        .into_iter()
+        .zip(wheels)
+        .enumerate()
+        .map(|(rail, (side, wheels))| RailRun {
+            side,
+            wheels,
+            sim: 0,
+            rail,
+        })
+        .collect()
+}
+
 /// A train's simulations: one per rail (independent rails) or one for both
 /// (coupled), and each rail's side and wheels.
 #[derive(Default)]
@@ -661,20 +874,9 @@ impl TrainRun {
     /// One simulation of both rails of a coupled track, with the left and
     /// the right rail's wheels.
     fn on_both_rails(sim: Simulation, wheels: [Vec<PlacedWheel>; 2]) -> Self {
-        let rails = Side::BOTH
-            .into_iter()
-            .zip(wheels)
-            .enumerate()
-            .map(|(rail, (side, wheels))| RailRun {
-                side,
-                wheels,
-                sim: 0,
-                rail,
-            })
-            .collect();
         Self {
             sims: vec![sim],
-            rails,
+            rails: both_rails(wheels),
         }
     }
 
@@ -829,7 +1031,7 @@ mod tests {
     #[test]
     fn wheels_are_placed_by_car_geometry() {
         let t = train(2);
-        let (riders, wheels) = t.riders(Side::Left, 0, 100.0).unwrap();
+        let (riders, wheels) = t.riders(Side::Left, 0, 100.0, &Part::whole(&t)).unwrap();
         assert_eq!(riders.len(), 4);
         let xs: Vec<f64> = wheels.iter().map(|w| w.x).collect();
         // car 1: trucks 2 m and 14 m behind its front, axles 0.89 m either side
@@ -873,14 +1075,14 @@ mod tests {
             },
         };
         let r = 0.4572;
-        let d = tread.placed(8.0, r);
+        let d = tread.placed(8.0, r, 0.0);
         // after rolling 2.3 m the contact point's arc is 2.3 m: the start
         assert!(d.depth(2.3 + 0.025, r) > 0.99e-4);
         let phased = TreadDefect {
             placement: Placement::Phase(std::f64::consts::PI),
             ..tread
         };
-        let WheelDefect::Haversine { start, .. } = phased.placed(8.0, r) else {
+        let WheelDefect::Haversine { start, .. } = phased.placed(8.0, r, 0.0) else {
             panic!()
         };
         assert!((start - std::f64::consts::PI * r).abs() < 1e-12);

@@ -55,6 +55,48 @@ pub struct WheelExtremes {
 /// the instrumented one, from the first gauge to the last.
 pub type Stretch = Option<[f64; 2]>;
 
+impl WheelExtremes {
+    /// The extremes of a wheel whose first contact force is its static
+    /// load `p`, at time `t` and position `x`.
+    pub fn starting(p: f64, t: f64, x: f64) -> Self {
+        Self {
+            static_load: p,
+            peak: p,
+            peak_time: t,
+            peak_x: x,
+            min: p,
+            site_peak: f64::NAN,
+            site_peak_time: f64::NAN,
+            site_peak_x: f64::NAN,
+        }
+    }
+
+    /// The extremes of a wheel of static load `static_load` not yet
+    /// observed (NaN).
+    pub fn unobserved(static_load: f64) -> Self {
+        Self {
+            peak: f64::NAN,
+            peak_time: f64::NAN,
+            peak_x: f64::NAN,
+            min: f64::NAN,
+            ..Self::starting(static_load, f64::NAN, f64::NAN)
+        }
+    }
+
+    /// Take in the contact force `p` at time `t` and position `x`, on
+    /// `stretch` or not.
+    pub fn update(&mut self, p: f64, t: f64, x: f64, stretch: Stretch) {
+        if self.peak.is_nan() || p > self.peak {
+            (self.peak, self.peak_time, self.peak_x) = (p, t, x);
+        }
+        self.min = if self.min.is_nan() { p } else { self.min.min(p) };
+        let on_site = stretch.is_some_and(|[a, b]| (a..=b).contains(&x));
+        if on_site && (self.site_peak.is_nan() || p > self.site_peak) {
+            (self.site_peak, self.site_peak_time, self.site_peak_x) = (p, t, x);
+        }
+    }
+}
+
 /// Update each wheel's extremes with the simulation's present contact
 /// forces; the first observation sets the static loads.
 fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView, stretch: Stretch) {
@@ -62,26 +104,9 @@ fn record_extremes(wheels: &mut Vec<WheelExtremes>, sim: &RailView, stretch: Str
     for (w, &p) in sim.contact_forces().iter().enumerate() {
         let x = sim.wheel_x(w);
         if w == wheels.len() {
-            wheels.push(WheelExtremes {
-                static_load: p,
-                peak: p,
-                peak_time: t,
-                peak_x: x,
-                min: p,
-                site_peak: f64::NAN,
-                site_peak_time: f64::NAN,
-                site_peak_x: f64::NAN,
-            });
+            wheels.push(WheelExtremes::starting(p, t, x));
         }
-        let e = &mut wheels[w];
-        if p > e.peak {
-            (e.peak, e.peak_time, e.peak_x) = (p, t, x);
-        }
-        e.min = e.min.min(p);
-        let on_site = stretch.is_some_and(|[a, b]| (a..=b).contains(&x));
-        if on_site && (e.site_peak.is_nan() || p > e.site_peak) {
-            (e.site_peak, e.site_peak_time, e.site_peak_x) = (p, t, x);
-        }
+        wheels[w].update(p, t, x, stretch);
     }
 }
 
@@ -218,6 +243,30 @@ pub struct TraceBlock {
     pub shapes: Vec<(f64, Vec<f64>)>,
 }
 
+impl TraceBlock {
+    /// Add a wheel's `[contact, x, rail_u, wheel_u]` to the present step.
+    pub fn push_wheel(&mut self, [p, x, rail_u, wheel_u]: [f64; 4]) {
+        self.contact.push(p);
+        self.x.push(x);
+        self.rail_u.push(rail_u);
+        self.wheel_u.push(wheel_u);
+    }
+}
+
+/// Wheel `w`'s truth of a [`TraceBlock`] now: its contact force, position,
+/// the rail's displacement under it (NaN off the window's rail) and its
+/// own displacement.
+pub fn wheel_truth(sim: &RailView, w: usize) -> [f64; 4] {
+    let (u, _, _) = sim.state();
+    let x = sim.wheel_x(w);
+    [
+        sim.contact_forces()[w],
+        x,
+        sim.rail_field(x, u).map_or(f64::NAN, |f| f.displacement),
+        u[sim.wheel_dof(w)],
+    ]
+}
+
 /// The full ground truth of a long run, streamed: every wheel at every
 /// step, drained block by block ([`Trace::take`]) so memory stays bounded,
 /// with each wheel's extremes kept for the whole run.
@@ -266,12 +315,7 @@ impl Observer for Trace {
         b.wheels = sim.wheel_count();
         b.times.push(sim.time());
         for w in 0..sim.wheel_count() {
-            let x = sim.wheel_x(w);
-            b.contact.push(sim.contact_forces()[w]);
-            b.x.push(x);
-            b.rail_u
-                .push(sim.rail_field(x, u).map_or(f64::NAN, |f| f.displacement));
-            b.wheel_u.push(u[sim.wheel_dof(w)]);
+            b.push_wheel(wheel_truth(sim, w));
         }
         if self.shape_every > 0 && self.steps.is_multiple_of(self.shape_every) {
             let shape = self

@@ -24,17 +24,24 @@ pub(super) enum StateSource {
     /// For a freedom new to the window: the same freedom of the rail node
     /// one tie spacing behind, or of the tie before.
     Behind(usize),
+    /// For a rail freedom that is no node of the old window but lies on its
+    /// rail (a node of a span meshed differently in the new window, as the
+    /// rear overhang is when the window's end passes an instrumented crib):
+    /// the old rail's field at the node, the nodal value `local` of
+    /// [`crate::model::beam::BeamField`], for its displacement, velocity
+    /// and acceleration alike.
+    OnRail { rail: usize, x: f64, local: usize },
     /// For a rail freedom new to the window whose position a spacing behind
     /// is no node of the old window (a span meshed differently from the one
-    /// behind it, as an instrumented crib is): the old rail's field there,
-    /// the nodal value `local` of [`crate::model::beam::BeamField`].
+    /// behind it): the old rail's field there, as [`Self::OnRail`].
     RailField { rail: usize, x: f64, local: usize },
     /// None: starts at zero.
     Rest,
 }
 
 /// Where each freedom of the new window takes its state from in the old
-/// one: the freedom of the same identity if the old window has it, else
+/// one: the freedom of the same identity if the old window has it; else a
+/// rail freedom the old rail reaches from the old rail's field there; else
 /// (for displacements, [`carry_state`]) the new rail span ahead from the
 /// rail one spacing behind it and the new tie from the tie before it (the
 /// track ahead of the vehicles is nearly at rest and, a tie spacing apart,
@@ -51,12 +58,25 @@ pub(super) fn state_sources(old: &Track, old_first: i64, new: &Track, new_first:
     let ties = new.spec.support.ties();
     let spacing = ties[ties.len() - 1].x - ties[ties.len() - 2].x;
     let spacing_nm = (spacing * 1e9).round() as i64;
+    let reaches = |rail: usize, x: f64| {
+        let nodes = &old.rails[rail].nodes;
+        nodes.first().is_some_and(|&a| a <= x) && nodes.last().is_some_and(|&b| x <= b)
+    };
     new.dof_keys(new_first)
         .into_iter()
         .map(|key| {
             let Some(key) = key else { return StateSource::Rest };
             if let Some(&g) = old_keys.get(&key) {
                 return StateSource::Same(g);
+            }
+            if let DofKey::Rail { rail, x_nm, local } = key
+                && reaches(rail, x_nm as f64 * 1e-9)
+            {
+                return StateSource::OnRail {
+                    rail,
+                    x: x_nm as f64 * 1e-9,
+                    local,
+                };
             }
             let behind = match key {
                 DofKey::Rail { rail, x_nm, local } => DofKey::Rail {
@@ -101,9 +121,10 @@ fn on_one_pattern(
 }
 
 /// Copy a state from the old window `old` to the new by [`state_sources`]:
-/// with the freedoms new to the window taken from behind if `ahead`
-/// (displacements), else zero (velocities and accelerations: a merged span
-/// starts at rest); vehicles as they are.
+/// freedoms on the old rail from its field, and the freedoms new to the
+/// window taken from behind if `ahead` (displacements), else zero
+/// (velocities and accelerations: a merged span starts at rest); vehicles
+/// as they are.
 pub(super) fn carry_state(
     sources: &[StateSource],
     old: &Track,
@@ -115,6 +136,9 @@ pub(super) fn carry_state(
     for (t, source) in to.iter_mut().zip(sources) {
         *t = match *source {
             StateSource::Same(g) => from[g],
+            StateSource::OnRail { rail, x, local } => old.rails[rail]
+                .field(x, from)
+                .map_or(0.0, |f| f.nodal_value(local)),
             StateSource::Behind(g) if ahead => from[g],
             StateSource::RailField { rail, x, local } if ahead => old.rails[rail]
                 .field(x, from)

@@ -57,6 +57,9 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     if let Some(w) = args.wheelsets.as_deref().and_then(Wheelsets::from_name) {
         s.wheelsets = w;
     }
+    if let Some(segments) = args.segments {
+        s.segments = segments;
+    }
     s.window_ties = args.window;
     s.elements_per_span = args.elements_per_span;
     s.length = match (args.distance_m, args.duration_s) {
@@ -216,7 +219,7 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{} on {}: {}, {}, {:.1} km/h, both rails ({}); {} dof per rail in a {}-tie window",
+        "{} on {}: {}, {}, {:.1} km/h, both rails ({}); {} dof per rail in {}",
         train.name,
         prepared.parsed.site.name,
         crate::plural(train.cars.len(), "car"),
@@ -224,7 +227,13 @@ fn report(args: &SimulateArgs, prepared: &PreparedPass, run: &RunFacts) -> Resul
         prepared.start_speed() * 3.6,
         prepared.parsed.line.site.rails.name(),
         range_text(prepared.dof_per_rail_range()),
-        pass.window_ties
+        match prepared.groups() {
+            1 => format!("a {}-tie window", prepared.window_ties()),
+            n => format!(
+                "{n} groups of cars, each in a window of up to {} ties",
+                prepared.window_ties()
+            ),
+        }
     );
     let simulated = run.outcome.simulated_s;
     let _ = write!(
@@ -362,7 +371,8 @@ fn summary_json(prepared: &PreparedPass, run: &RunFacts) -> serde_json::Value {
             "dof_per_rail": prepared.dof_per_rail(),
             "dof_per_rail_min": dof_min,
             "dof_per_rail_max": dof_max,
-            "window_ties": pass.window_ties,
+            "window_ties": prepared.window_ties(),
+            "groups": prepared.groups(),
             "steps": run.outcome.steps,
             "planned_steps": run.outcome.planned_steps,
             "interrupted": run.outcome.interrupted,

@@ -12,6 +12,7 @@ use anyhow::Result;
 use std::path::PathBuf;
 use wildtwin::model::wheelset::Wheelsets;
 use wildtwin::scenario::{Approach, Rails, TieModel};
+use wildtwin::sim::train::Segments;
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
@@ -58,6 +59,12 @@ pub struct SimulateArgs {
     /// wheels; needs coupled rails) [default: split].
     #[arg(long, value_parser = Wheelsets::NAMES)]
     wheelsets: Option<String>,
+    /// One window for the whole train (`whole`), or the train cut at
+    /// couplings into N groups of cars, each run in a window of its own and
+    /// stitched into one pass; `auto` cuts trains of more than 8 cars into
+    /// groups of 2 [default: auto].
+    #[arg(long, value_parser = parse_segments)]
+    segments: Option<Segments>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
@@ -201,5 +208,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             "--wheelsets applies to train runs: a --preset or --vehicle run has no trucks on two rails",
         ));
     }
+    if args.segments.is_some() {
+        return Err(input_error(
+            "--segments applies to train runs: a --preset or --vehicle run has no cars to cut",
+        ));
+    }
     vehicle::run(args)
+}
+
+/// `--segments`: `whole`, `auto` or a number of groups.
+fn parse_segments(text: &str) -> Result<Segments, String> {
+    Segments::parse(text).ok_or_else(|| format!("{text:?}: {}", Segments::RULE))
 }

@@ -1,0 +1,74 @@
+//! Benchmark: whole passes of long trains, segmented (`run::segmented`),
+//! over the 12-crib CP site at 88.5 km/h with the defaults (the site's own
+//! ties on the approaches, a step of 2e-5 s): loaded coal gondolas behind
+//! nothing, 5, 20, 60 and 130 cars, each cut into groups of two cars
+//! (`segments = "auto"`'s size), on all cores, no recording. Reports the
+//! wall time, the wall time per car (linear cost: these should agree) and
+//! per simulated second (the factor by which the run is slower than the
+//! train), and the groups' window sizes.
+//!
+//! Run with `cargo bench --bench long_train`; nothing is asserted.
+//! Arguments after `--` keep only the train lengths named (`cargo bench
+//! --bench long_train -- 5 20`).
+
+use std::path::Path;
+use std::time::Instant;
+use wildtwin::record::memory::DaqMemory;
+use wildtwin::run::{self, RunControl};
+use wildtwin::scenario::{Scenario, Source};
+use wildtwin::sim::train::Segments;
+
+fn consist(cars: usize) -> String {
+    format!(
+        r#"
+[consist]
+name = "{cars} loaded coal gondolas"
+seed = {cars}
+contact = "hertz"
+hertz_constant_n_per_m1_5 = 1.15e11
+
+[[car]]
+type = "coal-gondola-286k"
+load = "loaded"
+count = {cars}
+
+[[random_defect]]
+tread = "haversine-flat"
+share = 0.012
+length_mm = [25.0, 90.0]
+"#
+    )
+}
+
+fn main() {
+    let lengths: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let site = Source::read(Path::new("sites/cp-12-crib.toml")).expect("the 12-crib site");
+    for cars in [5, 20, 60, 130] {
+        if !lengths.is_empty() && !lengths.contains(&cars) {
+            continue;
+        }
+        let text = consist(cars);
+        let train = Source::text("consists/gondolas.toml", &text, Path::new("consists"));
+        let scenario = Scenario {
+            segments: Segments::Groups(cars.div_ceil(2)),
+            ..Scenario::new(site.clone(), train)
+        };
+        let start = Instant::now();
+        let mut prepared = run::prepare(&scenario).expect("the pass");
+        let mut memory = DaqMemory::default();
+        let outcome = prepared
+            .run(&mut memory, &RunControl::default())
+            .expect("the run");
+        let wall = start.elapsed().as_secs_f64();
+        let (lo, hi) = prepared.dof_per_rail_range();
+        println!(
+            "{cars:>4} cars: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s simulated); \
+             {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
+            wall / cars as f64,
+            wall / outcome.simulated_s,
+            outcome.simulated_s,
+            prepared.groups(),
+            prepared.window_ties(),
+        );
+    }
+}
