@@ -1,6 +1,6 @@
 //! Benchmark: whole passes of long trains, segmented (`run::segmented`),
 //! over the 12-crib CP site at 88.5 km/h with the defaults (the site's own
-//! ties on the approaches, a step of 2e-5 s): loaded coal gondolas behind
+//! ties on the approaches, or rigid ones, a step of 2e-5 s): loaded coal gondolas behind
 //! nothing, 5, 20, 60 and 130 cars, each cut into groups of two cars
 //! (`segments = "auto"`'s size), on all cores, no recording. Reports the
 //! wall time, the wall time per car (linear cost: these should agree) and
@@ -8,14 +8,17 @@
 //! train), and the groups' window sizes.
 //!
 //! Run with `cargo bench --bench long_train`; nothing is asserted.
-//! Arguments after `--` keep only the train lengths named (`cargo bench
-//! --bench long_train -- 5 20`).
+//! Arguments after `--` keep only the train lengths named, and `rigid`
+//! puts rigid ties on the approaches (the site keeps its own): `cargo
+//! bench --bench long_train -- rigid 5 20`; `unit` runs the shipped
+//! `consists/unit-coal-130-loaded.toml` (three locomotives and 130
+//! gondolas) with `segments = "auto"` instead.
 
 use std::path::Path;
 use std::time::Instant;
 use wildtwin::record::memory::DaqMemory;
 use wildtwin::run::{self, RunControl};
-use wildtwin::scenario::{Scenario, Source};
+use wildtwin::scenario::{Approach, Scenario, Source};
 use wildtwin::sim::train::Segments;
 
 fn consist(cars: usize) -> String {
@@ -41,8 +44,18 @@ length_mm = [25.0, 90.0]
 }
 
 fn main() {
-    let lengths: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let lengths: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let approach_ties = args.iter().any(|a| a == "rigid").then_some(Approach::Rigid);
     let site = Source::read(Path::new("sites/cp-12-crib.toml")).expect("the 12-crib site");
+    if args.iter().any(|a| a == "unit") {
+        let train = Source::read(Path::new("consists/unit-coal-130-loaded.toml")).expect("the unit train");
+        let scenario = Scenario {
+            approach_ties,
+            ..Scenario::new(site, train)
+        };
+        return time_pass("133 vehicles (unit train)", &scenario, 133);
+    }
     for cars in [5, 20, 60, 130] {
         if !lengths.is_empty() && !lengths.contains(&cars) {
             continue;
@@ -51,24 +64,31 @@ fn main() {
         let train = Source::text("consists/gondolas.toml", &text, Path::new("consists"));
         let scenario = Scenario {
             segments: Segments::Groups(cars.div_ceil(2)),
+            approach_ties,
             ..Scenario::new(site.clone(), train)
         };
-        let start = Instant::now();
-        let mut prepared = run::prepare(&scenario).expect("the pass");
-        let mut memory = DaqMemory::default();
-        let outcome = prepared
-            .run(&mut memory, &RunControl::default())
-            .expect("the run");
-        let wall = start.elapsed().as_secs_f64();
-        let (lo, hi) = prepared.dof_per_rail_range();
-        println!(
-            "{cars:>4} cars: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s simulated); \
-             {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
-            wall / cars as f64,
-            wall / outcome.simulated_s,
-            outcome.simulated_s,
-            prepared.groups(),
-            prepared.window_ties(),
-        );
+        time_pass(&format!("{cars:>4} cars"), &scenario, cars);
     }
+}
+
+/// Prepare and run `scenario` of `cars` cars, and report its cost.
+fn time_pass(label: &str, scenario: &Scenario, cars: usize) {
+    let start = Instant::now();
+    let mut prepared = run::prepare(scenario).expect("the pass");
+    let mut memory = DaqMemory::default();
+    let outcome = prepared
+        .run(&mut memory, &RunControl::default())
+        .expect("the run");
+    let wall = start.elapsed().as_secs_f64();
+    let (lo, hi) = prepared.dof_per_rail_range();
+    println!(
+        "{label}, {:?} approach ties: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s \
+         simulated); {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
+        scenario.approach_ties.unwrap_or(Approach::AsSite),
+        wall / cars as f64,
+        wall / outcome.simulated_s,
+        outcome.simulated_s,
+        prepared.groups(),
+        prepared.window_ties(),
+    );
 }

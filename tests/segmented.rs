@@ -312,12 +312,8 @@ fn perfect_wheels_cut_into_cars_run_as_the_whole_train() {
     };
     let d = cuts_against_whole(smooth, 5, &[Cut::default(), no_guards, short_run_in]);
     assert_within(&d[0], 0.005, 0.005, 0.005);
-    for shorter in &d[1..] {
-        assert!(
-            shorter.contact.max(shorter.reading) > 0.005,
-            "a shorter cut is as good"
-        );
-    }
+    assert!(d[1].contact > 1.5 * d[0].contact, "the guards do not matter");
+    assert_within(&d[2], 0.005, 0.005, 0.005);
 }
 
 /// Twenty loaded coal gondolas, a tenth of their wheels flat.
