@@ -20,13 +20,15 @@
 //!   `acceleration` has no truth and is not scored): a missed alarm is a
 //!   labelled wheel without the alarm, a false alarm the converse.
 //!
-//! The truth comes from a recording's truth topics ([`read_truth`]), or
-//! from a run kept in memory ([`TruthMemory`], for sweeps).
+//! The truth comes from a recording's truth topics ([`read_truth`], in one
+//! streaming pass), or from a run kept in memory ([`TruthMemory`], for
+//! sweeps); either holds what the recording's [`TruthRecord`] keeps: by
+//! default the wheels near the site, at every step.
 
 use crate::instrument::DaqSamples;
 use crate::record::Sink;
-use crate::record::read::{Content, Contents, doubles};
-use crate::record::{RecordError, Setup, wheel_field};
+use crate::record::read::{Content, Contents, Ends, TopicMessage, doubles};
+use crate::record::{RecordError, Setup, TruthRecord, wheel_field};
 use crate::sim::truth::{TraceBlock, WheelExtremes};
 use detector::{Measure, Rail, Recording, Report, WheelReading};
 use serde::Serialize;
@@ -40,12 +42,36 @@ pub struct EvaluateError {
     pub what: String,
 }
 
-/// One rail's truth: time, and per wheel its contact force and position.
+/// A wheel's truth where it was recorded: the instants, and at each its
+/// contact force and contact position.
+#[derive(Clone, Debug, Default)]
+pub struct WheelTruth {
+    pub time: Vec<f64>,
+    pub force: Vec<f64>,
+    pub x: Vec<f64>,
+}
+
+impl WheelTruth {
+    /// Whether `t` lies within the instants it was recorded at.
+    fn covers(&self, t: f64) -> bool {
+        self.time.first().is_some_and(|&a| a <= t) && self.time.last().is_some_and(|&b| t <= b)
+    }
+
+    /// Cut to the instants it has both values for (a recording cut between
+    /// a step's force and position messages has one more of one).
+    fn cut_to_common_instants(&mut self) {
+        let n = self.time.len().min(self.force.len()).min(self.x.len());
+        self.time.truncate(n);
+        self.force.truncate(n);
+        self.x.truncate(n);
+    }
+}
+
+/// One rail's truth: per wheel (named as on the truth topics) its series,
+/// and its static load.
 #[derive(Clone, Debug, Default)]
 pub struct RailTruth {
-    pub time: Vec<f64>,
-    pub force: BTreeMap<String, Vec<f64>>,
-    pub x: BTreeMap<String, Vec<f64>>,
+    pub wheels: BTreeMap<String, WheelTruth>,
     /// Static loads from the `wheels` metadata (N).
     pub static_load: BTreeMap<String, f64>,
 }
@@ -53,18 +79,74 @@ pub struct RailTruth {
 /// The truth of a recording, per rail.
 pub type Truth = BTreeMap<Rail, RailTruth>;
 
-/// Read the truth topics and the wheels' static loads. A damaged or
-/// truncated recording gives the truth that precedes the damage (every
-/// column cut to the instants all have), and says so in the second value.
-pub fn read_truth(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
+/// One message of a truth topic the evaluation reads: its rail, whether it
+/// is the contact force (else the contact positions), its time, and its
+/// wheels' values by name.
+pub struct TruthMessage<'a> {
+    pub rail: Rail,
+    pub force: bool,
+    pub t: f64,
+    pub values: Vec<(&'a str, f64)>,
+}
+
+impl<'a> TruthMessage<'a> {
+    /// The truth message `m` is, if it is one of a truth topic the
+    /// evaluation reads.
+    pub fn of(m: &'a TopicMessage) -> Option<Self> {
+        let (rail, force) = truth_topic(&m.channel.topic)?;
+        let fields = doubles(&m.data);
+        let &(1, t) = fields.first()? else {
+            return None;
+        };
+        let values = fields[1..]
+            .iter()
+            .filter_map(|&(number, v)| Some((m.channel.fields.get(number as usize)?.as_str(), v)))
+            .collect();
+        Some(TruthMessage {
+            rail,
+            force,
+            t,
+            values,
+        })
+    }
+}
+
+/// What [`for_each_truth`] met besides the messages.
+pub struct TruthRead {
+    /// The `wheels` metadata, if it was read.
+    pub wheels: Option<BTreeMap<String, String>>,
+    /// What was lost to damage, if anything (`FILE: ...`).
+    pub damage: Option<String>,
+    /// Whether any truth message was met.
+    pub any: bool,
+    /// Whether the recording says which truth it keeps (the `truth`
+    /// metadata): then no message means no wheel came near the site.
+    pub declared: bool,
+}
+
+/// Read the truth topics of a recording in one streaming pass, handing
+/// each message to `visit`: what is held is the visitor's, never the file.
+/// A damaged or truncated recording gives the truth that precedes the
+/// damage, and says so.
+pub fn for_each_truth(
+    source: impl std::io::Read,
+    ends: &Ends,
+    file: &str,
+    mut visit: impl FnMut(TruthMessage),
+) -> Result<TruthRead, EvaluateError> {
     let bad = |what: String| EvaluateError {
         file: file.into(),
         what,
     };
-    detector::reader::check_mcap(bytes, file).map_err(|e| bad(e.what))?;
-    let mut truth: Truth = BTreeMap::new();
+    detector::reader::check_mcap(ends, file).map_err(|e| bad(e.what))?;
+    let mut read = TruthRead {
+        wheels: None,
+        damage: None,
+        any: false,
+        declared: false,
+    };
     let (mut messages, mut stopped) = (0usize, None);
-    let mut contents = Contents::new(bytes);
+    let mut contents = Contents::new(source);
     for content in contents.by_ref() {
         let m = match content {
             Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
@@ -74,119 +156,148 @@ pub fn read_truth(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), E
             }
             Ok(Content::Message(m)) => m,
             Ok(Content::Metadata(m)) if m.name == "wheels" => {
-                static_loads(&mut truth, &m.metadata);
+                read.wheels = Some(m.metadata);
                 continue;
             }
-            Ok(Content::Metadata(_)) => continue,
+            Ok(Content::Metadata(m)) if m.name == "truth" => {
+                read.declared = true;
+                continue;
+            }
+            Ok(_) => continue,
         };
         messages += 1;
-        let Some((rail, force)) = truth_topic(&m.channel.topic) else {
-            continue;
-        };
-        let values = doubles(&m.data);
-        let Some(&(1, t)) = values.first() else {
-            continue;
-        };
-        let r = truth.entry(rail).or_default();
-        let columns = if force {
-            if r.time.last().is_none_or(|&last| t > last) {
-                r.time.push(t);
-            }
-            &mut r.force
-        } else {
-            &mut r.x
-        };
-        for &(number, v) in &values[1..] {
-            if let Some(name) = m.channel.fields.get(number as usize) {
-                columns.entry(name.clone()).or_default().push(v);
-            }
+        if let Some(truth) = TruthMessage::of(&m) {
+            read.any = true;
+            visit(truth);
         }
     }
-    let damage = detector::reader::loss(bytes, messages, stopped.as_ref(), contents.ended())
+    read.damage = detector::reader::loss(ends, messages, stopped.as_ref(), contents.ended())
         .map(|loss| format!("{file}: {loss}"));
-    if truth.is_empty() {
-        return Err(bad("has no /truth topics: nothing to evaluate against".into()));
+    Ok(read)
+}
+
+/// Read the truth topics and the wheels' static loads from the recording
+/// at `path` (named `file`), streaming. A damaged or truncated recording
+/// gives the truth that precedes the damage (every wheel cut to the
+/// instants it has both values for), and says so in the second value.
+pub fn read_truth(path: &std::path::Path, file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
+    let (ends, source) = detector::reader::open(path, file).map_err(|e| EvaluateError {
+        file: file.into(),
+        what: e.what,
+    })?;
+    truth_from(source, &ends, file)
+}
+
+/// [`read_truth`] of a recording's bytes.
+pub fn read_truth_bytes(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
+    truth_from(bytes, &Ends::of_bytes(bytes), file)
+}
+
+fn truth_from(
+    source: impl std::io::Read,
+    ends: &Ends,
+    file: &str,
+) -> Result<(Truth, Option<String>), EvaluateError> {
+    let mut truth: Truth = BTreeMap::new();
+    let read = for_each_truth(source, ends, file, |m| {
+        let wheels = &mut truth.entry(m.rail).or_default().wheels;
+        for (name, v) in m.values {
+            let w = wheels.entry(name.to_string()).or_default();
+            if m.force {
+                w.time.push(m.t);
+                w.force.push(v);
+            } else {
+                w.x.push(v);
+            }
+        }
+    })?;
+    if !(read.any || read.declared) {
+        return Err(EvaluateError {
+            file: file.into(),
+            what: "has no /truth topics: nothing to evaluate against".into(),
+        });
     }
-    if damage.is_some() {
-        truth.values_mut().for_each(cut_to_common_instants);
+    if let Some(wheels) = &read.wheels {
+        static_loads(&mut truth, wheels);
     }
-    for (rail, r) in &truth {
-        for (wheel, column) in r.force.iter().chain(&r.x) {
-            if column.len() != r.time.len() {
-                return Err(bad(format!(
-                    "/truth/{}: wheel {wheel} has {} values for {} instants",
-                    rail.name(),
-                    column.len(),
-                    r.time.len()
-                )));
+    for (rail, r) in truth.iter_mut() {
+        for (wheel, w) in r.wheels.iter_mut() {
+            if read.damage.is_some() {
+                w.cut_to_common_instants();
+            } else if w.x.len() != w.time.len() {
+                return Err(EvaluateError {
+                    file: file.into(),
+                    what: format!(
+                        "/truth/{}: wheel {wheel} has {} contact forces and {} positions",
+                        rail.name(),
+                        w.time.len(),
+                        w.x.len()
+                    ),
+                });
             }
         }
     }
-    Ok((truth, damage))
+    Ok((truth, read.damage))
 }
 
-/// Cut a rail's truth to the instants every column has (a recording cut
-/// between a step's force and position messages has one more of one).
-fn cut_to_common_instants(r: &mut RailTruth) {
-    let n = r
-        .force
-        .values()
-        .chain(r.x.values())
-        .map(Vec::len)
-        .fold(r.time.len(), usize::min);
-    r.time.truncate(n);
-    r.force
-        .values_mut()
-        .chain(r.x.values_mut())
-        .for_each(|c| c.truncate(n));
-}
-
-/// Each rail's true contact force and contact position at every step,
-/// kept in memory: the truth topics of a recording, for evaluating a run
-/// without writing it.
-#[derive(Clone, Debug, Default)]
+/// Each rail's true contact force and contact position at every step of
+/// the wheels a recording's [`TruthRecord`] keeps, kept in memory: the truth
+/// topics of a recording, for evaluating a run without writing it.
+#[derive(Clone, Debug)]
 pub struct TruthMemory {
-    /// Per rail: the step times, and per step one contact force and one
-    /// position per wheel.
-    pub rails: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
-}
-
-impl Sink for TruthMemory {
-    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], _rate: f64) -> Result<(), RecordError> {
-        self.rails
-            .resize(rails.len().max(self.rails.len()), Default::default());
-        for ((times, force, x), (_, block)) in self.rails.iter_mut().zip(rails) {
-            times.extend_from_slice(&block.times);
-            force.extend_from_slice(&block.contact);
-            x.extend_from_slice(&block.x);
-        }
-        Ok(())
-    }
+    record: TruthRecord,
+    /// Per rail, per wheel (in the rail's order).
+    rails: Vec<Vec<WheelTruth>>,
 }
 
 impl TruthMemory {
-    /// The truth as [`read_truth`] reads it from the
-    /// recording of this run: per rail and wheel (named as on the truth
-    /// topics) the force and position series, and the static loads.
+    /// The memory of the truth `record` keeps.
+    pub fn new(record: TruthRecord) -> Self {
+        Self {
+            record,
+            rails: Vec::new(),
+        }
+    }
+
+    /// The truth as [`read_truth`] reads it from the recording of this
+    /// run: per rail and wheel (named as on the truth topics) the force
+    /// and position series, and the static loads.
     pub fn truth(&self, setup: &Setup, extremes: &[Vec<WheelExtremes>]) -> Truth {
         let mut truth = Truth::new();
-        for ((rail, (times, force, x)), ext) in setup.rails.iter().zip(&self.rails).zip(extremes) {
+        for ((rail, wheels), ext) in setup.rails.iter().zip(&self.rails).zip(extremes) {
             let side = Rail::parse(rail.side.name()).expect("a rail is left or right");
-            let n = rail.wheels.len();
-            let mut r = RailTruth {
-                time: times.clone(),
-                ..RailTruth::default()
-            };
-            for (w, (wheel, e)) in rail.wheels.iter().zip(ext).enumerate() {
+            let mut r = RailTruth::default();
+            for ((wheel, w), e) in rail.wheels.iter().zip(wheels).zip(ext) {
                 let name = wheel_field(&wheel.id);
-                r.force
-                    .insert(name.clone(), force.iter().skip(w).step_by(n).copied().collect());
-                r.x.insert(name.clone(), x.iter().skip(w).step_by(n).copied().collect());
+                if !w.time.is_empty() {
+                    r.wheels.insert(name.clone(), w.clone());
+                }
                 r.static_load.insert(name, e.static_load);
             }
             truth.insert(side, r);
         }
         truth
+    }
+}
+
+impl Sink for TruthMemory {
+    fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], _rate: f64) -> Result<(), RecordError> {
+        self.rails.resize(rails.len().max(self.rails.len()), Vec::new());
+        for (wheels, (_, block)) in self.rails.iter_mut().zip(rails) {
+            let n = block.wheels;
+            wheels.resize(n.max(wheels.len()), WheelTruth::default());
+            for (k, &t) in block.times.iter().enumerate() {
+                for (w, truth) in wheels.iter_mut().enumerate().take(n) {
+                    let x = block.x[k * n + w];
+                    if self.record.keeps_wheel_at(x) {
+                        truth.time.push(t);
+                        truth.force.push(block.contact[k * n + w]);
+                        truth.x.push(x);
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -341,10 +452,17 @@ pub fn truth_value(measure: Measure, site_peak: f64, static_load: f64) -> Option
 }
 
 /// The simulated wheel `w` was: the one nearest the reference point at the
-/// detected wheel's time, within [`MATCH_M`].
+/// detected wheel's time, within [`MATCH_M`], among those recorded then.
 fn matched<'a>(r: &'a RailTruth, w: &WheelReading, reference: f64) -> Option<&'a str> {
-    r.x.iter()
-        .map(|(name, x)| (name.as_str(), (at(&r.time, x, w.time_s) - reference).abs()))
+    r.wheels
+        .iter()
+        .filter(|(_, truth)| truth.covers(w.time_s))
+        .map(|(name, truth)| {
+            (
+                name.as_str(),
+                (at(&truth.time, &truth.x, w.time_s) - reference).abs(),
+            )
+        })
         .filter(|(_, d)| *d < MATCH_M)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(n, _)| n)
@@ -365,13 +483,13 @@ pub fn evaluate(
         let name = rail_truth.and_then(|r| matched(r, w, report.train.reference_m));
         let series = rail_truth
             .zip(name)
-            .and_then(|(r, n)| Some((r, r.force.get(n)?, r.x.get(n)?, n)));
+            .and_then(|(r, n)| Some((r, r.wheels.get(n)?, n)));
         let (windows_peak, site_peak, static_load) = match series {
-            Some((r, force, x, n)) => {
+            Some((r, truth, n)) => {
                 let windows: Vec<[f64; 2]> = w.readings.iter().map(|c| c.window_m).collect();
                 (
-                    peak_inside(force, x, &windows),
-                    peak_inside(force, x, &[zone(w.side)]),
+                    peak_inside(&truth.force, &truth.x, &windows),
+                    peak_inside(&truth.force, &truth.x, &[zone(w.side)]),
                     r.static_load.get(n).copied().unwrap_or(f64::NAN),
                 )
             }
@@ -410,7 +528,8 @@ pub fn evaluate(
     let mut crossed = Vec::new();
     for (rail, r) in truth {
         let [lo, hi] = zone(*rail);
-        for (name, x) in &r.x {
+        for (name, truth) in &r.wheels {
+            let x = &truth.x;
             let crossed_zone = x.first().is_some_and(|&a| a < lo) && x.last().is_some_and(|&b| b > hi);
             if crossed_zone {
                 crossed.push((*rail, name.clone()));

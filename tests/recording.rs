@@ -61,10 +61,14 @@ fn the_default_job_writes_a_recording_that_real_readers_accept() {
     ] {
         assert!(topics[topic].as_u64().unwrap_or(0) > 0, "{topic}: {topics}");
     }
-    // one DAQ message per 10 kHz sample, one truth message per 2e-5 s step
+    // one DAQ message per 10 kHz sample; a truth message per 2e-5 s step
+    // while a wheel is near the site (the_truth_keeps_the_wheels_near_...)
     let daq = topics["/daq/left"].as_u64().unwrap();
     let truth = topics["/truth/left/contact_force"].as_u64().unwrap();
-    assert_eq!((truth - 1) / (daq - 1), 5, "{daq} DAQ and {truth} truth messages");
+    assert!(
+        truth > daq && truth < 5 * daq,
+        "{daq} DAQ and {truth} truth messages"
+    );
     // the DAQ fields are the site's sensors (time_s is 0 in the first message)
     let fields: Vec<&str> = v["fields"]["/daq/left"]
         .as_array()
@@ -260,6 +264,157 @@ fn collect_panels<'a>(node: &'a serde_json::Value, out: &mut Vec<&'a str>) {
     }
 }
 
+/// `RAIL/WHEEL` and its `(time, contact force, position)` samples.
+type KeptWheel = (String, Vec<[f64; 3]>);
+
+/// Each wheel's truth as the recording keeps it, and the `truth` metadata.
+fn kept_truth(path: &Path) -> (Vec<KeptWheel>, serde_json::Value) {
+    let (truth, damage) = wildtwin::evaluate::read_truth(path, "kept").unwrap();
+    assert!(damage.is_none(), "{damage:?}");
+    let mut wheels = Vec::new();
+    for (rail, r) in truth {
+        for (name, w) in r.wheels {
+            let samples = (0..w.time.len())
+                .map(|k| [w.time[k], w.force[k], w.x[k]])
+                .collect();
+            wheels.push((format!("{}/{name}", rail.name()), samples));
+        }
+    }
+    let meta = python_check(path)["metadata"]["truth"].clone();
+    (wheels, meta)
+}
+
+/// By default a recording keeps a wheel's truth while its contact is within
+/// 3 m of the site's sensors, every step, exactly as `--truth all` has it
+/// there; `--truth-rate` keeps every n-th step of it.
+#[test]
+fn the_truth_keeps_the_wheels_near_the_site_unless_asked_for_all() {
+    let dir = scratch("truth");
+    let run = |name: &str, extra: &[&str]| {
+        let path = dir.join(name);
+        let mut args = vec![
+            "simulate",
+            "--distance-m",
+            "9",
+            "--out",
+            path.to_str().unwrap(),
+            "--progress",
+            "never",
+        ];
+        args.extend_from_slice(extra);
+        let o = wildtwin(&args);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        path
+    };
+    let near = run("near.mcap", &[]);
+    let all = run("all.mcap", &["--truth", "all"]);
+    // dt 2e-5 s: 50 kHz, kept every 10 steps
+    let decimated = run("decimated.mcap", &["--truth", "all", "--truth-rate", "5000"]);
+    let (near_wheels, near_meta) = kept_truth(&near);
+    let (all_wheels, all_meta) = kept_truth(&all);
+    let (decimated_wheels, decimated_meta) = kept_truth(&decimated);
+    assert_eq!(near_meta["wheels"], "near");
+    assert_eq!(
+        (all_meta["wheels"].as_str(), all_meta["every_steps"].as_str()),
+        (Some("all"), Some("1"))
+    );
+    assert_eq!(decimated_meta["every_steps"], "10");
+    let zone: [f64; 2] = ["from_m", "to_m"].map(|k| near_meta[k].as_str().unwrap().parse().unwrap());
+    // the site's sensors' span (their positions in the `channels`
+    // metadata) and 3 m on either side
+    let channels = &python_check(&near)["metadata"]["channels"];
+    let positions: Vec<f64> = ["left", "right"]
+        .iter()
+        .flat_map(|rail| {
+            serde_json::from_str::<Vec<serde_json::Value>>(channels[rail].as_str().unwrap()).unwrap()
+        })
+        .flat_map(|c| {
+            c["positions_m"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let span = positions
+        .iter()
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], &x| {
+            [a.min(x), b.max(x)]
+        });
+    assert!(
+        (zone[0] - (span[0] - 3.0)).abs() < 1e-9 && (zone[1] - (span[1] + 3.0)).abs() < 1e-9,
+        "{zone:?} {span:?}"
+    );
+    assert_eq!(all_wheels.len(), 8);
+    let steps = all_wheels[0].1.len();
+    assert!(steps > 10_000, "{steps} steps");
+    let near_of = |name: &str| {
+        near_wheels
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(&[][..], |(_, s)| &s[..])
+    };
+    let mut kept = 0;
+    for (name, every) in &all_wheels {
+        assert_eq!(every.len(), steps, "{name}: all keeps every step");
+        let inside: Vec<[f64; 3]> = every
+            .iter()
+            .copied()
+            .filter(|s| (zone[0]..=zone[1]).contains(&s[2]))
+            .collect();
+        assert_eq!(
+            near_of(name),
+            &inside[..],
+            "{name}: near keeps exactly the steps near the site"
+        );
+        kept += inside.len();
+    }
+    assert!(
+        near_wheels.len() >= 4,
+        "{} wheels reach the site in 9 m",
+        near_wheels.len()
+    );
+    assert!(
+        near_wheels
+            .iter()
+            .all(|(n, _)| all_wheels.iter().any(|(a, _)| a == n))
+    );
+    assert!(
+        kept < 8 * steps / 2,
+        "near kept {kept} of {} wheel steps",
+        8 * steps
+    );
+    for ((name, every), (_, decimated)) in all_wheels.iter().zip(&decimated_wheels) {
+        let tenth: Vec<[f64; 3]> = every.iter().step_by(10).copied().collect();
+        assert_eq!(decimated, &tenth, "{name}: every 10th step");
+    }
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+    assert!(
+        size(&near) < size(&all),
+        "{} against {} bytes",
+        size(&near),
+        size(&all)
+    );
+    // a rate faster than the simulation's is refused, naming the flag
+    let o = wildtwin(&["simulate", "--no-recording", "--truth-rate", "1e6"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = wildtwin(&[
+        "simulate",
+        "--truth-rate",
+        "1e6",
+        "--out",
+        dir.join("x.mcap").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("--truth-rate 1000000: must be"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(!dir.join("x.mcap").exists() && !dir.join("x.mcap.partial").exists());
+}
+
 #[test]
 fn the_same_inputs_give_the_same_bytes() {
     let dir = scratch("determinism");
@@ -269,6 +424,8 @@ fn the_same_inputs_give_the_same_bytes() {
             "simulate",
             "--distance-m",
             "0.5",
+            "--truth",
+            "all",
             "--out",
             path.to_str().unwrap(),
             "--progress",
@@ -280,6 +437,47 @@ fn the_same_inputs_give_the_same_bytes() {
     let (a, b) = (run("a.mcap"), run("b.mcap"));
     assert!(a.len() > 100_000, "{} bytes", a.len());
     assert!(a == b, "two runs of the same inputs differ");
+}
+
+/// A segmented pass's groups are stitched in the train's order whatever
+/// order they finish in: its recording is the same bytes on one thread
+/// (each group in turn) as on two (groups side by side).
+#[test]
+fn a_segmented_recording_is_the_same_bytes_on_one_thread_or_two() {
+    let dir = scratch("threads");
+    let run = |threads: &str| {
+        let path = dir.join(format!("threads-{threads}.mcap"));
+        let o = wildtwin(&[
+            "simulate",
+            "--consist",
+            "consists/cp-1988-test-loaded.toml",
+            "--segments",
+            "5",
+            "--approach-ties",
+            "rigid",
+            "--dt-s",
+            "5e-5",
+            "--distance-m",
+            "24",
+            "--threads",
+            threads,
+            "--out",
+            path.to_str().unwrap(),
+            "--progress",
+            "never",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+        assert_eq!(v["settings"]["groups"], 5);
+        std::fs::read(path).unwrap()
+    };
+    let (one, two) = (run("1"), run("2"));
+    assert!(one.len() > 100_000, "{} bytes", one.len());
+    assert!(one == two, "one thread and two give different recordings");
+    let o = wildtwin(&["simulate", "--threads", "0", "--no-recording"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("--threads 0"), "{}", text(&o.stderr));
 }
 
 #[test]

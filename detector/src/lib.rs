@@ -22,4 +22,4 @@ pub mod telegram;
 pub use config::{Config, ConfigError, DEFAULT_TOML, Measure, N_PER_KIP, Rule};
 pub use detect::{CribReading, DetectError, Report, TrainSummary, WheelReading, detect};
 pub use input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, Series, SeriesBuilder};
-pub use reader::{DaqBlock, ReadError, read_mcap};
+pub use reader::{DaqBlock, ReadError, read_mcap, read_mcap_file};

@@ -22,6 +22,7 @@
 use crate::input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
 use prost::Message as _;
 use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
 use std::rc::Rc;
 
 /// Why a recording cannot be read.
@@ -68,12 +69,131 @@ struct CalibrationEntry {
     window_to_m: Option<f64>,
 }
 
-/// What the data section holds for the detector.
+/// One rail's DAQ samples as they are read: from its block messages, or
+/// (while it has none) from its per-sample messages.
+#[derive(Default)]
+struct RailDaq {
+    blocks: BTreeMap<String, SeriesBuilder>,
+    samples: BTreeMap<String, SeriesBuilder>,
+    has_blocks: bool,
+    /// Blocks that do not decode or disagree with the layout.
+    malformed: usize,
+}
+
+/// What the data section holds for the detector, decoded as it is read.
 #[derive(Default)]
 struct Daq {
     metadata: HashMap<String, BTreeMap<String, String>>,
-    /// Per DAQ topic, its schema's field names and each message's payload.
-    topics: HashMap<String, (Vec<String>, Vec<Vec<u8>>)>,
+    /// The DAQ rate, once the `channels` metadata has given it.
+    rate: Option<f64>,
+    rails: BTreeMap<Rail, RailDaq>,
+    /// DAQ messages met before the rate was known: `(rail, block?, message)`.
+    early: Vec<(Rail, bool, TopicMessage)>,
+}
+
+/// The rail of a DAQ topic, and whether it is the rail's block topic.
+fn daq_topic(topic: &str) -> Option<(Rail, bool)> {
+    let rest = topic.strip_prefix("/daq/")?;
+    match rest.strip_suffix("/block") {
+        Some(rail) => Some((Rail::parse(rail)?, true)),
+        None => Some((Rail::parse(rest)?, false)),
+    }
+}
+
+/// The DAQ rate of the `channels` metadata, if it is a positive number.
+fn sample_rate(channels: &BTreeMap<String, String>) -> Option<f64> {
+    channels
+        .get("sample_rate_hz")
+        .and_then(|r| r.parse().ok())
+        .filter(|r: &f64| r.is_finite() && *r > 0.0)
+}
+
+impl Daq {
+    fn message(&mut self, rail: Rail, block: bool, m: TopicMessage) {
+        match self.rate {
+            Some(rate) => self.decode(rail, block, &m, rate),
+            None => self.early.push((rail, block, m)),
+        }
+    }
+
+    fn metadata(&mut self, m: mcap::records::Metadata) {
+        if m.name == "channels" && self.rate.is_none() {
+            self.rate = sample_rate(&m.metadata);
+            if let Some(rate) = self.rate {
+                for (rail, block, message) in std::mem::take(&mut self.early) {
+                    self.decode(rail, block, &message, rate);
+                }
+            }
+        }
+        self.metadata.insert(m.name, m.metadata);
+    }
+
+    fn decode(&mut self, rail: Rail, block: bool, m: &TopicMessage, rate: f64) {
+        let r = self.rails.entry(rail).or_default();
+        let builder = |name: &str| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate);
+        if block {
+            if !r.has_blocks {
+                // a rail with blocks needs none of its per-sample messages
+                r.has_blocks = true;
+                r.samples.clear();
+            }
+            let Ok(b) = DaqBlock::decode(&m.data[..]) else {
+                r.malformed += 1;
+                return;
+            };
+            let n = b.samples_per_channel.unwrap_or_default() as usize;
+            let block_rate = b.sample_rate_hz.unwrap_or_default();
+            if b.samples.len() != n * b.channels.len() || (block_rate - rate).abs() > 1e-9 * rate {
+                r.malformed += 1;
+                return;
+            }
+            for (i, name) in b.channels.iter().enumerate() {
+                r.blocks
+                    .entry(name.clone())
+                    .or_insert_with(|| builder(name))
+                    .push(b.start_time_s.unwrap_or_default(), &b.samples[i * n..(i + 1) * n]);
+            }
+            return;
+        }
+        if r.has_blocks {
+            return;
+        }
+        let fields = doubles(&m.data);
+        let Some(&(1, t)) = fields.first() else {
+            return;
+        };
+        for &(number, v) in &fields[1..] {
+            if let Some(name) = m.channel.fields.get(number as usize).filter(|n| !n.is_empty()) {
+                r.samples
+                    .entry(name.clone())
+                    .or_insert_with(|| builder(name))
+                    .push(t, &[v]);
+            }
+        }
+    }
+
+    /// Each channel's samples on `rail`: from the block messages, or
+    /// failing those from the per-sample messages.
+    fn rail_series(
+        &mut self,
+        rail: Rail,
+        file: &str,
+        issues: &mut Vec<Issue>,
+    ) -> BTreeMap<String, SeriesBuilder> {
+        let Some(r) = self.rails.remove(&rail) else {
+            return BTreeMap::new();
+        };
+        if r.malformed > 0 {
+            issues.push(Issue {
+                source: format!("{file}: /daq/{}/block", rail.name()),
+                message: format!(
+                    "{} blocks do not decode, or their sample count or rate disagrees with the layout: skipped",
+                    r.malformed
+                ),
+            });
+        }
+        if r.has_blocks { r.blocks } else { r.samples }
+    }
 }
 
 /// The largest record (or decompressed chunk) read (bytes). A damaged
@@ -81,16 +201,17 @@ struct Daq {
 /// header), and the `mcap` crate's readers would try to allocate it.
 pub const RECORD_LIMIT: usize = 256 << 20;
 
-/// The records of an MCAP file from its start, chunks unpacked and their
+/// The records of an MCAP file from its start, read from `source` as they
+/// are needed (the file is never held whole), chunks unpacked and their
 /// CRCs checked, no record larger than [`RECORD_LIMIT`]; the end magic is
 /// not required, so a truncated file gives what precedes the cut, then an
 /// error.
-pub struct Records<'a> {
+pub struct Records<R> {
     reader: mcap::sans_io::LinearReader,
-    rest: &'a [u8],
+    source: R,
 }
 
-pub fn records(bytes: &[u8]) -> Records<'_> {
+pub fn records<R: Read>(source: R) -> Records<R> {
     use mcap::sans_io::{LinearReader, LinearReaderOptions};
     Records {
         reader: LinearReader::new_with_options(
@@ -99,11 +220,26 @@ pub fn records(bytes: &[u8]) -> Records<'_> {
                 .with_validate_chunk_crcs(true)
                 .with_record_length_limit(RECORD_LIMIT),
         ),
-        rest: bytes,
+        source,
     }
 }
 
-impl Iterator for Records<'_> {
+/// Read into `buf` what `source` has, up to its length: fewer bytes only at
+/// the end of the source (0 there).
+fn fill(source: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match source.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+impl<R: Read> Iterator for Records<R> {
     type Item = mcap::McapResult<mcap::records::Record<'static>>;
 
     fn next(&mut self) -> Option<Self::Item> {
@@ -111,10 +247,10 @@ impl Iterator for Records<'_> {
         while let Some(event) = self.reader.next_event() {
             match event {
                 Ok(LinearReadEvent::ReadRequest(need)) => {
-                    let n = need.min(self.rest.len());
-                    self.reader.insert(n).copy_from_slice(&self.rest[..n]);
-                    self.reader.notify_read(n);
-                    self.rest = &self.rest[n..];
+                    match fill(&mut self.source, self.reader.insert(need)) {
+                        Ok(n) => self.reader.notify_read(n),
+                        Err(e) => return Some(Err(e.into())),
+                    }
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     return Some(mcap::parse_record(opcode, data).map(|r| r.into_owned()));
@@ -124,6 +260,64 @@ impl Iterator for Records<'_> {
         }
         None
     }
+}
+
+/// What the readers of a recording need of its ends besides its records:
+/// whether it is empty, starts with the MCAP magic, ends with it.
+#[derive(Clone, Copy, Debug)]
+pub struct Ends {
+    empty: bool,
+    head_magic: bool,
+    tail_magic: bool,
+}
+
+impl Ends {
+    pub fn of_bytes(bytes: &[u8]) -> Self {
+        Ends {
+            empty: bytes.is_empty(),
+            head_magic: bytes.starts_with(mcap::MAGIC),
+            tail_magic: bytes.ends_with(mcap::MAGIC),
+        }
+    }
+
+    /// The ends of a file (read from its start and its end; the file is
+    /// left at its start).
+    pub fn of_file(file: &mut std::fs::File) -> std::io::Result<Self> {
+        use std::io::{Seek, SeekFrom};
+        let len = file.seek(SeekFrom::End(0))?;
+        let magic = mcap::MAGIC.len() as u64;
+        let mut end = [0u8; 8];
+        let tail_magic = len >= magic && {
+            file.seek(SeekFrom::End(-(magic as i64)))?;
+            fill(file, &mut end[..magic as usize])? == magic as usize && end[..magic as usize] == *mcap::MAGIC
+        };
+        file.seek(SeekFrom::Start(0))?;
+        let mut head = [0u8; 8];
+        let got = fill(file, &mut head[..magic as usize])?;
+        file.seek(SeekFrom::Start(0))?;
+        Ok(Ends {
+            empty: len == 0,
+            head_magic: got == magic as usize && head[..got] == *mcap::MAGIC,
+            tail_magic,
+        })
+    }
+}
+
+/// A recording file opened for a streaming read: its ends checked by
+/// [`check_mcap`], and a buffered reader at its start. `file` names it in
+/// errors.
+pub fn open(
+    path: &std::path::Path,
+    file: &str,
+) -> Result<(Ends, std::io::BufReader<std::fs::File>), ReadError> {
+    let bad = |e: std::io::Error| ReadError {
+        file: file.into(),
+        what: format!("cannot read the file: {e}"),
+    };
+    let mut f = std::fs::File::open(path).map_err(bad)?;
+    let ends = Ends::of_file(&mut f).map_err(bad)?;
+    check_mcap(&ends, file)?;
+    Ok((ends, std::io::BufReader::with_capacity(1 << 20, f)))
 }
 
 /// A channel as the messages of [`Contents`] carry it.
@@ -148,24 +342,26 @@ pub struct TopicMessage {
 pub enum Content {
     Message(TopicMessage),
     Metadata(mcap::records::Metadata),
+    /// An attachment, by its name.
+    Attachment(String),
 }
 
-/// The messages (each with its channel) and metadata of a recording's
+/// The messages (each with its channel), metadata and attachments of a recording's
 /// data section, read with [`records`]. It stops at the data end
 /// ([`Contents::ended`] says whether it got there) or after the first
 /// error; a message on a channel not yet defined is an error.
-pub struct Contents<'a> {
-    records: Records<'a>,
+pub struct Contents<R> {
+    records: Records<R>,
     schemas: HashMap<u16, (String, Vec<String>)>,
     channels: HashMap<u16, Rc<ChannelInfo>>,
     ended: bool,
     failed: bool,
 }
 
-impl<'a> Contents<'a> {
-    pub fn new(bytes: &'a [u8]) -> Self {
+impl<R: Read> Contents<R> {
+    pub fn new(source: R) -> Self {
         Contents {
-            records: records(bytes),
+            records: records(source),
             schemas: HashMap::new(),
             channels: HashMap::new(),
             ended: false,
@@ -179,7 +375,7 @@ impl<'a> Contents<'a> {
     }
 }
 
-impl Iterator for Contents<'_> {
+impl<R: Read> Iterator for Contents<R> {
     type Item = mcap::McapResult<Content>;
 
     fn next(&mut self) -> Option<Self::Item> {
@@ -221,6 +417,7 @@ impl Iterator for Contents<'_> {
                     })));
                 }
                 Record::Metadata(m) => return Some(Ok(Content::Metadata(m))),
+                Record::Attachment { header, .. } => return Some(Ok(Content::Attachment(header.name))),
                 Record::DataEnd(_) => self.ended = true,
                 _ => {}
             }
@@ -232,10 +429,10 @@ impl Iterator for Contents<'_> {
 /// Refuse what is not an MCAP recording at all, naming it: an empty file,
 /// or one without the MCAP magic at its start. A damaged or truncated
 /// recording passes: its readers recover what precedes the damage.
-pub fn check_mcap(bytes: &[u8], file: &str) -> Result<(), ReadError> {
-    let what = if bytes.is_empty() {
+pub fn check_mcap(ends: &Ends, file: &str) -> Result<(), ReadError> {
+    let what = if ends.empty {
         "is empty (0 bytes): not an MCAP recording"
-    } else if !bytes.starts_with(mcap::MAGIC) {
+    } else if !ends.head_magic {
         "is not an MCAP file: it does not start with the MCAP magic"
     } else {
         return Ok(());
@@ -246,43 +443,24 @@ pub fn check_mcap(bytes: &[u8], file: &str) -> Result<(), ReadError> {
     })
 }
 
-/// The metadata and the DAQ topics' messages up to the data end (or the
-/// first damage).
-fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadError> {
-    check_mcap(bytes, file)?;
+/// The metadata and the DAQ topics' samples up to the data end (or the
+/// first damage), read from `source` in one pass.
+fn scan(source: impl Read, ends: &Ends, issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadError> {
+    check_mcap(ends, file)?;
     let mut out = Daq::default();
-    let mut blocked: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut messages = 0usize;
     let mut stopped = None;
-    let mut contents = Contents::new(bytes);
+    let mut contents = Contents::new(source);
     for content in contents.by_ref() {
         match content {
             Ok(Content::Message(m)) => {
                 messages += 1;
-                let topic = &m.channel.topic;
-                if !topic.starts_with("/daq/") {
-                    continue;
+                if let Some((rail, block)) = daq_topic(&m.channel.topic) {
+                    out.message(rail, block, m);
                 }
-                // a rail with blocks needs none of its per-sample messages
-                if let Some(rail) = topic.strip_suffix("/block") {
-                    if blocked.insert(rail.to_string()) {
-                        if let Some((_, list)) = out.topics.get_mut(rail) {
-                            *list = Vec::new();
-                        }
-                    }
-                }
-                if blocked.contains(topic.as_str()) {
-                    continue;
-                }
-                let (_, list) = out
-                    .topics
-                    .entry(topic.clone())
-                    .or_insert_with(|| (m.channel.fields.clone(), Vec::new()));
-                list.push(m.data.into_owned());
             }
-            Ok(Content::Metadata(m)) => {
-                out.metadata.insert(m.name, m.metadata);
-            }
+            Ok(Content::Metadata(m)) => out.metadata(m),
+            Ok(Content::Attachment(_)) => {}
             Err(e) => {
                 if messages == 0 && out.metadata.is_empty() {
                     return Err(ReadError {
@@ -295,7 +473,7 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadEr
             }
         }
     }
-    if let Some(message) = loss(bytes, messages, stopped.as_ref(), contents.ended()) {
+    if let Some(message) = loss(ends, messages, stopped.as_ref(), contents.ended()) {
         issues.push(Issue {
             source: file.into(),
             message,
@@ -309,7 +487,7 @@ fn scan(bytes: &[u8], issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadEr
 /// file that ends before its data-end record, or (the data whole) from a
 /// file cut after it; `None` when nothing was lost. Every reader (the
 /// detector's, `inspect`, `evaluate`) reports a damaged file so.
-pub fn loss(bytes: &[u8], messages: usize, stopped: Option<&mcap::McapError>, ended: bool) -> Option<String> {
+pub fn loss(ends: &Ends, messages: usize, stopped: Option<&mcap::McapError>, ended: bool) -> Option<String> {
     if let Some(e) = stopped {
         return Some(format!(
             "damaged or truncated after {messages} messages ({e}): read what precedes"
@@ -320,7 +498,7 @@ pub fn loss(bytes: &[u8], messages: usize, stopped: Option<&mcap::McapError>, en
             "ends after {messages} messages without its data-end record: truncated; read what precedes"
         ));
     }
-    (!bytes.ends_with(mcap::MAGIC))
+    (!ends.tail_magic)
         .then(|| "truncated after its data section: the summary is lost, the data are whole".into())
 }
 
@@ -370,21 +548,30 @@ pub fn doubles(data: &[u8]) -> Vec<(u32, f64)> {
 
 /// The detector's input from the bytes of a recording named `file`.
 pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
+    read_from(bytes, &Ends::of_bytes(bytes), file)
+}
+
+/// The detector's input from the recording at `path` (named `file`), read
+/// in one streaming pass: what it holds is the DAQ samples, never the file.
+pub fn read_mcap_file(path: &std::path::Path, file: &str) -> Result<Recording, ReadError> {
+    let (ends, source) = open(path, file)?;
+    read_from(source, &ends, file)
+}
+
+fn read_from(source: impl Read, ends: &Ends, file: &str) -> Result<Recording, ReadError> {
     let bad = |what: String| ReadError {
         file: file.into(),
         what,
     };
     let mut issues = Vec::new();
-    let contents = scan(bytes, &mut issues, file)?;
+    let mut contents = scan(source, ends, &mut issues, file)?;
     let channels = contents
         .metadata
         .get("channels")
+        .cloned()
         .ok_or_else(|| bad("has no `channels` metadata record: no DAQ layout to read".into()))?;
     let calibration = contents.metadata.get("calibration").cloned().unwrap_or_default();
-    let rate: f64 = channels
-        .get("sample_rate_hz")
-        .and_then(|r| r.parse().ok())
-        .filter(|r: &f64| r.is_finite() && *r > 0.0)
+    let rate = sample_rate(&channels)
         .ok_or_else(|| bad("metadata `channels`: key `sample_rate_hz` must be a positive number".into()))?;
     let mut recording = Recording::default();
     for rail in Rail::BOTH {
@@ -393,7 +580,7 @@ pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
         };
         let entries: Vec<ChannelEntry> = serde_json::from_str(list)
             .map_err(|e| bad(format!("metadata `channels`: key `{}`: {e}", rail.name())))?;
-        let mut series = rail_series(&contents, rail, rate, file, &mut issues);
+        let mut series = contents.rail_series(rail, file, &mut issues);
         for e in entries {
             let src = format!("{}/{}", rail.name(), e.name);
             let scale = Scale::of(e.scale_per_physical_unit);
@@ -451,64 +638,4 @@ pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
         .validate()
         .map_err(|e| bad(format!("metadata `channels`: {e}")))?;
     Ok(recording)
-}
-
-/// Each channel's samples on `rail`: from the block messages, or failing
-/// those from the per-sample messages.
-fn rail_series(
-    contents: &Daq,
-    rail: Rail,
-    rate: f64,
-    file: &str,
-    issues: &mut Vec<Issue>,
-) -> BTreeMap<String, SeriesBuilder> {
-    let mut out: BTreeMap<String, SeriesBuilder> = BTreeMap::new();
-    let topic = format!("/daq/{}/block", rail.name());
-    let blocks = contents.topics.get(&topic).map(|t| &t.1[..]).unwrap_or_default();
-    let mut malformed = 0;
-    for data in blocks {
-        let Ok(b) = DaqBlock::decode(&data[..]) else {
-            malformed += 1;
-            continue;
-        };
-        let n = b.samples_per_channel.unwrap_or_default() as usize;
-        let block_rate = b.sample_rate_hz.unwrap_or_default();
-        if b.samples.len() != n * b.channels.len() || (block_rate - rate).abs() > 1e-9 * rate {
-            malformed += 1;
-            continue;
-        }
-        for (i, name) in b.channels.iter().enumerate() {
-            out.entry(name.clone())
-                .or_insert_with(|| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate))
-                .push(b.start_time_s.unwrap_or_default(), &b.samples[i * n..(i + 1) * n]);
-        }
-    }
-    if malformed > 0 {
-        issues.push(Issue {
-            source: format!("{file}: {topic}"),
-            message: format!(
-                "{malformed} blocks do not decode, or their sample count or rate disagrees with the layout: skipped"
-            ),
-        });
-    }
-    if !blocks.is_empty() {
-        return out;
-    }
-    let Some((names, messages)) = contents.topics.get(&format!("/daq/{}", rail.name())) else {
-        return out;
-    };
-    for data in messages {
-        let fields = doubles(data);
-        let Some(&(1, t)) = fields.first() else {
-            continue;
-        };
-        for &(number, v) in &fields[1..] {
-            if let Some(name) = names.get(number as usize).filter(|n| !n.is_empty()) {
-                out.entry(name.clone())
-                    .or_insert_with(|| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate))
-                    .push(t, &[v]);
-            }
-        }
-    }
-    out
 }

@@ -102,16 +102,23 @@ fn alarm_line(w: &WheelReading) -> String {
     )
 }
 
-/// Rewrite the recording `bytes` (from `path`) with the report's topics.
-pub fn detector_topics(bytes: &[u8], path: &Path, report: &Report) -> Result<(), RecordError> {
+/// Rewrite the recording at `path` with the report's topics, copying it
+/// as it is read (never holding it whole).
+pub fn detector_topics(path: &Path, report: &Report) -> Result<(), RecordError> {
     let output = Output::check(path)?;
     let mcap = |source| RecordError::Mcap {
         path: path.display().to_string(),
         source,
     };
+    let source = std::fs::File::open(path).map_err(|e| mcap(e.into()))?;
     output.fill(|file| {
         let mut writer = write_options().create(BufWriter::new(file)).map_err(mcap)?;
-        copy(bytes, &mut writer, report).map_err(mcap)?;
+        copy(
+            std::io::BufReader::with_capacity(1 << 20, source),
+            &mut writer,
+            report,
+        )
+        .map_err(mcap)?;
         writer.finish().map_err(mcap)?;
         Ok(())
     })
@@ -205,7 +212,7 @@ fn report_channels<W: std::io::Write + std::io::Seek>(
 /// messages in their place in time and its `detector` metadata (levels
 /// and issues) at the end.
 fn copy<W: std::io::Write + std::io::Seek>(
-    bytes: &[u8],
+    source: impl std::io::Read,
     writer: &mut mcap::Writer<W>,
     report: &Report,
 ) -> mcap::McapResult<()> {
@@ -236,7 +243,7 @@ fn copy<W: std::io::Write + std::io::Seek>(
             Ok(())
         };
     let mut ended = false;
-    for record in detector::reader::records(bytes) {
+    for record in detector::reader::records(source) {
         match record? {
             Record::Schema { header, data } => {
                 writer.add_schema_with_id(header.id, &header.name, &header.encoding, &data)?;

@@ -8,7 +8,7 @@
 //! | --- | --- | --- |
 //! | `/daq/{left,right}` | `wildtwin.{Left,Right}RailDaq`: `time_s` and one double per sensor | DAQ |
 //! | `/daq/{left,right}/block` | `wildtwin.DaqBlock`: start time, rate, channel names, samples (channel-major), lossless | 10 per s |
-//! | `/truth/{left,right}/contact_force` | `wildtwin.WheelValues`: `time_s` and one double per wheel `c{car}_t{truck}_a{axle}` (N) | simulation |
+//! | `/truth/{left,right}/contact_force` | `wildtwin.WheelValues`: `time_s` and one double per wheel `c{car}_t{truck}_a{axle}` (N), of the wheels kept ([`TruthRecord`]) | simulation, or every `every_steps` |
 //! | `/truth/{left,right}/wheel_x` | the same, contact position along the track (m) | simulation |
 //! | `/truth/{left,right}/rail_displacement` | the same, rail displacement under the wheel (m, up) | simulation |
 //! | `/scene/transforms` | `foxglove.FrameTransforms`: a frame per car and per wheel | scene |
@@ -19,7 +19,9 @@
 //! Metadata records: `scenario` (inputs, software, seed), `calibration`
 //! (one JSON object per circuit), `channels` (per rail, the DAQ channels'
 //! kind, positions, unit and scale to the physical signal), `wheels` (per
-//! wheel its identity, static load and truth extremes). Attachments: the
+//! wheel its identity, static load and truth extremes), `truth` (which
+//! wheels the truth topics keep: `wheels` `near` between `from_m` and
+//! `to_m`, or `all`; `every_steps`). Attachments: the
 //! site and consist files.
 //!
 //! The file is written to `NAME.partial` and renamed when finished, so a
@@ -101,6 +103,59 @@ pub struct InputFile {
     pub data: Vec<u8>,
 }
 
+/// How far beyond the site's sensors a wheel's truth is recorded by
+/// default (m): past the detector's reach on either side of the
+/// instrumented stretch, so that each wheel is seen before and after it.
+pub const NEAR_SITE_M: f64 = 3.0;
+
+/// Which wheels' truth a recording keeps, and how often. By default the
+/// wheels whose contact is near the site (within [`NEAR_SITE_M`] of its
+/// sensors), at every simulation step: the wheels the detector is scored
+/// on. A long train's other wheels would make the recording big.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthRecord {
+    /// Only wheels whose contact lies within it (m); `None`: every wheel.
+    pub zone: Option<[f64; 2]>,
+    /// Every how many simulation steps (1: every step).
+    pub every: usize,
+}
+
+impl TruthRecord {
+    /// The wheels near `sensors`, every step (every wheel without sensors).
+    pub fn near(sensors: &[Sensor]) -> Self {
+        let zone = sensors
+            .iter()
+            .flat_map(Sensor::positions)
+            .fold(None, |z: Option<[f64; 2]>, x| match z {
+                None => Some([x, x]),
+                Some([a, b]) => Some([a.min(x), b.max(x)]),
+            })
+            .map(|[a, b]| [a - NEAR_SITE_M, b + NEAR_SITE_M]);
+        Self { zone, every: 1 }
+    }
+
+    /// Whether a wheel's truth is kept while its contact is at `x`.
+    pub fn keeps_wheel_at(&self, x: f64) -> bool {
+        self.zone.is_none_or(|[a, b]| (a..=b).contains(&x))
+    }
+
+    /// As the `truth` metadata gives it.
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::from([
+            (
+                "wheels".to_string(),
+                if self.zone.is_some() { "near" } else { "all" }.to_string(),
+            ),
+            ("every_steps".to_string(), self.every.to_string()),
+        ]);
+        if let Some([a, b]) = self.zone {
+            m.insert("from_m".into(), a.to_string());
+            m.insert("to_m".into(), b.to_string());
+        }
+        m
+    }
+}
+
 /// Everything a recording holds besides the streams.
 #[derive(Clone, Debug)]
 pub struct Setup {
@@ -114,6 +169,7 @@ pub struct Setup {
     /// Rail stations of the trace's shapes (m).
     pub stations: Vec<f64>,
     pub inputs: Vec<InputFile>,
+    pub truth: TruthRecord,
 }
 
 /// The channel ids of one rail.
@@ -137,6 +193,8 @@ pub struct Recorder {
     transforms: u16,
     log: u16,
     sequence: u32,
+    /// The simulation steps written, for the truth's [`TruthRecord::every`].
+    steps: usize,
     setup: Setup,
 }
 
@@ -358,6 +416,7 @@ impl Recorder {
             transforms: 0,
             log: 0,
             sequence: 0,
+            steps: 0,
             setup,
         };
         if let Err(e) = r.start() {
@@ -539,7 +598,11 @@ impl Recorder {
                 ])
                 .collect(),
         };
-        for m in [scenario, calibration, channels] {
+        let truth = mcap::records::Metadata {
+            name: "truth".into(),
+            metadata: self.setup.truth.metadata(),
+        };
+        for m in [scenario, calibration, channels, truth] {
             self.writer.write_metadata(&m).map_err(|e| self.mcap_error(e))?;
         }
         Ok(())
@@ -653,17 +716,12 @@ impl Recorder {
         let mut next_sample = vec![0usize; rails.len()];
         for k in 0..steps {
             let t = rails[0].1.times[k];
+            let truth = self.steps.is_multiple_of(self.setup.truth.every.max(1));
+            self.steps += 1;
             for (r, (daq, trace)) in rails.iter().enumerate() {
                 self.write_daq(r, daq, &mut next_sample[r], t + 1e-12, rate, &mut wire)?;
-                let n = trace.wheels;
-                let span = k * n..(k + 1) * n;
-                for (channel, values) in [
-                    (self.rails[r].contact, &trace.contact),
-                    (self.rails[r].wheel_x, &trace.x),
-                    (self.rails[r].rail_u, &trace.rail_u),
-                ] {
-                    wire.scalars(t, &values[span.clone()]);
-                    self.raw(channel, t, &wire.0)?;
+                if truth {
+                    self.write_truth(r, trace, k, &mut wire)?;
                 }
             }
             let shapes = &rails[0].1.shapes;
@@ -674,6 +732,37 @@ impl Recorder {
         }
         for (r, (daq, _)) in rails.iter().enumerate() {
             self.write_daq(r, daq, &mut next_sample[r], f64::INFINITY, rate, &mut wire)?;
+        }
+        Ok(())
+    }
+
+    /// Write rail `r`'s truth at step `k` of `trace`: the contact force,
+    /// position and rail displacement of the wheels the [`TruthRecord`]
+    /// keeps (each wheel its own field; no message when it keeps none).
+    fn write_truth(
+        &mut self,
+        r: usize,
+        trace: &TraceBlock,
+        k: usize,
+        wire: &mut Wire,
+    ) -> Result<(), RecordError> {
+        let (n, t, record) = (trace.wheels, trace.times[k], self.setup.truth);
+        let x = &trace.x[k * n..(k + 1) * n];
+        let kept = |w: &usize| record.keeps_wheel_at(x[*w]);
+        if !(0..n).any(|w| kept(&w)) {
+            return Ok(());
+        }
+        for (channel, values) in [
+            (self.rails[r].contact, &trace.contact),
+            (self.rails[r].wheel_x, &trace.x),
+            (self.rails[r].rail_u, &trace.rail_u),
+        ] {
+            wire.0.clear();
+            wire.double(1, t);
+            for w in (0..n).filter(kept) {
+                wire.double(w as u32 + 2, values[k * n + w]);
+            }
+            self.raw(channel, t, &wire.0)?;
         }
         Ok(())
     }

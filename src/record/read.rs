@@ -5,4 +5,4 @@
 //! metadata ([`Contents`], over the bounded record reader): the detector
 //! crate's reader serves the recorder's readers too.
 
-pub use detector::reader::{ChannelInfo, Content, Contents, TopicMessage, doubles, field_names};
+pub use detector::reader::{ChannelInfo, Content, Contents, Ends, TopicMessage, doubles, field_names};

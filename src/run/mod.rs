@@ -24,7 +24,7 @@ use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
 use crate::model::track::{Approach, Line, TieBody};
 use crate::record::memory::{DaqMemory, detector_recording};
-use crate::record::{InputFile, RecordError, Recorder, Setup, Sink};
+use crate::record::{InputFile, RecordError, Recorder, Setup, Sink, TruthRecord};
 use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
 use crate::scenario::{Key, Parsed, RunLength, Scenario, ScenarioError, defaults};
@@ -342,12 +342,18 @@ fn train_error(scenario: &Scenario, e: TrainError) -> RunError {
 }
 
 /// The stretch of track a segmented pass stitches: the scene's rail
-/// stations and every sensor's gauges (m).
+/// stations, every sensor's gauges and the stretch whose wheels' truth is
+/// recorded by default (m), so that a wheel there is in its group's run.
 fn reach(site: &Site, line: &Line) -> [f64; 2] {
     let stations = observers::shape_stations(line);
     let points = site.instruments.sensors.iter().flat_map(|s| s.positions());
+    let truth = TruthRecord::near(&site.instruments.sensors)
+        .zone
+        .into_iter()
+        .flatten();
     points
         .chain(stations)
+        .chain(truth)
         .fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], x| {
             [a.min(x), b.max(x)]
         })
@@ -581,6 +587,22 @@ impl PreparedPass {
             ("wheelsets", Value::from(self.scenario.wheelsets.name())),
             ("tie_modes_below_hz", cut_off.map_or(Value::Null, Value::from)),
             ("contact", Value::from(self.parsed.train.contact.describe())),
+            (
+                "truth",
+                Value::from(if self.setup.truth.zone.is_some() {
+                    "near"
+                } else {
+                    "all"
+                }),
+            ),
+            (
+                "truth_zone_m",
+                self.setup
+                    .truth
+                    .zone
+                    .map_or(Value::Null, |z| Value::from(z.to_vec())),
+            ),
+            ("truth_every_steps", Value::from(self.setup.truth.every)),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))

@@ -7,7 +7,7 @@ use super::PassError;
 use crate::instrument::calibration::{self, CircuitCalibration, StaticTrack};
 use crate::instrument::{Daq, Measurand, Sensor};
 use crate::model::track::Line;
-use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup};
+use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup, TruthRecord};
 use crate::scenario::site::Site;
 use crate::sim::train::{RailRun, Side, Train, WheelId};
 use crate::sim::truth::{Stretch, Trace};
@@ -148,5 +148,6 @@ pub fn setup(
         ties: line.site.support.ties().iter().map(|t| t.x).collect(),
         stations: shape_stations(line),
         inputs,
+        truth: TruthRecord::near(&site.instruments.sensors),
     }
 }

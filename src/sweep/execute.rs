@@ -94,7 +94,7 @@ fn finite(x: f64) -> Option<f64> {
 /// Run `scenario`, writing its recording to `recording` if given.
 pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRow>, RunStats), RunError> {
     let mut prepared = crate::run::prepare(scenario).map_err(failed)?;
-    let mut memory = (DaqMemory::default(), TruthMemory::default());
+    let mut memory = (DaqMemory::default(), TruthMemory::new(prepared.setup.truth));
     let control = RunControl::new(RailThreads::Caller);
     let (outcome, _) = prepared
         .record(recording, &mut memory, &control)
@@ -132,7 +132,10 @@ fn rows(
             let found = scores.wheels.iter().enumerate().find(|(k, s)| {
                 !used[*k] && s.side == side && s.truth_wheel.as_deref() == Some(name.as_str())
             });
-            let site_peak = peak_inside(&rail_truth.force[&name], &rail_truth.x[&name], &[zone]);
+            let site_peak = rail_truth
+                .wheels
+                .get(&name)
+                .map_or(f64::NAN, |w| peak_inside(&w.force, &w.x, &[zone]));
             let mut row = WheelRow::unread(wheel.id.car, wheel.id.truck, wheel.id.axle, rail.side.name());
             row.tread = tread_label(&pass.parsed.train, &wheel.id);
             row.static_load_n = rail_truth.static_load.get(&name).copied().and_then(finite);

@@ -5,7 +5,7 @@
 Validates every CRC (chunks, data and summary sections, attachments),
 decodes every message with its protobuf schema (the FileDescriptorSet in
 the file), and prints a JSON summary on stdout: messages per topic, the
-decoded field names of the DAQ topics, metadata names, attachments.
+field names present in each topic's messages, metadata, attachments.
 Exits non-zero on any failure.
 """
 
@@ -28,8 +28,12 @@ def main(path):
             if schema.encoding != "protobuf" or channel.message_encoding != "protobuf":
                 raise SystemExit(f"{channel.topic}: not protobuf")
             topics[channel.topic] = topics.get(channel.topic, 0) + 1
-            if channel.topic not in fields:
-                fields[channel.topic] = [d.name for d, _ in decoded.ListFields()]
+            # every field any message of the topic has (a truth message
+            # carries only the wheels near the site), in order of meeting
+            names = fields.setdefault(channel.topic, [])
+            for d, _ in decoded.ListFields():
+                if d.name not in names:
+                    names.append(d.name)
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         attachments = {a.name: len(a.data) for a in reader.iter_attachments()}
     counted = sum(topics.values())

@@ -49,27 +49,21 @@ pub fn config(path: Option<&Path>) -> Result<Config> {
     Config::from_toml(&name, &text).map_err(|e| super::input_error(e.to_string()))
 }
 
-/// A recording read for the detector: its bytes, its channels and the
-/// detector's report of them.
+/// A recording read for the detector: its channels and the detector's
+/// report of them.
 struct Detected {
-    bytes: Vec<u8>,
     recording: detector::Recording,
     report: Report,
 }
 
-/// The detector's report of the recording at `path`.
+/// The detector's report of the recording at `path`, read in one streaming
+/// pass.
 fn detected(path: &Path, config: &Config) -> Result<Detected> {
     let name = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| super::input_error(format!("{name}: cannot read the file: {e}")))?;
-    let recording = detector::read_mcap(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
+    let recording = detector::read_mcap_file(path, &name).map_err(|e| super::input_error(e.to_string()))?;
     let report =
         detector::detect(&recording, config).map_err(|e| super::input_error(format!("{name}: {e}")))?;
-    Ok(Detected {
-        bytes,
-        recording,
-        report,
-    })
+    Ok(Detected { recording, report })
 }
 
 pub fn run(args: &DetectArgs) -> Result<()> {
@@ -81,13 +75,13 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     if let Some(path) = &args.telegram {
         super::check_output(path)?;
     }
-    let Detected { bytes, report, .. } = detected(recording, &config)?;
+    let Detected { report, .. } = detected(recording, &config)?;
     if let Some(path) = &args.telegram {
         let telegram = detector::telegram::Telegram::from_report(&report)?;
         super::write_atomically(path, telegram.encode())?;
     }
     if args.append {
-        wildtwin::record::append::detector_topics(&bytes, recording, &report).map_err(|e| match e {
+        wildtwin::record::append::detector_topics(recording, &report).map_err(|e| match e {
             wildtwin::record::RecordError::Output(e) => super::input_error(e.to_string()),
             e => e.into(),
         })?;
@@ -235,14 +229,10 @@ fn percent(v: f64) -> String {
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let config = config(args.config.as_deref())?;
     let name = args.recording.display().to_string();
-    let Detected {
-        bytes,
-        recording,
-        report,
-    } = detected(&args.recording, &config)?;
+    let Detected { recording, report } = detected(&args.recording, &config)?;
     // a damaged file's loss is the detector's issue already
-    let (truth, _damage) =
-        wildtwin::evaluate::read_truth(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
+    let (truth, _damage) = wildtwin::evaluate::read_truth(&args.recording, &name)
+        .map_err(|e| super::input_error(e.to_string()))?;
     let evaluation = wildtwin::evaluate::evaluate(&recording, &report, &truth, &config.rules);
     if args.json {
         let out = serde_json::json!({

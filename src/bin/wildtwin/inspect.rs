@@ -1,11 +1,13 @@
 //! `wildtwin inspect RECORDING`: what a recording holds: its topics with
 //! message counts, time spans and rates, the scenario, the calibration, and
-//! every wheel's true contact force decoded from the truth topics.
+//! every wheel's true contact force decoded from the truth topics (over
+//! what the recording keeps of it: by default while it is near the site),
+//! read in one streaming pass.
 
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use wildtwin::evaluate::{self, EvaluateError};
+use wildtwin::evaluate;
 use wildtwin::record::read::{Content, Contents};
 
 #[derive(clap::Args)]
@@ -29,7 +31,7 @@ struct TopicFacts {
     last: u64,
 }
 
-/// A wheel's contact force over the recording.
+/// A wheel's contact force over what the recording keeps of it.
 struct WheelTruth {
     first: f64,
     peak: f64,
@@ -37,56 +39,58 @@ struct WheelTruth {
     min: f64,
 }
 
+impl WheelTruth {
+    fn new(f: f64, t: f64) -> Self {
+        WheelTruth {
+            first: f,
+            peak: f,
+            peak_time: log_time_s(t),
+            min: f,
+        }
+    }
+
+    fn update(&mut self, f: f64, t: f64) {
+        if f > self.peak {
+            (self.peak, self.peak_time) = (f, log_time_s(t));
+        }
+        self.min = self.min.min(f);
+    }
+}
+
 /// A message's time as its MCAP log time stamps it: on the nanosecond.
 fn log_time_s(t: f64) -> f64 {
     (t.max(0.0) * 1e9).round() * 1e-9
 }
 
-/// Every wheel's contact force extremes from the truth as
-/// [`evaluate::read_truth`] reads it, by `RAIL/WHEEL`.
-fn wheel_truths(bytes: &[u8], name: &str) -> Result<BTreeMap<String, WheelTruth>, EvaluateError> {
-    let mut out = BTreeMap::new();
-    for (rail, truth) in evaluate::read_truth(bytes, name)?.0 {
-        for (wheel, force) in &truth.force {
-            let Some(&first) = force.first() else { continue };
-            let mut w = WheelTruth {
-                first,
-                peak: first,
-                peak_time: log_time_s(truth.time[0]),
-                min: first,
-            };
-            for (&f, &t) in force.iter().zip(&truth.time) {
-                if f > w.peak {
-                    (w.peak, w.peak_time) = (f, log_time_s(t));
-                }
-                w.min = w.min.min(f);
-            }
-            out.insert(format!("{}/{wheel}", rail.name()), w);
-        }
-    }
-    Ok(out)
+/// The static load of `RAIL/WHEEL` as the `wheels` metadata gives it.
+fn static_load(metadata: &BTreeMap<String, BTreeMap<String, String>>, wheel: &str) -> Option<f64> {
+    let entry = metadata.get("wheels")?.get(wheel)?;
+    serde_json::from_str::<serde_json::Value>(entry).ok()?["static_load_n"].as_f64()
 }
 
 pub fn run(args: &InspectArgs) -> Result<()> {
     let name = args.recording.display().to_string();
+    let input = |e: detector::ReadError| super::input_error(e.to_string());
+    let (ends, source) = detector::reader::open(&args.recording, &name).map_err(input)?;
+    let bytes = source.get_ref().metadata().map_or(0, |m| m.len());
     let bad = |why: String| super::input_error(format!("{name}: {why}"));
-    let bytes = std::fs::read(&args.recording).map_err(|e| bad(format!("cannot read the file: {e}")))?;
-    detector::reader::check_mcap(&bytes, &name).map_err(|e| super::input_error(e.to_string()))?;
-    // a damaged or truncated file has no summary: what its data section
-    // holds up to the damage is read all the same
-    let summary = mcap::read::Summary::read(&bytes)
-        .ok()
-        .flatten()
-        .unwrap_or_default();
     let mut topics: BTreeMap<u16, TopicFacts> = BTreeMap::new();
     let mut metadata = BTreeMap::new();
+    let mut attachments = Vec::new();
+    let mut truth: BTreeMap<String, WheelTruth> = BTreeMap::new();
     let (mut messages, mut stopped) = (0usize, None);
-    let mut contents = Contents::new(&bytes);
+    // one streaming pass: a damaged or truncated file (no summary) gives
+    // what its data section holds up to the damage
+    let mut contents = Contents::new(source);
     for content in contents.by_ref() {
         let m = match content {
             Ok(Content::Message(m)) => m,
             Ok(Content::Metadata(m)) => {
                 metadata.insert(m.name, m.metadata);
+                continue;
+            }
+            Ok(Content::Attachment(a)) => {
+                attachments.push(a);
                 continue;
             }
             Err(e) if messages == 0 => return Err(bad(format!("not a readable MCAP file: {e}"))),
@@ -107,23 +111,28 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         facts.count += 1;
         facts.first = facts.first.min(log_time);
         facts.last = facts.last.max(log_time);
+        if let Some(t) = evaluate::TruthMessage::of(&m).filter(|t| t.force) {
+            for (wheel, f) in t.values {
+                let key = format!("{}/{wheel}", t.rail.name());
+                match truth.get_mut(&key) {
+                    Some(w) => w.update(f, t.t),
+                    None => {
+                        truth.insert(key, WheelTruth::new(f, t.t));
+                    }
+                }
+            }
+        }
     }
-    let damage = detector::reader::loss(&bytes, messages, stopped.as_ref(), contents.ended())
+    let damage = detector::reader::loss(&ends, messages, stopped.as_ref(), contents.ended())
         .map(|loss| format!("{name}: {loss}"));
-    let truth = match wheel_truths(&bytes, &name) {
-        Ok(t) => t,
-        // the cut came before any truth
-        Err(_) if damage.is_some() => BTreeMap::new(),
-        Err(e) => return Err(super::input_error(e.to_string())),
-    };
+    for (key, w) in truth.iter_mut() {
+        if let Some(load) = static_load(&metadata, key) {
+            w.first = load;
+        }
+    }
     if let Some(d) = &damage {
         eprintln!("warning: {d}");
     }
-    let attachments: Vec<String> = summary
-        .attachment_indexes
-        .iter()
-        .map(|a| a.name.clone())
-        .collect();
     let span = |f: &TopicFacts| (f.last - f.first) as f64 * 1e-9;
     let rate = |f: &TopicFacts| {
         if f.count > 1 && f.last > f.first {
@@ -155,7 +164,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             .collect();
         let out = serde_json::json!({
             "recording": name,
-            "bytes": bytes.len(),
+            "bytes": bytes,
             "messages": messages,
             "damage": damage,
             "start_s": start as f64 * 1e-9,
@@ -170,7 +179,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     }
     say!(
         "{name}: {} bytes, {} messages on {} topics, {:.4} s to {:.4} s",
-        bytes.len(),
+        bytes,
         messages,
         topics.len(),
         start as f64 * 1e-9,

@@ -12,9 +12,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use wildtwin::model::wheelset::Wheelsets;
-use wildtwin::record::Output;
 use wildtwin::record::memory::DaqMemory;
-use wildtwin::run::{self, PassOutcome, PreparedPass, RunControl, RunError};
+use wildtwin::record::{Output, TruthRecord};
+use wildtwin::run::{self, PassOutcome, PreparedPass, RailThreads, RunControl, RunError};
 use wildtwin::scenario::site::Site;
 use wildtwin::scenario::{Approach, Rails, RunLength, Scenario, ScenarioError, Source, TieModel};
 
@@ -85,6 +85,44 @@ fn run_error(e: RunError) -> anyhow::Error {
     }
 }
 
+/// `--threads`: 1 runs in the caller's thread; more make rayon's pool
+/// that size (a segmented pass's groups run on it) and run a whole train's
+/// rails side by side.
+fn threads(threads: Option<usize>) -> Result<RailThreads> {
+    match threads {
+        None => Ok(RailThreads::OnePerRail),
+        Some(0) => Err(input_error("--threads 0: give at least 1 thread")),
+        Some(1) => Ok(RailThreads::Caller),
+        Some(n) => {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global()
+                .map_err(|e| anyhow::anyhow!("--threads {n}: {e}"))?;
+            Ok(RailThreads::OnePerRail)
+        }
+    }
+}
+
+/// `--truth` and `--truth-rate`: which wheels' truth the recording keeps,
+/// every how many steps.
+fn truth_record(args: &SimulateArgs, prepared: &PreparedPass) -> Result<TruthRecord> {
+    let mut record = prepared.setup.truth;
+    if args.truth.as_deref() == Some("all") {
+        record.zone = None;
+    }
+    if let Some(rate) = args.truth_rate {
+        let simulation = 1.0 / prepared.scenario.dt_s;
+        if !(rate.is_finite() && rate > 0.0 && rate <= simulation * (1.0 + 1e-9)) {
+            return Err(input_error(format!(
+                "--truth-rate {rate}: must be a rate in Hz above 0 and at most the simulation's, {simulation} Hz \
+                 (1/dt)"
+            )));
+        }
+        record.every = (simulation / rate).round().max(1.0) as usize;
+    }
+    Ok(record)
+}
+
 pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(rrd) = &args.rerun {
         crate::export::check_available(rrd)?;
@@ -93,7 +131,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let scenario = scenario(args)?;
     let out = recording_path(args, &scenario)?;
     let started = Instant::now();
+    let threads = threads(args.threads)?;
     let mut prepared = run::prepare(&scenario).map_err(run_error)?;
+    prepared.setup.truth = truth_record(args, &prepared)?;
     for warning in prepared.coarse_settings() {
         eprintln!("warning: {warning}");
     }
@@ -104,7 +144,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     // from here Ctrl-C, and the TERM, HUP and QUIT that timeout, systemd,
     // Slurm and Kubernetes send, ask the run to stop at its next stretch and
     // finish the recording, never leaving a partial file
-    let control = RunControl::default();
+    let control = RunControl::new(threads);
     let signal = crate::stop_on_signals(&control.interrupt)?;
     let mut memory = args.detect.then(DaqMemory::default);
     let finished = AtomicBool::new(false);

@@ -68,6 +68,23 @@ pub struct SimulateArgs {
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
+    /// The wheels whose truth (contact force, position, rail displacement)
+    /// the recording keeps: near (while a wheel's contact is within 3 m of
+    /// the site's sensors: the wheels the detector is scored on) or all
+    /// (every wheel at every instant; a long train's recording grows
+    /// large) [default: near].
+    #[arg(long, value_parser = ["near", "all"], conflicts_with = "no_recording")]
+    truth: Option<String>,
+    /// Keep the truth at about this rate (Hz): every whole number of
+    /// simulation steps nearest it, no faster than the simulation; peaks
+    /// between the kept instants are not in the recording, and `evaluate`
+    /// scores against what is [default: every step, 1/dt].
+    #[arg(long, conflicts_with = "no_recording")]
+    truth_rate: Option<f64>,
+    /// Threads to run on: a segmented pass's groups, or a whole train's two
+    /// rails; 1 runs everything in turn [default: every core].
+    #[arg(long)]
+    threads: Option<usize>,
     /// Also run the wheel impact load detector on the channels, kept in
     /// memory, and report its readings (`detector` in --json).
     #[arg(long)]
@@ -198,9 +215,19 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
         return consist::run(args);
     }
-    if args.out.is_some() || args.no_recording || args.rerun.is_some() || args.detect {
+    let recording_flags = [
+        args.out.is_some(),
+        args.no_recording,
+        args.rerun.is_some(),
+        args.detect,
+        args.truth.is_some(),
+        args.truth_rate.is_some(),
+        args.threads.is_some(),
+    ];
+    if recording_flags.into_iter().any(|given| given) {
         return Err(input_error(
-            "--out, --rerun, --no-recording and --detect apply to train runs; a --preset or --vehicle run has no site channels",
+            "--out, --rerun, --no-recording, --detect, --truth, --truth-rate and --threads apply to train runs; a \
+             --preset or --vehicle run has no site channels",
         ));
     }
     if args.wheelsets.is_some() {
