@@ -12,7 +12,7 @@
 //! puts rigid ties on the approaches (the site keeps its own): `cargo
 //! bench --bench long_train -- rigid 5 20`; `unit` runs the shipped
 //! `consists/unit-coal-130-loaded.toml` (three locomotives and 130
-//! gondolas) with `segments = "auto"` instead.
+//! gondolas) with `segments = "auto"` instead; `dt=5e-5` sets the step.
 
 use std::path::Path;
 use std::time::Instant;
@@ -47,13 +47,19 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let lengths: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let approach_ties = args.iter().any(|a| a == "rigid").then_some(Approach::Rigid);
+    let dt = args
+        .iter()
+        .find_map(|a| a.strip_prefix("dt=")?.parse::<f64>().ok());
     let site = Source::read(Path::new("sites/cp-12-crib.toml")).expect("the 12-crib site");
     if args.iter().any(|a| a == "unit") {
         let train = Source::read(Path::new("consists/unit-coal-130-loaded.toml")).expect("the unit train");
-        let scenario = Scenario {
-            approach_ties,
-            ..Scenario::new(site, train)
-        };
+        let scenario = with_dt(
+            Scenario {
+                approach_ties,
+                ..Scenario::new(site, train)
+            },
+            dt,
+        );
         return time_pass("133 vehicles (unit train)", &scenario, 133);
     }
     for cars in [5, 20, 60, 130] {
@@ -62,12 +68,23 @@ fn main() {
         }
         let text = consist(cars);
         let train = Source::text("consists/gondolas.toml", &text, Path::new("consists"));
-        let scenario = Scenario {
-            segments: Segments::Groups(cars.div_ceil(2)),
-            approach_ties,
-            ..Scenario::new(site.clone(), train)
-        };
+        let scenario = with_dt(
+            Scenario {
+                segments: Segments::Groups(cars.div_ceil(2)),
+                approach_ties,
+                ..Scenario::new(site.clone(), train)
+            },
+            dt,
+        );
         time_pass(&format!("{cars:>4} cars"), &scenario, cars);
+    }
+}
+
+/// `scenario` with the time step `dt` if given.
+fn with_dt(scenario: Scenario, dt: Option<f64>) -> Scenario {
+    Scenario {
+        dt_s: dt.unwrap_or(scenario.dt_s),
+        ..scenario
     }
 }
 
@@ -82,9 +99,10 @@ fn time_pass(label: &str, scenario: &Scenario, cars: usize) {
     let wall = start.elapsed().as_secs_f64();
     let (lo, hi) = prepared.dof_per_rail_range();
     println!(
-        "{label}, {:?} approach ties: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s \
+        "{label}, {:?} approach ties, dt {:e} s: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s \
          simulated); {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
         scenario.approach_ties.unwrap_or(Approach::AsSite),
+        scenario.dt_s,
         wall / cars as f64,
         wall / outcome.simulated_s,
         outcome.simulated_s,

@@ -439,26 +439,34 @@ fn the_same_inputs_give_the_same_bytes() {
     assert!(a == b, "two runs of the same inputs differ");
 }
 
+/// The flags of a small segmented pass: the 5-car CP consist in 5 groups,
+/// run 24 m, which takes the first two cars' groups over the site.
+const SEGMENTED: [&str; 11] = [
+    "simulate",
+    "--consist",
+    "consists/cp-1988-test-loaded.toml",
+    "--segments",
+    "5",
+    "--approach-ties",
+    "rigid",
+    "--dt-s",
+    "5e-5",
+    "--distance-m",
+    "24",
+];
+
 /// A segmented pass's groups are stitched in the train's order whatever
-/// order they finish in: its recording is the same bytes on one thread
-/// (each group in turn) as on two (groups side by side).
+/// order they finish in and wherever they ran: its recording is the same
+/// bytes on one thread (each group in turn), on two (groups side by side),
+/// and merged from the pieces of two shards run by the shipped Slurm script.
+/// A shard run again keeps its pieces; a merge missing one names it.
 #[test]
-fn a_segmented_recording_is_the_same_bytes_on_one_thread_or_two() {
+fn a_segmented_recording_is_the_same_bytes_on_one_thread_two_or_from_shards() {
     let dir = scratch("threads");
     let run = |threads: &str| {
         let path = dir.join(format!("threads-{threads}.mcap"));
-        let o = wildtwin(&[
-            "simulate",
-            "--consist",
-            "consists/cp-1988-test-loaded.toml",
-            "--segments",
-            "5",
-            "--approach-ties",
-            "rigid",
-            "--dt-s",
-            "5e-5",
-            "--distance-m",
-            "24",
+        let mut args = SEGMENTED.to_vec();
+        args.extend([
             "--threads",
             threads,
             "--out",
@@ -467,6 +475,7 @@ fn a_segmented_recording_is_the_same_bytes_on_one_thread_or_two() {
             "never",
             "--json",
         ]);
+        let o = wildtwin(&args);
         assert!(o.status.success(), "{}", text(&o.stderr));
         let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
         assert_eq!(v["settings"]["groups"], 5);
@@ -475,6 +484,110 @@ fn a_segmented_recording_is_the_same_bytes_on_one_thread_or_two() {
     let (one, two) = (run("1"), run("2"));
     assert!(one.len() > 100_000, "{} bytes", one.len());
     assert!(one == two, "one thread and two give different recordings");
+    // the truth kept near the site is every wheel's own group's: finite,
+    // the first two cars' (their groups reach the site in 24 m)
+    let (wheels, _) = kept_truth(&dir.join("threads-1.mcap"));
+    assert_eq!(
+        wheels.len(),
+        12,
+        "{:?}",
+        wheels.iter().map(|w| &w.0).collect::<Vec<_>>()
+    );
+    for (name, samples) in &wheels {
+        assert!(samples.iter().all(|s| s.iter().all(|v| v.is_finite())), "{name}");
+    }
+
+    // the shipped Slurm script, as Slurm runs it for `--array=0-1`, one
+    // thread a task, then its merge
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/cluster/slurm-long-train.sh");
+    let (pieces, merged) = (dir.join("pieces"), dir.join("merged.mcap"));
+    let slurm = |task: Option<usize>| {
+        let mut c = Command::new("bash");
+        c.arg(script)
+            .args(&SEGMENTED[1..])
+            .current_dir(MANIFEST)
+            .env("WILDTWIN", env!("CARGO_BIN_EXE_wildtwin"))
+            .env("WILDTWIN_PIECES", &pieces)
+            .env("WILDTWIN_RECORDING", &merged)
+            .env("SLURM_CPUS_PER_TASK", "1");
+        match task {
+            Some(i) => c
+                .env("SLURM_ARRAY_TASK_ID", i.to_string())
+                .env("SLURM_ARRAY_TASK_MIN", "0")
+                .env("SLURM_ARRAY_TASK_COUNT", "2"),
+            None => c.env("WILDTWIN_MERGE", "1"),
+        };
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{task:?}: {}", text(&o.stderr));
+        text(&o.stdout)
+    };
+    for task in 0..2 {
+        let said = slurm(Some(task));
+        assert!(said.contains(&format!("shard {task}/2:")), "{said}");
+    }
+    let stored: Vec<String> = std::fs::read_dir(&pieces)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(stored.len() >= 2, "{stored:?}");
+    slurm(None);
+    assert!(
+        std::fs::read(&merged).unwrap() == one,
+        "the merged shards differ from one process's recording"
+    );
+
+    // shard 1 again, one piece lost: it runs that one and keeps the rest
+    let lost = pieces.join("group-0001.piece");
+    std::fs::remove_file(&lost).unwrap();
+    let mut args = SEGMENTED.to_vec();
+    args.extend(["--pieces", pieces.to_str().unwrap(), "--shard", "1/2", "--json"]);
+    let o = wildtwin(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(
+        (v["ran"].as_u64(), v["interrupted"].as_bool()),
+        (Some(1), Some(false)),
+        "{v}"
+    );
+    assert_eq!(
+        v["kept"].as_u64().unwrap() + 1,
+        v["groups"].as_u64().unwrap(),
+        "{v}"
+    );
+    // a merge with a piece missing names it and its shard
+    std::fs::remove_file(&lost).unwrap();
+    let mut args = SEGMENTED.to_vec();
+    let out = dir.join("incomplete.mcap");
+    args.extend([
+        "--from-pieces",
+        pieces.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let o = wildtwin(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("group-0001.piece: is missing: group 1 (cars 2 to 2) is run by shard 1"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(!out.exists() && !dir.join("incomplete.mcap.partial").exists());
+    // and pieces of another scenario are refused
+    let mut args = SEGMENTED.to_vec();
+    args[10] = "23";
+    args.extend([
+        "--from-pieces",
+        pieces.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let o = wildtwin(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("is a piece of another scenario"),
+        "{}",
+        text(&o.stderr)
+    );
     let o = wildtwin(&["simulate", "--threads", "0", "--no-recording"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--threads 0"), "{}", text(&o.stderr));

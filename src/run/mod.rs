@@ -32,6 +32,7 @@ use crate::sim::SimError;
 use crate::sim::train::{Pass, RailRun, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
 use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
+use segmented::Pieces;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -51,6 +52,9 @@ pub enum PassError {
     /// A group of a segmented pass could not be put on the track.
     #[error(transparent)]
     Group(#[from] TrainError),
+    /// A shard's piece of a segmented pass could not be written or read.
+    #[error(transparent)]
+    Piece(#[from] segmented::pieces::PieceError),
 }
 
 /// Why a scenario could not be run.
@@ -110,6 +114,8 @@ impl RunError {
             RunError::Numerical { failure, .. } => {
                 matches!(failure, SimError::Solver(_) | SimError::TimeStepTooCoarse { .. })
             }
+            // a missing or foreign piece is the merge's inputs
+            RunError::Pass(PassError::Piece(_)) => true,
             RunError::Pass(_) => false,
         }
     }
@@ -391,6 +397,83 @@ fn attachments(scenario: &Scenario) -> Vec<InputFile> {
 impl PreparedPass {
     /// Run to the end (or the interrupt), each stretch to `sink`.
     pub fn run(&mut self, sink: &mut impl Sink, control: &RunControl) -> Result<PassOutcome, RunError> {
+        self.run_from(sink, control, Pieces::Run)
+    }
+
+    /// The segmented pass, or why this pass is not one.
+    fn segmented(&mut self) -> Result<(&mut segmented::SegmentedPass, segmented::Context<'_>), RunError> {
+        let Engine::Segmented(pass) = &mut self.engine else {
+            return Err(RunError::Scenario(ScenarioError::Key {
+                key: Key::Segments,
+                value: self.scenario.segments.name(),
+                rule:
+                    "runs this train whole, in one window: shards and their pieces are groups of a segmented \
+                       pass (set segments to auto for a long train, or a number of groups)"
+                        .into(),
+            }));
+        };
+        let Parsed {
+            line,
+            train,
+            rail_defects,
+            ..
+        } = &self.parsed;
+        let cx = segmented::Context {
+            train,
+            line,
+            rail_defects,
+            speed: self.scenario.speed_m_s(),
+            dt: self.scenario.dt_s,
+        };
+        Ok((pass, cx))
+    }
+
+    /// Run shard `shard` (index, count) of the segmented pass's groups,
+    /// storing their pieces in `dir` (and keeping those already there).
+    pub fn run_shard(
+        &mut self,
+        shard: (usize, usize),
+        dir: &Path,
+        control: &RunControl,
+    ) -> Result<segmented::ShardOutcome, RunError> {
+        let identity = self.scenario.identity();
+        let (pass, cx) = self.segmented()?;
+        let outcome = pass.run_shard(cx, shard, dir, identity, control);
+        outcome.map_err(|e| self.failure(e))
+    }
+
+    /// [`Self::record`] from the pieces its shards stored in `dir`.
+    pub fn record_from_pieces(
+        &mut self,
+        dir: &Path,
+        path: Option<&Path>,
+        sink: &mut impl Sink,
+        control: &RunControl,
+    ) -> Result<(PassOutcome, Option<PathBuf>), RunError> {
+        self.segmented()?;
+        let identity = self.scenario.identity();
+        self.record_from(path, sink, control, Pieces::Stored { dir, identity })
+    }
+
+    /// A pass's failure as the scenario's error.
+    fn failure(&self, e: PassError) -> RunError {
+        match e {
+            PassError::Sim(failure) if failure.is_numerical() => RunError::Numerical {
+                context: String::new(),
+                failure,
+                suspects: self.scenario.numerical_suspects(),
+            },
+            PassError::Group(e) => train_error(&self.scenario, e),
+            e => e.into(),
+        }
+    }
+
+    fn run_from(
+        &mut self,
+        sink: &mut impl Sink,
+        control: &RunControl,
+        source: Pieces,
+    ) -> Result<PassOutcome, RunError> {
         let dt = self.scenario.dt_s;
         let done = match &mut self.engine {
             Engine::Whole { rails, observers } => stretches::run(
@@ -417,18 +500,10 @@ impl PreparedPass {
                     speed: self.scenario.speed_m_s(),
                     dt,
                 };
-                pass.run(cx, self.steps, sink, control)
+                pass.run(cx, self.steps, sink, control, source)
             }
         }
-        .map_err(|e| match e {
-            PassError::Sim(failure) if failure.is_numerical() => RunError::Numerical {
-                context: String::new(),
-                failure,
-                suspects: self.scenario.numerical_suspects(),
-            },
-            PassError::Group(e) => train_error(&self.scenario, e),
-            e => e.into(),
-        })?;
+        .map_err(|e| self.failure(e))?;
         let extremes = match &self.engine {
             Engine::Whole { observers, .. } => observers.iter().map(|(_, t)| t.extremes.clone()).collect(),
             Engine::Segmented(pass) => pass.extremes.clone(),
@@ -451,11 +526,21 @@ impl PreparedPass {
         sink: &mut impl Sink,
         control: &RunControl,
     ) -> Result<(PassOutcome, Option<PathBuf>), RunError> {
+        self.record_from(path, sink, control, Pieces::Run)
+    }
+
+    fn record_from(
+        &mut self,
+        path: Option<&Path>,
+        sink: &mut impl Sink,
+        control: &RunControl,
+        source: Pieces,
+    ) -> Result<(PassOutcome, Option<PathBuf>), RunError> {
         let mut recorder = match path {
             Some(p) => Some(Recorder::create(p, self.setup.clone()).map_err(RunError::Create)?),
             None => None,
         };
-        let outcome = match self.run(&mut (&mut recorder, sink), control) {
+        let outcome = match self.run_from(&mut (&mut recorder, sink), control, source) {
             Ok(o) => o,
             Err(e) => {
                 if let Some(r) = recorder {

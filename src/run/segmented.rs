@@ -35,7 +35,10 @@ use crate::sim::train::{self, Cut, Part, Pass, PlacedWheel, RailRun, Train, Trai
 use crate::sim::truth::{Observer, Stretch, TraceBlock, WheelExtremes, wheel_truth};
 use rayon::prelude::*;
 use std::ops::Range;
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+pub mod pieces;
 
 /// One group of a segmented pass.
 #[derive(Clone, Debug)]
@@ -234,8 +237,6 @@ pub struct SegmentedPass {
     daqs: Vec<Daq>,
     /// The whole train's rails and their wheels, as the setup lists them.
     pub rails: Vec<RailRun>,
-    /// Each wheel's group, per rail.
-    wheel_groups: Vec<Vec<usize>>,
     /// The stitched points: each sensor's centre per rail, the scene's
     /// stations, and how often a shape is taken.
     sensor_x: Vec<Vec<f64>>,
@@ -257,20 +258,6 @@ impl SegmentedPass {
     /// `observers` (their DAQs stitch the pass; their traces give the
     /// scene's stations and stretches).
     pub fn new(plan: Plan, rails: Vec<RailRun>, observers: Vec<RailObserver>) -> Self {
-        let wheel_groups = rails
-            .iter()
-            .map(|r| {
-                r.wheels
-                    .iter()
-                    .map(|w| {
-                        plan.groups
-                            .iter()
-                            .position(|g| g.cars.contains(&(w.id.car - 1)))
-                            .unwrap_or(0)
-                    })
-                    .collect()
-            })
-            .collect();
         let sensor_x = observers
             .iter()
             .map(|(d, _)| {
@@ -302,7 +289,6 @@ impl SegmentedPass {
             plan,
             daqs: observers.into_iter().map(|(d, _)| d).collect(),
             rails,
-            wheel_groups,
             sensor_x,
             stations,
             shape_every,
@@ -368,34 +354,116 @@ impl SegmentedPass {
         })
     }
 
-    /// Run every group and stitch the pass into `sink` in stretches of
-    /// [`STRETCH_S`], until done or interrupted: groups run in batches, on
-    /// all cores with [`super::RailThreads::OnePerRail`], and the stitched
-    /// observations up to the next batch's first are handed on. Returns the
-    /// steps stitched.
+    /// The groups that give the pass anything, in the train's order: the
+    /// ones a shard's share is dealt from.
+    pub fn runs(&self) -> Vec<usize> {
+        (0..self.plan.groups.len())
+            .filter(|&g| !self.plan.groups[g].owned.is_empty())
+            .collect()
+    }
+
+    /// Group `g`'s piece: run, or read from a shards' pieces folder.
+    fn piece(
+        &self,
+        g: usize,
+        cx: Context,
+        source: Pieces,
+        progress: &AtomicUsize,
+    ) -> Result<GroupPiece, PassError> {
+        match source {
+            Pieces::Run => self.run_group(g, cx, progress),
+            Pieces::Stored { dir, identity } => {
+                let piece = pieces::load(dir, identity, g)?.ok_or_else(|| {
+                    let cars = &self.plan.groups[g].cars;
+                    let shard = self.runs().iter().position(|&r| r == g).unwrap_or(g);
+                    pieces::PieceError {
+                        file: pieces::path(dir, g).display().to_string(),
+                        what: format!(
+                            "is missing: group {g} (cars {} to {}) is run by shard {shard} of N (its place {shard} \
+                             among the groups, modulo N): run that shard, then merge",
+                            cars.start + 1,
+                            cars.end
+                        ),
+                    }
+                })?;
+                progress.fetch_add(self.plan.groups[g].steps() * piece.rails.len(), Ordering::Relaxed);
+                Ok(piece)
+            }
+        }
+    }
+
+    /// Run this shard's share of the groups (those at places `index`,
+    /// `index + count`, ... of [`Self::runs`]) and store each one's piece in
+    /// `dir`, keeping any piece already there: a shard run again resumes.
+    /// Stops between batches when interrupted.
+    pub fn run_shard(
+        &mut self,
+        cx: Context,
+        (index, count): (usize, usize),
+        dir: &Path,
+        identity: u64,
+        control: &RunControl,
+    ) -> Result<ShardOutcome, PassError> {
+        let mine: Vec<usize> = self
+            .runs()
+            .into_iter()
+            .skip(index)
+            .step_by(count.max(1))
+            .collect();
+        let mut outcome = ShardOutcome {
+            groups: mine.len(),
+            ..ShardOutcome::default()
+        };
+        let mut todo = Vec::new();
+        for &g in &mine {
+            match pieces::load(dir, identity, g)? {
+                Some(_) => outcome.kept += 1,
+                None => todo.push(g),
+            }
+        }
+        for chunk in todo.chunks(batch_size(control)) {
+            if control.interrupt.load(Ordering::Relaxed) {
+                outcome.interrupted = true;
+                break;
+            }
+            let run = |&g: &usize| -> Result<(), PassError> {
+                let piece = self.run_group(g, cx, &control.progress)?;
+                pieces::store(dir, identity, &piece)?;
+                Ok(())
+            };
+            let done: Vec<Result<(), PassError>> = chunk.par_iter().map(run).collect();
+            for d in done {
+                d?;
+                outcome.ran += 1;
+            }
+        }
+        Ok(outcome)
+    }
+
+    /// Run every group (or read its piece, `source`) and stitch the pass
+    /// into `sink` in stretches of [`STRETCH_S`], until done or
+    /// interrupted: groups run in batches, on all cores with
+    /// [`super::RailThreads::OnePerRail`], and the stitched observations up
+    /// to the next batch's first are handed on. Returns the steps stitched.
     pub fn run(
         &mut self,
         cx: Context,
         steps: usize,
         sink: &mut impl Sink,
         control: &RunControl,
+        source: Pieces,
     ) -> Result<usize, PassError> {
-        let batch = match control.threads {
-            super::RailThreads::OnePerRail => rayon::current_num_threads().max(1),
-            super::RailThreads::Caller => 1,
-        };
+        let batch = batch_size(control);
         let stretch = ((STRETCH_S / cx.dt).round() as usize).max(1);
         let observations = steps + 1;
-        let runs: Vec<usize> = (0..self.plan.groups.len())
-            .filter(|&g| !self.plan.groups[g].owned.is_empty())
-            .collect();
+        let runs = self.runs();
         let mut live: Vec<GroupPiece> = Vec::new();
         let mut next = 0;
         for (b, chunk) in runs.chunks(batch).enumerate() {
             if control.interrupt.load(Ordering::Relaxed) {
                 break;
             }
-            let run = |&g: &usize| self.run_group(g, cx, &control.progress);
+            let run = |&g: &usize| self.piece(g, cx, source, &control.progress);
             let pieces: Vec<Result<GroupPiece, PassError>> = if batch > 1 {
                 chunk.par_iter().map(run).collect()
             } else {
@@ -460,18 +528,25 @@ impl SegmentedPass {
                 }
                 self.daqs[r].observe_values(t, &physical);
                 block.times.push(t);
-                for w in 0..n {
-                    let values = piece_of(self.wheel_groups[r][w], k).map(|p| {
-                        let rail = &p.rails[r];
-                        let at = (k - p.owned.start) * rail.wheels.len() + (w - rail.wheels.start);
-                        let t = &rail.truth;
-                        [t.contact[at], t.x[at], t.rail_u[at], t.wheel_u[at]]
-                    });
-                    let kinematic = self.rails[r].wheels[w].x + k as f64 * self.plan.advance;
-                    let [p, x, ru, wu] = values.unwrap_or([f64::NAN, kinematic, f64::NAN, 0.0]);
-                    block.push_wheel([p, x, ru, wu]);
-                    if !p.is_nan() {
-                        self.extremes[r][w].update(p, t, x, self.stretches[r]);
+                // a wheel outside its group's run: NaN, where the train puts it
+                let row = block.contact.len();
+                for wheel in &self.rails[r].wheels {
+                    block.push_wheel([f64::NAN, wheel.x + k as f64 * self.plan.advance, f64::NAN, 0.0]);
+                }
+                // each running group's core wheels from its own run
+                for piece in live.iter().filter(|p| p.owned.contains(&k)) {
+                    let rail = &piece.rails[r];
+                    let first = (k - piece.owned.start) * rail.wheels.len();
+                    for (i, w) in rail.wheels.clone().enumerate() {
+                        let (at, to) = (first + i, row + w);
+                        let truth = &rail.truth;
+                        block.contact[to] = truth.contact[at];
+                        block.x[to] = truth.x[at];
+                        block.rail_u[to] = truth.rail_u[at];
+                        block.wheel_u[to] = truth.wheel_u[at];
+                        if !truth.contact[at].is_nan() {
+                            self.extremes[r][w].update(truth.contact[at], t, truth.x[at], self.stretches[r]);
+                        }
                     }
                 }
                 if self.shape_every > 0 && k.is_multiple_of(self.shape_every) {
@@ -496,6 +571,35 @@ impl SegmentedPass {
         }
         out
     }
+}
+
+/// Groups run side by side: every thread of rayon's pool, or one.
+fn batch_size(control: &RunControl) -> usize {
+    match control.threads {
+        super::RailThreads::OnePerRail => rayon::current_num_threads().max(1),
+        super::RailThreads::Caller => 1,
+    }
+}
+
+/// Where a segmented pass's group pieces come from.
+#[derive(Clone, Copy, Debug)]
+pub enum Pieces<'a> {
+    /// Each group is run.
+    Run,
+    /// Each group's piece is read from the shards' folder `dir`, written
+    /// for the scenario of `identity` ([`SegmentedPass::run_shard`]).
+    Stored { dir: &'a Path, identity: u64 },
+}
+
+/// What a shard did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ShardOutcome {
+    /// The groups it owns.
+    pub groups: usize,
+    /// Those it ran now, and those whose pieces it found there already.
+    pub ran: usize,
+    pub kept: usize,
+    pub interrupted: bool,
 }
 
 /// The wheels of `rail` (a group's run's) that belong to `group`'s cars.

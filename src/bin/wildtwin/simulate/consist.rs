@@ -17,6 +17,7 @@ use wildtwin::record::{Output, TruthRecord};
 use wildtwin::run::{self, PassOutcome, PreparedPass, RailThreads, RunControl, RunError};
 use wildtwin::scenario::site::Site;
 use wildtwin::scenario::{Approach, Rails, RunLength, Scenario, ScenarioError, Source, TieModel};
+use wildtwin::sweep::runner::Shard;
 
 /// The site to run on: the file given, or the default.
 pub fn site_input(path: Option<&Path>) -> Result<(Source, Site)> {
@@ -133,6 +134,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let started = Instant::now();
     let threads = threads(args.threads)?;
     let mut prepared = run::prepare(&scenario).map_err(run_error)?;
+    if let Some(dir) = &args.pieces {
+        return run_shard(args, &mut prepared, dir, threads);
+    }
     prepared.setup.truth = truth_record(args, &prepared)?;
     for warning in prepared.coarse_settings() {
         eprintln!("warning: {warning}");
@@ -167,7 +171,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             };
             scope.spawn(move || bar.draw(always));
         }
-        let r = prepared.record(out.as_deref(), &mut memory, &control);
+        let r = match &args.from_pieces {
+            Some(dir) => prepared.record_from_pieces(dir, out.as_deref(), &mut memory, &control),
+            None => prepared.record(out.as_deref(), &mut memory, &control),
+        };
         finished.store(true, Ordering::Relaxed);
         r
     });
@@ -202,6 +209,62 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 } else {
                     ""
                 }
+            ),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// `--pieces DIR`: run this process's shard of the segmented pass's
+/// groups into `dir`, and say what it did.
+fn run_shard(
+    args: &SimulateArgs,
+    prepared: &mut PreparedPass,
+    dir: &Path,
+    threads: RailThreads,
+) -> Result<()> {
+    let shard = match &args.shard {
+        Some(text) => Shard::parse(text).map_err(|e| input_error(e.to_string()))?,
+        None => Shard::from_env(|v| std::env::var(v).ok())
+            .map_err(|e| input_error(e.to_string()))?
+            .unwrap_or(Shard::ALL),
+    };
+    std::fs::create_dir_all(dir)
+        .map_err(|e| input_error(format!("--pieces {}: cannot make the folder: {e}", dir.display())))?;
+    let control = RunControl::new(threads);
+    let signal = crate::stop_on_signals(&control.interrupt)?;
+    let started = Instant::now();
+    let outcome = prepared
+        .run_shard((shard.index, shard.count), dir, &control)
+        .map_err(run_error)?;
+    let wall = started.elapsed().as_secs_f64();
+    if args.json {
+        crate::print_json(&serde_json::json!({
+            "shard": shard.to_string(),
+            "pieces": dir,
+            "groups": outcome.groups,
+            "ran": outcome.ran,
+            "kept": outcome.kept,
+            "interrupted": outcome.interrupted,
+            "wall_s": wall,
+        }))?;
+    } else {
+        say!(
+            "shard {shard}: {} groups, {} run now, {} kept from before, in {wall:.1} s; pieces in {}",
+            outcome.groups,
+            outcome.ran,
+            outcome.kept,
+            dir.display()
+        );
+    }
+    if outcome.interrupted {
+        return Err(crate::Interrupted {
+            signal: signal.load(Ordering::Relaxed) as i32,
+            done: format!(
+                "{} of the shard's {} groups stored; run the shard again to finish it",
+                outcome.ran + outcome.kept,
+                outcome.groups
             ),
         }
         .into());

@@ -85,6 +85,25 @@ pub struct SimulateArgs {
     /// rails; 1 runs everything in turn [default: every core].
     #[arg(long)]
     threads: Option<usize>,
+    /// Run a segmented pass's groups without writing a recording, storing
+    /// each group's piece in this folder for --from-pieces to merge: the
+    /// groups of this process's shard (--shard, or the Slurm or Kubernetes
+    /// array variables); a shard run again keeps the pieces it finished
+    /// [default: none].
+    #[arg(long, conflicts_with_all = ["out", "no_recording", "rerun", "detect", "from_pieces", "truth", "truth_rate"])]
+    pieces: Option<PathBuf>,
+    /// With --pieces, run only shard I of N (0 <= I < N): the groups at
+    /// places I, I+N, ... in the train's order [default: the array job's
+    /// SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX and WILDTWIN_SHARD_COUNT;
+    /// else every group].
+    #[arg(long, requires = "pieces")]
+    shard: Option<String>,
+    /// Write the recording from the groups' pieces the shards stored in
+    /// this folder (given the same scenario and flags as the shards), not
+    /// running them; a missing piece is named with its shard [default:
+    /// none].
+    #[arg(long)]
+    from_pieces: Option<PathBuf>,
     /// Also run the wheel impact load detector on the channels, kept in
     /// memory, and report its readings (`detector` in --json).
     #[arg(long)]
@@ -223,11 +242,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         args.truth.is_some(),
         args.truth_rate.is_some(),
         args.threads.is_some(),
+        args.pieces.is_some(),
+        args.from_pieces.is_some(),
     ];
     if recording_flags.into_iter().any(|given| given) {
         return Err(input_error(
-            "--out, --rerun, --no-recording, --detect, --truth, --truth-rate and --threads apply to train runs; a \
-             --preset or --vehicle run has no site channels",
+            "--out, --rerun, --no-recording, --detect, --truth, --truth-rate, --threads, --pieces and \
+             --from-pieces apply to train runs; a --preset or --vehicle run has no site channels",
         ));
     }
     if args.wheelsets.is_some() {
