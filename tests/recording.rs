@@ -554,40 +554,29 @@ fn a_segmented_recording_is_the_same_bytes_on_one_thread_two_or_from_shards() {
         v["groups"].as_u64().unwrap(),
         "{v}"
     );
-    // a merge with a piece missing names it and its shard
+    // a merge with a piece missing names it and its shard, and pieces of
+    // another scenario (run 23 m) are refused, leaving no recording
     std::fs::remove_file(&lost).unwrap();
-    let mut args = SEGMENTED.to_vec();
     let out = dir.join("incomplete.mcap");
-    args.extend([
-        "--from-pieces",
-        pieces.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let o = wildtwin(&args);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-    assert!(
-        text(&o.stderr).contains("group-0001.piece: is missing: group 1 (cars 2 to 2) is run by shard 1"),
-        "{}",
-        text(&o.stderr)
+    let refused_merge = |distance: &str, message: &str| {
+        let mut args = SEGMENTED.to_vec();
+        args[10] = distance;
+        args.extend([
+            "--from-pieces",
+            pieces.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let o = wildtwin(&args);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+        assert!(text(&o.stderr).contains(message), "{}", text(&o.stderr));
+        assert!(!out.exists() && !dir.join("incomplete.mcap.partial").exists());
+    };
+    refused_merge(
+        "24",
+        "group-0001.piece: is missing: group 1 (cars 2 to 2) is run by shard 1",
     );
-    assert!(!out.exists() && !dir.join("incomplete.mcap.partial").exists());
-    // and pieces of another scenario are refused
-    let mut args = SEGMENTED.to_vec();
-    args[10] = "23";
-    args.extend([
-        "--from-pieces",
-        pieces.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let o = wildtwin(&args);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-    assert!(
-        text(&o.stderr).contains("is a piece of another scenario"),
-        "{}",
-        text(&o.stderr)
-    );
+    refused_merge("23", "is a piece of another scenario");
     let o = wildtwin(&["simulate", "--threads", "0", "--no-recording"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--threads 0"), "{}", text(&o.stderr));
@@ -662,6 +651,91 @@ fn interrupted_by(signal: &str, status: i32) {
         (40.0 / speed / 2e-5_f64).ceil()
     );
     assert!(line.contains(&planned), "{planned} in: {line}");
+}
+
+/// `wildtwin ARGS` started, and stopped by `signal` once `ready` holds;
+/// its output.
+fn stopped_once(args: &[&str], signal: &str, ready: impl Fn() -> bool) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(MANIFEST)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !ready() {
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "{args:?} never got ready to stop"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let kill = Command::new("kill")
+        .args([format!("-{signal}"), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    child.wait_with_output().unwrap()
+}
+
+/// SIGTERM (what Slurm and Kubernetes send) to a segmented pass finishes
+/// its recording with what was stitched; to a shard, it stops after the
+/// groups it is running, and the shard run again keeps their pieces and
+/// runs the rest.
+#[test]
+fn a_segmented_pass_or_shard_stopped_by_sigterm_leaves_a_recording_or_resumes() {
+    let dir = scratch("segmented-term");
+    let path = dir.join("cut.mcap");
+    // 120 m: all five groups reach the site, run in three batches of two
+    let mut args = SEGMENTED.to_vec();
+    args[10] = "120";
+    let pass = [
+        &args[..],
+        &["--progress", "never", "--out", path.to_str().unwrap()],
+    ]
+    .concat();
+    let partial = dir.join("cut.mcap.partial");
+    let o = stopped_once(&pass, "TERM", || {
+        std::fs::metadata(&partial).map_or(0, |m| m.len()) > 1_000_000
+    });
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o.stderr));
+    no_partials(&dir);
+    let v = python_check(&path);
+    assert_eq!(v["metadata"]["run"]["interrupted"], "true");
+
+    let pieces = dir.join("pieces");
+    let shard = [&args[..], &["--pieces", pieces.to_str().unwrap(), "--json"]].concat();
+    let o = stopped_once(&shard, "TERM", || {
+        std::fs::read_dir(&pieces).is_ok_and(|d| {
+            d.flatten()
+                .any(|e| e.path().extension().is_some_and(|x| x == "piece"))
+        })
+    });
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("run the shard again"),
+        "{}",
+        text(&o.stderr)
+    );
+    let first: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(first["interrupted"], true);
+    let ran = first["ran"].as_u64().unwrap();
+    assert!(ran >= 1 && ran < first["groups"].as_u64().unwrap(), "{first}");
+    let o = wildtwin(&shard);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let again: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(again["kept"].as_u64(), Some(ran), "{again}");
+    assert_eq!(
+        again["kept"].as_u64().unwrap() + again["ran"].as_u64().unwrap(),
+        again["groups"].as_u64().unwrap()
+    );
+    assert!(
+        std::fs::read_dir(&pieces)
+            .unwrap()
+            .flatten()
+            .all(|e| !e.file_name().to_string_lossy().ends_with(".partial"))
+    );
 }
 
 /// A copy of the CP site with `edit` applied, in a scratch folder.

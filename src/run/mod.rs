@@ -6,6 +6,10 @@
 //! both. Every caller (the command line, the sweep runner, the benches,
 //! the tests) runs a pass this way.
 //!
+//! A segmented pass can also run as shards ([`PreparedPass::run_shard`],
+//! each storing its groups' pieces) and be stitched from them
+//! ([`PreparedPass::record_from_pieces`]) into the same recording.
+//!
 //! The number of steps is `ceil(distance / speed / dt)`, the distance
 //! being the pass over the site ([`Pass::over_site`]), the scenario's, or
 //! its duration times its speed.
@@ -394,6 +398,18 @@ fn attachments(scenario: &Scenario) -> Vec<InputFile> {
         .collect()
 }
 
+/// What a segmented pass's groups are run with: the parsed train, line
+/// and rail defects, the scenario's speed and step.
+fn group_context<'a>(parsed: &'a Parsed, scenario: &Scenario) -> segmented::Context<'a> {
+    segmented::Context {
+        train: &parsed.train,
+        line: &parsed.line,
+        rail_defects: &parsed.rail_defects,
+        speed: scenario.speed_m_s(),
+        dt: scenario.dt_s,
+    }
+}
+
 impl PreparedPass {
     /// Run to the end (or the interrupt), each stretch to `sink`.
     pub fn run(&mut self, sink: &mut impl Sink, control: &RunControl) -> Result<PassOutcome, RunError> {
@@ -412,20 +428,7 @@ impl PreparedPass {
                         .into(),
             }));
         };
-        let Parsed {
-            line,
-            train,
-            rail_defects,
-            ..
-        } = &self.parsed;
-        let cx = segmented::Context {
-            train,
-            line,
-            rail_defects,
-            speed: self.scenario.speed_m_s(),
-            dt: self.scenario.dt_s,
-        };
-        Ok((pass, cx))
+        Ok((pass, group_context(&self.parsed, &self.scenario)))
     }
 
     /// Run shard `shard` (index, count) of the segmented pass's groups,
@@ -486,22 +489,13 @@ impl PreparedPass {
                 &control.progress,
                 control.threads,
             ),
-            Engine::Segmented(pass) => {
-                let Parsed {
-                    line,
-                    train,
-                    rail_defects,
-                    ..
-                } = &self.parsed;
-                let cx = segmented::Context {
-                    train,
-                    line,
-                    rail_defects,
-                    speed: self.scenario.speed_m_s(),
-                    dt,
-                };
-                pass.run(cx, self.steps, sink, control, source)
-            }
+            Engine::Segmented(pass) => pass.run(
+                group_context(&self.parsed, &self.scenario),
+                self.steps,
+                sink,
+                control,
+                source,
+            ),
         }
         .map_err(|e| self.failure(e))?;
         let extremes = match &self.engine {

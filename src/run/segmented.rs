@@ -19,7 +19,11 @@
 //! and that group's run gives its value. Each wheel's truth comes from its
 //! own group's run. The stitched physical signals go through the site's one
 //! measurement chain ([`Daq::observe_values`]), so the filters and the noise
-//! run on as in a whole-train run. Outside its group's run a wheel's truth
+//! run on as in a whole-train run. The groups are stitched in the train's
+//! order whatever order they finish in, so the pass is the same numbers on
+//! any number of threads; a shard of an array job runs its share of the
+//! groups and stores their pieces ([`pieces`]), and the pass stitched from
+//! them is the same too. Outside its group's run a wheel's truth
 //! (contact force, rail displacement) is NaN, its position the train's and
 //! its displacement in the scene zero; its extremes are over its group's
 //! run.
