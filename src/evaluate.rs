@@ -185,21 +185,8 @@ pub fn read_truth(path: &std::path::Path, file: &str) -> Result<(Truth, Option<S
         file: file.into(),
         what: e.what,
     })?;
-    truth_from(source, &ends, file)
-}
-
-/// [`read_truth`] of a recording's bytes.
-pub fn read_truth_bytes(bytes: &[u8], file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
-    truth_from(bytes, &Ends::of_bytes(bytes), file)
-}
-
-fn truth_from(
-    source: impl std::io::Read,
-    ends: &Ends,
-    file: &str,
-) -> Result<(Truth, Option<String>), EvaluateError> {
     let mut truth: Truth = BTreeMap::new();
-    let read = for_each_truth(source, ends, file, |m| {
+    let read = for_each_truth(source, &ends, file, |m| {
         let wheels = &mut truth.entry(m.rail).or_default().wheels;
         for (name, v) in m.values {
             let w = wheels.entry(name.to_string()).or_default();

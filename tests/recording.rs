@@ -574,7 +574,7 @@ fn a_segmented_recording_is_the_same_bytes_on_one_thread_two_or_from_shards() {
     };
     refused_merge(
         "24",
-        "group-0001.piece: is missing: group 1 (cars 2 to 2) is run by shard 1",
+        "group-0001.piece: is missing: group 1 (cars 2 to 2), place 1 among the groups that run, is run by shard 1 mod N",
     );
     refused_merge("23", "is a piece of another scenario");
     let o = wildtwin(&["simulate", "--threads", "0", "--no-recording"]);

@@ -379,12 +379,12 @@ impl SegmentedPass {
             Pieces::Stored { dir, identity } => {
                 let piece = pieces::load(dir, identity, g)?.ok_or_else(|| {
                     let cars = &self.plan.groups[g].cars;
-                    let shard = self.runs().iter().position(|&r| r == g).unwrap_or(g);
+                    let place = self.runs().iter().position(|&r| r == g).unwrap_or(g);
                     pieces::PieceError {
                         file: pieces::path(dir, g).display().to_string(),
                         what: format!(
-                            "is missing: group {g} (cars {} to {}) is run by shard {shard} of N (its place {shard} \
-                             among the groups, modulo N): run that shard, then merge",
+                            "is missing: group {g} (cars {} to {}), place {place} among the groups that run, is run \
+                             by shard {place} mod N of N shards: run that shard, then merge",
                             cars.start + 1,
                             cars.end
                         ),
