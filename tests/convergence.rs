@@ -152,11 +152,12 @@ fn the_default_rail_mesh_against_a_mesh_twice_as_fine_and_half_as_fine() {
 /// of at least 8 m ([`wildtwin::sim::train::WINDOW_MARGIN`]; 51 ties and
 /// 8.2 m for the CP test car) against 11.3 m (61 ties) and 7.0 m (47 ties). Lengthened, the
 /// right rail's (perfect) wheels' contact extremes and every detector
-/// average reading move by under 0.5% of the static load (measured 0.14%
-/// and 0.19%; the impact maxima of the shelled tread move by 1.7%, as they
+/// average reading move by under 0.5% of the static load (measured 0.02%
+/// and 0.16%; the impact maxima of the shelled tread move by 1.7%, as they
 /// do when the step is refined). Shortened by 1.2 m a side, the perfect
-/// wheels move by more than 2% and less than the bound the short-window
-/// warning quotes ([`defaults::SHORT_WINDOW_CHANGE`], measured 8.3%). In
+/// wheels move by more than 1% and less than the bound the short-window
+/// warning quotes ([`defaults::SHORT_WINDOW_CHANGE`], measured 1.7%; 8.3%
+/// before the window's end zones were stiffness-damped). In
 /// decay lengths of the rail (0.88 m) the margins are 9.3 and 8.0: the
 /// Table 6.1 track draws the line there too (`tests/interaction.rs`).
 #[test]
@@ -201,7 +202,7 @@ fn the_default_window_against_a_longer_and_a_shorter_one() {
     );
     assert!(lengthened < 0.005 && averages < 0.005, "{lengthened} {averages}");
     assert!(
-        (0.02..defaults::SHORT_WINDOW_CHANGE).contains(&shortened),
+        (0.01..defaults::SHORT_WINDOW_CHANGE).contains(&shortened),
         "{shortened}"
     );
 }

@@ -502,8 +502,10 @@ fn dynamic_forces_of_two_flatted_wheels_superpose() {
 /// wheel at 148 km/h (the steady-state preset) on windows of 21, 31 and
 /// 61 ties (0.6 m apart). 31 ties (9 m beyond the wheel, 12.2 decay
 /// lengths) agree with 61 within 0.5% of the static load in the peak and
-/// the minimum (measured 0.02%); 21 ties (6 m, 8.2 decay lengths) miss by
-/// more than 5% (measured 8.3%: false tie-passing dynamics). With the CP
+/// the minimum (measured 0.069%); 21 ties (6 m, 8.2 decay lengths) miss by
+/// more than 1% (measured 1.42%; 8.3% of false tie-passing dynamics before
+/// the window's end zones were stiffness-damped,
+/// `model::track::WINDOW_END_STIFFNESS_DAMPING`). With the CP
 /// test car (`tests/convergence.rs`) 9.3 decay lengths converge and 8.0 do
 /// not, and the BR window test above passes at 9.1: about 9 decay lengths
 /// are needed on each of these tracks.
@@ -540,5 +542,5 @@ fn a_window_leaves_nine_decay_lengths_beyond_the_wheel() {
         off(&enough) * 100.0
     );
     assert!(off(&enough) < 0.005, "31 ties: {}", off(&enough));
-    assert!(off(&short) > 0.05, "21 ties: {}", off(&short));
+    assert!(off(&short) > 0.01, "21 ties: {}", off(&short));
 }

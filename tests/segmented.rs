@@ -10,11 +10,13 @@
 //! - every load circuit's reading at every DAQ sample while a wheel is
 //!   within [`NEAR_M`] of the circuit (what the detector reads), as a share
 //!   of the circuit's full scale. Farther from the wheels the whole
-//!   window's own ends move the readings: the same run in a window 20 ties
-//!   longer moves them by up to 3.0% of full scale at the moment a window
-//!   end passes a circuit, so that no cut of the train could agree with
-//!   the whole window there better than the whole window agrees with
-//!   itself;
+//!   window's own ends move the readings: a window's end zone absorbs the
+//!   rail's waves where it lies, so that the loaded consist in a window 20
+//!   ties longer reads up to 7.2% of full scale otherwise where an impact's
+//!   ringing meets the shorter window's end, and no cut of the train could
+//!   agree with the whole window there better than the whole window agrees
+//!   with itself (the numerical burst an end once set off on leaving a
+//!   crib is gone: [`a_window_end_leaving_a_crib_leaves_its_circuits_quiet`]);
 //! - the detector's wheels, in order, with their alarms, and its readings.
 //!
 //! The runs use rigid approach ties and a step of 5e-5 s to keep the test
@@ -32,9 +34,13 @@ use wildtwin::sim::truth::TraceBlock;
 /// A circuit's reading is compared while a wheel is this near its centre (m).
 const NEAR_M: f64 = 3.0;
 
+/// A circuit is quiet while every wheel is farther than this from its
+/// centre (m): 6.5 decay lengths on the default site.
+const FAR_M: f64 = 5.0;
+
 /// What a pass's truth gives the comparison, per rail: each wheel's
 /// extremes of contact force while on the site's ties, and per step
-/// whether a wheel is within [`NEAR_M`] of each circuit.
+/// the distance from each circuit to its nearest wheel.
 #[derive(Default)]
 struct Watch {
     ties: [f64; 2],
@@ -42,14 +48,14 @@ struct Watch {
     circuits: Vec<Vec<f64>>,
     /// Per rail, per wheel: (max, min).
     extremes: Vec<Vec<(f64, f64)>>,
-    /// Per rail, per step, per circuit.
-    near: Vec<Vec<Vec<bool>>>,
+    /// Per rail, per step, per circuit (m).
+    nearest: Vec<Vec<Vec<f64>>>,
 }
 
 impl Sink for Watch {
     fn write(&mut self, rails: &[(DaqSamples, TraceBlock)], _rate: f64) -> Result<(), RecordError> {
         self.extremes.resize(rails.len(), Vec::new());
-        self.near.resize(rails.len(), Vec::new());
+        self.nearest.resize(rails.len(), Vec::new());
         for (r, (_, block)) in rails.iter().enumerate() {
             let n = block.wheels;
             self.extremes[r].resize(n, (f64::NEG_INFINITY, f64::INFINITY));
@@ -61,11 +67,11 @@ impl Sink for Watch {
                         *e = (e.0.max(p), e.1.min(p));
                     }
                 }
-                let near = self.circuits[r]
+                let nearest = self.circuits[r]
                     .iter()
-                    .map(|c| xs.iter().any(|x| (x - c).abs() < NEAR_M))
+                    .map(|c| xs.iter().map(|x| (x - c).abs()).fold(f64::INFINITY, f64::min))
                     .collect();
-                self.near[r].push(near);
+                self.nearest[r].push(nearest);
             }
         }
         Ok(())
@@ -83,6 +89,39 @@ struct Outcome {
     /// DAQ samples per simulation step.
     samples_per_step: f64,
     groups: usize,
+}
+
+impl Outcome {
+    /// The simulation step of DAQ sample `k`.
+    fn step_of(&self, k: u64) -> usize {
+        let steps = self.watch.nearest[0].len();
+        ((k as f64 / self.samples_per_step).round() as usize).min(steps - 1)
+    }
+
+    /// Per rail, each circuit's largest departure from its median while
+    /// every wheel is farther than [`FAR_M`], as a share of full scale.
+    fn quiet_departures(&self) -> Vec<Vec<f64>> {
+        (0..self.circuits.len())
+            .map(|r| {
+                self.circuits[r]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &(j, full_scale))| {
+                        let mut quiet: Vec<f64> = self.memory.rails[r]
+                            .iter()
+                            .flat_map(|s| (0..s.len()).map(move |k| (s.first + k as u64, s.row(k)[j])))
+                            .filter(|&(k, _)| self.watch.nearest[r][self.step_of(k)][i] > FAR_M)
+                            .map(|(_, v)| v)
+                            .collect();
+                        assert!(quiet.len() > 1000, "the circuit is quiet for a while");
+                        quiet.sort_by(f64::total_cmp);
+                        let median = quiet[quiet.len() / 2];
+                        quiet.iter().map(|v| (v - median).abs()).fold(0.0, f64::max) / full_scale
+                    })
+                    .collect()
+            })
+            .collect()
+    }
 }
 
 fn scenario(consist: Source) -> Scenario {
@@ -192,12 +231,12 @@ fn compare(whole: &Outcome, cut: &Outcome) -> Differences {
         };
         let (w, c) = (rows(&whole.memory.rails[r]), rows(&cut.memory.rails[r]));
         assert_eq!(w.len(), c.len(), "as many DAQ samples");
-        let near = &whole.watch.near[r];
+        let nearest = &whole.watch.nearest[r];
         for ((kw, rw), (kc, rc)) in w.iter().zip(&c) {
             assert_eq!(kw, kc);
-            let step = ((*kw as f64 / whole.samples_per_step).round() as usize).min(near.len() - 1);
+            let step = whole.step_of(*kw);
             for (i, &(j, full_scale)) in circuits.iter().enumerate() {
-                if near[step][i] {
+                if nearest[step][i] < NEAR_M {
                     reading = reading.max((rw[j] - rc[j]).abs() / full_scale);
                 }
             }
@@ -295,10 +334,10 @@ count = 5
 "#;
 
 /// Perfect wheels: the default cut reproduces the whole window within
-/// 0.5% (measured: contact 0.061% of static, circuits 0.37% of full scale,
-/// detector 0.075%). Without guards the contact extremes move more (0.146%,
+/// 0.5% (measured: contact 0.056% of static, circuits 0.37% of full scale,
+/// detector 0.038%). Without guards the contact extremes move more (0.160%,
 /// detector 0.23%); a run-in of 3 m is as good as 10 m for these wheels
-/// (0.046%, 0.34%, 0.075%).
+/// (0.049%, 0.30%, 0.037%).
 #[test]
 fn perfect_wheels_cut_into_cars_run_as_the_whole_train() {
     let smooth = Source::text("consists/smooth.toml", SMOOTH_FIVE, Path::new("consists"));
@@ -314,6 +353,41 @@ fn perfect_wheels_cut_into_cars_run_as_the_whole_train() {
     assert_within(&d[0], 0.005, 0.005, 0.005);
     assert!(d[1].contact > 1.5 * d[0].contact, "the guards do not matter");
     assert_within(&d[2], 0.005, 0.005, 0.005);
+}
+
+/// A window's end leaving an instrumented crib leaves its circuits quiet:
+/// two cars of perfect wheels in one window over the default site, at
+/// 5e-5 s (where the trapezoidal rule maps the fine mesh's shear modes
+/// near 8 kHz, inside the anti-alias filter's skirt). While every wheel is
+/// farther than [`FAR_M`], no circuit departs from its quiet level by more
+/// than 0.5% of full scale (measured: 0.28%, the noise and the far field;
+/// without the end zones' stiffness damping,
+/// `model::track::WINDOW_END_STIFFNESS_DAMPING`, 4.2% as the rear end
+/// left crib A1, and then the end pads chattered for 3 ms).
+#[test]
+fn a_window_end_leaving_a_crib_leaves_its_circuits_quiet() {
+    let two = SMOOTH_FIVE.replace("count = 5", "count = 2");
+    let smooth = Source::text("consists/smooth-two.toml", &two, Path::new("consists"));
+    let whole = pass(&Scenario {
+        segments: Segments::Whole,
+        ..scenario(smooth)
+    });
+    let departures = whole.quiet_departures();
+    let worst = departures.iter().flatten().fold(0.0, |a: f64, &b| a.max(b));
+    println!(
+        "quiet circuits depart by up to {:.3}% of full scale",
+        worst * 100.0
+    );
+    assert_eq!(
+        departures.iter().map(Vec::len).sum::<usize>(),
+        16,
+        "8 circuits a rail"
+    );
+    assert!(
+        worst < 0.005,
+        "a quiet circuit departed by {:.3}% of full scale",
+        worst * 100.0
+    );
 }
 
 /// Twenty loaded coal gondolas, a tenth of their wheels flat.
@@ -357,21 +431,24 @@ fn the_cut_is_refused_with_a_window_and_auto_cuts_long_trains_only() {
 /// The shipped CP consists, a defect on every left wheel: the detector
 /// finds the same wheels with the same alarms, and its readings and the
 /// truth stay within what the whole window's own length moves them by
-/// (module doc; measured loaded: contact 2.3% of static, circuits 13.7%
-/// of full scale, detector 1.1%; empty: 5.4%, 3.0%, 2.6%).
+/// (module doc; measured loaded: contact 0.88% of static, circuits 5.7%
+/// of full scale, detector 0.92%; empty: 2.6%, 2.1%, 2.6%; before the
+/// window's end zones were stiffness-damped 2.3%, 13.7%, 1.1% and 5.4%,
+/// 3.0%, 2.6%).
 #[test]
 fn the_cp_consists_cut_into_cars_detect_as_the_whole_train() {
     let loaded = cuts_against_whole(consist("consists/cp-1988-test-loaded.toml"), 5, &[Cut::default()]);
-    assert_within(&loaded[0], 0.03, 0.15, 0.02);
+    assert_within(&loaded[0], 0.011, 0.07, 0.011);
     let empty = cuts_against_whole(consist("consists/cp-1988-test-empty.toml"), 5, &[Cut::default()]);
-    assert_within(&empty[0], 0.06, 0.04, 0.03);
+    assert_within(&empty[0], 0.031, 0.026, 0.031);
 }
 
 /// Twenty cars in ten groups of two: the same wheels with the same alarms
-/// (measured: contact 2.3% of static, circuits 3.9% of full scale, the
-/// detector's readings 5.5%: a flat's impact maximum).
+/// (measured: contact 0.55% of static, circuits 0.98% of full scale, the
+/// detector's readings 0.61%; before the window's end zones were
+/// stiffness-damped 2.3%, 3.9%, 5.5%).
 #[test]
 fn twenty_cars_cut_into_pairs_detect_as_the_whole_train() {
     let d = cuts_against_whole(twenty_cars(), 10, &[Cut::default()]);
-    assert_within(&d[0], 0.03, 0.05, 0.07);
+    assert_within(&d[0], 0.007, 0.012, 0.008);
 }

@@ -106,6 +106,11 @@ pub struct ElementProperties {
     pub added_mass_per_length: f64,
     /// Axial force N, positive in tension (N).
     pub axial_force: f64,
+    /// Stiffness-proportional damping `beta_R` (s): the element's damping
+    /// gains `beta_R` times its elastic (bending and shear) stiffness. Zero
+    /// on a physical beam; a moving window's end zones use it to absorb
+    /// what the trapezoidal rule leaves undamped ([`crate::model::track::WINDOW_END_STIFFNESS_DAMPING`]).
+    pub stiffness_damping: f64,
 }
 
 impl ElementProperties {
@@ -118,6 +123,7 @@ impl ElementProperties {
             foundation_damping: 0.0,
             added_mass_per_length: 0.0,
             axial_force: 0.0,
+            stiffness_damping: 0.0,
         }
     }
 
@@ -237,9 +243,10 @@ pub fn element_matrices(p: &ElementProperties, h: f64) -> ElementMatrices {
                     jac * (translational * f.alpha[i] * f.alpha[j] + rotary * f.beta[i] * f.beta[j]);
                 out.damping[i][j] += jac * p.foundation_damping * f.alpha[i] * f.alpha[j];
                 let shear_strain_product = (ax[i] - f.beta[i]) * (ax[j] - f.beta[j]);
+                let elastic = bending * bx[i] * bx[j] + shear * shear_strain_product;
+                out.damping[i][j] += jac * p.stiffness_damping * elastic;
                 out.stiffness[i][j] += jac
-                    * (bending * bx[i] * bx[j]
-                        + shear * shear_strain_product
+                    * (elastic
                         + p.foundation_stiffness * f.alpha[i] * f.alpha[j]
                         + p.axial_force * ax[i] * ax[j]);
             }

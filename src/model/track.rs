@@ -21,7 +21,8 @@
 //!
 //! At the rail ends: vertical and rotational boundary springs, and extra
 //! viscous damping per length over an end zone that absorbs waves
-//! (section 2.4.2).
+//! (section 2.4.2); in a moving window the end zone's rail elements also
+//! get stiffness-proportional damping ([`WINDOW_END_STIFFNESS_DAMPING`]).
 //!
 //! Freedoms are numbered along the track, each tie's freedoms right after
 //! the rail node at (or just past) its centre, so the matrices stay banded.
@@ -175,6 +176,9 @@ pub struct Boundary {
     pub end_damping: f64,
     /// Length of each end zone (m).
     pub end_damping_length: f64,
+    /// Stiffness-proportional damping `beta_R` of the rail elements in the
+    /// end zones (s; [`crate::model::beam::ElementProperties::stiffness_damping`]).
+    pub end_stiffness_damping: f64,
 }
 
 /// A complete track description in SI units.
@@ -573,6 +577,7 @@ fn rail_mesh(spec: &TrackSpec) -> BeamMesh {
         foundation_damping: c_f,
         added_mass_per_length: added,
         axial_force: spec.rail.axial_force,
+        stiffness_damping: 0.0,
     };
     let (nodes, base) = match &spec.support {
         Support::Discrete {
@@ -604,6 +609,7 @@ fn rail_mesh(spec: &TrackSpec) -> BeamMesh {
             let mut p = base;
             if mid - first < zone || last - mid < zone {
                 p.foundation_damping += spec.boundary.end_damping;
+                p.stiffness_damping = spec.boundary.end_stiffness_damping;
             }
             p
         })
@@ -1211,6 +1217,21 @@ mod tests {
 /// 6.1's extra viscous damping on the end elements (N s/m^2).
 pub const WINDOW_END_DAMPING: f64 = 20.0e3;
 
+/// Stiffness-proportional damping `beta_R` of a moving window's end zones
+/// (s): the damping ratio `beta_R omega / 2` is 0.5 at 1 kHz and grows
+/// with frequency. Each cut and merge changes the system at the window's
+/// end; where the end lies in an instrumented crib's fine mesh (32
+/// elements a span), that excites the rail's shear modes of 16 kHz and up,
+/// which the average-acceleration rule keeps undamped and, at a step of
+/// 5e-5 s, maps near 8 kHz. They rang on through the rail to the circuits
+/// and set the end pads chattering: a burst of up to 4% of a circuit's
+/// full scale each time a window's end left a crib, 8 m behind the last
+/// wheel. The thesis's end damping (viscous, section 2.4.2) absorbs the
+/// track's waves but not these. The end zone is 9 decay lengths from the
+/// nearest wheel, artificial already, so damping it harder changes no
+/// physics the wheels see (`tests/trains.rs`).
+pub const WINDOW_END_STIFFNESS_DAMPING: f64 = 1.6e-4;
+
 /// The ties a [`Line`] lays beyond its site's ends.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Approach {
@@ -1339,7 +1360,8 @@ impl Line {
     }
 
     /// The site's boundary, completed for a window: end damping (the site's,
-    /// or [`WINDOW_END_DAMPING`] over one span), and boundary springs (the
+    /// or [`WINDOW_END_DAMPING`] over one span, and
+    /// [`WINDOW_END_STIFFNESS_DAMPING`] on the zone's rail), and boundary springs (the
     /// site's, or those of the semi-infinite Euler beam on the equivalent
     /// foundation that the cut-off track is, `K_v = 4 E I beta^3` and
     /// `K_r = 2 E I beta`, `beta = (k_f / 4 E I)^(1/4)`, `k_f = K_s / L_t` by
@@ -1352,6 +1374,7 @@ impl Line {
             b.end_damping = WINDOW_END_DAMPING;
             b.end_damping_length = ties[1].x - ties[0].x;
         }
+        b.end_stiffness_damping = WINDOW_END_STIFFNESS_DAMPING;
         if b.vertical_stiffness == 0.0 && b.rotational_stiffness == 0.0 {
             let (ei, beta) = (self.site.rail.section.bending_rigidity(), self.beta());
             b.vertical_stiffness = 4.0 * ei * beta.powi(3);

@@ -46,8 +46,9 @@ pub const MESH_HALVED_READING_CHANGE: f64 = 0.015;
 /// ([`crate::sim::train::WINDOW_MARGIN`], 8 m beyond the outermost wheels)
 /// moves the results (`tests/convergence.rs`): 7.0 m (the CP test car in
 /// 47 ties instead of 51, 8.2 m) moved its perfect wheels' contact extremes
-/// by up to 10% of the static load (measured 8.3%), where 11.3 m (61 ties)
-/// moved them by 0.14%. A run with a shorter margin is warned with this.
+/// by 1.7% of the static load, 5.8 m (43 ties) by 7.2%, where 11.3 m (61
+/// ties) moved them by 0.02%. A run with a shorter margin is warned with
+/// this bound, 10%.
 pub const SHORT_WINDOW_CHANGE: f64 = 0.10;
 
 /// The cut-off of a reduced beam tie (Hz): it keeps its fixed-seat modes

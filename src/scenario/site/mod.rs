@@ -434,6 +434,7 @@ impl Validator<'_> {
                 0.0,
                 NonNegative,
             )?,
+            end_stiffness_damping: 0.0,
         })
     }
 
