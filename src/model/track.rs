@@ -1227,9 +1227,11 @@ pub const WINDOW_END_DAMPING: f64 = 20.0e3;
 /// and set the end pads chattering: a burst of up to 4% of a circuit's
 /// full scale each time a window's end left a crib, 8 m behind the last
 /// wheel. The thesis's end damping (viscous, section 2.4.2) absorbs the
-/// track's waves but not these. The end zone is 9 decay lengths from the
-/// nearest wheel, artificial already, so damping it harder changes no
-/// physics the wheels see (`tests/trains.rs`).
+/// track's waves but not these. The end zone (the overhang and half the
+/// first span) lies more than 8 decay lengths from the nearest wheel in a
+/// window of the default margin, artificial already; damping it harder
+/// brings a window's results closer to a longer window's
+/// (`tests/segmented.rs`, `tests/convergence.rs`, `tests/interaction.rs`).
 pub const WINDOW_END_STIFFNESS_DAMPING: f64 = 1.6e-4;
 
 /// The ties a [`Line`] lays beyond its site's ends.
