@@ -41,7 +41,7 @@ pub mod rrd;
 use crate::instrument::calibration::CircuitCalibration;
 use crate::instrument::{Chain, DaqSamples, Sensor};
 use crate::sim::train::{Side, WheelId};
-use crate::sim::truth::{TraceBlock, WheelExtremes};
+use crate::sim::truth::{TraceBlock, WheelExtremes, stretch_of};
 use foxglove::Encode;
 use foxglove::messages as fg;
 pub use output::{Output, OutputError};
@@ -123,15 +123,14 @@ pub struct TruthRecord {
 impl TruthRecord {
     /// The wheels near `sensors`, every step (every wheel without sensors).
     pub fn near(sensors: &[Sensor]) -> Self {
-        let zone = sensors
-            .iter()
-            .flat_map(Sensor::positions)
-            .fold(None, |z: Option<[f64; 2]>, x| match z {
-                None => Some([x, x]),
-                Some([a, b]) => Some([a.min(x), b.max(x)]),
-            })
+        let zone = stretch_of(sensors.iter().flat_map(Sensor::positions))
             .map(|[a, b]| [a - NEAR_SITE_M, b + NEAR_SITE_M]);
         Self { zone, every: 1 }
+    }
+
+    /// Which wheels it keeps, as `--truth` names them: `near` or `all`.
+    pub fn wheels(&self) -> &'static str {
+        if self.zone.is_some() { "near" } else { "all" }
     }
 
     /// Whether a wheel's truth is kept while its contact is at `x`.
@@ -142,10 +141,7 @@ impl TruthRecord {
     /// As the `truth` metadata gives it.
     fn metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::from([
-            (
-                "wheels".to_string(),
-                if self.zone.is_some() { "near" } else { "all" }.to_string(),
-            ),
+            ("wheels".to_string(), self.wheels().to_string()),
             ("every_steps".to_string(), self.every.to_string()),
         ]);
         if let Some([a, b]) = self.zone {

@@ -666,14 +666,7 @@ impl PreparedPass {
             ("wheelsets", Value::from(self.scenario.wheelsets.name())),
             ("tie_modes_below_hz", cut_off.map_or(Value::Null, Value::from)),
             ("contact", Value::from(self.parsed.train.contact.describe())),
-            (
-                "truth",
-                Value::from(if self.setup.truth.zone.is_some() {
-                    "near"
-                } else {
-                    "all"
-                }),
-            ),
+            ("truth", Value::from(self.setup.truth.wheels())),
             (
                 "truth_zone_m",
                 self.setup

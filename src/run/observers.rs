@@ -10,7 +10,7 @@ use crate::model::track::Line;
 use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup, TruthRecord};
 use crate::scenario::site::Site;
 use crate::sim::train::{RailRun, Side, Train, WheelId};
-use crate::sim::truth::{Stretch, Trace};
+use crate::sim::truth::{Stretch, Trace, stretch_of};
 use std::collections::BTreeMap;
 
 /// Scene frames (transforms and the rail's shape) per simulated second.
@@ -65,10 +65,7 @@ fn instrumented_stretch(sensors: &[Sensor]) -> Stretch {
         Measurand::ShearDifference { gauges } => Some(gauges),
         _ => None,
     });
-    gauges.flatten().fold(None, |z: Stretch, x| match z {
-        None => Some([x, x]),
-        Some([a, b]) => Some([a.min(x), b.max(x)]),
-    })
+    stretch_of(gauges.flatten())
 }
 
 /// The treads of a wheel as reports and recordings name them.

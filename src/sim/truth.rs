@@ -55,6 +55,14 @@ pub struct WheelExtremes {
 /// the instrumented one, from the first gauge to the last.
 pub type Stretch = Option<[f64; 2]>;
 
+/// The shortest stretch holding every position of `xs` (none for none).
+pub fn stretch_of(xs: impl IntoIterator<Item = f64>) -> Stretch {
+    xs.into_iter().fold(None, |z, x| match z {
+        None => Some([x, x]),
+        Some([a, b]) => Some([a.min(x), b.max(x)]),
+    })
+}
+
 impl WheelExtremes {
     /// The extremes of a wheel whose first contact force is its static
     /// load `p`, at time `t` and position `x`.

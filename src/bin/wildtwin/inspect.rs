@@ -114,12 +114,10 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         if let Some(t) = evaluate::TruthMessage::of(&m).filter(|t| t.force) {
             for (wheel, f) in t.values {
                 let key = format!("{}/{wheel}", t.rail.name());
-                match truth.get_mut(&key) {
-                    Some(w) => w.update(f, t.t),
-                    None => {
-                        truth.insert(key, WheelTruth::new(f, t.t));
-                    }
-                }
+                truth
+                    .entry(key)
+                    .and_modify(|w| w.update(f, t.t))
+                    .or_insert_with(|| WheelTruth::new(f, t.t));
             }
         }
     }
