@@ -8,7 +8,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{text, wildtwin_in};
+use common::{spawn_wildtwin, text, wildtwin_in};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -183,23 +183,17 @@ fn a_failed_write_to_stdout_is_an_error_not_a_panic() {
 
 /// Run the two-pass quick sweep into `out` (one thread), as a child.
 fn quick_sweep(out: &Path) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args([
-            "sweep",
-            "run",
-            "sweeps/flats-quick.toml",
-            "--threads",
-            "1",
-            "--progress",
-            "never",
-            "--out",
-        ])
-        .arg(out)
-        .current_dir(MANIFEST)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    spawn_wildtwin(&[
+        "sweep",
+        "run",
+        "sweeps/flats-quick.toml",
+        "--threads",
+        "1",
+        "--progress",
+        "never",
+        "--out",
+        out.to_str().unwrap(),
+    ])
 }
 
 fn records(out: &Path) -> Vec<PathBuf> {
@@ -293,13 +287,7 @@ fn a_run_record_under_another_runs_name_is_refused_on_resume_and_merge() {
 /// Run `wildtwin ARGS` with a deadline; its output, or a failure if it
 /// hangs.
 fn run_within(args: &[&str], seconds: u64) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(MANIFEST)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_wildtwin(args);
     let start = Instant::now();
     while child.try_wait().unwrap().is_none() {
         if start.elapsed() > Duration::from_secs(seconds) {

@@ -7,11 +7,11 @@
 //! `scripts/test` installs them.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{READERS, python_check, text, wildtwin, wildtwin_in};
+use common::{READERS, python_check, spawn_wildtwin, text, wildtwin, wildtwin_in};
 
 const MANIFEST: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -601,30 +601,20 @@ fn terminate_and_hang_up_finish_the_recording_as_ctrl_c_does() {
 fn interrupted_by(signal: &str, status: i32) {
     let dir = scratch(&format!("interrupt-{signal}"));
     let path = dir.join("cut.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(["simulate", "--distance-m", "40", "--progress", "never", "--out"])
-        .arg(&path)
-        .current_dir(MANIFEST)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // wait until the run is recording
+    let args = [
+        "simulate",
+        "--distance-m",
+        "40",
+        "--progress",
+        "never",
+        "--out",
+        path.to_str().unwrap(),
+    ];
+    // stopped once the run is recording
     let partial = dir.join("cut.mcap.partial");
-    let start = Instant::now();
-    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 1_000_000 {
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the run never started recording"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let kill = Command::new("kill")
-        .args([format!("-{signal}"), child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
+    let o = stopped_once(&args, signal, Duration::from_secs(120), || {
+        std::fs::metadata(&partial).map_or(0, |m| m.len()) >= 1_000_000
+    });
     assert_eq!(o.status.code(), Some(status), "{}", text(&o.stderr));
     assert!(
         text(&o.stderr).contains(&format!("interrupted by SIG{signal}")),
@@ -653,22 +643,18 @@ fn interrupted_by(signal: &str, status: i32) {
     assert!(line.contains(&planned), "{planned} in: {line}");
 }
 
-/// `wildtwin ARGS` started, and stopped by `signal` once `ready` holds;
-/// its output.
-fn stopped_once(args: &[&str], signal: &str, ready: impl Fn() -> bool) -> std::process::Output {
-    let child = Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(MANIFEST)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+/// `wildtwin ARGS` started, and stopped by `signal` once `ready` holds
+/// (within `deadline`); its output.
+fn stopped_once(
+    args: &[&str],
+    signal: &str,
+    deadline: Duration,
+    ready: impl Fn() -> bool,
+) -> std::process::Output {
+    let child = spawn_wildtwin(args);
     let start = Instant::now();
     while !ready() {
-        assert!(
-            start.elapsed() < Duration::from_secs(300),
-            "{args:?} never got ready to stop"
-        );
+        assert!(start.elapsed() < deadline, "{args:?} never got ready to stop");
         std::thread::sleep(Duration::from_millis(100));
     }
     let kill = Command::new("kill")
@@ -696,7 +682,7 @@ fn a_segmented_pass_or_shard_stopped_by_sigterm_leaves_a_recording_or_resumes() 
     ]
     .concat();
     let partial = dir.join("cut.mcap.partial");
-    let o = stopped_once(&pass, "TERM", || {
+    let o = stopped_once(&pass, "TERM", Duration::from_secs(300), || {
         std::fs::metadata(&partial).map_or(0, |m| m.len()) > 1_000_000
     });
     assert_eq!(o.status.code(), Some(143), "{}", text(&o.stderr));
@@ -706,7 +692,7 @@ fn a_segmented_pass_or_shard_stopped_by_sigterm_leaves_a_recording_or_resumes() 
 
     let pieces = dir.join("pieces");
     let shard = [&args[..], &["--pieces", pieces.to_str().unwrap(), "--json"]].concat();
-    let o = stopped_once(&shard, "TERM", || {
+    let o = stopped_once(&shard, "TERM", Duration::from_secs(300), || {
         std::fs::read_dir(&pieces).is_ok_and(|d| {
             d.flatten()
                 .any(|e| e.path().extension().is_some_and(|x| x == "piece"))

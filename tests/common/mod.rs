@@ -1,7 +1,7 @@
 //! Helpers shared by the tests that run the readers of our recordings.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 
 /// Bytes of a child's output as text.
 pub fn text(b: &[u8]) -> String {
@@ -50,4 +50,17 @@ pub fn wildtwin_in(dir: &Path, args: &[&str]) -> Output {
 #[allow(dead_code)] // not every test crate runs it there
 pub fn wildtwin(args: &[&str]) -> Output {
     wildtwin_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// Start the `wildtwin` binary in the package's folder, its output piped,
+/// for a test that signals or times it.
+#[allow(dead_code)] // not every test crate starts one it does not wait for
+pub fn spawn_wildtwin(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts")
 }
