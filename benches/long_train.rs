@@ -92,6 +92,7 @@ fn with_dt(scenario: Scenario, dt: Option<f64>) -> Scenario {
 fn time_pass(label: &str, scenario: &Scenario, cars: usize) {
     let start = Instant::now();
     let mut prepared = run::prepare(scenario).expect("the pass");
+    let set_up = start.elapsed().as_secs_f64();
     let mut memory = DaqMemory::default();
     let outcome = prepared
         .run(&mut memory, &RunControl::default())
@@ -99,8 +100,8 @@ fn time_pass(label: &str, scenario: &Scenario, cars: usize) {
     let wall = start.elapsed().as_secs_f64();
     let (lo, hi) = prepared.dof_per_rail_range();
     println!(
-        "{label}, {:?} approach ties, dt {:e} s: {wall:8.1} s wall, {:6.2} s a car, {:6.1} s per simulated s ({:.2} s \
-         simulated); {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
+        "{label}, {:?} approach ties, dt {:e} s: {wall:8.1} s wall ({set_up:.1} s set-up), {:6.2} s a car, {:6.1} s per \
+         simulated s ({:.2} s simulated); {} groups, windows of up to {} ties, {lo}-{hi} dof per rail",
         scenario.approach_ties.unwrap_or(Approach::AsSite),
         scenario.dt_s,
         wall / cars as f64,

@@ -673,7 +673,8 @@ fn stopped_once(
 fn a_segmented_pass_or_shard_stopped_by_sigterm_leaves_a_recording_or_resumes() {
     let dir = scratch("segmented-term");
     let path = dir.join("cut.mcap");
-    // 120 m: all five groups reach the site, run in three batches of two
+    // 120 m: all five groups reach the site, run on two threads in two
+    // batches (four groups, then one)
     let mut args = SEGMENTED.to_vec();
     args[10] = "120";
     let pass = [

@@ -24,6 +24,13 @@ fn verify(rrd: &Path) {
     );
 }
 
+/// Export `mcap` to `rrd` through the library, sending the scalar series
+/// whenever `flush_values` values are held.
+fn export_flushing(mcap: &Path, rrd: &Path, flush_values: usize) -> wildtwin::record::rrd::Exported {
+    let source = std::io::BufReader::new(std::fs::File::open(mcap).unwrap());
+    wildtwin::record::rrd::export_flushing(source, "pass.mcap", rrd, flush_values).unwrap()
+}
+
 #[test]
 fn exported_rrd_files_pass_rerun_verify() {
     let dir = std::env::temp_dir().join(format!("wildtwin-rrd-{}", std::process::id()));
@@ -53,6 +60,12 @@ fn exported_rrd_files_pass_rerun_verify() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     verify(&again);
     assert!(std::fs::metadata(&again).unwrap().len() > 100_000);
+    // the series sent in columns of about a hundred values each are the same series
+    let whole = export_flushing(&mcap, &dir.join("whole.rrd"), usize::MAX);
+    let columns = export_flushing(&mcap, &dir.join("columns.rrd"), 100);
+    assert!(whole.scalars > 20 * 100, "{whole:?}");
+    assert_eq!(columns, whole);
+    verify(&dir.join("columns.rrd"));
     let o = wildtwin(&[
         "export-rrd",
         "Cargo.toml",

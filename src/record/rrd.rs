@@ -11,16 +11,25 @@
 //!   `LineStrips3D` per frame; the `foxglove.Log` lines as `TextLog`;
 //! - the blueprint: the 3-D view of the train over the site above each
 //!   rail's load circuits and true contact forces.
+//!
+//! The recording is read in one streaming pass, a record at a time, and the
+//! scalar series are sent in columns whenever [`FLUSH_VALUES`] values are
+//! held: the export's memory does not grow with the recording's length.
 
 use super::read::{Content, Contents, doubles};
 use foxglove::messages as fg;
 use prost::Message as _;
 use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
 use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::Path;
 
 /// The timeline everything is logged on.
 const TIMELINE: &str = "time";
+
+/// The scalar values held, over all series, before they are sent as
+/// columns (16 bytes each: 32 MB).
+const FLUSH_VALUES: usize = 1 << 21;
 
 /// Errors of the export.
 #[derive(Debug, thiserror::Error)]
@@ -83,9 +92,21 @@ fn blueprint() -> Blueprint {
     )
 }
 
-/// Write the recording `mcap` (named `file` in errors) as an `.rrd` at
-/// `out`.
-pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportError> {
+/// Write the recording read from `mcap` (named `file` in errors) as an
+/// `.rrd` at `out`.
+pub fn export(mcap: impl Read, file: &str, out: &Path) -> Result<Exported, ExportError> {
+    export_flushing(mcap, file, out, FLUSH_VALUES)
+}
+
+/// [`export`], sending the scalar series whenever `flush_values` values are
+/// held (any number gives the same series in the file, in more or fewer
+/// columns).
+pub fn export_flushing(
+    mcap: impl Read,
+    file: &str,
+    out: &Path,
+    flush_values: usize,
+) -> Result<Exported, ExportError> {
     let bad_mcap = |source| ExportError::Mcap {
         file: file.to_string(),
         source,
@@ -99,6 +120,7 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
         .save(out)
         .map_err(|e| bad_rerun(&e))?;
     let mut series: BTreeMap<String, Series> = BTreeMap::new();
+    let mut held = 0;
     let mut done = Exported::default();
     for content in Contents::new(mcap) {
         let Content::Message(m) = content.map_err(bad_mcap)? else {
@@ -172,23 +194,36 @@ pub fn export(mcap: &[u8], file: &str, out: &Path) -> Result<Exported, ExportErr
                     let s = series.entry(format!("{topic}/{name}")).or_default();
                     s.times.push(t);
                     s.values.push(value);
+                    held += 1;
+                }
+                if held >= flush_values {
+                    send_series(&rec, &mut series, &mut done).map_err(|e| bad_rerun(&e))?;
+                    held = 0;
                 }
             }
             _ => {}
         }
     }
-    for (path, s) in &series {
-        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, s.times.iter().copied());
-        let columns = rerun::Scalars::new(s.values.iter().copied())
-            .columns_of_unit_batches()
-            .map_err(|e| bad_rerun(&e))?;
-        rec.send_columns(path.as_str(), [times], columns)
-            .map_err(|e| bad_rerun(&e))?;
-        done.series += 1;
-        done.scalars += s.values.len();
-    }
+    send_series(&rec, &mut series, &mut done).map_err(|e| bad_rerun(&e))?;
+    done.series = series.len();
     rec.flush_blocking().map_err(|e| bad_rerun(&e))?;
     Ok(done)
+}
+
+/// Send the values each series holds as columns, and empty them (the
+/// series stay, to count them).
+fn send_series(
+    rec: &rerun::RecordingStream,
+    series: &mut BTreeMap<String, Series>,
+    done: &mut Exported,
+) -> Result<(), rerun::RecordingStreamError> {
+    for (path, s) in series.iter_mut().filter(|(_, s)| !s.values.is_empty()) {
+        done.scalars += s.values.len();
+        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, s.times.drain(..));
+        let columns = rerun::Scalars::new(s.values.drain(..)).columns_of_unit_batches()?;
+        rec.send_columns(path.as_str(), [times], columns)?;
+    }
+    Ok(())
 }
 
 /// The cubes of a scene entity as Rerun boxes.

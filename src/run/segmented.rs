@@ -40,7 +40,7 @@ use crate::sim::truth::{Observer, Stretch, TraceBlock, WheelExtremes, wheel_trut
 use rayon::prelude::*;
 use std::ops::Range;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 
 pub mod pieces;
 
@@ -309,8 +309,10 @@ impl SegmentedPass {
     }
 
     /// Run group `g` to the end of its owned observations, counting its
-    /// steps in `progress`.
-    fn run_group(&self, g: usize, cx: Context, progress: &AtomicUsize) -> Result<GroupPiece, PassError> {
+    /// steps in `control`'s progress: its rails' simulations as tasks of
+    /// rayon's pool when `control` runs groups side by side (so that the
+    /// last batch's one group still uses every core), else in turn.
+    fn run_group(&self, g: usize, cx: Context, control: &RunControl) -> Result<GroupPiece, PassError> {
         let group = &self.plan.groups[g];
         let mut run =
             group
@@ -348,7 +350,11 @@ impl SegmentedPass {
             })
             .collect();
         train::observe_rails(&run, &mut probes);
-        train::run_rails_in_turn(&mut run, &mut probes, group.steps(), progress)?;
+        if batch_size(control) > 1 {
+            train::run_rails_on_pool(&mut run, &mut probes, group.steps(), &control.progress)?;
+        } else {
+            train::run_rails_in_turn(&mut run, &mut probes, group.steps(), &control.progress)?;
+        }
         Ok(GroupPiece {
             group: g,
             owned: group.owned.clone(),
@@ -372,10 +378,10 @@ impl SegmentedPass {
         g: usize,
         cx: Context,
         source: Pieces,
-        progress: &AtomicUsize,
+        control: &RunControl,
     ) -> Result<GroupPiece, PassError> {
         match source {
-            Pieces::Run => self.run_group(g, cx, progress),
+            Pieces::Run => self.run_group(g, cx, control),
             Pieces::Stored { dir, identity } => {
                 let piece = pieces::load(dir, identity, g)?.ok_or_else(|| {
                     let cars = &self.plan.groups[g].cars;
@@ -390,7 +396,9 @@ impl SegmentedPass {
                         ),
                     }
                 })?;
-                progress.fetch_add(self.plan.groups[g].steps() * piece.rails.len(), Ordering::Relaxed);
+                control
+                    .progress
+                    .fetch_add(self.plan.groups[g].steps() * piece.rails.len(), Ordering::Relaxed);
                 Ok(piece)
             }
         }
@@ -431,7 +439,7 @@ impl SegmentedPass {
                 break;
             }
             let run = |&g: &usize| -> Result<(), PassError> {
-                let piece = self.run_group(g, cx, &control.progress)?;
+                let piece = self.run_group(g, cx, control)?;
                 pieces::store(dir, identity, &piece)?;
                 Ok(())
             };
@@ -467,7 +475,7 @@ impl SegmentedPass {
             if control.interrupt.load(Ordering::Relaxed) {
                 break;
             }
-            let run = |&g: &usize| self.piece(g, cx, source, &control.progress);
+            let run = |&g: &usize| self.piece(g, cx, source, control);
             let pieces: Vec<Result<GroupPiece, PassError>> = if batch > 1 {
                 chunk.par_iter().map(run).collect()
             } else {
@@ -577,10 +585,12 @@ impl SegmentedPass {
     }
 }
 
-/// Groups run side by side: every thread of rayon's pool, or one.
+/// Groups run side by side: twice the threads of rayon's pool (their rails'
+/// simulations are its tasks, so a long one does not leave the other
+/// threads idle until the batch ends), or one.
 fn batch_size(control: &RunControl) -> usize {
     match control.threads {
-        super::RailThreads::OnePerRail => rayon::current_num_threads().max(1),
+        super::RailThreads::OnePerRail => 2 * rayon::current_num_threads().max(1),
         super::RailThreads::Caller => 1,
     }
 }

@@ -39,6 +39,7 @@ use crate::model::wheelset::{ReducedWheelset, Wheelset};
 use crate::sim::truth::Observer;
 use crate::sim::{RailView, Rider, SimError, Simulation};
 
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -921,6 +922,24 @@ pub fn run_rails<O: Observer + Send>(
             .collect::<Result<Vec<()>, SimError>>()
             .map(|_| ())
     })
+}
+
+/// [`run_rails`] with each simulation a task of rayon's pool rather than a
+/// thread of its own, so that a pool running several trains (a segmented
+/// pass's groups) keeps every core busy when fewer trains than cores are
+/// left. The first error, in the simulations' order, is returned.
+pub fn run_rails_on_pool<O: Observer + Send>(
+    run: &mut TrainRun,
+    observers: &mut [O],
+    steps: usize,
+    progress: &AtomicUsize,
+) -> Result<(), SimError> {
+    let failed = AtomicBool::new(false);
+    let done: Vec<Result<(), SimError>> = per_simulation(run, observers)
+        .into_par_iter()
+        .map(|(sim, rails, mine)| advance(sim, &rails, mine, steps, progress, &failed))
+        .collect();
+    done.into_iter().collect()
 }
 
 /// [`run_rails`] on the caller's thread, one simulation after the other

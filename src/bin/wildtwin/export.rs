@@ -28,15 +28,15 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     Ok(())
 }
 
-/// Export `recording` to `out`, written as `out.partial` and renamed when
-/// complete.
+/// Export `recording` to `out`, read in one streaming pass and written as
+/// `out.partial`, renamed when complete.
 #[cfg(feature = "rerun")]
 pub fn export_file(recording: &Path, out: &Path) -> Result<()> {
     let name = recording.display().to_string();
-    let bytes = std::fs::read(recording)
-        .map_err(|e| super::input_error(format!("{name}: cannot read the file: {e}")))?;
+    let (_, source) =
+        detector::reader::open(recording, &name).map_err(|e| super::input_error(e.to_string()))?;
     let output = wildtwin::record::Output::check(out).map_err(|e| super::input_error(e.to_string()))?;
-    match wildtwin::record::rrd::export(&bytes, &name, output.partial()) {
+    match wildtwin::record::rrd::export(source, &name, output.partial()) {
         Ok(_) => output.commit().map_err(|e| super::input_error(e.to_string())),
         Err(e) => {
             output.abandon();
