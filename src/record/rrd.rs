@@ -14,7 +14,11 @@
 //!
 //! The recording is read in one streaming pass, a record at a time, and the
 //! scalar series are sent in columns whenever [`FLUSH_VALUES`] values are
-//! held: the export's memory does not grow with the recording's length.
+//! held: the export holds neither the file nor its series. Its memory still
+//! grows with the recording, more slowly (peak 54 MB for the default job's
+//! 12.7 MB recording, 574 MB for a 130-car train's 701 MB); what grows was
+//! not found (the Rerun file sink keeps every chunk's metadata for the
+//! `.rrd`'s footer).
 
 use super::read::{Content, Contents, doubles};
 use foxglove::messages as fg;
@@ -210,17 +214,20 @@ pub fn export_flushing(
     Ok(done)
 }
 
-/// Send the values each series holds as columns, and empty them (the
-/// series stay, to count them).
+/// Send the values each series holds as columns, and free them (the
+/// series stay, empty, to count them: a wheel's truth series fills only
+/// while the wheel is near the site, so a drained series keeping its
+/// capacity would hold memory that grows with the train).
 fn send_series(
     rec: &rerun::RecordingStream,
     series: &mut BTreeMap<String, Series>,
     done: &mut Exported,
 ) -> Result<(), rerun::RecordingStreamError> {
     for (path, s) in series.iter_mut().filter(|(_, s)| !s.values.is_empty()) {
-        done.scalars += s.values.len();
-        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, s.times.drain(..));
-        let columns = rerun::Scalars::new(s.values.drain(..)).columns_of_unit_batches()?;
+        let Series { times, values } = std::mem::take(s);
+        done.scalars += values.len();
+        let times = rerun::TimeColumn::new_duration_secs(TIMELINE, times);
+        let columns = rerun::Scalars::new(values).columns_of_unit_batches()?;
         rec.send_columns(path.as_str(), [times], columns)?;
     }
     Ok(())
