@@ -100,7 +100,7 @@ fn on_a_fixed_track_the_selected_inverse_follows_the_wheel() {
     };
     let mut selected = build();
     let mut exact = build().with_one_solve_per_wheel().unwrap();
-    assert_eq!(selected.solves_per_step(), 2);
+    assert_eq!(selected.solves_per_step(), 1);
     let steps = (case.distance / case.speed / 5e-5) as usize;
     let mut worst = 0.0_f64;
     for _ in 0..steps {

@@ -160,7 +160,7 @@ fn selected_against_exact(line: &Line, steps: usize) -> ((usize, usize), f64) {
 #[test]
 fn selected_inverse_influences_match_one_solve_per_wheel() {
     let (solves, worst) = selected_against_exact(&line("sites/cp-mountain-sub.toml"), 600);
-    assert_eq!(solves, (2, 41), "u* and 20 wheels' forces and moments");
+    assert_eq!(solves, (1, 41), "u* and 20 wheels' forces and moments");
     // measured: 2.7e-10 of the static load (40 mN) over 0.74 m (600
     // steps): the contact Newton's 1e-10 tolerance, not the influences
     // neglected between wheels or the track clamped 30 decay lengths ahead
@@ -388,7 +388,7 @@ fn coupled_rails_carry_an_impact_across_the_ties() {
 #[test]
 fn coupled_rails_selected_inverse_influences_match_one_solve_per_wheel() {
     let (solves, worst) = selected_against_exact(&coupled(line("sites/cp-mountain-sub.toml")), 300);
-    assert_eq!(solves, (2, 81), "u* and 40 wheels' forces and moments");
+    assert_eq!(solves, (1, 81), "u* and 40 wheels' forces and moments");
     // measured: 2.0e-6 of the static load over 300 steps (0.3 N): the
     // load one rail's wheels put on the other's within a step through the
     // reduced whole tie's modes, which the selected inverse neglects (module

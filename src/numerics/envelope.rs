@@ -169,28 +169,59 @@ impl Envelope {
 
     /// Overwrite `x` with `A^-1 x`; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
-        self.solve_in_place_from(x, 0);
+        let all = 0..self.dim();
+        self.forward_substitute(x, std::slice::from_ref(&all));
+        self.back_substitute(x, std::slice::from_ref(&all));
     }
 
-    /// [`Self::solve_in_place`] for an `x` that is zero before `first_nonzero`:
-    /// `L y = x` is zero there too, so the forward substitution starts at it.
-    pub fn solve_in_place_from(&self, x: &mut [f64], first_nonzero: usize) {
+    /// `x[r] <- L[r, r]^-1 x[r]` for each of the disjoint `ranges` on its
+    /// own (the forward substitution of a solve, rows in order): for a
+    /// range that starts at `x`'s first non-zero and runs to the end, the
+    /// exact `L^-1 x` there. Rows outside the ranges are left as they are;
+    /// allocates nothing.
+    pub fn forward_substitute(&self, x: &mut [f64], ranges: &[Range<usize>]) {
         assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
-        for i in first_nonzero.min(self.dim())..self.dim() {
-            let fi = self.first[i].max(first_nonzero);
-            let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
-            let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
-            x[i] -= dot;
+        for range in ranges {
+            for i in range.clone() {
+                let fi = self.first[i].max(range.start);
+                let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
+                let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
+                x[i] -= dot;
+            }
         }
-        for (xi, d) in x.iter_mut().zip(&self.diagonal) {
-            *xi /= d;
-        }
-        for i in (0..self.dim()).rev() {
+    }
+
+    /// `x <- L^-1 b` for the `b` whose entries `entry` gives row by row as
+    /// the forward substitution reaches them: `entry(i)` may be a sum of
+    /// its own (a product), which the processor works on while the
+    /// substitution waits on the row before. Allocates nothing.
+    pub fn forward_substitute_entries(&self, x: &mut [f64], mut entry: impl FnMut(usize) -> f64) {
+        assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
+        for i in 0..self.dim() {
             let fi = self.first[i];
-            let xi = x[i];
             let row = &self.lower[self.start[i]..self.start[i + 1]];
-            for (y, l) in x[fi..i].iter_mut().zip(row) {
-                *y -= l * xi;
+            let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
+            x[i] = entry(i) - dot;
+        }
+    }
+
+    /// `x[r] <- L[r, r]^-T D[r, r]^-1 x[r]` for each of the disjoint
+    /// `ranges` on its own (the diagonal and backward substitution of a
+    /// solve, rows from the last): over all rows, `L^-T D^-1 x`. Rows
+    /// outside the ranges are left as they are; allocates nothing.
+    pub fn back_substitute(&self, x: &mut [f64], ranges: &[Range<usize>]) {
+        assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
+        for range in ranges.iter().rev() {
+            for (xi, d) in x[range.clone()].iter_mut().zip(&self.diagonal[range.clone()]) {
+                *xi /= d;
+            }
+            for i in range.clone().rev() {
+                let fi = self.first[i].max(range.start);
+                let xi = x[i];
+                let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
+                for (y, l) in x[fi..i].iter_mut().zip(row) {
+                    *y -= l * xi;
+                }
             }
         }
     }
@@ -345,6 +376,50 @@ mod tests {
             .map(|(x, t)| (x - t).abs())
             .fold(0.0, f64::max);
         assert!(err < 1e-13, "{err:e}");
+    }
+
+    /// Each range on its own: the leading block `A[..20, ..20]` and the
+    /// decoupled vehicle solved as their own systems, the rows between
+    /// never read (NaN there would spread); a forward substitution from a
+    /// right-hand side's first non-zero is the whole one, and so is one
+    /// given its entries row by row.
+    #[test]
+    fn substitutions_over_ranges_solve_each_range_on_its_own() {
+        let a = ragged(30);
+        let envelope = Envelope::factorise(&a, &[VEHICLE]).unwrap();
+        let d = a.to_dense();
+        let x_true: Vec<f64> = (0..30).map(|i| (i as f64 * 0.37).sin()).collect();
+        let ranges = [0..20, VEHICLE];
+        let mut b = vec![f64::NAN; 30];
+        for range in &ranges {
+            for i in range.clone() {
+                b[i] = range.clone().map(|j| d[(i, j)] * x_true[j]).sum();
+            }
+        }
+        envelope.forward_substitute(&mut b, &ranges);
+        envelope.back_substitute(&mut b, &ranges);
+        for range in &ranges {
+            for i in range.clone() {
+                assert!(
+                    (b[i] - x_true[i]).abs() < 1e-13,
+                    "row {i}: {} vs {}",
+                    b[i],
+                    x_true[i]
+                );
+            }
+        }
+        assert!(b[20..VEHICLE.start].iter().all(|x| x.is_nan()));
+        let late: Vec<f64> = (0..30).map(|i| if i < 5 { 0.0 } else { x_true[i] }).collect();
+        let (mut whole, mut from) = (late.clone(), late);
+        envelope.solve_in_place(&mut whole);
+        envelope.forward_substitute(&mut from, std::slice::from_ref(&(5..30)));
+        envelope.back_substitute(&mut from, std::slice::from_ref(&(0..30)));
+        assert_eq!(whole, from);
+        let mut given = vec![f64::NAN; 30];
+        envelope.forward_substitute_entries(&mut given, |i| x_true[i]);
+        let mut substituted = x_true.clone();
+        envelope.forward_substitute(&mut substituted, std::slice::from_ref(&(0..30)));
+        assert_eq!(given, substituted);
     }
 
     #[test]

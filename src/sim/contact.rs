@@ -177,13 +177,13 @@ impl Simulation {
         let nw = self.wheels.len();
         for w in 0..nw {
             let x = self.wheel_x(w);
-            let wheel_u = self.rhs[self.wheels[w].dof];
+            let wheel_u = self.free_state()[self.wheels[w].dof];
             for i in 0..self.gap[w].len() {
                 let s = self.wheels[w].patch.offsets[i];
                 self.tread[w][i] = self.tread_at(w, i);
                 self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
                 let rail = self.track.rails[self.wheels[w].rail]
-                    .displacement_near(x + s, self.element[w], &self.rhs)
+                    .displacement_near(x + s, self.element[w], self.free_state())
                     .unwrap_or(f64::NAN);
                 self.free[w][i] = rail - wheel_u - self.gap[w][i];
             }
@@ -199,6 +199,17 @@ impl Simulation {
                     };
                 }
             }
+        }
+    }
+
+    /// `u*`, the step's displacements without this step's contact loads,
+    /// where the contact reads it: everywhere with solved influences, else
+    /// only near the wheels (`Simulation::trial_step`).
+    fn free_state(&self) -> &[f64] {
+        if self.solved_influences {
+            &self.rhs
+        } else {
+            &self.work
         }
     }
 

@@ -19,7 +19,7 @@
 //! resulting rise and tilt, and `(P, M)` solve the small nonlinear system
 //! `(P, M) = patch forces(overlaps(P, M))` by Newton's method to a relative
 //! tolerance of 1e-10: the contact is solved within the step, with no lag.
-//! Then `u_n+1 = u* + K_eff^-1 sum (P_w b_w + M_w m_w)` by one more solve.
+//! Then `u_n+1 = K_eff^-1 (r_n + sum (P_w b_w + M_w m_w))`.
 //!
 //! The influences need no solves. The track and the vehicles meet only at
 //! the contacts, so `K_eff` is block diagonal: the track's block, then each
@@ -48,9 +48,21 @@
 //! to [`INVERSE_REACH`] decay lengths ahead of the leading wheel, the rest
 //! clamped, and after a change of supports renewed within that reach of it
 //! (the factor from the change's first row on): beyond, the change is
-//! below `exp(-30)`. So a step
-//! costs two solves whatever the train, and the contact Newton splits into
-//! one small system per vehicle. If two wheels stand closer than that, or
+//! below `exp(-30)`.
+//!
+//! Nor does a step need two whole solves. With `K_eff = L D L^T`, the
+//! forward substitution `y = L^-1 r_n` is taken over the whole track; the
+//! contact reads `u* = L^-T D^-1 y` only on the wheels' elements, and the
+//! loads `b_w`, `m_w` are zero but there, so both the backward substitution
+//! for `u*` and the forward one for the loads run only over the rows from
+//! each wheel's element to [`INVERSE_REACH`] decay lengths ahead of it
+//! (and the vehicles'), each such stretch on its own: `L^-1` and `L^-T`
+//! decay along the rail as `K_eff^-1` does, so what the rows beyond would
+//! add is below `exp(-30)` of it. One backward substitution of
+//! `y + L^-1 sum (P_w b_w + M_w m_w)` over the whole track gives
+//! `u_n+1`. So a step costs one solve and two short sweeps near the wheels
+//! whatever the train, and the contact Newton splits into one small system
+//! per vehicle. If two wheels stand closer than that, or
 //! [`Simulation::with_one_solve_per_wheel`] asks for it, every wheel's
 //! influence `g_w`, `h_w` is solved each step and read wherever needed, and
 //! `u_n+1 = u* + sum (P_w g_w + M_w h_w)` needs no further solve.
@@ -270,6 +282,9 @@ pub struct Simulation {
     /// wheels of group `g` are `group_members[groups[g]]`.
     groups: Vec<std::ops::Range<usize>>,
     group_members: Vec<usize>,
+    /// The rows within a step's reach of the wheels, ascending
+    /// ([`Simulation::set_near_rows`]).
+    near: Vec<std::ops::Range<usize>>,
     /// Each wheel's contact vectors: links, force weights `b_w`, moment
     /// weights `m_w` (rail entries only).
     links: Vec<[Link; 9]>,
@@ -411,6 +426,7 @@ impl Simulation {
             inverse_covers: f64::INFINITY,
             groups: Vec::new(),
             group_members: Vec::new(),
+            near: Vec::with_capacity(nw + 1),
             links: vec![[None; 9]; nw],
             weights: vec![[0.0; 9]; nw],
             element: vec![0; nw],
@@ -486,15 +502,12 @@ impl Simulation {
         self.k_eff.envelope_size()
     }
 
-    /// Solves of `K_eff` a step (without lift-off's repeats): two with the
-    /// influences read from the selected inverse, else one for `u*` and one
-    /// per influence column.
+    /// Whole solves of `K_eff` a step (without lift-off's repeats): one,
+    /// with the sweeps near the wheels, when the influences are read from
+    /// the selected inverse (module doc), else one for `u*` and one per
+    /// influence column.
     pub fn solves_per_step(&self) -> usize {
-        if self.solved_influences {
-            1 + self.column_count()
-        } else {
-            2
-        }
+        1 + self.column_count()
     }
 
     /// Keep every pad and ballast bed bonded (no lift-off), re-settling the

@@ -86,14 +86,17 @@ impl Simulation {
         Err(SimError::LiftOffNotSettled { time: self.time })
     }
 
-    /// The work every step must do whatever else it does, as a yardstick
-    /// for benchmarks: the Newmark right-hand side, the two solves of
-    /// `K_eff` (for `u*` and the contact loads) and the commit's update,
-    /// into the step's scratch buffers. The state is left as it was.
+    /// A yardstick for benchmarks: the Newmark right-hand side, two whole
+    /// solves of `K_eff` (for `u*` and the contact loads) and the commit's
+    /// update, into the step's scratch buffers, the state left as it was.
+    /// A step with the influences read from the selected inverse does
+    /// less: one whole solve and the sweeps near the wheels (module doc).
     pub fn solves_and_products(&mut self) {
         let c = Newmark::new(self.dt);
-        self.newmark_rhs(&c);
-        self.k_eff.solve_in_place(&mut self.rhs);
+        self.forward_newmark_rhs(&c);
+        let all = 0..self.u.len();
+        self.k_eff
+            .back_substitute(&mut self.rhs, std::slice::from_ref(&all));
         self.work.copy_from_slice(&self.rhs);
         self.k_eff.solve_in_place(&mut self.work);
         for i in 0..self.u.len() {
@@ -104,64 +107,129 @@ impl Simulation {
 
     /// `u_n+1` into `self.trial` for the current support states.
     pub(super) fn trial_step(&mut self, c: &Newmark) -> Result<(), SimError> {
-        self.newmark_rhs(c);
-        self.k_eff.solve_in_place(&mut self.rhs); // u*
+        self.forward_newmark_rhs(c); // L^-1 r
         for w in 0..self.wheels.len() {
             self.contact_vector(w)?;
         }
         if self.solved_influences {
+            let all = 0..self.u.len();
+            self.k_eff
+                .back_substitute(&mut self.rhs, std::slice::from_ref(&all)); // u*
             self.solve_influences();
-        }
-        self.solve_contact()?;
-        if self.solved_influences {
+            self.solve_contact()?;
             self.add_own_columns();
             return Ok(());
         }
-        // u_n+1 = u* + K_eff^-1 sum (P b + M m)
-        self.work.fill(0.0);
-        let mut first_loaded = self.work.len();
+        self.set_near_rows()?;
+        self.free_state_near_wheels();
+        self.solve_contact()?;
+        self.trial_from_contact_loads();
+        Ok(())
+    }
+
+    /// `u* = L^-T D^-1 L^-1 r` into `self.work` on the rows near the wheels
+    /// (module doc), from `L^-1 r` in `self.rhs`.
+    fn free_state_near_wheels(&mut self) {
+        for rows in &self.near {
+            self.work[rows.clone()].copy_from_slice(&self.rhs[rows.clone()]);
+        }
+        self.k_eff.back_substitute(&mut self.work, &self.near);
+    }
+
+    /// `u_n+1 = L^-T D^-1 (L^-1 r + L^-1 sum (P_w b_w + M_w m_w))` into
+    /// `self.trial`, from `L^-1 r` in `self.rhs`, the loads' `L^-1` taken
+    /// on the rows near the wheels (module doc).
+    fn trial_from_contact_loads(&mut self) {
+        for rows in &self.near {
+            self.work[rows.clone()].fill(0.0);
+        }
         for w in 0..self.wheels.len() {
             scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
             if self.wheels[w].extended {
                 let m = self.moments[w];
                 scatter_weights(&mut self.work, &self.links[w][..8], &self.moment_weights[w], m);
             }
-            if let Some(&g) = self.links[w].iter().flatten().min() {
-                first_loaded = first_loaded.min(g);
+        }
+        self.k_eff.forward_substitute(&mut self.work, &self.near);
+        self.trial.copy_from_slice(&self.rhs);
+        for rows in &self.near {
+            for (t, d) in self.trial[rows.clone()].iter_mut().zip(&self.work[rows.clone()]) {
+                *t += d;
             }
         }
-        self.k_eff.solve_in_place_from(&mut self.work, first_loaded);
-        for ((t, r), d) in self.trial.iter_mut().zip(&self.rhs).zip(&self.work) {
-            *t = r + d;
+        let all = 0..self.u.len();
+        self.k_eff
+            .back_substitute(&mut self.trial, std::slice::from_ref(&all));
+    }
+
+    /// The rows within a step's reach of the wheels (module doc), in
+    /// `self.near`: per wheel, from the first freedom of the rail element
+    /// under its patch's rear to [`INVERSE_REACH`] decay lengths ahead of
+    /// its patch's front, merged where they meet, then the vehicles'
+    /// freedoms. Allocates nothing (the capacity is one range a wheel and
+    /// the vehicles').
+    pub(super) fn set_near_rows(&mut self) -> Result<(), SimError> {
+        self.near.clear();
+        let reach = INVERSE_REACH * self.decay_length();
+        for w in 0..self.wheels.len() {
+            let offsets = &self.wheels[w].patch.offsets;
+            let rear = offsets.iter().copied().fold(0.0, f64::min);
+            let front = offsets.iter().copied().fold(0.0, f64::max);
+            let x = self.wheel_x(w);
+            let rail = &self.track.rails[self.wheels[w].rail];
+            let (e, _) = rail
+                .locate_near(x + rear, self.element[w])
+                .ok_or_else(|| self.off_track(w))?;
+            let first = rail.element_links(e).iter().flatten().copied().min().unwrap_or(0);
+            self.near.push(first..self.rail_dofs_to(x + front + reach));
         }
+        self.near.sort_unstable_by_key(|rows| rows.start);
+        let mut merged = 0;
+        for k in 0..self.near.len() {
+            let rows = self.near[k].clone();
+            if merged > 0 && rows.start <= self.near[merged - 1].end {
+                let last = &mut self.near[merged - 1];
+                last.end = last.end.max(rows.end);
+            } else {
+                self.near[merged] = rows;
+                merged += 1;
+            }
+        }
+        self.near.truncate(merged);
+        self.near.push(self.track.dof()..self.u.len());
         Ok(())
     }
 
-    /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)` into
-    /// `self.rhs`: the two histories in brackets first, side by side, then
-    /// each row of `M` and `C` in one pass over their common pattern (the
-    /// window stores them so), read as its column (both are symmetric), so
-    /// that each entry of `r` is one sum and nothing is scattered.
-    pub(super) fn newmark_rhs(&mut self, c: &Newmark) {
+    /// `y = L^-1 r` into `self.rhs` (`K_eff = L D L^T`), for
+    /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)`: the two
+    /// histories in brackets first, side by side, then each entry of `r`
+    /// as the forward substitution reaches its row
+    /// ([`Envelope::forward_substitute_entries`]: the products fill the
+    /// time the substitution's chain of rows waits), each one sum over the
+    /// row of `M` and `C` in one pass over their common pattern (the window
+    /// stores them so), read as its column (both are symmetric), so that
+    /// nothing is scattered.
+    pub(super) fn forward_newmark_rhs(&mut self, c: &Newmark) {
         for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
             *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
         }
         let (m, d) = (self.mass.as_ref(), self.damping.as_ref());
         let (ptr, row) = (m.symbolic().col_ptr(), m.symbolic().row_idx());
         let (m_val, d_val) = (m.val(), d.val());
-        for (j, (r, f)) in self.rhs.iter_mut().zip(&self.load).enumerate() {
+        let (histories, load) = (&self.histories, &self.load);
+        self.k_eff.forward_substitute_entries(&mut self.rhs, |j| {
             let column = ptr[j]..ptr[j + 1];
-            let mut sum = *f;
+            let mut sum = load[j];
             for ((&i, &mv), &dv) in row[column.clone()]
                 .iter()
                 .zip(&m_val[column.clone()])
                 .zip(&d_val[column])
             {
-                let [inertial, viscous] = self.histories[i];
+                let [inertial, viscous] = histories[i];
                 sum += mv * inertial + dv * viscous;
             }
-            *r = sum;
-        }
+            sum
+        });
     }
 
     /// Accept the trial: accelerations, velocities, displacements.
@@ -220,5 +288,85 @@ impl Simulation {
             .map(|r| (0..r.vehicle.dof()).map(|i| r.vehicle.mass[i][i]).sum::<f64>())
             .sum();
         0.5 * mass * self.speed * self.speed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::site::Site;
+    use crate::sim::train::Pass;
+    use std::path::Path;
+
+    /// Largest `|a - b|` over `max |b|`.
+    fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        a.iter().zip(b).fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    }
+
+    /// The sweeps near the wheels (module doc of `sim`) against whole
+    /// solves for the same contact loads, on the 5-car CP consist's first
+    /// rail (20 wheels, adaptive contact, dt = 2e-5 s) 200 steps into its
+    /// run: the free overlaps the contact read and the trial `u_n+1`
+    /// everywhere.
+    #[test]
+    fn sweeps_near_the_wheels_give_what_whole_solves_give() {
+        let line = Site::load(Path::new("sites/cp-mountain-sub.toml"))
+            .unwrap()
+            .line()
+            .unwrap();
+        let train = crate::scenario::consist::load(Path::new("consists/cp-1988-test-loaded.toml")).unwrap();
+        let pass = Pass::over_site(&train, &line, None, None, None).unwrap();
+        let mut sim = pass
+            .build(&train, &line, &[], 88.5 / 3.6, 2e-5)
+            .unwrap()
+            .sims
+            .remove(0);
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        assert!(!sim.solved_influences, "the wheels stand apart");
+        let c = Newmark::new(sim.dt);
+        sim.trial_step(&c).unwrap();
+        let near: usize = sim.near.iter().map(|rows| rows.len()).sum();
+        assert!(
+            near < sim.dof() / 2,
+            "{near} of {} rows near the wheels",
+            sim.dof()
+        );
+        let (free, trial) = (sim.free.concat(), sim.trial.clone());
+        sim.forward_newmark_rhs(&c);
+        let all = 0..sim.dof();
+        sim.k_eff
+            .back_substitute(&mut sim.rhs, std::slice::from_ref(&all));
+        let mut whole_free = Vec::new();
+        for w in 0..sim.wheels.len() {
+            let x = sim.wheel_x(w);
+            let rail = &sim.track.rails[sim.wheels[w].rail];
+            for (i, s) in sim.wheels[w].patch.offsets.iter().enumerate() {
+                let u = rail.displacement_near(x + s, sim.element[w], &sim.rhs).unwrap();
+                whole_free.push(u - sim.rhs[sim.wheels[w].dof] - sim.gap[w][i]);
+            }
+        }
+        sim.work.fill(0.0);
+        for w in 0..sim.wheels.len() {
+            scatter_weights(&mut sim.work, &sim.links[w], &sim.weights[w], sim.forces[w]);
+            if sim.wheels[w].extended {
+                let m = sim.moments[w];
+                scatter_weights(&mut sim.work, &sim.links[w][..8], &sim.moment_weights[w], m);
+            }
+        }
+        sim.k_eff.solve_in_place(&mut sim.work);
+        let whole_trial: Vec<f64> = sim.rhs.iter().zip(&sim.work).map(|(r, d)| r + d).collect();
+        let (free_error, trial_error) = (
+            relative_difference(&free, &whole_free),
+            relative_difference(&trial, &whole_trial),
+        );
+        eprintln!(
+            "near rows {near} of {}: free overlaps {free_error:e}, u_n+1 {trial_error:e}",
+            sim.dof()
+        );
+        assert!(free_error < 1e-11, "free overlaps {free_error:e} of the largest");
+        assert!(trial_error < 1e-12, "u_n+1 {trial_error:e} of the largest");
     }
 }

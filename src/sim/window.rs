@@ -101,7 +101,7 @@ pub(super) fn state_sources(old: &Track, old_first: i64, new: &Track, new_first:
 
 /// `M` and `C` stored on one pattern, the union of theirs (explicit zeros
 /// where one has no entry), so that the Newmark right-hand side reads each
-/// row index once for both products ([`Simulation::newmark_rhs`]).
+/// row index once for both products ([`Simulation::forward_newmark_rhs`]).
 fn on_one_pattern(
     mass: &SparseColMat<usize, f64>,
     damping: &SparseColMat<usize, f64>,
