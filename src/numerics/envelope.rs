@@ -169,9 +169,8 @@ impl Envelope {
 
     /// Overwrite `x` with `A^-1 x`; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
-        let all = 0..self.dim();
-        self.forward_substitute(x, std::slice::from_ref(&all));
-        self.back_substitute(x, std::slice::from_ref(&all));
+        self.forward_substitute(x, std::slice::from_ref(&(0..self.dim())));
+        self.back_substitute_whole(x);
     }
 
     /// `x[r] <- L[r, r]^-1 x[r]` for each of the disjoint `ranges` on its
@@ -224,6 +223,12 @@ impl Envelope {
                 }
             }
         }
+    }
+
+    /// [`Self::back_substitute`] over all rows: `x <- L^-T D^-1 x`, which
+    /// completes a solve from `L^-1 b`.
+    pub fn back_substitute_whole(&self, x: &mut [f64]) {
+        self.back_substitute(x, std::slice::from_ref(&(0..self.dim())));
     }
 
     /// Overwrite the `columns` right-hand sides stored one after the other

@@ -94,9 +94,7 @@ impl Simulation {
     pub fn solves_and_products(&mut self) {
         let c = Newmark::new(self.dt);
         self.forward_newmark_rhs(&c);
-        let all = 0..self.u.len();
-        self.k_eff
-            .back_substitute(&mut self.rhs, std::slice::from_ref(&all));
+        self.k_eff.back_substitute_whole(&mut self.rhs);
         self.work.copy_from_slice(&self.rhs);
         self.k_eff.solve_in_place(&mut self.work);
         for i in 0..self.u.len() {
@@ -112,9 +110,7 @@ impl Simulation {
             self.contact_vector(w)?;
         }
         if self.solved_influences {
-            let all = 0..self.u.len();
-            self.k_eff
-                .back_substitute(&mut self.rhs, std::slice::from_ref(&all)); // u*
+            self.k_eff.back_substitute_whole(&mut self.rhs); // u*
             self.solve_influences();
             self.solve_contact()?;
             self.add_own_columns();
@@ -143,13 +139,7 @@ impl Simulation {
         for rows in &self.near {
             self.work[rows.clone()].fill(0.0);
         }
-        for w in 0..self.wheels.len() {
-            scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
-            if self.wheels[w].extended {
-                let m = self.moments[w];
-                scatter_weights(&mut self.work, &self.links[w][..8], &self.moment_weights[w], m);
-            }
-        }
+        self.add_contact_loads_to_work();
         self.k_eff.forward_substitute(&mut self.work, &self.near);
         self.trial.copy_from_slice(&self.rhs);
         for rows in &self.near {
@@ -157,9 +147,18 @@ impl Simulation {
                 *t += d;
             }
         }
-        let all = 0..self.u.len();
-        self.k_eff
-            .back_substitute(&mut self.trial, std::slice::from_ref(&all));
+        self.k_eff.back_substitute_whole(&mut self.trial);
+    }
+
+    /// Add every wheel's contact loads `P_w b_w + M_w m_w` into `self.work`.
+    fn add_contact_loads_to_work(&mut self) {
+        for w in 0..self.wheels.len() {
+            scatter_weights(&mut self.work, &self.links[w], &self.weights[w], self.forces[w]);
+            if self.wheels[w].extended {
+                let m = self.moments[w];
+                scatter_weights(&mut self.work, &self.links[w][..8], &self.moment_weights[w], m);
+            }
+        }
     }
 
     /// The rows within a step's reach of the wheels (module doc), in
@@ -336,9 +335,7 @@ mod tests {
         );
         let (free, trial) = (sim.free.concat(), sim.trial.clone());
         sim.forward_newmark_rhs(&c);
-        let all = 0..sim.dof();
-        sim.k_eff
-            .back_substitute(&mut sim.rhs, std::slice::from_ref(&all));
+        sim.k_eff.back_substitute_whole(&mut sim.rhs);
         let mut whole_free = Vec::new();
         for w in 0..sim.wheels.len() {
             let x = sim.wheel_x(w);
@@ -349,13 +346,7 @@ mod tests {
             }
         }
         sim.work.fill(0.0);
-        for w in 0..sim.wheels.len() {
-            scatter_weights(&mut sim.work, &sim.links[w], &sim.weights[w], sim.forces[w]);
-            if sim.wheels[w].extended {
-                let m = sim.moments[w];
-                scatter_weights(&mut sim.work, &sim.links[w][..8], &sim.moment_weights[w], m);
-            }
-        }
+        sim.add_contact_loads_to_work();
         sim.k_eff.solve_in_place(&mut sim.work);
         let whole_trial: Vec<f64> = sim.rhs.iter().zip(&sim.work).map(|(r, d)| r + d).collect();
         let (free_error, trial_error) = (
