@@ -146,6 +146,16 @@ pub enum Profile {
     Trapezoid(Vec<Station>),
 }
 
+/// Integrate `f` over `[a, b]` by the midpoint rule on `n` strips.
+fn midpoint_rule(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
+    let dy = (b - a) / n as f64;
+    (0..n).map(|i| f(a + (i as f64 + 0.5) * dy) * dy).sum()
+}
+
+/// Intervals a piece of a tie's profile is cut into by
+/// [`TieBeam::integrate`].
+const PIECE_CUTS: usize = 8;
+
 /// A tie as a beam: material, length, profile, rail seat.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TieBeam {
@@ -222,11 +232,14 @@ impl TieBeam {
     }
 
     /// The torsional stiffness between the two rail seats (N m/rad),
-    /// `1 / int_{-s}^{s} dy / (G J(y))` (module doc).
+    /// `1 / int_{-s}^{s} dy / (G J(y))` (module doc), by the midpoint rule
+    /// on 2000 strips: Roark's `J` swaps the rectangle's sides where the
+    /// mean width passes the height, a kink inside a piece of the profile
+    /// that [`Self::integrate`]'s rule is not exact across.
     pub fn torsional_stiffness(&self) -> f64 {
         let s = self.rail_seat_from_centre;
         let compliance = 2.0
-            * Self::integrate(0.0, s, 2000, |y| {
+            * midpoint_rule(0.0, s, 2000, |y| {
                 1.0 / (self.shear_modulus * self.station(y).torsion_constant())
             });
         1.0 / compliance
@@ -287,21 +300,54 @@ impl TieBeam {
         }
     }
 
-    /// Integrate `f(y)` over `[a, b]` by the midpoint rule on `n` strips.
-    fn integrate(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
-        let dy = (b - a) / n as f64;
-        (0..n).map(|i| f(a + (i as f64 + 0.5) * dy) * dy).sum()
+    /// Integrate `f(y)` over `[a, b]` (`0 <= a <= b <= L/2`) piece by piece
+    /// between the profile's stations, where the section's dimensions are
+    /// linear in `y`: each piece in [`PIECE_CUTS`] intervals, each by the
+    /// 3-point Gauss-Legendre rule, exact for a polynomial of up to the
+    /// fifth degree. The mass per length (a trapezoid's area) is of the
+    /// second degree in `y` within a piece and the pitch inertia of the
+    /// fourth, so both are exact (test: 1e-9 of a million-strip midpoint
+    /// rule). A window's build asks for each tie's, so they must be cheap:
+    /// 24 values a piece, where a 2000-strip midpoint rule took a fifth of
+    /// a window's build.
+    fn integrate(&self, a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
+        const NODES: [f64; 3] = [-0.774_596_669_241_483_4, 0.0, 0.774_596_669_241_483_4];
+        const WEIGHTS: [f64; 3] = [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0];
+        let stations: &[Station] = match &self.profile {
+            Profile::Uniform { .. } => &[],
+            Profile::Trapezoid(st) => st,
+        };
+        let breaks = stations.iter().map(|s| s.from_centre).filter(|&y| y > a && y < b);
+        let ends: Vec<f64> = std::iter::once(a)
+            .chain(breaks)
+            .chain(std::iter::once(b))
+            .collect();
+        let mut total = 0.0;
+        for piece in ends.windows(2) {
+            let h = (piece[1] - piece[0]) / PIECE_CUTS as f64;
+            for k in 0..PIECE_CUTS {
+                let mid = piece[0] + (k as f64 + 0.5) * h;
+                total += NODES
+                    .iter()
+                    .zip(WEIGHTS)
+                    .map(|(t, w)| w * f(mid + t * h / 2.0))
+                    .sum::<f64>()
+                    * h
+                    / 2.0;
+            }
+        }
+        total
     }
 
     /// Mass of the whole tie (kg).
     pub fn mass(&self) -> f64 {
         let half = self.length / 2.0;
-        2.0 * Self::integrate(0.0, half, 2000, |y| self.section(y).mass_per_length())
+        2.0 * self.integrate(0.0, half, |y| self.section(y).mass_per_length())
     }
 
     /// Pitch inertia of the half tie under one rail (kg m^2).
     pub fn half_pitch_inertia(&self) -> f64 {
-        Self::integrate(0.0, self.length / 2.0, 2000, |y| {
+        self.integrate(0.0, self.length / 2.0, |y| {
             self.station(y).pitch_inertia_per_length(self.density)
         })
     }
@@ -476,6 +522,33 @@ mod tests {
         };
         assert!((s.area() - 0.06).abs() < 1e-15);
         assert!((s.second_moment() - 0.3 * 0.008 / 12.0).abs() < 1e-15);
+    }
+
+    /// The tie's mass and pitch inertia against the midpoint rule on a
+    /// million strips, on the CP site's CT-3 tie (a trapezoid profile of
+    /// several pieces) and a uniform one.
+    #[test]
+    fn the_integrals_are_those_of_a_fine_midpoint_rule() {
+        let site =
+            crate::scenario::site::Site::load(std::path::Path::new("sites/cp-mountain-sub.toml")).unwrap();
+        let line = site.line().unwrap();
+        let crate::model::track::TieBody::Beam(ct3) = &line.site.support.ties()[0].tie else {
+            panic!("the CP site has beam ties")
+        };
+        let midpoint = |a: f64, b: f64, f: &dyn Fn(f64) -> f64| midpoint_rule(a, b, 1_000_000, f);
+        for tie in [ct3.as_ref().clone(), crate::scenario::presets::cn_type_a_tie()] {
+            let half = tie.length / 2.0;
+            let mass = 2.0 * midpoint(0.0, half, &|y| tie.section(y).mass_per_length());
+            let pitch = midpoint(0.0, half, &|y| {
+                tie.station(y).pitch_inertia_per_length(tie.density)
+            });
+            for (what, got, want) in [
+                ("mass", tie.mass(), mass),
+                ("pitch inertia", tie.half_pitch_inertia(), pitch),
+            ] {
+                assert!(((got - want) / want).abs() < 1e-9, "{what}: {got} against {want}");
+            }
+        }
     }
 
     #[test]
