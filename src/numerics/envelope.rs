@@ -169,7 +169,7 @@ impl Envelope {
 
     /// Overwrite `x` with `A^-1 x`; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
-        self.forward_substitute(x, std::slice::from_ref(&(0..self.dim())));
+        self.forward_substitute_whole(x);
         self.back_substitute_whole(x);
     }
 
@@ -190,18 +190,10 @@ impl Envelope {
         }
     }
 
-    /// `x <- L^-1 b` for the `b` whose entries `entry` gives row by row as
-    /// the forward substitution reaches them: `entry(i)` may be a sum of
-    /// its own (a product), which the processor works on while the
-    /// substitution waits on the row before. Allocates nothing.
-    pub fn forward_substitute_entries(&self, x: &mut [f64], mut entry: impl FnMut(usize) -> f64) {
-        assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
-        for i in 0..self.dim() {
-            let fi = self.first[i];
-            let row = &self.lower[self.start[i]..self.start[i + 1]];
-            let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
-            x[i] = entry(i) - dot;
-        }
+    /// [`Self::forward_substitute`] over all rows: `x <- L^-1 x`, the first
+    /// half of a solve.
+    pub fn forward_substitute_whole(&self, x: &mut [f64]) {
+        self.forward_substitute(x, std::slice::from_ref(&(0..self.dim())));
     }
 
     /// `x[r] <- L[r, r]^-T D[r, r]^-1 x[r]` for each of the disjoint
@@ -386,8 +378,7 @@ mod tests {
     /// Each range on its own: the leading block `A[..20, ..20]` and the
     /// decoupled vehicle solved as their own systems, the rows between
     /// never read (NaN there would spread); a forward substitution from a
-    /// right-hand side's first non-zero is the whole one, and so is one
-    /// given its entries row by row.
+    /// right-hand side's first non-zero is the whole one.
     #[test]
     fn substitutions_over_ranges_solve_each_range_on_its_own() {
         let a = ragged(30);
@@ -420,11 +411,6 @@ mod tests {
         envelope.forward_substitute(&mut from, std::slice::from_ref(&(5..30)));
         envelope.back_substitute(&mut from, std::slice::from_ref(&(0..30)));
         assert_eq!(whole, from);
-        let mut given = vec![f64::NAN; 30];
-        envelope.forward_substitute_entries(&mut given, |i| x_true[i]);
-        let mut substituted = x_true.clone();
-        envelope.forward_substitute(&mut substituted, std::slice::from_ref(&(0..30)));
-        assert_eq!(given, substituted);
     }
 
     #[test]

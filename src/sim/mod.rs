@@ -127,6 +127,7 @@ use crate::numerics::envelope::Envelope;
 use crate::numerics::solver::{
     NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness,
 };
+use crate::numerics::symmetric_pair::SymmetricPair;
 use faer::sparse::SparseColMat;
 
 /// Errors of a simulation.
@@ -226,8 +227,8 @@ pub struct Simulation {
     track: Track,
     wheels: Vec<ContactWheel>,
     rail_defects: Vec<RailDefect>,
-    mass: SparseColMat<usize, f64>,
-    damping: SparseColMat<usize, f64>,
+    /// `M` and `C` side by side, for the Newmark right-hand side.
+    mass_damping: SymmetricPair,
     stiffness: SparseColMat<usize, f64>,
     load: Vec<f64>,
     k_eff: Envelope,
@@ -258,8 +259,10 @@ pub struct Simulation {
     work: Vec<f64>,
     trial: Vec<f64>,
     zeros: Vec<f64>,
-    /// Scratch: each freedom's `(a0 u + a2 v + a3 a, a1 u + a4 v + a5 a)`.
+    /// Scratch: each freedom's `(a0 u + a2 v + a3 a, a1 u + a4 v + a5 a)`,
+    /// and `M` and `C` times them.
     histories: Vec<[f64; 2]>,
+    history_products: Vec<[f64; 2]>,
     /// With solved influences (module doc), each wheel's `g_w`, `n` values
     /// one after another, then its `h_w` when any wheel's patch has extent;
     /// empty when they are read from the selected inverse.
@@ -392,8 +395,7 @@ impl Simulation {
         let nw = wheels.len();
         let empty = || SparseColMat::<usize, f64>::try_new_from_triplets(0, 0, &[]).expect("empty");
         let mut sim = Self {
-            mass: empty(),
-            damping: empty(),
+            mass_damping: SymmetricPair::new(&empty(), &empty()),
             stiffness: empty(),
             load: Vec::new(),
             k_eff: Envelope::factorise(&empty(), &[])?,
@@ -417,6 +419,7 @@ impl Simulation {
             trial: Vec::new(),
             zeros: Vec::new(),
             histories: Vec::new(),
+            history_products: Vec::new(),
             columns: Vec::new(),
             solved_influences: false,
             exact_influences: false,
@@ -620,8 +623,8 @@ impl Simulation {
             return b.stiffness * along(&self.u) + b.damping * along(&self.v);
         }
         let d = self.wheels[w].dof;
-        let elastic = row_dot(&self.stiffness, d, &self.u) + row_dot(&self.damping, d, &self.v);
-        elastic - (self.load[d] + diagonal(&self.mass, d) * crate::model::track::GRAVITY)
+        let elastic = row_dot(&self.stiffness, d, &self.u) + self.mass_damping.second_row_dot(d, &self.v);
+        elastic - (self.load[d] + self.mass_damping.diagonal(d)[0] * crate::model::track::GRAVITY)
     }
 
     /// Number of wheels in contact.

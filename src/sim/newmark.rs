@@ -35,29 +35,6 @@ pub(super) fn row_dot(k: &SparseColMat<usize, f64>, row: usize, u: &[f64]) -> f6
     (ptr[row]..ptr[row + 1]).map(|p| val[p] * u[idx[p]]).sum()
 }
 
-/// The diagonal entry `(i, i)` of a sparse matrix.
-pub(super) fn diagonal(m: &SparseColMat<usize, f64>, i: usize) -> f64 {
-    let m = m.as_ref();
-    let (ptr, idx, val) = (m.symbolic().col_ptr(), m.symbolic().row_idx(), m.val());
-    (ptr[i]..ptr[i + 1])
-        .filter(|&p| idx[p] == i)
-        .map(|p| val[p])
-        .sum()
-}
-
-/// `y += A x` for a sparse matrix in compressed columns.
-pub(super) fn add_product(y: &mut [f64], a: &SparseColMat<usize, f64>, x: &[f64]) {
-    let a = a.as_ref();
-    let (ptr, idx, val) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
-    for (j, xj) in x.iter().enumerate() {
-        if *xj != 0.0 {
-            for p in ptr[j]..ptr[j + 1] {
-                y[idx[p]] += val[p] * xj;
-            }
-        }
-    }
-}
-
 impl Simulation {
     /// Advance one time step: the contact forces and the state of every
     /// liftable support are solved within it (module doc).
@@ -201,34 +178,19 @@ impl Simulation {
 
     /// `y = L^-1 r` into `self.rhs` (`K_eff = L D L^T`), for
     /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)`: the two
-    /// histories in brackets first, side by side, then each entry of `r`
-    /// as the forward substitution reaches its row
-    /// ([`Envelope::forward_substitute_entries`]: the products fill the
-    /// time the substitution's chain of rows waits), each one sum over the
-    /// row of `M` and `C` in one pass over their common pattern (the window
-    /// stores them so), read as its column (both are symmetric), so that
-    /// nothing is scattered.
+    /// histories in brackets side by side, both products in one pass over
+    /// the pair of `M` and `C` ([`SymmetricPair::products`]), then the
+    /// forward substitution.
     pub(super) fn forward_newmark_rhs(&mut self, c: &Newmark) {
         for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
             *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
         }
-        let (m, d) = (self.mass.as_ref(), self.damping.as_ref());
-        let (ptr, row) = (m.symbolic().col_ptr(), m.symbolic().row_idx());
-        let (m_val, d_val) = (m.val(), d.val());
-        let (histories, load) = (&self.histories, &self.load);
-        self.k_eff.forward_substitute_entries(&mut self.rhs, |j| {
-            let column = ptr[j]..ptr[j + 1];
-            let mut sum = load[j];
-            for ((&i, &mv), &dv) in row[column.clone()]
-                .iter()
-                .zip(&m_val[column.clone()])
-                .zip(&d_val[column])
-            {
-                let [inertial, viscous] = histories[i];
-                sum += mv * inertial + dv * viscous;
-            }
-            sum
-        });
+        self.mass_damping
+            .products(&self.histories, &mut self.history_products);
+        for ((r, f), [inertial, viscous]) in self.rhs.iter_mut().zip(&self.load).zip(&self.history_products) {
+            *r = f + inertial + viscous;
+        }
+        self.k_eff.forward_substitute_whole(&mut self.rhs);
     }
 
     /// Accept the trial: accelerations, velocities, displacements.
@@ -273,10 +235,8 @@ impl Simulation {
     }
 
     /// Kinetic energy of the vertical motion, `v^T M v / 2` (J).
-    pub fn kinetic_energy(&mut self) -> f64 {
-        self.work.fill(0.0);
-        add_product(&mut self.work, &self.mass, &self.v);
-        0.5 * self.work.iter().zip(&self.v).map(|(a, b)| a * b).sum::<f64>()
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * self.mass_damping.first_quadratic(&self.v)
     }
 
     /// Kinetic energy of the vehicles' forward motion (J).

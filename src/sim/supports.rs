@@ -3,6 +3,7 @@
 //! trial solution breaks and refactorises from the first changed row.
 
 use super::*;
+use crate::numerics::symmetric_pair::Place;
 
 /// Flip the supports whose `(violation, index)` is positive: all of them, or
 /// only the worst after [`ONE_AT_A_TIME_AFTER`] passes. Whether any flipped.
@@ -25,11 +26,12 @@ pub(super) fn flip(candidates: &mut [(f64, usize)], active: &mut [bool], passes:
     any
 }
 
-/// Where one support's entries sit in the stored values of `K_eff` and `C`.
+/// Where one support's entries sit in the stored values of `K_eff` and `C`
+/// (`C`'s lower triangle: the pair stores no other).
 #[derive(Default)]
 pub(super) struct Placed {
     pub(super) k_eff: Vec<(usize, f64)>,
-    pub(super) damping: Vec<(usize, f64)>,
+    pub(super) damping: Vec<(Place, f64)>,
     /// The first freedom the support's entries touch.
     pub(super) first_dof: usize,
 }
@@ -70,7 +72,7 @@ impl Supports {
     pub(super) fn new(
         track: &Track,
         k_eff: SparseColMat<usize, f64>,
-        damping: &SparseColMat<usize, f64>,
+        mass_damping: &SymmetricPair,
         dt: f64,
     ) -> Self {
         let a1 = Newmark::new(dt).a1;
@@ -87,7 +89,9 @@ impl Supports {
             }
             for &(r, c, v) in &b.damping {
                 p.k_eff.extend(value_index(&k_eff, r, c).map(|i| (i, a1 * v)));
-                p.damping.extend(value_index(damping, r, c).map(|i| (i, v)));
+                if r >= c {
+                    p.damping.extend(mass_damping.place(r, c).map(|i| (i, v)));
+                }
             }
             p
         };
@@ -133,15 +137,15 @@ impl Supports {
     /// opened since they were last built, and put back those of the
     /// supports that closed (the rest are as they were: rounding apart, the
     /// matrices with every open support taken out).
-    pub(super) fn apply(&mut self, damping: &mut SparseColMat<usize, f64>) {
-        let (k, c) = (self.k_eff.val_mut(), damping.val_mut());
+    pub(super) fn apply(&mut self, mass_damping: &mut SymmetricPair) {
+        let k = self.k_eff.val_mut();
         let mut update = |p: &Placed, now: bool| {
             let sign = if now { 1.0 } else { -1.0 };
             for &(i, v) in &p.k_eff {
                 k[i] += sign * v;
             }
-            for &(i, v) in &p.damping {
-                c[i] += sign * v;
+            for &(place, v) in &p.damping {
+                mass_damping.entry_mut(place)[1] += sign * v;
             }
         };
         for (i, p) in self.pads.iter().enumerate() {
@@ -240,7 +244,7 @@ impl Simulation {
         let Some((first, from, to)) = self.supports.first_change(&self.track) else {
             return Ok(());
         };
-        self.supports.apply(&mut self.damping);
+        self.supports.apply(&mut self.mass_damping);
         self.k_eff.refactorise_from(&self.supports.k_eff, first)?;
         if first < self.inverse_end && !self.solved_influences {
             self.update_inverse(from, to);

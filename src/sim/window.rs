@@ -99,27 +99,6 @@ pub(super) fn state_sources(old: &Track, old_first: i64, new: &Track, new_first:
         .collect()
 }
 
-/// `M` and `C` stored on one pattern, the union of theirs (explicit zeros
-/// where one has no entry), so that the Newmark right-hand side reads each
-/// row index once for both products ([`Simulation::forward_newmark_rhs`]).
-fn on_one_pattern(
-    mass: &SparseColMat<usize, f64>,
-    damping: &SparseColMat<usize, f64>,
-) -> (SparseColMat<usize, f64>, SparseColMat<usize, f64>) {
-    let on_union = |keep: &SparseColMat<usize, f64>, other: &SparseColMat<usize, f64>| {
-        let mut asm = Assembler::default();
-        asm.add_matrix(Target::Mass, keep);
-        asm.add_scaled_matrix(Target::Mass, other, 0.0);
-        asm.finish(keep.nrows()).mass
-    };
-    let (m, c) = (on_union(mass, damping), on_union(damping, mass));
-    assert!(
-        m.symbolic().col_ptr() == c.symbolic().col_ptr() && m.symbolic().row_idx() == c.symbolic().row_idx(),
-        "explicit zeros keep the union pattern"
-    );
-    (m, c)
-}
-
 /// Copy a state from the old window `old` to the new by [`state_sources`]:
 /// freedoms on the old rail from its field, and the freedoms new to the
 /// window taken from behind if `ahead` (displacements), else zero
@@ -184,14 +163,14 @@ impl Simulation {
         for w in &mut self.wheels {
             w.dof = n_track + w.local;
         }
-        let mut matrices = asm.finish(n);
-        (matrices.mass, matrices.damping) = on_one_pattern(&matrices.mass, &matrices.damping);
+        let matrices = asm.finish(n);
+        let mass_damping = SymmetricPair::new(&matrices.mass, &matrices.damping);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
         self.k_eff = Envelope::factorise(
             &k_eff_matrix,
             &vehicle_ranges(&self.riders, n_track).collect::<Vec<_>>(),
         )?;
-        let mut supports = Supports::new(track, k_eff_matrix, &matrices.damping, self.dt);
+        let mut supports = Supports::new(track, k_eff_matrix, &mass_damping, self.dt);
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
             let sources = state_sources(old, old_first, track, new_first);
@@ -208,8 +187,7 @@ impl Simulation {
                 supports.ballast_active[i] = self.supports.ballast_active[j];
             }
         }
-        self.mass = matrices.mass;
-        self.damping = matrices.damping;
+        self.mass_damping = mass_damping;
         self.stiffness = matrices.stiffness;
         self.load = load;
         self.supports = supports;
@@ -218,8 +196,10 @@ impl Simulation {
             buffer.clear();
             buffer.resize(n, 0.0);
         }
-        self.histories.clear();
-        self.histories.resize(n, [0.0; 2]);
+        for buffer in [&mut self.histories, &mut self.history_products] {
+            buffer.clear();
+            buffer.resize(n, [0.0; 2]);
+        }
         self.solved_influences = self.exact_influences || !wheels_apart(&self.track, &self.wheels, self.dt);
         self.set_groups();
         let count = self.column_count();
