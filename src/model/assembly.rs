@@ -12,7 +12,7 @@
 //! compressed sparse column format.
 
 use crate::model::beam::{self, BeamField, ELEMENT_DOF, ElementProperties, NODE_DOF};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat, Triplet};
 
 /// Where a local freedom sits in the global vector (`None`: held at zero).
 pub type Link = Option<usize>;
@@ -284,6 +284,97 @@ impl SystemMatrices {
     }
 }
 
+/// `diag(m, b_1, b_2, ...)`: `m` with the dense square `blocks` after it
+/// along the diagonal (their non-zero entries), built column by column in
+/// ascending rows, with no sort: a window's track matrices with its
+/// vehicles, which couple to the track only through the contact.
+pub fn with_diagonal_blocks(
+    m: &SparseColMat<usize, f64>,
+    blocks: &[&[Vec<f64>]],
+) -> SparseColMat<usize, f64> {
+    let m = m.as_ref();
+    let (added, entries): (usize, usize) = (
+        blocks.iter().map(|b| b.len()).sum(),
+        blocks.iter().map(|b| b.len() * b.len()).sum(),
+    );
+    let mut col_ptr = Vec::with_capacity(m.ncols() + 1 + added);
+    col_ptr.extend_from_slice(m.symbolic().col_ptr());
+    let (mut rows, mut values) = (
+        Vec::with_capacity(m.val().len() + entries),
+        Vec::with_capacity(m.val().len() + entries),
+    );
+    rows.extend_from_slice(m.symbolic().row_idx());
+    values.extend_from_slice(m.val());
+    let mut offset = m.ncols();
+    for block in blocks {
+        for j in 0..block.len() {
+            for (i, row) in block.iter().enumerate().filter(|(_, row)| row[j] != 0.0) {
+                rows.push(offset + i);
+                values.push(row[j]);
+            }
+            col_ptr.push(rows.len());
+        }
+        offset += block.len();
+    }
+    SparseColMat::new(
+        SymbolicSparseColMat::new_checked(offset, offset, col_ptr, None, rows),
+        values,
+    )
+}
+
+/// `sum_k c_k A_k` for the `(A_k, c_k)` of `terms`, all of one order, on
+/// the union of their patterns: each column's rows merged in ascending
+/// order, each entry summed over the terms in their order, with no sort.
+pub fn linear_combination(terms: &[(&SparseColMat<usize, f64>, f64)]) -> SparseColMat<usize, f64> {
+    let n = terms.first().map_or(0, |(a, _)| a.ncols());
+    assert!(
+        terms.iter().all(|(a, _)| a.nrows() == n && a.ncols() == n),
+        "matrices of one order"
+    );
+    let parts: Vec<_> = terms
+        .iter()
+        .map(|(a, c)| (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val(), *c))
+        .collect();
+    // at most every term's entries: allocated once, as a grown vector's
+    // fresh pages would each fault
+    let most: usize = terms.iter().map(|(a, _)| a.compute_nnz()).sum();
+    let (mut col_ptr, mut rows, mut values) = (
+        Vec::with_capacity(n + 1),
+        Vec::with_capacity(most),
+        Vec::with_capacity(most),
+    );
+    col_ptr.push(0);
+    let mut cursors = vec![0; parts.len()];
+    for j in 0..n {
+        for (cursor, (ptr, ..)) in cursors.iter_mut().zip(&parts) {
+            *cursor = ptr[j];
+        }
+        loop {
+            let next = parts
+                .iter()
+                .zip(&cursors)
+                .filter(|&((ptr, ..), &p)| p < ptr[j + 1])
+                .map(|((_, idx, ..), &p)| idx[p])
+                .min();
+            let Some(row) = next else { break };
+            let mut sum = 0.0;
+            for (cursor, (ptr, idx, val, c)) in cursors.iter_mut().zip(&parts) {
+                if *cursor < ptr[j + 1] && idx[*cursor] == row {
+                    sum += c * val[*cursor];
+                    *cursor += 1;
+                }
+            }
+            rows.push(row);
+            values.push(sum);
+        }
+        col_ptr.push(rows.len());
+    }
+    SparseColMat::new(
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows),
+        values,
+    )
+}
+
 impl Assembler {
     fn target(&mut self, t: Target) -> &mut Vec<Triplet<usize, usize, f64>> {
         match t {
@@ -310,17 +401,12 @@ impl Assembler {
 
     /// Add every stored entry of an assembled matrix.
     pub fn add_matrix(&mut self, t: Target, m: &SparseColMat<usize, f64>) {
-        self.add_scaled_matrix(t, m, 1.0);
-    }
-
-    /// Add `factor` times every stored entry of an assembled matrix.
-    pub fn add_scaled_matrix(&mut self, t: Target, m: &SparseColMat<usize, f64>, factor: f64) {
         let m = m.as_ref();
         let (col_ptr, row_idx, val) = (m.symbolic().col_ptr(), m.symbolic().row_idx(), m.val());
         let list = self.target(t);
         for j in 0..m.ncols() {
             for k in col_ptr[j]..col_ptr[j + 1] {
-                list.push(Triplet::new(row_idx[k], j, factor * val[k]));
+                list.push(Triplet::new(row_idx[k], j, val[k]));
             }
         }
     }
@@ -361,6 +447,59 @@ impl Assembler {
             mass: build(&self.mass),
             damping: build(&self.damping),
             stiffness: build(&self.stiffness),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A matrix of order `n` from `(row, col, value)` entries.
+    fn matrix(n: usize, entries: &[(usize, usize, f64)]) -> SparseColMat<usize, f64> {
+        let triplets: Vec<_> = entries.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+        SparseColMat::try_new_from_triplets(n, n, &triplets).unwrap()
+    }
+
+    /// Column pointers, rows and values: what two builds must share.
+    fn parts(m: &SparseColMat<usize, f64>) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let m = m.as_ref();
+        (
+            m.symbolic().col_ptr().to_vec(),
+            m.symbolic().row_idx().to_vec(),
+            m.val().to_vec(),
+        )
+    }
+
+    /// The direct builders of a window's matrices against the triplet
+    /// assembly they replace: a track-like matrix with two vehicles' dense
+    /// blocks after it (a zero in one block left out), and `K + a M + b C`
+    /// of three matrices whose patterns differ, on the union of them.
+    #[test]
+    fn direct_builds_give_what_the_triplet_assembly_gives() {
+        let track = matrix(
+            3,
+            &[(0, 0, 4.0), (1, 0, -1.0), (0, 1, -1.0), (1, 1, 3.0), (2, 2, 2.0)],
+        );
+        let first = vec![vec![1.0, 0.5], vec![0.5, 2.0]];
+        let second = vec![vec![5.0, 0.0, 1.0], vec![0.0, 6.0, 0.0], vec![1.0, 0.0, 7.0]];
+        let built = with_diagonal_blocks(&track, &[&first, &second]);
+        let mut asm = Assembler::default();
+        asm.add_matrix(Target::Mass, &track);
+        asm.add_block(Target::Mass, &[Some(3), Some(4)], |i, j| first[i][j]);
+        asm.add_block(Target::Mass, &[Some(5), Some(6), Some(7)], |i, j| second[i][j]);
+        assert_eq!(parts(&built), parts(&asm.finish(8).mass));
+
+        let k = matrix(4, &[(0, 0, 2.0), (1, 1, 3.0), (3, 0, 1.0), (0, 3, 1.0)]);
+        let m = matrix(4, &[(0, 0, 1.0), (2, 2, 1.0), (2, 1, 0.25), (1, 2, 0.25)]);
+        let c = matrix(4, &[(3, 3, 0.5), (1, 0, 0.1), (0, 1, 0.1), (0, 0, 0.2)]);
+        let sum = linear_combination(&[(&k, 1.0), (&m, 10.0), (&c, -2.0)]);
+        let (col_ptr, rows, values) = parts(&sum);
+        assert_eq!(col_ptr, vec![0, 3, 6, 8, 10], "the union of the patterns");
+        assert_eq!(rows, vec![0, 1, 3, 0, 1, 2, 1, 2, 0, 3]);
+        let expected = [11.6, -0.2, 1.0, -0.2, 3.0, 2.5, 2.5, 10.0, 1.0, -1.0];
+        for (got, want) in values.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-15, "{got} against {want}");
         }
     }
 }

@@ -16,7 +16,7 @@
 //! fill-reducing ordering), whose solve scratch is allocated once with the
 //! factor, so a solve allocates nothing.
 
-use crate::model::assembly::{Assembler, SystemMatrices, Target};
+use crate::model::assembly::{SystemMatrices, linear_combination};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::SparseColMat;
@@ -134,9 +134,9 @@ pub fn effective_stiffness(m: &SystemMatrices, dt: f64) -> Result<SparseColMat<u
     if !(dt.is_finite() && dt > 0.0) {
         return Err(SolverError::BadTimeStep(dt));
     }
-    let mut asm = Assembler::default();
-    asm.add_scaled_matrix(Target::Stiffness, &m.stiffness, 1.0);
-    asm.add_scaled_matrix(Target::Stiffness, &m.mass, 1.0 / (NEWMARK_BETA * dt * dt));
-    asm.add_scaled_matrix(Target::Stiffness, &m.damping, NEWMARK_GAMMA / (NEWMARK_BETA * dt));
-    Ok(asm.finish(m.dof()).stiffness)
+    Ok(linear_combination(&[
+        (&m.stiffness, 1.0),
+        (&m.mass, 1.0 / (NEWMARK_BETA * dt * dt)),
+        (&m.damping, NEWMARK_GAMMA / (NEWMARK_BETA * dt)),
+    ]))
 }

@@ -62,18 +62,36 @@ pub enum Place {
 }
 
 impl SymmetricPair {
-    /// Store the symmetric `a` and `b` (both stored complete, of one order):
-    /// row `i` below the diagonal is read as column `i` above it, which
-    /// compressed columns hold in ascending rows.
+    /// Store the symmetric `a` and `b` ([`Self::store`]).
     pub fn new(a: &SparseColMat<usize, f64>, b: &SparseColMat<usize, f64>) -> Self {
+        let mut pair = Self {
+            run_ptr: Vec::new(),
+            runs: Vec::new(),
+            values: Vec::new(),
+            diagonal: Vec::new(),
+            column_end: Vec::new(),
+        };
+        pair.store(a, b);
+        pair
+    }
+
+    /// Store the symmetric `a` and `b` (both stored complete, of one order)
+    /// in place of what was stored, in the memory it had (a window's shift
+    /// stores its new matrices so, and fresh pages would fault): row `i`
+    /// below the diagonal is read as column `i` above it, which compressed
+    /// columns hold in ascending rows.
+    pub fn store(&mut self, a: &SparseColMat<usize, f64>, b: &SparseColMat<usize, f64>) {
         let n = a.nrows();
         assert!(
             a.ncols() == n && b.nrows() == n && b.ncols() == n,
             "two square matrices of one order"
         );
-        let (mut run_ptr, mut runs) = (Vec::with_capacity(n + 1), Vec::new());
+        let (run_ptr, runs, column_end) = (&mut self.run_ptr, &mut self.runs, &mut self.column_end);
+        run_ptr.clear();
+        runs.clear();
+        column_end.clear();
+        column_end.extend(1..=n);
         let mut size = 0;
-        let mut column_end: Vec<usize> = (1..=n).collect();
         for i in 0..n {
             run_ptr.push(runs.len());
             let mut last: Option<usize> = None;
@@ -96,24 +114,20 @@ impl SymmetricPair {
         for j in 1..n {
             column_end[j] = column_end[j].max(column_end[j - 1]);
         }
-        let mut pair = Self {
-            run_ptr,
-            runs,
-            values: vec![[0.0; 2]; size],
-            diagonal: vec![[0.0; 2]; n],
-            column_end,
-        };
+        self.values.clear();
+        self.values.resize(size, [0.0; 2]);
+        self.diagonal.clear();
+        self.diagonal.resize(n, [0.0; 2]);
         for (side, m) in [a, b].into_iter().enumerate() {
             let m = m.as_ref();
             let (ptr, rows, values) = (m.symbolic().col_ptr(), m.symbolic().row_idx(), m.val());
             for i in 0..n {
                 for p in (ptr[i]..ptr[i + 1]).filter(|&p| rows[p] <= i) {
-                    let place = pair.place(i, rows[p]).expect("every entry has its place");
-                    pair.entry_mut(place)[side] += values[p];
+                    let place = self.place(i, rows[p]).expect("every entry has its place");
+                    self.entry_mut(place)[side] += values[p];
                 }
             }
         }
-        pair
     }
 
     /// Order of the matrices.
@@ -161,11 +175,16 @@ impl SymmetricPair {
         self.diagonal[i]
     }
 
-    /// `y_i = [(A x_1)_i, (B x_2)_i]` for `x_i = [x1_i, x2_i]` (module doc);
-    /// allocates nothing.
-    pub fn products(&self, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
+    /// `y_i = [(A x_1)_i, (B x_2)_i]` for `x_i = [x1_i, x2_i]` (module
+    /// doc), handing each row's `y_j` to `done(j, y_j)` in ascending rows as
+    /// soon as it is complete: once the pass has left every row with an
+    /// entry in column `j`. Allocates nothing. A forward substitution can so
+    /// take each entry of a right-hand side while the product is still
+    /// running, its work beside the substitution's chain of rows.
+    pub fn products_each(&self, x: &[[f64; 2]], y: &mut [[f64; 2]], mut done: impl FnMut(usize, [f64; 2])) {
         let n = self.dim();
         assert!(x.len() == n && y.len() == n, "vectors of the wrong size");
+        let mut complete = 0;
         for i in 0..n {
             let xi = x[i];
             let d = self.diagonal[i];
@@ -180,6 +199,10 @@ impl SymmetricPair {
                 }
             }
             y[i] = sum;
+            while complete < n && self.column_end[complete] <= i + 1 {
+                done(complete, y[complete]);
+                complete += 1;
+            }
         }
     }
 
@@ -187,18 +210,20 @@ impl SymmetricPair {
     pub fn first_quadratic(&self, x: &[f64]) -> f64 {
         assert_eq!(x.len(), self.dim(), "vector of the wrong size");
         (0..self.dim())
-            .map(|i| {
-                let off: f64 = self
-                    .row_runs(i)
-                    .map(|(first, pairs)| {
-                        pairs
-                            .iter()
-                            .zip(&x[first..])
-                            .map(|(p, xk)| p[0] * xk)
-                            .sum::<f64>()
-                    })
-                    .sum();
-                x[i] * (self.diagonal[i][0] * x[i] + 2.0 * off)
+            .map(|i| x[i] * (self.diagonal[i][0] * x[i] + 2.0 * self.below_diagonal_dot(i, 0, x)))
+            .sum()
+    }
+
+    /// `sum_{k < i} m_ik x_k` over row `i`'s stored entries, of `A` (`side`
+    /// 0) or `B` (1).
+    fn below_diagonal_dot(&self, i: usize, side: usize, x: &[f64]) -> f64 {
+        self.row_runs(i)
+            .map(|(first, pairs)| {
+                pairs
+                    .iter()
+                    .zip(&x[first..])
+                    .map(|(p, xk)| p[side] * xk)
+                    .sum::<f64>()
             })
             .sum()
     }
@@ -207,16 +232,7 @@ impl SymmetricPair {
     /// after `i` that have an entry in column `i`.
     pub fn second_row_dot(&self, i: usize, x: &[f64]) -> f64 {
         assert_eq!(x.len(), self.dim(), "vector of the wrong size");
-        let own: f64 = self
-            .row_runs(i)
-            .map(|(first, pairs)| {
-                pairs
-                    .iter()
-                    .zip(&x[first..])
-                    .map(|(p, xk)| p[1] * xk)
-                    .sum::<f64>()
-            })
-            .sum();
+        let own = self.below_diagonal_dot(i, 1, x);
         let below: f64 = (i + 1..self.column_end[i])
             .filter_map(|k| match self.place(k, i) {
                 Some(Place::Lower(p)) => Some(self.values[p][1] * x[k]),
@@ -307,7 +323,16 @@ mod tests {
         let x2: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).cos()).collect();
         let x: Vec<[f64; 2]> = x1.iter().zip(&x2).map(|(&p, &q)| [p, q]).collect();
         let mut y = vec![[f64::NAN; 2]; n];
-        pair.products(&x, &mut y);
+        let mut handed = Vec::new();
+        pair.products_each(&x, &mut y, |j, yj| handed.push((j, yj)));
+        assert_eq!(
+            handed.iter().map(|h| h.0).collect::<Vec<_>>(),
+            (0..n).collect::<Vec<_>>()
+        );
+        assert!(
+            handed.iter().all(|&(j, yj)| yj == y[j]),
+            "each row handed on complete"
+        );
         let (ya, yb) = (product(&a, &x1), product(&b, &x2));
         for i in 0..n {
             assert!((y[i][0] - ya[i]).abs() < 1e-13, "A x at row {i}");
@@ -345,7 +370,7 @@ mod tests {
         pair.entry_mut(place)[1] -= 5.0;
         let x = vec![[1.0, 1.0]; n];
         let mut y = vec![[0.0; 2]; n];
-        pair.products(&x, &mut y);
+        pair.products_each(&x, &mut y, |_, _| {});
         assert_eq!(y[2][1], 2.0);
         assert_eq!(y[3][1], 2.0);
         assert_eq!(y[1][1], 4.0);

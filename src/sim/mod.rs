@@ -116,7 +116,7 @@ use supports::*;
 pub use view::RailView;
 use window::*;
 
-use crate::model::assembly::{Assembler, Link, Target, value_index};
+use crate::model::assembly::{Link, value_index};
 use crate::model::beam;
 use crate::model::contact::{ContactModel, ContactPatch, circle_rise};
 use crate::model::irregularity::{RailDefect, WheelDefect};

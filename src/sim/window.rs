@@ -4,6 +4,7 @@
 //! behind it).
 
 use super::*;
+use crate::model::assembly::{SystemMatrices, with_diagonal_blocks};
 
 /// The FE window on a line.
 pub(super) struct Window {
@@ -137,10 +138,6 @@ impl Simulation {
         let track = &self.track;
         let n_track = track.dof();
         let n = n_track + self.vehicle_dof;
-        let mut asm = Assembler::default();
-        asm.add_matrix(Target::Mass, &track.matrices.mass);
-        asm.add_matrix(Target::Damping, &track.matrices.damping);
-        asm.add_matrix(Target::Stiffness, &track.matrices.stiffness);
         let mut load = vec![0.0; n];
         for (l, (g, o)) in load
             .iter_mut()
@@ -150,27 +147,30 @@ impl Simulation {
         }
         let mut offset = n_track;
         for r in &self.riders {
-            let v = &r.vehicle;
-            let links: Vec<Link> = (0..v.dof()).map(|i| Some(offset + i)).collect();
-            for i in 0..v.dof() {
-                load[offset + i] += v.load[i];
+            for (l, v) in load[offset..].iter_mut().zip(&r.vehicle.load) {
+                *l += v;
             }
-            asm.add_block(Target::Mass, &links, |i, j| v.mass[i][j]);
-            asm.add_block(Target::Stiffness, &links, |i, j| v.stiffness[i][j]);
-            asm.add_block(Target::Damping, &links, |i, j| v.damping[i][j]);
-            offset += v.dof();
+            offset += r.vehicle.dof();
         }
         for w in &mut self.wheels {
             w.dof = n_track + w.local;
         }
-        let matrices = asm.finish(n);
-        let mass_damping = SymmetricPair::new(&matrices.mass, &matrices.damping);
+        let with_vehicles = |track: &SparseColMat<usize, f64>, of: fn(&Vehicle) -> &[Vec<f64>]| {
+            let blocks: Vec<&[Vec<f64>]> = self.riders.iter().map(|r| of(&r.vehicle)).collect();
+            with_diagonal_blocks(track, &blocks)
+        };
+        let matrices = SystemMatrices {
+            mass: with_vehicles(&track.matrices.mass, |v| &v.mass),
+            damping: with_vehicles(&track.matrices.damping, |v| &v.damping),
+            stiffness: with_vehicles(&track.matrices.stiffness, |v| &v.stiffness),
+        };
+        self.mass_damping.store(&matrices.mass, &matrices.damping);
         let k_eff_matrix = effective_stiffness(&matrices, self.dt)?;
         self.k_eff = Envelope::factorise(
             &k_eff_matrix,
             &vehicle_ranges(&self.riders, n_track).collect::<Vec<_>>(),
         )?;
-        let mut supports = Supports::new(track, k_eff_matrix, &mass_damping, self.dt);
+        let mut supports = Supports::new(track, k_eff_matrix, &self.mass_damping, self.dt);
         let (mut u, mut v, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if let Some((old, old_first, new_first)) = previous {
             let sources = state_sources(old, old_first, track, new_first);
@@ -187,7 +187,6 @@ impl Simulation {
                 supports.ballast_active[i] = self.supports.ballast_active[j];
             }
         }
-        self.mass_damping = mass_damping;
         self.stiffness = matrices.stiffness;
         self.load = load;
         self.supports = supports;
