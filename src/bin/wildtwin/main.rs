@@ -94,6 +94,7 @@ struct InputError(String);
 
 fn main() -> ExitCode {
     restore_default_sigpipe();
+    keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modes(args) => modes::run(&args),
@@ -126,6 +127,21 @@ fn main() -> ExitCode {
 
 /// End quietly when stdout's reader goes away (`wildtwin sweep plan | head`),
 /// as command-line tools do: Rust ignores SIGPIPE, so printing would panic.
+/// Keep 16 MiB of the heap's freed top mapped, rather than handing it
+/// back to the system at once: a window's shift frees its old matrices and
+/// assembles new ones of the same sizes, and with glibc's default padding
+/// every shift faulted the pages of its assembly in anew, about 50,000
+/// faults in the default job (9,000 with the padding). Only for glibc,
+/// whose `mallopt` this is.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets a parameter of glibc's allocator; called
+    // first thing in main, before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
+    }
+}
+
 fn restore_default_sigpipe() {
     // SAFETY: setting a signal's disposition to its default at the start of
     // main, before any thread starts, has no other effect.
