@@ -4,7 +4,7 @@
 //! 2.6, [`crate::sim`]), with `A = M` and `B = C`.
 //!
 //! Row `i` keeps the columns below the diagonal that either matrix has in
-//! it, in runs of contiguous columns (a gap of up to [`BRIDGED_GAP`] columns
+//! it, in runs of contiguous columns (a gap of up to `BRIDGED_GAP` columns
 //! is bridged with explicit zeros), each place holding the pair
 //! `(a_ik, b_ik)`. (The envelope of the pattern, which the factor fills,
 //! would hold about twice the entries on a track: a rail node's row reaches
@@ -21,10 +21,11 @@
 //! triangle, a row index and two values, and gather `x` through the index;
 //! here a pair of entries costs one load of the pair, one of `x` and one
 //! load and store of `y`, two values a load, and a run's first column is
-//! the only index read. `y_i`
-//! takes its column contributions only from the rows after `i`, so it is
-//! set, not added to, when the pass reaches row `i`: the product needs no
-//! clearing pass.
+//! the only index read. `y_i` takes its column contributions only from the
+//! rows after `i`, so it is set, not added to, when the pass reaches row
+//! `i`: the product needs no clearing pass. Measured, this costs about what
+//! the gathering product did (README, Benchmarks): the passes are bound by
+//! their rows' overheads more than by their loads.
 
 use faer::sparse::SparseColMat;
 

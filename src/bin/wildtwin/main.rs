@@ -125,8 +125,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// End quietly when stdout's reader goes away (`wildtwin sweep plan | head`),
-/// as command-line tools do: Rust ignores SIGPIPE, so printing would panic.
 /// Keep 16 MiB of the heap's freed top mapped, rather than handing it
 /// back to the system at once: a window's shift frees its old matrices and
 /// assembles new ones of the same sizes, and with glibc's default padding
@@ -142,6 +140,8 @@ fn keep_freed_memory() {
     }
 }
 
+/// End quietly when stdout's reader goes away (`wildtwin sweep plan | head`),
+/// as command-line tools do: Rust ignores SIGPIPE, so printing would panic.
 fn restore_default_sigpipe() {
     // SAFETY: setting a signal's disposition to its default at the start of
     // main, before any thread starts, has no other effect.
