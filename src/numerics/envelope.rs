@@ -190,16 +190,6 @@ impl Envelope {
         }
     }
 
-    /// Row `i` of a forward substitution over all rows: `x_i <- b_i - sum_j
-    /// l_ij x_j` (the rows before done), for a right-hand side whose entries
-    /// come row by row ([`crate::numerics::symmetric_pair::SymmetricPair::products_each`]).
-    pub fn forward_substitute_row(&self, x: &mut [f64], i: usize, b_i: f64) {
-        let fi = self.first[i];
-        let row = &self.lower[self.start[i]..self.start[i + 1]];
-        let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
-        x[i] = b_i - dot;
-    }
-
     /// [`Self::forward_substitute`] over all rows: `x <- L^-1 x`, the first
     /// half of a solve.
     pub fn forward_substitute_whole(&self, x: &mut [f64]) {

@@ -23,9 +23,11 @@
 //! load and store of `y`, two values a load, and a run's first column is
 //! the only index read. `y_i` takes its column contributions only from the
 //! rows after `i`, so it is set, not added to, when the pass reaches row
-//! `i`: the product needs no clearing pass. Measured, this costs about what
-//! the gathering product did (README, Benchmarks): the passes are bound by
-//! their rows' overheads more than by their loads.
+//! `i`: the product needs no clearing pass. Measured on a 5-car rail, the
+//! products with the two whole solves take 4% less time than with the
+//! gathering product (README, Benchmarks), not the third the loads
+//! suggest: the passes are bound by their rows' overheads as much as by
+//! their loads.
 
 use faer::sparse::SparseColMat;
 
@@ -177,15 +179,12 @@ impl SymmetricPair {
     }
 
     /// `y_i = [(A x_1)_i, (B x_2)_i]` for `x_i = [x1_i, x2_i]` (module
-    /// doc), handing each row's `y_j` to `done(j, y_j)` in ascending rows as
-    /// soon as it is complete: once the pass has left every row with an
-    /// entry in column `j`. Allocates nothing. A forward substitution can so
+    /// doc); allocates nothing. A forward substitution can so
     /// take each entry of a right-hand side while the product is still
     /// running, its work beside the substitution's chain of rows.
-    pub fn products_each(&self, x: &[[f64; 2]], y: &mut [[f64; 2]], mut done: impl FnMut(usize, [f64; 2])) {
+    pub fn products(&self, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
         let n = self.dim();
         assert!(x.len() == n && y.len() == n, "vectors of the wrong size");
-        let mut complete = 0;
         for i in 0..n {
             let xi = x[i];
             let d = self.diagonal[i];
@@ -200,10 +199,6 @@ impl SymmetricPair {
                 }
             }
             y[i] = sum;
-            while complete < n && self.column_end[complete] <= i + 1 {
-                done(complete, y[complete]);
-                complete += 1;
-            }
         }
     }
 
@@ -324,16 +319,7 @@ mod tests {
         let x2: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).cos()).collect();
         let x: Vec<[f64; 2]> = x1.iter().zip(&x2).map(|(&p, &q)| [p, q]).collect();
         let mut y = vec![[f64::NAN; 2]; n];
-        let mut handed = Vec::new();
-        pair.products_each(&x, &mut y, |j, yj| handed.push((j, yj)));
-        assert_eq!(
-            handed.iter().map(|h| h.0).collect::<Vec<_>>(),
-            (0..n).collect::<Vec<_>>()
-        );
-        assert!(
-            handed.iter().all(|&(j, yj)| yj == y[j]),
-            "each row handed on complete"
-        );
+        pair.products(&x, &mut y);
         let (ya, yb) = (product(&a, &x1), product(&b, &x2));
         for i in 0..n {
             assert!((y[i][0] - ya[i]).abs() < 1e-13, "A x at row {i}");
@@ -371,7 +357,7 @@ mod tests {
         pair.entry_mut(place)[1] -= 5.0;
         let x = vec![[1.0, 1.0]; n];
         let mut y = vec![[0.0; 2]; n];
-        pair.products_each(&x, &mut y, |_, _| {});
+        pair.products(&x, &mut y);
         assert_eq!(y[2][1], 2.0);
         assert_eq!(y[3][1], 2.0);
         assert_eq!(y[1][1], 4.0);

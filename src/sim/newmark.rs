@@ -179,21 +179,19 @@ impl Simulation {
     /// `y = L^-1 r` into `self.rhs` (`K_eff = L D L^T`), for
     /// `r = F + M (a0 u + a2 v + a3 a) + C (a1 u + a4 v + a5 a)`: the two
     /// histories in brackets side by side, both products in one pass over
-    /// the pair of `M` and `C`, and each row of the forward substitution
-    /// as soon as its entry of `r` is complete
-    /// ([`crate::numerics::symmetric_pair::SymmetricPair::products_each`]).
+    /// the pair of `M` and `C` ([`SymmetricPair::products`]), then the
+    /// forward substitution. (Each row of the substitution run as soon as
+    /// the products complete its entry measured 2-3% slower a step.)
     pub(super) fn forward_newmark_rhs(&mut self, c: &Newmark) {
         for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
             *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
         }
-        let (k_eff, load, rhs) = (&self.k_eff, &self.load, &mut self.rhs);
-        self.mass_damping.products_each(
-            &self.histories,
-            &mut self.history_products,
-            |j, [inertial, viscous]| {
-                k_eff.forward_substitute_row(rhs, j, load[j] + inertial + viscous);
-            },
-        );
+        self.mass_damping
+            .products(&self.histories, &mut self.history_products);
+        for ((r, f), [inertial, viscous]) in self.rhs.iter_mut().zip(&self.load).zip(&self.history_products) {
+            *r = f + inertial + viscous;
+        }
+        self.k_eff.forward_substitute_whole(&mut self.rhs);
     }
 
     /// Accept the trial: accelerations, velocities, displacements.
