@@ -36,7 +36,7 @@ use faer::sparse::SparseColMat;
 const BRIDGED_GAP: usize = 2;
 
 /// A run of contiguous columns of a row: its first column and where its
-/// pairs start in `values` (they end where the next run's start).
+/// pairs start in `values` (they end where the next run's pairs start).
 #[derive(Clone, Copy, Debug)]
 struct Run {
     column: usize,
@@ -179,9 +179,7 @@ impl SymmetricPair {
     }
 
     /// `y_i = [(A x_1)_i, (B x_2)_i]` for `x_i = [x1_i, x2_i]` (module
-    /// doc); allocates nothing. A forward substitution can so
-    /// take each entry of a right-hand side while the product is still
-    /// running, its work beside the substitution's chain of rows.
+    /// doc); allocates nothing.
     pub fn products(&self, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
         let n = self.dim();
         assert!(x.len() == n && y.len() == n, "vectors of the wrong size");
