@@ -192,6 +192,37 @@ impl BeamMesh {
         )
     }
 
+    /// [`Self::displacement_near`] at each of the ascending points `x` into
+    /// `out` (NaN outside the beam), each located by walking on from the
+    /// last one's element and reading the element's nodal values once for
+    /// all the points on it (a contact patch's springs).
+    pub fn displacements_along(&self, x: impl Iterator<Item = f64>, near: usize, u: &[f64], out: &mut [f64]) {
+        let mut near = near;
+        // the element read last: its ends, length and nodal values of `u`
+        let (mut from, mut to, mut h) = (f64::NAN, f64::NAN, f64::NAN);
+        let mut values = [0.0; 4];
+        for (o, x) in out.iter_mut().zip(x) {
+            if !(from <= x && x < to) {
+                let Some((e, _)) = self.locate_near(x, near) else {
+                    *o = f64::NAN;
+                    continue;
+                };
+                let links = self.element_links(e);
+                values = beam::U_DOFS.map(|k| links[k].map_or(0.0, |g| u[g]));
+                (from, h) = (self.nodes[e], self.element_length(e));
+                // the last element holds its far end too (`locate_near`)
+                to = if e + 1 == self.elements.len() {
+                    self.nodes[e + 1].next_up()
+                } else {
+                    self.nodes[e + 1]
+                };
+                near = e;
+            }
+            let value = beam::hermite((2.0 * (x - from) - h) / h, h).value;
+            *o = value.iter().zip(values).map(|(a, v)| a * v).sum();
+        }
+    }
+
     /// Element `e`'s nodal values taken from the global vector `u`.
     pub fn element_values(&self, e: usize, u: &[f64]) -> [f64; ELEMENT_DOF] {
         self.element_links(e).map(|l| l.map_or(0.0, |g| u[g]))
@@ -469,6 +500,40 @@ mod tests {
             m.symbolic().row_idx().to_vec(),
             m.val().to_vec(),
         )
+    }
+
+    /// The walk along a patch's points gives each point's displacement as
+    /// [`BeamMesh::displacement_near`] does, on a mesh of uneven elements
+    /// with a pinned (antisymmetric) end whose `u` has no freedom, for
+    /// points that cross several elements, start from a hint far off, or
+    /// run off the beam.
+    #[test]
+    fn displacements_along_points_are_the_displacements_at_them() {
+        let nodes = vec![0.0, 0.1, 0.25, 0.27, 0.6, 1.0];
+        let props = ElementProperties::bare(beam::TABLE_4_1_RAIL, beam::BeamTheory::Timoshenko);
+        let mut mesh = BeamMesh::new(nodes, vec![props; 5]);
+        let mut counter = DofCounter::default();
+        mesh.number_all(&mut counter, EndCondition::Antisymmetric, EndCondition::Natural);
+        let u: Vec<f64> = (0..counter.next_dof())
+            .map(|k| ((k * 7919) % 13) as f64 * 1e-4 - 5e-4)
+            .collect();
+        for (first, step, near) in [
+            (0.0, 1e-3, 0),
+            (0.05, 0.01, 4),
+            (0.2, 2e-3, 2),
+            (0.9, 0.002, 0),
+            (-0.01, 0.02, 3),
+        ] {
+            let x: Vec<f64> = (0..121).map(|i| first + i as f64 * step).collect();
+            let mut walked = vec![0.0; x.len()];
+            mesh.displacements_along(x.iter().copied(), near, &u, &mut walked);
+            for (x, w) in x.iter().zip(&walked) {
+                match mesh.displacement_near(*x, near, &u) {
+                    Some(d) => assert_eq!(*w, d, "x {x}"),
+                    None => assert!(w.is_nan(), "x {x} off the beam: {w}"),
+                }
+            }
+        }
     }
 
     /// The direct builders of a window's matrices against the triplet

@@ -59,8 +59,34 @@ impl WheelProfile {
     /// Depth at `angle` (rad), periodic, linearly interpolated.
     pub fn depth(&self, angle: f64) -> f64 {
         let a = wrap(angle, 2.0 * PI);
+        self.interpolate(a, self.first_after(a))
+    }
+
+    /// Add [`Self::depth`] at each of `angles` to `out`, the interval of
+    /// each angle found by walking on from the last one's while they rise
+    /// (the points of a contact patch, wrapping at most once), not by a
+    /// search from the start.
+    pub fn add_depths(&self, angles: impl Iterator<Item = f64>, out: &mut [f64]) {
+        let mut last: Option<(f64, usize)> = None;
+        for (o, angle) in out.iter_mut().zip(angles) {
+            let a = wrap(angle, 2.0 * PI);
+            let k = match last {
+                Some((before, mut k)) if a >= before => {
+                    while k < self.angles.len() && self.angles[k] <= a {
+                        k += 1;
+                    }
+                    k
+                }
+                _ => self.first_after(a),
+            };
+            *o += self.interpolate(a, k);
+            last = Some((a, k));
+        }
+    }
+
+    /// Depth at the wrapped angle `a`, whose first sample past it is `k`.
+    fn interpolate(&self, a: f64, k: usize) -> f64 {
         let n = self.angles.len();
-        let k = self.first_after(a);
         let (i, j) = if k == 0 || k == n { (n - 1, 0) } else { (k - 1, k) };
         let (a0, mut a1) = (self.angles[i], self.angles[j]);
         if a1 <= a0 {
@@ -102,6 +128,21 @@ impl WheelDefect {
     /// wheel of radius `r`.
     pub fn haversine_depth(length: f64, radius: f64) -> f64 {
         length * length / (16.0 * radius)
+    }
+
+    /// Add [`Self::depth`] at each of the arc positions `s` (ascending: the
+    /// points of a contact patch) to `out`.
+    pub fn add_depths(&self, s: impl Iterator<Item = f64>, radius: f64, out: &mut [f64]) {
+        match *self {
+            WheelDefect::Measured { start, ref profile } => {
+                profile.add_depths(s.map(|s| (s - start) / radius), out)
+            }
+            _ => {
+                for (o, s) in out.iter_mut().zip(s) {
+                    *o += self.depth(s, radius);
+                }
+            }
+        }
     }
 
     /// Depth below the tread circle at arc position `s` on a wheel of radius `r`.
@@ -448,6 +489,33 @@ mod tests {
             profile: Arc::new(p),
         };
         assert!((f.depth(0.5 * PI / 4.0, 0.5) - 0.5e-3).abs() < 1e-12);
+    }
+
+    /// The walk along a patch gives each point's depth exactly, on an even
+    /// and an uneven profile, for patches that wrap past a revolution, fall
+    /// between two samples, or start below the first sample.
+    #[test]
+    fn depths_along_a_patch_are_the_depths_at_its_points() {
+        let even = WheelProfile {
+            angles: (0..360).map(|i| i as f64 * PI / 180.0).collect(),
+            depths: (0..360).map(|i| 1e-4 * ((i * 37 % 11) as f64)).collect(),
+        };
+        let uneven = WheelProfile {
+            angles: vec![0.1, 0.5, 0.52, 2.0, 4.0, 6.2],
+            depths: vec![1e-4, 3e-4, 0.0, 2e-4, 5e-4, 1e-4],
+        };
+        for profile in [even, uneven] {
+            for first in [-0.3, 0.0, 0.05, 0.51, 3.0, 6.25, 2.0 * PI - 0.01, 40.0] {
+                for step in [1e-4, 2e-3, 0.05] {
+                    let angles: Vec<f64> = (0..121).map(|i| first + i as f64 * step).collect();
+                    let mut walked = vec![0.5; angles.len()];
+                    profile.add_depths(angles.iter().copied(), &mut walked);
+                    for (a, w) in angles.iter().zip(&walked) {
+                        assert_eq!(*w, 0.5 + profile.depth(*a), "angle {a}, from {first} by {step}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -20,23 +20,28 @@ impl Simulation {
         self.wheels[w].start + self.distance
     }
 
-    /// The tread's height above the point below wheel `w`'s axle at its
-    /// patch offset `i`: the tread circle's rise and the tread's defects at
-    /// that arc position ([`tread_circle`]).
-    pub(super) fn tread_at(&self, w: usize, i: usize) -> f64 {
+    /// The gap between the undeformed tread and rail at each of wheel
+    /// `w`'s patch offsets into `self.gap[w]`: the tread's height above the
+    /// point below the axle there (the tread circle's rise and the tread's
+    /// defects at that arc position, [`tread_circle`]) into `self.tread[w]`,
+    /// and the rail's defects.
+    pub(super) fn fill_gap(&mut self, w: usize) {
         let wheel = &self.wheels[w];
-        let (rise, arc) = wheel.circle[i];
-        rise + wheel
-            .defects
-            .iter()
-            .map(|d| d.depth(self.distance + arc, wheel.radius))
-            .sum::<f64>()
-    }
-
-    /// Gap between the undeformed tread and rail at patch offset `i`: the
-    /// tread's height and the rail's defects there.
-    pub(super) fn gap_at(&self, w: usize, i: usize) -> f64 {
-        self.tread_at(w, i) + self.rail_depth_at(w, self.wheels[w].patch.offsets[i])
+        let tread = &mut self.tread[w];
+        for (t, &(rise, _)) in tread.iter_mut().zip(&wheel.circle) {
+            *t = rise;
+        }
+        for defect in &wheel.defects {
+            let arcs = wheel.circle.iter().map(|&(_, arc)| self.distance + arc);
+            defect.add_depths(arcs, wheel.radius, tread);
+        }
+        if self.rail_defects.is_empty() {
+            self.gap[w].copy_from_slice(&self.tread[w]);
+            return;
+        }
+        for i in 0..self.gap[w].len() {
+            self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, self.wheels[w].patch.offsets[i]);
+        }
     }
 
     /// Depth of the rail's defects at offset `s` ahead of wheel `w`.
@@ -49,9 +54,7 @@ impl Simulation {
     /// the overlap below the axle that makes the patch carry `load`, found by
     /// bisection on the (monotone) patch force against a rigid rail.
     pub(super) fn settled_overlap(&mut self, w: usize, load: f64) -> f64 {
-        for i in 0..self.gap[w].len() {
-            self.gap[w][i] = self.gap_at(w, i);
-        }
+        self.fill_gap(w);
         let patch = &self.wheels[w].patch;
         let gap = &self.gap[w];
         let delta = &mut self.overlap[w];
@@ -176,17 +179,8 @@ impl Simulation {
     pub(super) fn prepare_contact(&mut self) {
         let nw = self.wheels.len();
         for w in 0..nw {
-            let x = self.wheel_x(w);
-            let wheel_u = self.free_state()[self.wheels[w].dof];
-            for i in 0..self.gap[w].len() {
-                let s = self.wheels[w].patch.offsets[i];
-                self.tread[w][i] = self.tread_at(w, i);
-                self.gap[w][i] = self.tread[w][i] + self.rail_depth_at(w, s);
-                let rail = self.track.rails[self.wheels[w].rail]
-                    .displacement_near(x + s, self.element[w], self.free_state())
-                    .unwrap_or(f64::NAN);
-                self.free[w][i] = rail - wheel_u - self.gap[w][i];
-            }
+            self.fill_gap(w);
+            self.fill_free_overlaps(w);
         }
         for g in 0..self.groups.len() {
             for gw in self.groups[g].clone() {
@@ -202,14 +196,26 @@ impl Simulation {
         }
     }
 
-    /// `u*`, the step's displacements without this step's contact loads,
-    /// where the contact reads it: everywhere with solved influences, else
-    /// only near the wheels (`Simulation::trial_step`).
-    fn free_state(&self) -> &[f64] {
-        if self.solved_influences {
+    /// The free overlaps along wheel `w`'s patch into `self.free[w]`: the
+    /// rail's displacement `u*` at each offset (NaN off the rail) less the
+    /// wheel's and the gap there (`self.gap[w]`, [`Self::fill_gap`]). `u*`,
+    /// the step's displacements without this step's contact loads, is
+    /// whole in `rhs` with solved influences, else in `work` near the
+    /// wheels only (`Simulation::trial_step`).
+    fn fill_free_overlaps(&mut self, w: usize) {
+        let x = self.wheel_x(w);
+        let wheel = &self.wheels[w];
+        let state = if self.solved_influences {
             &self.rhs
         } else {
             &self.work
+        };
+        let free = &mut self.free[w];
+        let points = wheel.patch.offsets.iter().map(|s| x + s);
+        self.track.rails[wheel.rail].displacements_along(points, self.element[w], state, free);
+        let wheel_u = state[wheel.dof];
+        for (f, g) in free.iter_mut().zip(&self.gap[w]) {
+            *f = *f - wheel_u - g;
         }
     }
 
