@@ -148,6 +148,57 @@ fn the_default_rail_mesh_against_a_mesh_twice_as_fine_and_half_as_fine() {
     );
 }
 
+/// The default job on the CP site with `per_span` rail elements in each
+/// instrumented crib (the site file's `instrumentation.elements_per_span`).
+fn with_instrumented_mesh(per_span: usize) -> Scenario {
+    let text = presets::builtin_site_text(presets::DEFAULT_SITE).unwrap();
+    let default = format!(
+        "[instrumentation]\nelements_per_span = {}",
+        wildtwin::scenario::site::INSTRUMENTED_ELEMENTS_PER_SPAN
+    );
+    assert!(
+        text.contains(&default),
+        "the site meshes its cribs at the default"
+    );
+    let text = text.replace(
+        &default,
+        &format!("[instrumentation]\nelements_per_span = {per_span}"),
+    );
+    let site = Source::text("cp-mountain-sub.toml", &text, std::path::Path::new("sites"));
+    Scenario::new(site, Source::default_consist())
+}
+
+/// The instrumented cribs' own mesh (the circuits' shear gauges read the
+/// field between its nodes): the default 32 elements a span against 64,
+/// and 16 against 64. The detector's average readings move by under 0.5%
+/// of the static load from 32 to 64 (measured 0.26%) and by more from 16
+/// (0.78%; 16 to 32, 0.52%), so 32 is the coarsest of the three that is
+/// converged: 16 would save 22% of the default job's freedoms on the site
+/// (1826 against 2338 a rail) and 18% of its time. A mesh graded about the
+/// gauges (the fine elements within 2-4 of them of each gauge, coarser
+/// ones between) was tried by hand: 23 elements a crib moved the averages
+/// by 0.43% with 12% fewer freedoms (2050), 17 by 0.46% (1922), 12 by 1.0%
+/// (1698); within the bound with little margin, not kept. The crib maxima are not converged in this mesh, on
+/// perfect wheels either: they sit 2-5% above the averages where the
+/// anti-alias filter rings on the shear step at a window's edge, and move
+/// by up to 4% between 32 and 64.
+#[test]
+fn the_default_crib_mesh_against_a_finer_and_a_coarser_one() {
+    let default = run_job(&Scenario::default());
+    let finer = run_job(&with_instrumented_mesh(64));
+    let coarser = run_job(&with_instrumented_mesh(16));
+    let [_, refined_maxima, refined] = change(&default, &finer);
+    let [_, _, coarse] = change(&coarser, &finer);
+    eprintln!(
+        "crib mesh 32 -> 64 elements a span: averages {:.2}% (maxima {:.2}%); 16 -> 64: averages {:.2}% of static",
+        refined * 100.0,
+        refined_maxima * 100.0,
+        coarse * 100.0
+    );
+    assert!(refined < 0.005, "32 -> 64: {refined}");
+    assert!(coarse > 0.005, "16 -> 64: {coarse}");
+}
+
 /// The window's margin (track beyond the outermost wheels): the default
 /// of at least 8 m ([`wildtwin::sim::train::WINDOW_MARGIN`]; 51 ties and
 /// 8.2 m for the CP test car) against 11.3 m (61 ties) and 7.0 m (47 ties). Lengthened, the
