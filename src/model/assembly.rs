@@ -70,6 +70,16 @@ pub struct BeamMesh {
     pub links: Vec<[Link; NODE_DOF]>,
 }
 
+/// The deflection of an element of length `h` with nodal `u` and `du/dx`
+/// `q = (u_1, u'_1, u_2, u'_2)` as `c_0 + c_1 xi + c_2 xi^2 + c_3 xi^3`:
+/// the Hermite basis of eqs 2.5-2.7 ([`beam::hermite`]) collected by
+/// powers of `xi`.
+fn deflection_cubic(q: [f64; 4], h: f64) -> [f64; 4] {
+    let [u1, s1, u2, s2] = q;
+    let (m, d) = (h / 8.0 * (s1 + s2), h / 8.0 * (s1 - s2));
+    [(u1 + u2) / 2.0 + d, 0.75 * (u2 - u1) - m, -d, (u1 - u2) / 4.0 + m]
+}
+
 impl BeamMesh {
     /// A mesh with the given nodes and element properties, not yet numbered.
     pub fn new(nodes: Vec<f64>, elements: Vec<ElementProperties>) -> Self {
@@ -194,13 +204,17 @@ impl BeamMesh {
 
     /// [`Self::displacement_near`] at each of the ascending points `x` into
     /// `out` (NaN outside the beam), each located by walking on from the
-    /// last one's element and reading the element's nodal values once for
-    /// all the points on it (a contact patch's springs).
+    /// last one's element. The element's cubic is formed once for all the
+    /// points on it (a contact patch's springs), in powers of `xi`:
+    /// `u(xi) = sum_k alpha_k(xi) q_k` with the deflection's Hermite basis
+    /// of [`beam::hermite`] and the element's nodal `u` and `du/dx` in `q`,
+    /// so each point costs its `xi` and three multiply-adds (equal to the
+    /// basis summed term by term but for rounding).
     pub fn displacements_along(&self, x: impl Iterator<Item = f64>, near: usize, u: &[f64], out: &mut [f64]) {
         let mut near = near;
-        // the element read last: its ends, length and nodal values of `u`
-        let (mut from, mut to, mut h) = (f64::NAN, f64::NAN, f64::NAN);
-        let mut values = [0.0; 4];
+        // the element read last: its ends, centre, 2 / h and cubic in xi
+        let (mut from, mut to, mut centre, mut scale) = (f64::NAN, f64::NAN, 0.0, 0.0);
+        let mut cubic = [0.0; 4];
         for (o, x) in out.iter_mut().zip(x) {
             if !(from <= x && x < to) {
                 let Some((e, _)) = self.locate_near(x, near) else {
@@ -208,8 +222,10 @@ impl BeamMesh {
                     continue;
                 };
                 let links = self.element_links(e);
-                values = beam::U_DOFS.map(|k| links[k].map_or(0.0, |g| u[g]));
-                (from, h) = (self.nodes[e], self.element_length(e));
+                let q = beam::U_DOFS.map(|k| links[k].map_or(0.0, |g| u[g]));
+                let h = self.element_length(e);
+                cubic = deflection_cubic(q, h);
+                (from, centre, scale) = (self.nodes[e], self.nodes[e] + h / 2.0, 2.0 / h);
                 // the last element holds its far end too (`locate_near`)
                 to = if e + 1 == self.elements.len() {
                     self.nodes[e + 1].next_up()
@@ -218,8 +234,8 @@ impl BeamMesh {
                 };
                 near = e;
             }
-            let value = beam::hermite((2.0 * (x - from) - h) / h, h).value;
-            *o = value.iter().zip(values).map(|(a, v)| a * v).sum();
+            let xi = (x - centre) * scale;
+            *o = cubic[0] + xi * (cubic[1] + xi * (cubic[2] + xi * cubic[3]));
         }
     }
 
@@ -503,7 +519,8 @@ mod tests {
     }
 
     /// The walk along a patch's points gives each point's displacement as
-    /// [`BeamMesh::displacement_near`] does, on a mesh of uneven elements
+    /// [`BeamMesh::displacement_near`] does (within 1e-12 of the largest
+    /// nodal value: the cubic is summed in another order), on a mesh of uneven elements
     /// with a pinned (antisymmetric) end whose `u` has no freedom, for
     /// points that cross several elements, start from a hint far off, or
     /// run off the beam.
@@ -517,6 +534,7 @@ mod tests {
         let u: Vec<f64> = (0..counter.next_dof())
             .map(|k| ((k * 7919) % 13) as f64 * 1e-4 - 5e-4)
             .collect();
+        let scale = u.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
         for (first, step, near) in [
             (0.0, 1e-3, 0),
             (0.05, 0.01, 4),
@@ -529,7 +547,7 @@ mod tests {
             mesh.displacements_along(x.iter().copied(), near, &u, &mut walked);
             for (x, w) in x.iter().zip(&walked) {
                 match mesh.displacement_near(*x, near, &u) {
-                    Some(d) => assert_eq!(*w, d, "x {x}"),
+                    Some(d) => assert!((w - d).abs() <= 1e-12 * scale, "x {x}: {w} against {d}"),
                     None => assert!(w.is_nan(), "x {x} off the beam: {w}"),
                 }
             }
