@@ -51,7 +51,23 @@ pub struct Envelope {
     /// The selected inverse, in the layout of `lower` and `diagonal`.
     inverse_lower: Vec<f64>,
     inverse_diagonal: Vec<f64>,
+    /// Where each row's entries of `A` on and below the diagonal lie among
+    /// the analysed matrix's stored values, and where they go: row `i`'s
+    /// are `row_entries[row_ptr[i]..row_ptr[i + 1]]`, each `(value,
+    /// place)` with `place` in `lower`, or `NO_PLACE` for the diagonal.
+    row_ptr: Vec<usize>,
+    row_entries: Vec<(usize, usize)>,
+    /// The stored values the analysed matrix had: a matrix refactorised
+    /// must have its pattern.
+    values_analysed: usize,
+    /// `min(first[k] for k >= i)`: no row from `i` on reaches back before it.
+    reach_from: Vec<usize>,
+    /// Scratch: a row of the factor before it is computed anew.
+    old_row: Vec<f64>,
 }
+
+/// The place of a diagonal entry in [`Envelope::row_entries`].
+const NO_PLACE: usize = usize::MAX;
 
 impl Envelope {
     /// Analyse the envelope of the symmetric `a` (stored complete; only its
@@ -82,6 +98,12 @@ impl Envelope {
         }
         start.push(size);
         let (column_ptr, column_entries) = column_structure(&first, &start);
+        let (row_ptr, row_entries) = row_structure(a, &first, &start);
+        let mut reach_from = first.clone();
+        for i in (0..n.saturating_sub(1)).rev() {
+            reach_from[i] = reach_from[i].min(reach_from[i + 1]);
+        }
+        let widest = (0..n).map(|i| i - first[i]).max().unwrap_or(0);
         let mut envelope = Self {
             first,
             start,
@@ -91,6 +113,11 @@ impl Envelope {
             column_entries,
             inverse_lower: vec![0.0; size],
             inverse_diagonal: vec![0.0; n],
+            row_ptr,
+            row_entries,
+            values_analysed: a.val().len(),
+            reach_from,
+            old_row: vec![0.0; widest + 1],
         };
         envelope.refactorise(a)?;
         Ok(envelope)
@@ -98,38 +125,58 @@ impl Envelope {
 
     /// Factorise anew a matrix of the pattern analysed; allocates nothing.
     pub fn refactorise(&mut self, a: &SparseColMat<usize, f64>) -> Result<(), SolverError> {
-        self.refactorise_from(a, 0)
+        self.refactorise_rows(a, 0..self.dim()).map(|_| ())
     }
 
     /// Factorise anew a matrix of the pattern analysed that differs from the
-    /// last one factorised only in rows and columns from `row` on: the rows
-    /// of the factor before it stay as they are (they depend only on the
-    /// rows of `a` before them); allocates nothing.
-    pub fn refactorise_from(&mut self, a: &SparseColMat<usize, f64>, row: usize) -> Result<(), SolverError> {
+    /// last one factorised only in the rows and columns `changed`; allocates
+    /// nothing. The rows of the factor before `changed` stay as they are
+    /// (they depend only on the rows of `a` before them). From
+    /// `changed.start` on each row is computed anew, until the rows after
+    /// `changed` come out as they were: once no row from `i` on reaches
+    /// back to a row that changed, rows `i..` would be computed from the
+    /// same values as before, so they are left. The change a support makes
+    /// to `K_eff` dies out within a few decay lengths of a time step
+    /// (`crate::sim`), far less than a window. The rows computed, from
+    /// `changed.start`.
+    pub fn refactorise_rows(
+        &mut self,
+        a: &SparseColMat<usize, f64>,
+        changed: Range<usize>,
+    ) -> Result<usize, SolverError> {
         let n = self.dim();
-        let row = row.min(n);
-        self.lower[self.start[row]..].fill(0.0);
-        self.diagonal[row..].fill(0.0);
-        let a = a.as_ref();
-        let (ptr, rows, values) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
-        for j in 0..n {
-            for p in ptr[j]..ptr[j + 1] {
-                let i = rows[p];
-                if i < row || i < j {
-                    continue;
-                }
-                assert!(j >= self.first[i], "the matrix has the pattern analysed");
-                if i == j {
-                    self.diagonal[j] += values[p];
+        assert_eq!(
+            a.val().len(),
+            self.values_analysed,
+            "the matrix has the pattern analysed"
+        );
+        let values = a.val();
+        let mut last_changed = None;
+        for i in changed.start.min(n)..n {
+            let beyond = i >= changed.end;
+            if beyond && last_changed.is_none_or(|d| self.reach_from[i] > d) {
+                return Ok(i - changed.start);
+            }
+            let row = self.start[i]..self.start[i + 1];
+            let old = &mut self.old_row[..=row.len()];
+            old[..row.len()].copy_from_slice(&self.lower[row.clone()]);
+            old[row.len()] = self.diagonal[i];
+            self.lower[row.clone()].fill(0.0);
+            self.diagonal[i] = 0.0;
+            for &(p, place) in &self.row_entries[self.row_ptr[i]..self.row_ptr[i + 1]] {
+                if place == NO_PLACE {
+                    self.diagonal[i] += values[p];
                 } else {
-                    self.lower[self.start[i] + j - self.first[i]] += values[p];
+                    self.lower[place] += values[p];
                 }
             }
-        }
-        for i in row..n {
             self.factor_row(i)?;
+            let old = &self.old_row[..=row.len()];
+            if !beyond || self.lower[row.clone()] != old[..row.len()] || self.diagonal[i] != old[row.len()] {
+                last_changed = Some(i);
+            }
         }
-        Ok(())
+        Ok(n - changed.start.min(n))
     }
 
     /// Row `i` of `L` and `d_i` from the rows above (module doc).
@@ -309,6 +356,40 @@ fn column_structure(first: &[usize], start: &[usize]) -> (Vec<usize>, Vec<(usize
     (count, entries)
 }
 
+/// Each row's entries of `a` on and below the diagonal: where they lie
+/// among its stored values and their places in the envelope's `lower`
+/// ([`NO_PLACE`] for the diagonal), row by row.
+fn row_structure(
+    a: &SparseColMat<usize, f64>,
+    first: &[usize],
+    start: &[usize],
+) -> (Vec<usize>, Vec<(usize, usize)>) {
+    let n = first.len();
+    let a = a.as_ref();
+    let (ptr, rows) = (a.symbolic().col_ptr(), a.symbolic().row_idx());
+    let mut count = vec![0usize; n + 1];
+    for j in 0..n {
+        for &i in rows[ptr[j]..ptr[j + 1]].iter().filter(|&&i| i >= j) {
+            count[i + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let mut next = count.clone();
+    let mut entries = vec![(0, 0); count[n]];
+    for j in 0..n {
+        for (p, &i) in rows.iter().enumerate().take(ptr[j + 1]).skip(ptr[j]) {
+            if i >= j {
+                let place = if i == j { NO_PLACE } else { start[i] + j - first[i] };
+                entries[next[i]] = (p, place);
+                next[i] += 1;
+            }
+        }
+    }
+    (count, entries)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -469,6 +550,61 @@ mod tests {
         assert!(checked > 30);
     }
 
+    /// A symmetric band of half-width 2 (diagonally dominant: a change
+    /// dies out along it), its diagonal raised by `bump` in rows 200-202.
+    fn band(n: usize, bump: f64) -> SparseColMat<usize, f64> {
+        let mut t = Vec::new();
+        for i in 0..n {
+            let raised = if (200..203).contains(&i) { bump } else { 0.0 };
+            t.push(faer::sparse::Triplet::new(i, i, 4.0 + (i % 3) as f64 + raised));
+            for (k, v) in [(1, -1.0 + 0.1 * (i % 5) as f64), (2, 0.3)] {
+                if i + k < n {
+                    t.push(faer::sparse::Triplet::new(i + k, i, v));
+                    t.push(faer::sparse::Triplet::new(i, i + k, v));
+                }
+            }
+        }
+        SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+    }
+
+    /// A change to a few rows is refactorised only as far as the factor
+    /// changes, and gives exactly the factor of the changed matrix: on a
+    /// long band, a few tens of rows of 600; on the ragged matrix, past its
+    /// row that reaches back before the change (none of whose rows may be
+    /// left as they were).
+    #[test]
+    fn refactorising_a_local_change_stops_where_the_factor_is_as_it_was() {
+        let mut envelope = Envelope::factorise(&band(600, 0.0), &[]).unwrap();
+        let changed = band(600, 1.5);
+        let rows = envelope.refactorise_rows(&changed, 200..203).unwrap();
+        let full = Envelope::factorise(&changed, &[]).unwrap();
+        assert_eq!(envelope.lower, full.lower);
+        assert_eq!(envelope.diagonal, full.diagonal);
+        eprintln!("a change to rows 200-202 of 600: {rows} rows computed");
+        assert!((4..100).contains(&rows), "{rows} rows computed");
+
+        let n = 40;
+        let a = ragged(n);
+        let mut envelope = Envelope::factorise(&a, &[]).unwrap();
+        let mut b = a.clone();
+        let p = {
+            let s = b.as_ref().symbolic();
+            (s.col_ptr()[10]..s.col_ptr()[11])
+                .find(|&p| s.row_idx()[p] == 10)
+                .unwrap()
+        };
+        b.val_mut()[p] += 2.0;
+        let rows = envelope.refactorise_rows(&b, 10..11).unwrap();
+        let full = Envelope::factorise(&b, &[]).unwrap();
+        assert_eq!(envelope.lower, full.lower);
+        assert_eq!(envelope.diagonal, full.diagonal);
+        assert!(
+            rows > n - 5 - 10,
+            "{rows} rows computed: the row at {} reaches back to 2",
+            n - 5
+        );
+    }
+
     #[test]
     fn refactorising_follows_new_values_and_refuses_an_indefinite_matrix() {
         let a = ragged(20);
@@ -484,7 +620,7 @@ mod tests {
         let last = c.val().len() - 1;
         c.val_mut()[last] += 1.0;
         let mut partial = envelope.clone();
-        partial.refactorise_from(&c, 17).unwrap();
+        partial.refactorise_rows(&c, 17..20).unwrap();
         let full = Envelope::factorise(&c, &[]).unwrap();
         assert_eq!(partial.lower, full.lower);
         assert_eq!(partial.diagonal, full.diagonal);

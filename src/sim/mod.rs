@@ -84,7 +84,10 @@
 //! rigid tie, is a unilateral spring-damper, in contact exactly while its
 //! force `k delta + c delta'` is compressive. A step whose trial solution
 //! breaks that for some support flips its state, takes its entries out of
-//! (or back into) `K_eff` and `C`, refactorises on the same pattern, and is
+//! (or back into) `K_eff` and `C`, refactorises on the same pattern (only
+//! the rows of the factor the change reaches: like the rail's response
+//! within a step, it dies out within a few decay lengths `l`;
+//! [`crate::numerics::envelope::Envelope::refactorise_rows`]), and is
 //! solved again, until every state is consistent; the static equilibrium
 //! obeys the same rule (with a tie whose pad is open resting on its bed).
 //!

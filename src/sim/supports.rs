@@ -1,6 +1,6 @@
 //! Lift-off (eqs 2.35-2.36): each rail pad and the ballast under each rigid tie
 //! is a unilateral spring-damper; a step flips the supports whose state its
-//! trial solution breaks and refactorises from the first changed row.
+//! trial solution breaks and refactorises the rows of the factor it changes.
 
 use super::*;
 use crate::numerics::symmetric_pair::Place;
@@ -32,8 +32,8 @@ pub(super) fn flip(candidates: &mut [(f64, usize)], active: &mut [bool], passes:
 pub(super) struct Placed {
     pub(super) k_eff: Vec<(usize, f64)>,
     pub(super) damping: Vec<(Place, f64)>,
-    /// The first freedom the support's entries touch.
-    pub(super) first_dof: usize,
+    /// The freedoms the support's entries touch, from the first to the last.
+    pub(super) dofs: std::ops::Range<usize>,
 }
 
 /// The liftable supports: their states and entries, and `K_eff` with the
@@ -77,13 +77,12 @@ impl Supports {
     ) -> Self {
         let a1 = Newmark::new(dt).a1;
         let place = |b: &crate::model::track::Block| {
+            let touched = b.stiffness.iter().chain(&b.damping).flat_map(|&(r, c, _)| [r, c]);
+            let (first, last) = touched.fold((usize::MAX, 0), |(f, l), d| (f.min(d), l.max(d)));
             let mut p = Placed {
-                first_dof: usize::MAX,
+                dofs: first..last + 1,
                 ..Placed::default()
             };
-            for &(r, c, _) in b.stiffness.iter().chain(&b.damping) {
-                p.first_dof = p.first_dof.min(r).min(c);
-            }
             for &(r, c, v) in &b.stiffness {
                 p.k_eff.extend(value_index(&k_eff, r, c).map(|i| (i, v)));
             }
@@ -114,21 +113,25 @@ impl Supports {
     }
 
     /// Where the present states differ from those `k_eff` was last built
-    /// with, if anywhere: the first freedom whose row of `K_eff` differs,
-    /// and the first and last position (m) of the supports changed.
-    pub(super) fn first_change(&self, track: &Track) -> Option<(usize, f64, f64)> {
+    /// with, if anywhere: the freedoms whose rows of `K_eff` differ, and
+    /// the first and last position (m) of the supports changed.
+    pub(super) fn changes(&self, track: &Track) -> Option<(std::ops::Range<usize>, f64, f64)> {
         let changed = |now: &[bool], built: &[bool], i: usize| now[i] != built[i];
         let pads = (0..self.pads.len())
             .filter(|&i| changed(&self.pad_active, &self.built_pad_active, i))
-            .map(|i| (i, self.pads[i].first_dof));
+            .map(|i| (i, self.pads[i].dofs.clone()));
         let ballast = (0..self.ballast.len())
             .filter(|&i| changed(&self.ballast_active, &self.built_ballast_active, i))
-            .filter_map(|i| self.ballast[i].as_ref().map(|p| (i, p.first_dof)));
-        pads.chain(ballast).fold(None, |change, (i, dof)| {
+            .filter_map(|i| self.ballast[i].as_ref().map(|p| (i, p.dofs.clone())));
+        pads.chain(ballast).fold(None, |change, (i, rows)| {
             let x = track.ties[i].x;
             Some(match change {
-                None => (dof, x, x),
-                Some((first, from, to)) => (first.min(dof), from.min(x), to.max(x)),
+                None => (rows, x, x),
+                Some((r, from, to)) => (
+                    r.start.min(rows.start)..r.end.max(rows.end),
+                    from.min(x),
+                    to.max(x),
+                ),
             })
         })
     }
@@ -241,11 +244,12 @@ impl Simulation {
 
     /// Take the open supports out of `K_eff` and `C` and refactorise.
     pub(super) fn apply_support_states(&mut self) -> Result<(), SimError> {
-        let Some((first, from, to)) = self.supports.first_change(&self.track) else {
+        let Some((rows, from, to)) = self.supports.changes(&self.track) else {
             return Ok(());
         };
         self.supports.apply(&mut self.mass_damping);
-        self.k_eff.refactorise_from(&self.supports.k_eff, first)?;
+        let first = rows.start;
+        self.k_eff.refactorise_rows(&self.supports.k_eff, rows)?;
         if first < self.inverse_end && !self.solved_influences {
             self.update_inverse(from, to);
         }
