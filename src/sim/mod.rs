@@ -657,6 +657,9 @@ impl Simulation {
     }
 }
 
+/// A displacement that ends a run as diverged (m): a metre is no railway.
+const DIVERGED_M: f64 = 1.0;
+
 /// Steps between checks of the energy bound.
 const ENERGY_CHECK_INTERVAL: usize = 100;
 

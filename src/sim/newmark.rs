@@ -55,8 +55,8 @@ impl Simulation {
         for _ in 0..MAX_SUPPORT_PASSES {
             self.trial_step(&c)?;
             if !self.update_support_states(&c) {
-                self.commit(&c);
-                return self.check_divergence();
+                let bounded = self.commit(&c);
+                return self.check_divergence(bounded);
             }
             self.apply_support_states()?;
         }
@@ -194,25 +194,26 @@ impl Simulation {
         self.k_eff.forward_substitute_whole(&mut self.rhs);
     }
 
-    /// Accept the trial: accelerations, velocities, displacements.
-    pub(super) fn commit(&mut self, c: &Newmark) {
+    /// Accept the trial: accelerations, velocities, displacements. Whether
+    /// every displacement is finite and within [`DIVERGED_M`].
+    pub(super) fn commit(&mut self, c: &Newmark) -> bool {
+        let mut bounded = true;
         for i in 0..self.u.len() {
             let u_new = self.trial[i];
             let a_new = c.a0 * (u_new - self.u[i]) - c.a2 * self.v[i] - c.a3 * self.a[i];
             self.v[i] += self.dt * ((1.0 - NEWMARK_GAMMA) * self.a[i] + NEWMARK_GAMMA * a_new);
             self.a[i] = a_new;
             self.u[i] = u_new;
+            bounded &= within_bounds(u_new);
         }
+        bounded
     }
 
-    pub(super) fn check_divergence(&mut self) -> Result<(), SimError> {
-        let limit = 1.0; // a metre of displacement is no railway
-        if let Some((i, u)) = self
-            .u
-            .iter()
-            .enumerate()
-            .find(|(_, u)| !u.is_finite() || u.abs() > limit)
-        {
+    /// The run's end if it diverged: a displacement past [`DIVERGED_M`]
+    /// (the commit found none if `bounded`), or kinetic energy the vehicles'
+    /// forward motion cannot have given it.
+    pub(super) fn check_divergence(&mut self, bounded: bool) -> Result<(), SimError> {
+        if !bounded && let Some((i, u)) = self.u.iter().enumerate().find(|(_, u)| !within_bounds(**u)) {
             return Err(SimError::Diverged {
                 time: self.time,
                 what: format!("displacement of freedom {i} is {u:e} m"),
@@ -249,6 +250,11 @@ impl Simulation {
             .sum();
         0.5 * mass * self.speed * self.speed
     }
+}
+
+/// Whether a displacement is finite and within [`DIVERGED_M`] (not NaN).
+fn within_bounds(u: f64) -> bool {
+    u.abs() <= DIVERGED_M
 }
 
 #[cfg(test)]
