@@ -148,24 +148,22 @@ fn the_default_rail_mesh_against_a_mesh_twice_as_fine_and_half_as_fine() {
     );
 }
 
-/// The default job on the CP site with `per_span` rail elements in each
-/// instrumented crib (the site file's `instrumentation.elements_per_span`).
-fn with_instrumented_mesh(per_span: usize) -> Scenario {
+/// The default job on the CP site with its site file's text `from`
+/// replaced by `to`.
+fn with_site_edit(from: &str, to: &str) -> Scenario {
     let text = presets::builtin_site_text(presets::DEFAULT_SITE).unwrap();
-    let default = format!(
-        "[instrumentation]\nelements_per_span = {}",
-        wildtwin::scenario::site::INSTRUMENTED_ELEMENTS_PER_SPAN
-    );
-    assert!(
-        text.contains(&default),
-        "the site meshes its cribs at the default"
-    );
-    let text = text.replace(
-        &default,
-        &format!("[instrumentation]\nelements_per_span = {per_span}"),
-    );
+    assert!(text.contains(from), "the site has {from:?}");
+    let text = text.replacen(from, to, 1);
     let site = Source::text("cp-mountain-sub.toml", &text, std::path::Path::new("sites"));
     Scenario::new(site, Source::default_consist())
+}
+
+/// The default job with `per_span` rail elements in each instrumented
+/// crib (the site file's `instrumentation.elements_per_span`).
+fn with_instrumented_mesh(per_span: usize) -> Scenario {
+    let key = "[instrumentation]\nelements_per_span =";
+    let default = wildtwin::scenario::site::INSTRUMENTED_ELEMENTS_PER_SPAN;
+    with_site_edit(&format!("{key} {default}"), &format!("{key} {per_span}"))
 }
 
 /// The instrumented cribs' own mesh (the circuits' shear gauges read the
@@ -178,10 +176,10 @@ fn with_instrumented_mesh(per_span: usize) -> Scenario {
 /// gauges (the fine elements within 2-4 of them of each gauge, coarser
 /// ones between) was tried by hand: 23 elements a crib moved the averages
 /// by 0.43% with 12% fewer freedoms (2050), 17 by 0.46% (1922), 12 by 1.0%
-/// (1698); within the bound with little margin, not kept. The crib maxima are not converged in this mesh, on
-/// perfect wheels either: they sit 2-5% above the averages where the
-/// anti-alias filter rings on the shear step at a window's edge, and move
-/// by up to 4% between 32 and 64.
+/// (1698); within the bound with little margin, not kept. The crib maxima
+/// are not converged in this mesh, on perfect wheels either: they sit
+/// 2-5% above the averages where the anti-alias filter rings on the shear
+/// step at a window's edge, and move by up to 4% between 32 and 64.
 #[test]
 fn the_default_crib_mesh_against_a_finer_and_a_coarser_one() {
     let default = run_job(&Scenario::default());
@@ -261,14 +259,7 @@ fn the_default_window_against_a_longer_and_a_shorter_one() {
 /// The default job on the CP site with its beam ties reduced at a cut-off
 /// of `hz` (the site file's `tie.modes_below_hz`).
 fn with_tie_cut_off(hz: f64) -> Scenario {
-    let text = presets::builtin_site_text(presets::DEFAULT_SITE).unwrap();
-    let text = text.replace("[tie]\n", &format!("[tie]\nmodes_below_hz = {hz}\n"));
-    assert!(
-        text.contains(&format!("modes_below_hz = {hz}")),
-        "the site has a [tie] table"
-    );
-    let site = Source::text("cp-mountain-sub.toml", &text, std::path::Path::new("sites"));
-    Scenario::new(site, Source::default_consist())
+    with_site_edit("[tie]\n", &format!("[tie]\nmodes_below_hz = {hz}\n"))
 }
 
 /// The reduced ties' cut-off at the pass level: the default 6 kHz against
