@@ -706,6 +706,10 @@ fn assemble(spec: &TrackSpec, rails: &[BeamMesh], ties: &[TieDofs], dof: usize) 
 /// the two of a whole tie, `2 k_t` holding an antisymmetric half's, none
 /// in a symmetric half (module doc of [`crate::model::tie`]).
 fn assemble_torsion(asm: &mut Assembler, spec: &TrackSpec, ties: &[TieDofs]) {
+    if spec.rails == Rails::Independent {
+        // a symmetric half has none: not integrated for each of its ties
+        return;
+    }
     let rails = spec.rails.count();
     for supports in ties.chunks(rails) {
         let TieBody::Beam(tb) = &spec.support.ties()[supports[0].tie].tie else {
