@@ -187,24 +187,10 @@ impl BeamMesh {
         Some((e, (2.0 * (x - self.nodes[e]) - h) / h))
     }
 
-    /// The beam's displacement at `x` for the global state `u`, located
-    /// from element `near` ([`Self::locate_near`]), or `None` outside.
-    pub fn displacement_near(&self, x: f64, near: usize, u: &[f64]) -> Option<f64> {
-        let (e, xi) = self.locate_near(x, near)?;
-        let value = beam::hermite(xi, self.element_length(e)).value;
-        let links = self.element_links(e);
-        Some(
-            beam::U_DOFS
-                .iter()
-                .zip(value)
-                .map(|(&k, a)| links[k].map_or(0.0, |g| a * u[g]))
-                .sum(),
-        )
-    }
-
-    /// [`Self::displacement_near`] at each of the ascending points `x` into
-    /// `out` (NaN outside the beam), each located by walking on from the
-    /// last one's element. The element's cubic is formed once for all the
+    /// The beam's displacement at each of the ascending points `x` for the
+    /// global state `u` into `out` (NaN outside the beam), each located by
+    /// walking on from the last one's element, the first from element
+    /// `near` (the element of a point close by, [`Self::locate_near`]). The element's cubic is formed once for all the
     /// points on it (a contact patch's springs), in powers of `xi`:
     /// `u(xi) = sum_k alpha_k(xi) q_k` with the deflection's Hermite basis
     /// of [`beam::hermite`] and the element's nodal `u` and `du/dx` in `q`,
@@ -519,8 +505,8 @@ mod tests {
     }
 
     /// The walk along a patch's points gives each point's displacement as
-    /// [`BeamMesh::displacement_near`] does (within 1e-12 of the largest
-    /// nodal value: the cubic is summed in another order), on a mesh of uneven elements
+    /// [`BeamMesh::field`] does (within 1e-12 of the largest nodal value:
+    /// the cubic is summed in another order), on a mesh of uneven elements
     /// with a pinned (antisymmetric) end whose `u` has no freedom, for
     /// points that cross several elements, start from a hint far off, or
     /// run off the beam.
@@ -546,7 +532,7 @@ mod tests {
             let mut walked = vec![0.0; x.len()];
             mesh.displacements_along(x.iter().copied(), near, &u, &mut walked);
             for (x, w) in x.iter().zip(&walked) {
-                match mesh.displacement_near(*x, near, &u) {
+                match mesh.field(*x, &u).map(|f| f.displacement) {
                     Some(d) => assert!((w - d).abs() <= 1e-12 * scale, "x {x}: {w} against {d}"),
                     None => assert!(w.is_nan(), "x {x} off the beam: {w}"),
                 }

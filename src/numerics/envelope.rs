@@ -158,9 +158,11 @@ impl Envelope {
                 return Ok(i - changed.start);
             }
             let row = self.start[i]..self.start[i + 1];
-            let old = &mut self.old_row[..=row.len()];
-            old[..row.len()].copy_from_slice(&self.lower[row.clone()]);
-            old[row.len()] = self.diagonal[i];
+            if beyond {
+                let old = &mut self.old_row[..=row.len()];
+                old[..row.len()].copy_from_slice(&self.lower[row.clone()]);
+                old[row.len()] = self.diagonal[i];
+            }
             self.lower[row.clone()].fill(0.0);
             self.diagonal[i] = 0.0;
             for &(p, place) in &self.row_entries[self.row_ptr[i]..self.row_ptr[i + 1]] {

@@ -308,7 +308,7 @@ mod tests {
             let x = sim.wheel_x(w);
             let rail = &sim.track.rails[sim.wheels[w].rail];
             for (i, s) in sim.wheels[w].patch.offsets.iter().enumerate() {
-                let u = rail.displacement_near(x + s, sim.element[w], &sim.rhs).unwrap();
+                let u = rail.field(x + s, &sim.rhs).unwrap().displacement;
                 whole_free.push(u - sim.rhs[sim.wheels[w].dof] - sim.gap[w][i]);
             }
         }
