@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicUsize;
 use wildtwin::model::track::Line;
 use wildtwin::scenario::site::Site;
-use wildtwin::sim::train::{Pass, Side, TrainRun, observe_rails, run_rails};
+use wildtwin::sim::train::{Pass, Side, TrainRun, observe_rails, run_rails, run_rails_in_turn};
 use wildtwin::sim::truth::Extremes;
 
 fn line(site: &str) -> Line {
@@ -157,6 +157,58 @@ fn selected_against_exact(line: &Line, steps: usize) -> ((usize, usize), f64) {
 /// give the contact forces of one solve per wheel: 20 wheels a rail,
 /// adaptive contact, dt = 5e-5 s (a bogie's axles 13.5 decay lengths
 /// apart).
+/// The two rails stepped side by side on one thread (their substitutions in
+/// one pass, `Simulation::step_pair`) against each on a thread of its own:
+/// the default car over the CP site, its flat striking on the left rail,
+/// the window shifting; every wheel's extremes and both rails' final
+/// states the same bit for bit.
+#[test]
+fn rails_stepped_side_by_side_are_the_rails_stepped_alone_bit_for_bit() {
+    let train = wildtwin::scenario::consist::load(Path::new("consists/cp-test-car-loaded.toml")).unwrap();
+    let line = line("sites/cp-mountain-sub.toml");
+    let (speed, dt, distance) = (88.5 / 3.6, 5e-5, 10.0);
+    let steps = wildtwin::run::steps_for(distance, speed, dt);
+    let run = |side_by_side: bool| {
+        let pass = Pass::over_site(&train, &line, None, Some(distance), None).unwrap();
+        let mut rails = pass.build(&train, &line, &[], speed, dt).unwrap();
+        let mut observers = vec![Extremes::default(); 2];
+        observe_rails(&rails, &mut observers);
+        let progress = AtomicUsize::new(0);
+        // in stretches, as a pass runs: each stretch pairs its rails anew
+        for stretch in [steps / 3, steps - steps / 3] {
+            if side_by_side {
+                run_rails_in_turn(&mut rails, &mut observers, stretch, &progress).unwrap();
+            } else {
+                run_rails(&mut rails, &mut observers, stretch, &progress).unwrap();
+            }
+        }
+        assert_eq!(progress.into_inner(), 2 * steps);
+        (rails, observers)
+    };
+    let ((alone, alone_extremes), (paired, paired_extremes)) = (run(false), run(true));
+    assert!(alone.sims[0].window_shifts() > 5, "the window shifts");
+    let flat = &alone_extremes[0].wheels[0];
+    assert!(
+        flat.peak > 1.5 * flat.static_load,
+        "the flat strikes: {} of {}",
+        flat.peak,
+        flat.static_load
+    );
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (a, p) in alone_extremes.iter().zip(&paired_extremes) {
+        for (wa, wp) in a.wheels.iter().zip(&p.wheels) {
+            let fields = |w: &wildtwin::sim::truth::WheelExtremes| {
+                [w.peak, w.peak_time, w.min, w.site_peak, w.site_peak_x]
+            };
+            assert_eq!(bits(&fields(wa)), bits(&fields(wp)));
+        }
+    }
+    for (a, p) in alone.sims.iter().zip(&paired.sims) {
+        let ((ua, va, aa), (up, vp, ap)) = (a.state(), p.state());
+        assert_eq!((bits(ua), bits(va), bits(aa)), (bits(up), bits(vp), bits(ap)));
+    }
+}
+
 #[test]
 fn selected_inverse_influences_match_one_solve_per_wheel() {
     let (solves, worst) = selected_against_exact(&line("sites/cp-mountain-sub.toml"), 600);

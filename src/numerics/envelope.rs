@@ -31,10 +31,24 @@
 //!
 //! Ranges of freedoms may be declared dense, so that the inverse covers all
 //! their pairs (a vehicle's freedoms, coupled through its body).
+//!
+//! A substitution is a recurrence down the rows: each row's dot product (or
+//! update) waits on the rows just before it, so one solve leaves most of a
+//! core's arithmetic idle, bound by its rows' latency rather than by their
+//! loads. Two envelopes of one pattern (a train's two rails) are
+//! substituted in one pass down the rows ([`Envelope::forward_substitute_pair`],
+//! [`Envelope::back_substitute_pair`]): two independent recurrences the core
+//! overlaps, each row's pattern read once, each system's values computed in
+//! the same order as on its own, so bit for bit the same.
 
 use crate::numerics::solver::SolverError;
 use faer::sparse::SparseColMat;
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The source of [`Envelope::pattern`]: a number for each pattern analysed
+/// in this process.
+static PATTERNS: AtomicU64 = AtomicU64::new(0);
 
 /// `A = L D L^T` in the envelope of `A`, with the selected inverse.
 #[derive(Clone, Debug)]
@@ -64,6 +78,8 @@ pub struct Envelope {
     reach_from: Vec<usize>,
     /// Scratch: a row of the factor before it is computed anew.
     old_row: Vec<f64>,
+    /// This pattern's number ([`Self::pattern`]).
+    pattern: u64,
 }
 
 /// The place of a diagonal entry in [`Envelope::row_entries`].
@@ -118,6 +134,7 @@ impl Envelope {
             values_analysed: a.val().len(),
             reach_from,
             old_row: vec![0.0; widest + 1],
+            pattern: PATTERNS.fetch_add(1, Ordering::Relaxed),
         };
         envelope.refactorise(a)?;
         Ok(envelope)
@@ -216,6 +233,20 @@ impl Envelope {
         self.lower.len()
     }
 
+    /// A number that changes only when the pattern does: the envelope of
+    /// one analysis (refactorised or cloned) keeps it, every analysis takes
+    /// a new one. Two envelopes with one number share their pattern; with
+    /// two, [`Self::same_pattern`] tells.
+    pub fn pattern(&self) -> u64 {
+        self.pattern
+    }
+
+    /// Whether `other` has this envelope's rows, so that the two can be
+    /// substituted in one pass ([`Self::forward_substitute_pair`]).
+    pub fn same_pattern(&self, other: &Envelope) -> bool {
+        self.first == other.first
+    }
+
     /// Overwrite `x` with `A^-1 x`; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
         self.forward_substitute_whole(x);
@@ -270,6 +301,56 @@ impl Envelope {
     /// completes a solve from `L^-1 b`.
     pub fn back_substitute_whole(&self, x: &mut [f64]) {
         self.back_substitute(x, std::slice::from_ref(&(0..self.dim())));
+    }
+
+    /// [`Self::forward_substitute_whole`] of this envelope on `x` and of
+    /// `other`, of the same pattern ([`Self::same_pattern`]), on `y`, in one
+    /// pass down the rows: the same values bit for bit as the two on their
+    /// own (module doc).
+    pub fn forward_substitute_pair(&self, x: &mut [f64], other: &Envelope, y: &mut [f64]) {
+        assert!(
+            x.len() == self.dim() && y.len() == self.dim() && other.lower.len() == self.lower.len(),
+            "two right-hand sides for two envelopes of one pattern"
+        );
+        for i in 0..self.dim() {
+            let fi = self.first[i];
+            let entries = self.start[i]..self.start[i + 1];
+            let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
+            // -0.0, as `Sum` starts, for the same signed zeros
+            let (mut dot_x, mut dot_y) = (-0.0, -0.0);
+            for (((lx, ly), xk), yk) in row_x.iter().zip(row_y).zip(&x[fi..i]).zip(&y[fi..i]) {
+                dot_x += lx * xk;
+                dot_y += ly * yk;
+            }
+            x[i] -= dot_x;
+            y[i] -= dot_y;
+        }
+    }
+
+    /// [`Self::back_substitute_whole`] of this envelope on `x` and of
+    /// `other`, of the same pattern, on `y`, in one pass: the same values
+    /// bit for bit as the two on their own (module doc).
+    pub fn back_substitute_pair(&self, x: &mut [f64], other: &Envelope, y: &mut [f64]) {
+        assert!(
+            x.len() == self.dim() && y.len() == self.dim() && other.lower.len() == self.lower.len(),
+            "two right-hand sides for two envelopes of one pattern"
+        );
+        for (xi, d) in x.iter_mut().zip(&self.diagonal) {
+            *xi /= d;
+        }
+        for (yi, d) in y.iter_mut().zip(&other.diagonal) {
+            *yi /= d;
+        }
+        for i in (0..self.dim()).rev() {
+            let fi = self.first[i];
+            let (xi, yi) = (x[i], y[i]);
+            let entries = self.start[i]..self.start[i + 1];
+            let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
+            for (((xk, yk), lx), ly) in x[fi..i].iter_mut().zip(y[fi..i].iter_mut()).zip(row_x).zip(row_y) {
+                *xk -= lx * xi;
+                *yk -= ly * yi;
+            }
+        }
     }
 
     /// Overwrite the `columns` right-hand sides stored one after the other
@@ -494,6 +575,39 @@ mod tests {
         envelope.forward_substitute(&mut from, std::slice::from_ref(&(5..30)));
         envelope.back_substitute(&mut from, std::slice::from_ref(&(0..30)));
         assert_eq!(whole, from);
+    }
+
+    #[test]
+    fn two_envelopes_of_one_pattern_substitute_in_one_pass_bit_for_bit() {
+        let a = ragged(30);
+        let mut b = a.clone();
+        for (k, v) in b.val_mut().iter_mut().enumerate() {
+            *v *= 1.0 + 0.05 * (k as f64).sin();
+        }
+        let (ea, eb) = (
+            Envelope::factorise(&a, &[VEHICLE]).unwrap(),
+            Envelope::factorise(&b, &[VEHICLE]).unwrap(),
+        );
+        assert!(ea.same_pattern(&eb) && ea.pattern() != eb.pattern());
+        assert!(!ea.same_pattern(&Envelope::factorise(&a, &[]).unwrap()));
+        // a zero right-hand side entry keeps its sign through both passes
+        let rhs = |shift: f64| -> Vec<f64> {
+            (0..30)
+                .map(|i| if i < 3 { -0.0 } else { (i as f64 + shift).cos() })
+                .collect()
+        };
+        let (mut x, mut y) = (rhs(0.0), rhs(0.4));
+        let (mut x_alone, mut y_alone) = (x.clone(), y.clone());
+        ea.forward_substitute_pair(&mut x, &eb, &mut y);
+        ea.forward_substitute_whole(&mut x_alone);
+        eb.forward_substitute_whole(&mut y_alone);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
+        ea.back_substitute_pair(&mut x, &eb, &mut y);
+        ea.back_substitute_whole(&mut x_alone);
+        eb.back_substitute_whole(&mut y_alone);
+        assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
+        assert_ne!(bits(&x), bits(&y));
     }
 
     #[test]

@@ -20,8 +20,9 @@ pub enum RailThreads {
     /// Each rail on its own thread, and the sink on the caller's: a lone
     /// pass on all the cores.
     OnePerRail,
-    /// The rails in turn and then the sink, all on the caller's thread:
-    /// for many passes run side by side (a sweep), one a core.
+    /// The rails stepped side by side (`Simulation::step_pair`) and then
+    /// the sink, all on the caller's thread: for many passes run at once
+    /// (a sweep), one a core.
     Caller,
 }
 

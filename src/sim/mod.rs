@@ -113,6 +113,7 @@ mod window;
 
 use contact::*;
 use influence::*;
+pub use newmark::SharedPatterns;
 use newmark::*;
 use settle::*;
 use supports::*;

@@ -28,6 +28,26 @@ impl Newmark {
     }
 }
 
+/// Whether two simulations' envelopes share their pattern, so that
+/// [`Simulation::step_pair`] can run their trials in one pass: compared in
+/// full only when either's pattern number changes (at a window's shift).
+#[derive(Debug, Default)]
+pub struct SharedPatterns {
+    seen: Option<[u64; 2]>,
+    shared: bool,
+}
+
+impl SharedPatterns {
+    fn shared(&mut self, a: &Simulation, b: &Simulation) -> bool {
+        let numbers = [a.k_eff.pattern(), b.k_eff.pattern()];
+        if self.seen != Some(numbers) {
+            self.seen = Some(numbers);
+            self.shared = a.k_eff.same_pattern(&b.k_eff);
+        }
+        self.shared
+    }
+}
+
 /// `(K u)_row` for a complete symmetric sparse K (column `row` = row `row`).
 pub(super) fn row_dot(k: &SparseColMat<usize, f64>, row: usize, u: &[f64]) -> f64 {
     let k = k.as_ref();
@@ -39,6 +59,59 @@ impl Simulation {
     /// Advance one time step: the contact forces and the state of every
     /// liftable support are solved within it (module doc).
     pub fn step(&mut self) -> Result<(), SimError> {
+        let c = self.begin_step()?;
+        for _ in 0..MAX_SUPPORT_PASSES {
+            self.trial_step(&c)?;
+            if self.end_trial(&c)? {
+                return Ok(());
+            }
+        }
+        Err(SimError::LiftOffNotSettled { time: self.time })
+    }
+
+    /// [`Self::step`] of `a` and of `b` on one thread, each with the results
+    /// it has on its own, bit for bit. While both need a trial and their
+    /// envelopes share a pattern (a train's two rails, `patterns` remembering
+    /// which patterns were found alike), the trial's whole substitutions
+    /// run for both in one pass, whose two independent recurrences a core
+    /// overlaps ([`crate::numerics::envelope`]). An error of `a` is
+    /// returned before `b`'s.
+    pub fn step_pair(
+        a: &mut Simulation,
+        b: &mut Simulation,
+        patterns: &mut SharedPatterns,
+    ) -> Result<(), SimError> {
+        let (ca, cb) = (a.begin_step()?, b.begin_step()?);
+        let mut done = [false; 2];
+        for _ in 0..MAX_SUPPORT_PASSES {
+            if done == [false; 2] && patterns.shared(a, b) {
+                Simulation::trial_step_pair(a, b, &ca, &cb)?;
+            } else {
+                if !done[0] {
+                    a.trial_step(&ca)?;
+                }
+                if !done[1] {
+                    b.trial_step(&cb)?;
+                }
+            }
+            if !done[0] {
+                done[0] = a.end_trial(&ca)?;
+            }
+            if !done[1] {
+                done[1] = b.end_trial(&cb)?;
+            }
+            if done == [true; 2] {
+                return Ok(());
+            }
+        }
+        let time = if done[0] { b.time } else { a.time };
+        Err(SimError::LiftOffNotSettled { time })
+    }
+
+    /// The step's start: its time, the train's speed and distance, the
+    /// vehicles followed by the window, the selected inverse once a wheel
+    /// has left the part it covers; the Newmark constants.
+    fn begin_step(&mut self) -> Result<Newmark, SimError> {
         let c = Newmark::new(self.dt);
         let v0 = self.speed_at(self.time);
         // counted, not summed: step k is at k dt exactly, as the DAQ's
@@ -52,15 +125,20 @@ impl Simulation {
             self.select_inverse()?;
         }
         self.supports.passes = 0;
-        for _ in 0..MAX_SUPPORT_PASSES {
-            self.trial_step(&c)?;
-            if !self.update_support_states(&c) {
-                let bounded = self.commit(&c);
-                return self.check_divergence(bounded);
-            }
+        Ok(c)
+    }
+
+    /// After a trial: commit it (and check for divergence) if no support
+    /// changed its state, and say the step is done; else take the changes
+    /// into `K_eff` for another trial.
+    fn end_trial(&mut self, c: &Newmark) -> Result<bool, SimError> {
+        if self.update_support_states(c) {
             self.apply_support_states()?;
+            return Ok(false);
         }
-        Err(SimError::LiftOffNotSettled { time: self.time })
+        let bounded = self.commit(c);
+        self.check_divergence(bounded)?;
+        Ok(true)
     }
 
     /// A yardstick for benchmarks: the Newmark right-hand side, two whole
@@ -83,20 +161,70 @@ impl Simulation {
     /// `u_n+1` into `self.trial` for the current support states.
     pub(super) fn trial_step(&mut self, c: &Newmark) -> Result<(), SimError> {
         self.forward_newmark_rhs(c); // L^-1 r
+        self.contact_vectors()?;
+        self.trial_from_forward_rhs()
+    }
+
+    /// [`Self::trial_step`] of `a` and `b`, whose envelopes share a
+    /// pattern, their whole substitutions in one pass.
+    fn trial_step_pair(
+        a: &mut Simulation,
+        b: &mut Simulation,
+        ca: &Newmark,
+        cb: &Newmark,
+    ) -> Result<(), SimError> {
+        a.newmark_rhs(ca);
+        b.newmark_rhs(cb);
+        a.k_eff.forward_substitute_pair(&mut a.rhs, &b.k_eff, &mut b.rhs);
+        a.contact_vectors()?;
+        b.contact_vectors()?;
+        if a.solved_influences || b.solved_influences {
+            a.trial_from_forward_rhs()?;
+            return b.trial_from_forward_rhs();
+        }
+        a.contact_near_wheels()?;
+        b.contact_near_wheels()?;
+        a.k_eff.back_substitute_pair(&mut a.trial, &b.k_eff, &mut b.trial);
+        Ok(())
+    }
+
+    /// The trial from `L^-1 r` in `self.rhs`, the wheels' contact vectors
+    /// set.
+    fn trial_from_forward_rhs(&mut self) -> Result<(), SimError> {
+        if self.solved_influences {
+            self.k_eff.back_substitute_whole(&mut self.rhs); // u*
+            return self.contact_from_influences();
+        }
+        self.contact_near_wheels()?;
+        self.k_eff.back_substitute_whole(&mut self.trial);
+        Ok(())
+    }
+
+    /// Each wheel's contact vector (`crate::sim::contact`).
+    fn contact_vectors(&mut self) -> Result<(), SimError> {
         for w in 0..self.wheels.len() {
             self.contact_vector(w)?;
         }
-        if self.solved_influences {
-            self.k_eff.back_substitute_whole(&mut self.rhs); // u*
-            self.solve_influences();
-            self.solve_contact()?;
-            self.add_own_columns();
-            return Ok(());
-        }
+        Ok(())
+    }
+
+    /// The trial from `u*` in `self.rhs` and the wheels' influences read
+    /// from the selected inverse.
+    fn contact_from_influences(&mut self) -> Result<(), SimError> {
+        self.solve_influences();
+        self.solve_contact()?;
+        self.add_own_columns();
+        Ok(())
+    }
+
+    /// The contact forces by sweeps near the wheels (module doc), from
+    /// `L^-1 r` in `self.rhs`, and `L^-1` of the trial's right-hand side in
+    /// `self.trial`, for the whole backward substitution that gives it.
+    fn contact_near_wheels(&mut self) -> Result<(), SimError> {
         self.set_near_rows()?;
         self.free_state_near_wheels();
         self.solve_contact()?;
-        self.trial_from_contact_loads();
+        self.forward_trial_from_contact_loads();
         Ok(())
     }
 
@@ -109,10 +237,10 @@ impl Simulation {
         self.k_eff.back_substitute(&mut self.work, &self.near);
     }
 
-    /// `u_n+1 = L^-T D^-1 (L^-1 r + L^-1 sum (P_w b_w + M_w m_w))` into
-    /// `self.trial`, from `L^-1 r` in `self.rhs`, the loads' `L^-1` taken
-    /// on the rows near the wheels (module doc).
-    fn trial_from_contact_loads(&mut self) {
+    /// `L^-1 r + L^-1 sum (P_w b_w + M_w m_w)` into `self.trial`, from
+    /// `L^-1 r` in `self.rhs`, the loads' `L^-1` taken on the rows near the
+    /// wheels (module doc): `u_n+1` is `L^-T D^-1` of it.
+    fn forward_trial_from_contact_loads(&mut self) {
         for rows in &self.near {
             self.work[rows.clone()].fill(0.0);
         }
@@ -124,7 +252,6 @@ impl Simulation {
                 *t += d;
             }
         }
-        self.k_eff.back_substitute_whole(&mut self.trial);
     }
 
     /// Add every wheel's contact loads `P_w b_w + M_w m_w` into `self.work`.
@@ -183,6 +310,13 @@ impl Simulation {
     /// forward substitution. (Each row of the substitution run as soon as
     /// the products complete its entry measured 2-3% slower a step.)
     pub(super) fn forward_newmark_rhs(&mut self, c: &Newmark) {
+        self.newmark_rhs(c);
+        self.k_eff.forward_substitute_whole(&mut self.rhs);
+    }
+
+    /// `r` into `self.rhs` ([`Self::forward_newmark_rhs`] before its
+    /// substitution).
+    fn newmark_rhs(&mut self, c: &Newmark) {
         for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
             *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
         }
@@ -191,7 +325,6 @@ impl Simulation {
         for ((r, f), [inertial, viscous]) in self.rhs.iter_mut().zip(&self.load).zip(&self.history_products) {
             *r = f + inertial + viscous;
         }
-        self.k_eff.forward_substitute_whole(&mut self.rhs);
     }
 
     /// Accept the trial: accelerations, velocities, displacements. Whether

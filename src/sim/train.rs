@@ -37,7 +37,7 @@ use crate::model::track::{Line, Rails};
 use crate::model::vehicle::{BogieSide, Vehicle, VehicleError, VehicleWheel};
 use crate::model::wheelset::{ReducedWheelset, Wheelset};
 use crate::sim::truth::Observer;
-use crate::sim::{RailView, Rider, SimError, Simulation};
+use crate::sim::{RailView, Rider, SharedPatterns, SimError, Simulation};
 
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -927,7 +927,10 @@ pub fn run_rails<O: Observer + Send>(
 /// [`run_rails`] with each simulation a task of rayon's pool rather than a
 /// thread of its own, so that a pool running several trains (a segmented
 /// pass's groups) keeps every core busy when fewer trains than cores are
-/// left. The first error, in the simulations' order, is returned.
+/// left. The first error, in the simulations' order, is returned. (Two
+/// simulations a task, stepped side by side as [`run_rails_in_turn`] steps
+/// them, measured no faster here: 20 cars in 10 groups on two cores, 93.8
+/// and 95.0 s against 93.9 and 93.9 s.)
 pub fn run_rails_on_pool<O: Observer + Send>(
     run: &mut TrainRun,
     observers: &mut [O],
@@ -942,8 +945,9 @@ pub fn run_rails_on_pool<O: Observer + Send>(
     done.into_iter().collect()
 }
 
-/// [`run_rails`] on the caller's thread, one simulation after the other
-/// (the same result: they are independent).
+/// [`run_rails`] on the caller's thread, two simulations at a time stepped
+/// side by side ([`advance_pair`]; the same result: they are independent).
+/// The first error of the first pair is returned.
 pub fn run_rails_in_turn<O: Observer>(
     run: &mut TrainRun,
     observers: &mut [O],
@@ -951,8 +955,15 @@ pub fn run_rails_in_turn<O: Observer>(
     progress: &AtomicUsize,
 ) -> Result<(), SimError> {
     let never = AtomicBool::new(false);
-    for (sim, rails, mine) in per_simulation(run, observers) {
-        advance(sim, &rails, mine, steps, progress, &never)?;
+    let mut work = per_simulation(run, observers).into_iter();
+    while let Some(first) = work.next() {
+        match work.next() {
+            Some(second) => advance_pair(first, second, steps, progress)?,
+            None => {
+                let (sim, rails, mine) = first;
+                advance(sim, &rails, mine, steps, progress, &never)?;
+            }
+        }
     }
     Ok(())
 }
@@ -1007,12 +1018,36 @@ fn advance<O: Observer>(
             failed.store(true, Ordering::Relaxed);
             return Err(e);
         }
-        for (&rail, observer) in rails.iter().zip(observers.iter_mut()) {
-            observer.observe(&sim.rail(rail));
-        }
-        progress.fetch_add(rails.len(), Ordering::Relaxed);
+        observe_step(sim, rails, observers, progress);
     }
     Ok(())
+}
+
+/// [`advance`] of two simulations on one thread, stepped side by side
+/// ([`Simulation::step_pair`]: a train's two rails substitute in one pass),
+/// with the results each has on its own.
+fn advance_pair<O: Observer>(
+    (sim_a, rails_a, observers_a): SimulationWork<'_, O>,
+    (sim_b, rails_b, observers_b): SimulationWork<'_, O>,
+    steps: usize,
+    progress: &AtomicUsize,
+) -> Result<(), SimError> {
+    let mut patterns = SharedPatterns::default();
+    for _ in 0..steps {
+        Simulation::step_pair(sim_a, sim_b, &mut patterns)?;
+        observe_step(sim_a, &rails_a, observers_a, progress);
+        observe_step(sim_b, &rails_b, observers_b, progress);
+    }
+    Ok(())
+}
+
+/// Show each of `sim`'s `rails` to its observer after a step, and count
+/// their steps.
+fn observe_step<O: Observer>(sim: &Simulation, rails: &[usize], observers: &mut [O], progress: &AtomicUsize) {
+    for (&rail, observer) in rails.iter().zip(observers.iter_mut()) {
+        observer.observe(&sim.rail(rail));
+    }
+    progress.fetch_add(rails.len(), Ordering::Relaxed);
 }
 
 #[cfg(test)]
