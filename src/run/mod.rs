@@ -24,6 +24,7 @@ pub mod stretches;
 
 pub use stretches::{RailThreads, STRETCH_S};
 
+use crate::instrument::Instrumentation;
 use crate::instrument::RateTooHigh;
 use crate::instrument::calibration::{self, CalibrationError, CircuitCalibration, StaticTrack};
 use crate::model::track::{Approach, Line, TieBody};
@@ -33,14 +34,14 @@ use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
 use crate::scenario::{Key, Parsed, RunLength, Scenario, ScenarioError, defaults};
 use crate::sim::SimError;
-use crate::sim::train::{Pass, RailRun, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
+use crate::sim::train::{Pass, RailRun, Side, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
 use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
 use segmented::Pieces;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// Errors of a pass once prepared.
 #[derive(Debug, thiserror::Error)]
@@ -217,18 +218,59 @@ pub fn calibrate(site: &Site, file: &str) -> Result<Vec<CircuitCalibration>, Run
             rule: "a site's circuits sit in the cribs of discrete ties; this track is continuous".into(),
         })
     })?;
-    Ok(statically_calibrated(&line, site)?.1)
+    Ok(site_statics(&line, site)?.calibration)
 }
 
-/// The unloaded track of `site` on `line` (for the sensors' zeros) and its
-/// circuits' static calibration.
-fn statically_calibrated(
-    line: &Line,
-    site: &Site,
-) -> Result<(StaticTrack, Vec<CircuitCalibration>), PassError> {
+/// What a site's static track gives a pass: its load circuits' calibration
+/// and each rail's sensors' zeros on the unloaded track.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SiteStatics {
+    pub calibration: Vec<CircuitCalibration>,
+    /// Per rail, in the order of [`Side::BOTH`]: each of its sensors' zero.
+    pub zeros: Vec<Vec<f64>>,
+}
+
+/// How many lines' and instrumentations' [`SiteStatics`] a process keeps.
+const STATICS_KEPT: usize = 4;
+
+/// The [`SiteStatics`] of `site` on `line`, computed once a process for each
+/// line and instrumentation (the last [`STATICS_KEPT`] of them), so that a
+/// sweep's passes over one site calibrate it once: about 0.3 s of the 2 to 5
+/// s of a lone wheelset's pass over the CP site. A function of the two
+/// alone, so the values kept are those computed anew.
+fn site_statics(line: &Line, site: &Site) -> Result<SiteStatics, PassError> {
+    type Kept = Vec<(Line, Instrumentation, SiteStatics)>;
+    static KEPT: Mutex<Kept> = Mutex::new(Vec::new());
+    let kept = || KEPT.lock().unwrap_or_else(PoisonError::into_inner);
+    let find = |kept: &Kept| {
+        kept.iter()
+            .find(|(l, i, _)| l == line && *i == site.instruments)
+            .map(|(_, _, statics)| statics.clone())
+    };
+    if let Some(statics) = find(&kept()) {
+        return Ok(statics);
+    }
+    let statics = computed_site_statics(line, site)?;
+    let mut kept = kept();
+    if find(&kept).is_none() {
+        if kept.len() == STATICS_KEPT {
+            kept.remove(0);
+        }
+        kept.push((line.clone(), site.instruments.clone(), statics.clone()));
+    }
+    Ok(statics)
+}
+
+/// [`SiteStatics`] computed: the circuits calibrated statically, then each
+/// rail's zeros on the unloaded track.
+fn computed_site_statics(line: &Line, site: &Site) -> Result<SiteStatics, PassError> {
     let mut statics = StaticTrack::for_instruments(line, &site.instruments)?;
     let calibration = calibration::calibrate(&mut statics, &site.instruments)?;
-    Ok((statics, calibration))
+    let zeros = Side::BOTH
+        .into_iter()
+        .map(|side| calibration::baselines(&mut statics, &site.instruments.on(side)))
+        .collect::<Result<_, _>>()?;
+    Ok(SiteStatics { calibration, zeros })
 }
 
 /// Steps of `dt` for `distance` at `speed`.
@@ -267,8 +309,8 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
         }));
     }
     let steps = steps_for(pass.distance, speed, dt);
-    let (mut statics, calibration) = statically_calibrated(line, site)?;
-    let observers = observers::observers(site, line, &mut statics, dt).map_err(|e| match e {
+    let SiteStatics { calibration, zeros } = site_statics(line, site)?;
+    let observers = observers::observers(site, line, &zeros, dt).map_err(|e| match e {
         PassError::Rate(source) => RunError::SampleRate {
             file: scenario.site.name.clone(),
             source,
@@ -754,5 +796,32 @@ impl PreparedPass {
         }
         out.sort_by_key(|w| w.id);
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The statics kept for a line and instrumentation are those computed
+    /// anew for it, and another line (rigid approach ties) has its own.
+    #[test]
+    fn a_sites_statics_kept_are_those_computed_anew() {
+        let site = Site::load(Path::new("sites/cp-mountain-sub.toml")).unwrap();
+        let line = site.line().unwrap();
+        let rigid = line.clone().with_approach(Approach::Rigid);
+        let kept = site_statics(&line, &site).unwrap();
+        let kept_rigid = site_statics(&rigid, &site).unwrap();
+        assert_ne!(kept, kept_rigid, "the approach ties move the calibration");
+        assert_eq!(
+            site_statics(&line, &site).unwrap(),
+            computed_site_statics(&line, &site).unwrap()
+        );
+        assert_eq!(
+            site_statics(&rigid, &site).unwrap(),
+            computed_site_statics(&rigid, &site).unwrap()
+        );
+        assert_eq!(kept.zeros.len(), 2);
+        assert_eq!(kept.zeros[0].len(), site.instruments.on(Side::Left).len());
     }
 }

@@ -4,7 +4,7 @@
 //! scenario's metadata, the sensors, the wheels, the scene's cars).
 
 use super::PassError;
-use crate::instrument::calibration::{self, CircuitCalibration, StaticTrack};
+use crate::instrument::calibration::CircuitCalibration;
 use crate::instrument::{Daq, Measurand, Sensor};
 use crate::model::track::Line;
 use crate::record::{InputFile, RailSetup, RecordedWheel, SceneCar, Setup, TruthRecord};
@@ -36,22 +36,22 @@ pub fn shape_stations(line: &Line) -> Vec<f64> {
 }
 
 /// Each rail's observers for a run of step `dt` on the site of `line`:
-/// the DAQ of the rail's sensors, zeroed on the unloaded track `statics`,
-/// and the truth trace with scene shapes at [`SCENE_RATE_HZ`].
+/// the DAQ of the rail's sensors, zeroed at their readings on the unloaded
+/// track (`zeros`, per rail in the order of [`Side::BOTH`]), and the truth
+/// trace with scene shapes at [`SCENE_RATE_HZ`].
 pub fn observers(
     site: &Site,
     line: &Line,
-    statics: &mut StaticTrack,
+    zeros: &[Vec<f64>],
     dt: f64,
 ) -> Result<Vec<RailObserver>, PassError> {
     let stations = shape_stations(line);
     let shape_every = ((1.0 / SCENE_RATE_HZ) / dt).round().max(1.0) as usize;
     let mut out = Vec::new();
-    for (k, side) in Side::BOTH.into_iter().enumerate() {
+    for ((k, side), zero) in Side::BOTH.into_iter().enumerate().zip(zeros) {
         let sensors = site.instruments.on(side);
-        let zero = calibration::baselines(statics, &sensors)?;
         let stretch = instrumented_stretch(&sensors);
-        let daq = Daq::new(sensors, &zero, &site.instruments.chain, dt, k as u64)?;
+        let daq = Daq::new(sensors, zero, &site.instruments.chain, dt, k as u64)?;
         out.push((daq, Trace::new(stations.clone(), shape_every, stretch)));
     }
     Ok(out)
