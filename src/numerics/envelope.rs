@@ -303,54 +303,74 @@ impl Envelope {
         self.back_substitute(x, std::slice::from_ref(&(0..self.dim())));
     }
 
-    /// [`Self::forward_substitute_whole`] of this envelope on `x` and of
-    /// `other`, of the same pattern ([`Self::same_pattern`]), on `y`, in one
-    /// pass down the rows: the same values bit for bit as the two on their
-    /// own (module doc).
-    pub fn forward_substitute_pair(&self, x: &mut [f64], other: &Envelope, y: &mut [f64]) {
-        assert!(
-            x.len() == self.dim() && y.len() == self.dim() && other.lower.len() == self.lower.len(),
-            "two right-hand sides for two envelopes of one pattern"
-        );
-        for i in 0..self.dim() {
-            let fi = self.first[i];
-            let entries = self.start[i]..self.start[i + 1];
-            let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
-            // -0.0, as `Sum` starts, for the same signed zeros
-            let (mut dot_x, mut dot_y) = (-0.0, -0.0);
-            for (((lx, ly), xk), yk) in row_x.iter().zip(row_y).zip(&x[fi..i]).zip(&y[fi..i]) {
-                dot_x += lx * xk;
-                dot_y += ly * yk;
+    /// [`Self::forward_substitute`] of this envelope on `x` and of `other`,
+    /// of the same pattern ([`Self::same_pattern`]), on `y`, over the same
+    /// `ranges`, in one pass down the rows: the same values bit for bit as
+    /// the two on their own (module doc).
+    pub fn forward_substitute_pair(
+        &self,
+        x: &mut [f64],
+        other: &Envelope,
+        y: &mut [f64],
+        ranges: &[Range<usize>],
+    ) {
+        self.assert_pair(x, other, y);
+        for range in ranges {
+            for i in range.clone() {
+                let fi = self.first[i].max(range.start);
+                let entries = self.start[i] + fi - self.first[i]..self.start[i + 1];
+                let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
+                // -0.0, as `Sum` starts, for the same signed zeros
+                let (mut dot_x, mut dot_y) = (-0.0, -0.0);
+                for (((lx, ly), xk), yk) in row_x.iter().zip(row_y).zip(&x[fi..i]).zip(&y[fi..i]) {
+                    dot_x += lx * xk;
+                    dot_y += ly * yk;
+                }
+                x[i] -= dot_x;
+                y[i] -= dot_y;
             }
-            x[i] -= dot_x;
-            y[i] -= dot_y;
         }
     }
 
-    /// [`Self::back_substitute_whole`] of this envelope on `x` and of
-    /// `other`, of the same pattern, on `y`, in one pass: the same values
-    /// bit for bit as the two on their own (module doc).
-    pub fn back_substitute_pair(&self, x: &mut [f64], other: &Envelope, y: &mut [f64]) {
+    /// [`Self::back_substitute`] of this envelope on `x` and of `other`, of
+    /// the same pattern, on `y`, over the same `ranges`, in one pass: the
+    /// same values bit for bit as the two on their own (module doc).
+    pub fn back_substitute_pair(
+        &self,
+        x: &mut [f64],
+        other: &Envelope,
+        y: &mut [f64],
+        ranges: &[Range<usize>],
+    ) {
+        self.assert_pair(x, other, y);
+        for range in ranges.iter().rev() {
+            for (xi, d) in x[range.clone()].iter_mut().zip(&self.diagonal[range.clone()]) {
+                *xi /= d;
+            }
+            for (yi, d) in y[range.clone()].iter_mut().zip(&other.diagonal[range.clone()]) {
+                *yi /= d;
+            }
+            for i in range.clone().rev() {
+                let fi = self.first[i].max(range.start);
+                let (xi, yi) = (x[i], y[i]);
+                let entries = self.start[i] + fi - self.first[i]..self.start[i + 1];
+                let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
+                for (((xk, yk), lx), ly) in x[fi..i].iter_mut().zip(y[fi..i].iter_mut()).zip(row_x).zip(row_y)
+                {
+                    *xk -= lx * xi;
+                    *yk -= ly * yi;
+                }
+            }
+        }
+    }
+
+    /// The sizes a pair's substitution needs ([`Self::same_pattern`] is the
+    /// caller's to know: it reads every row).
+    fn assert_pair(&self, x: &[f64], other: &Envelope, y: &[f64]) {
         assert!(
             x.len() == self.dim() && y.len() == self.dim() && other.lower.len() == self.lower.len(),
             "two right-hand sides for two envelopes of one pattern"
         );
-        for (xi, d) in x.iter_mut().zip(&self.diagonal) {
-            *xi /= d;
-        }
-        for (yi, d) in y.iter_mut().zip(&other.diagonal) {
-            *yi /= d;
-        }
-        for i in (0..self.dim()).rev() {
-            let fi = self.first[i];
-            let (xi, yi) = (x[i], y[i]);
-            let entries = self.start[i]..self.start[i + 1];
-            let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
-            for (((xk, yk), lx), ly) in x[fi..i].iter_mut().zip(y[fi..i].iter_mut()).zip(row_x).zip(row_y) {
-                *xk -= lx * xi;
-                *yk -= ly * yi;
-            }
-        }
     }
 
     /// Overwrite the `columns` right-hand sides stored one after the other
@@ -598,15 +618,19 @@ mod tests {
         };
         let (mut x, mut y) = (rhs(0.0), rhs(0.4));
         let (mut x_alone, mut y_alone) = (x.clone(), y.clone());
-        ea.forward_substitute_pair(&mut x, &eb, &mut y);
-        ea.forward_substitute_whole(&mut x_alone);
-        eb.forward_substitute_whole(&mut y_alone);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
-        ea.back_substitute_pair(&mut x, &eb, &mut y);
-        ea.back_substitute_whole(&mut x_alone);
-        eb.back_substitute_whole(&mut y_alone);
-        assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
+        // the whole rows, then two ranges on their own (as near the wheels)
+        let near = [4..11, 15..30];
+        for ranges in [std::slice::from_ref(&(0..30)), &near[..]] {
+            ea.forward_substitute_pair(&mut x, &eb, &mut y, ranges);
+            ea.forward_substitute(&mut x_alone, ranges);
+            eb.forward_substitute(&mut y_alone, ranges);
+            assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
+            ea.back_substitute_pair(&mut x, &eb, &mut y, ranges);
+            ea.back_substitute(&mut x_alone, ranges);
+            eb.back_substitute(&mut y_alone, ranges);
+            assert_eq!((bits(&x), bits(&y)), (bits(&x_alone), bits(&y_alone)));
+        }
         assert_ne!(bits(&x), bits(&y));
     }
 

@@ -72,10 +72,10 @@ impl Simulation {
     /// [`Self::step`] of `a` and of `b` on one thread, each with the results
     /// it has on its own, bit for bit. While both need a trial and their
     /// envelopes share a pattern (a train's two rails, `patterns` remembering
-    /// which patterns were found alike), the trial's whole substitutions
-    /// run for both in one pass, whose two independent recurrences a core
-    /// overlaps ([`crate::numerics::envelope`]). An error of `a` is
-    /// returned before `b`'s.
+    /// which patterns were found alike), the trial's substitutions run for
+    /// both in one pass, whose two independent recurrences a core overlaps
+    /// ([`crate::numerics::envelope`]). An error of `a` is returned before
+    /// `b`'s.
     pub fn step_pair(
         a: &mut Simulation,
         b: &mut Simulation,
@@ -166,7 +166,9 @@ impl Simulation {
     }
 
     /// [`Self::trial_step`] of `a` and `b`, whose envelopes share a
-    /// pattern, their whole substitutions in one pass.
+    /// pattern, their substitutions in one pass: the whole ones, and the
+    /// sweeps near the wheels where the two rails' near rows agree (a
+    /// train's wheels stand in axles).
     fn trial_step_pair(
         a: &mut Simulation,
         b: &mut Simulation,
@@ -175,17 +177,59 @@ impl Simulation {
     ) -> Result<(), SimError> {
         a.newmark_rhs(ca);
         b.newmark_rhs(cb);
-        a.k_eff.forward_substitute_pair(&mut a.rhs, &b.k_eff, &mut b.rhs);
+        let rows = 0..a.k_eff.dim();
+        let whole = std::slice::from_ref(&rows);
+        a.k_eff
+            .forward_substitute_pair(&mut a.rhs, &b.k_eff, &mut b.rhs, whole);
         a.contact_vectors()?;
         b.contact_vectors()?;
         if a.solved_influences || b.solved_influences {
             a.trial_from_forward_rhs()?;
             return b.trial_from_forward_rhs();
         }
-        a.contact_near_wheels()?;
-        b.contact_near_wheels()?;
-        a.k_eff.back_substitute_pair(&mut a.trial, &b.k_eff, &mut b.trial);
+        for s in [&mut *a, &mut *b] {
+            s.set_near_rows()?;
+            s.near_rhs_to_work();
+        }
+        Simulation::back_substitute_near_pair(a, b);
+        a.solve_contact()?;
+        b.solve_contact()?;
+        for s in [&mut *a, &mut *b] {
+            s.near_contact_loads_to_work();
+        }
+        Simulation::forward_substitute_near_pair(a, b);
+        for s in [&mut *a, &mut *b] {
+            s.trial_from_near_loads();
+        }
+        a.k_eff
+            .back_substitute_pair(&mut a.trial, &b.k_eff, &mut b.trial, whole);
         Ok(())
+    }
+
+    /// `self.work <- L^-T D^-1 self.work` on each one's rows near its
+    /// wheels, in one pass if they are the same rows.
+    fn back_substitute_near_pair(a: &mut Simulation, b: &mut Simulation) {
+        if a.near == b.near {
+            a.k_eff
+                .back_substitute_pair(&mut a.work, &b.k_eff, &mut b.work, &a.near);
+        } else {
+            for s in [a, b] {
+                s.k_eff.back_substitute(&mut s.work, &s.near);
+            }
+        }
+    }
+
+    /// `self.work <- L^-1 self.work` on each one's rows near its wheels, in
+    /// one pass if they are the same rows.
+    fn forward_substitute_near_pair(a: &mut Simulation, b: &mut Simulation) {
+        if a.near == b.near {
+            a.k_eff
+                .forward_substitute_pair(&mut a.work, &b.k_eff, &mut b.work, &a.near);
+        } else {
+            for s in [a, b] {
+                s.k_eff.forward_substitute(&mut s.work, &s.near);
+            }
+        }
     }
 
     /// The trial from `L^-1 r` in `self.rhs`, the wheels' contact vectors
@@ -222,30 +266,37 @@ impl Simulation {
     /// `self.trial`, for the whole backward substitution that gives it.
     fn contact_near_wheels(&mut self) -> Result<(), SimError> {
         self.set_near_rows()?;
-        self.free_state_near_wheels();
+        self.near_rhs_to_work();
+        self.k_eff.back_substitute(&mut self.work, &self.near); // u* near the wheels
         self.solve_contact()?;
-        self.forward_trial_from_contact_loads();
+        self.near_contact_loads_to_work();
+        self.k_eff.forward_substitute(&mut self.work, &self.near);
+        self.trial_from_near_loads();
         Ok(())
     }
 
-    /// `u* = L^-T D^-1 L^-1 r` into `self.work` on the rows near the wheels
-    /// (module doc), from `L^-1 r` in `self.rhs`.
-    fn free_state_near_wheels(&mut self) {
+    /// `L^-1 r` from `self.rhs` into `self.work` on the rows near the
+    /// wheels, whose backward sweep gives `u* = L^-T D^-1 L^-1 r` there
+    /// (module doc).
+    fn near_rhs_to_work(&mut self) {
         for rows in &self.near {
             self.work[rows.clone()].copy_from_slice(&self.rhs[rows.clone()]);
         }
-        self.k_eff.back_substitute(&mut self.work, &self.near);
     }
 
-    /// `L^-1 r + L^-1 sum (P_w b_w + M_w m_w)` into `self.trial`, from
-    /// `L^-1 r` in `self.rhs`, the loads' `L^-1` taken on the rows near the
-    /// wheels (module doc): `u_n+1` is `L^-T D^-1` of it.
-    fn forward_trial_from_contact_loads(&mut self) {
+    /// The contact loads `sum (P_w b_w + M_w m_w)` into `self.work`, zero
+    /// elsewhere on the rows near the wheels, for their forward sweep.
+    fn near_contact_loads_to_work(&mut self) {
         for rows in &self.near {
             self.work[rows.clone()].fill(0.0);
         }
         self.add_contact_loads_to_work();
-        self.k_eff.forward_substitute(&mut self.work, &self.near);
+    }
+
+    /// `L^-1 r + L^-1 sum (P_w b_w + M_w m_w)` into `self.trial`, from
+    /// `L^-1 r` in `self.rhs` and the loads' `L^-1` in `self.work`, taken on
+    /// the rows near the wheels (module doc): `u_n+1` is `L^-T D^-1` of it.
+    fn trial_from_near_loads(&mut self) {
         self.trial.copy_from_slice(&self.rhs);
         for rows in &self.near {
             for (t, d) in self.trial[rows.clone()].iter_mut().zip(&self.work[rows.clone()]) {
