@@ -405,7 +405,7 @@ fn at(time: &[f64], v: &[f64], t: f64) -> f64 {
 }
 
 /// The instrumented stretch of `rail`: from its first gauge to its last (m).
-pub fn instrumented_zone(recording: &Recording, rail: Rail) -> [f64; 2] {
+pub fn instrumented_zone<S>(recording: &Recording<S>, rail: Rail) -> [f64; 2] {
     let xs = recording
         .cribs
         .iter()
@@ -456,8 +456,8 @@ fn matched<'a>(r: &'a RailTruth, w: &WheelReading, reference: f64) -> Option<&'a
 }
 
 /// Score `report` (the detector's reading of `recording`) against `truth`.
-pub fn evaluate(
-    recording: &Recording,
+pub fn evaluate<S>(
+    recording: &Recording<S>,
     report: &Report,
     truth: &Truth,
     rules: &[detector::Rule],

@@ -464,6 +464,7 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there_and_compen
         r["maximum_n"].as_f64().unwrap()
     };
     let (bridged, cut, comp) = (detect(None), detect(Some(&no_flight)), detect(Some(&compensated)));
+    paged_and_in_memory_read_the_same(&rec, &[None, Some(&no_flight), Some(&compensated)]);
     let eval = json(&wildtwin(&["evaluate", path_str(&rec), "--json"]));
     let truth = eval["wheels"]
         .as_array()
@@ -485,6 +486,48 @@ fn an_empty_wheel_that_flies_off_the_rail_inside_a_crib_is_read_there_and_compen
         (read / truth - 1.0).abs() < 0.1,
         "compensated: {read} N of {truth} N"
     );
+}
+
+/// The detector's report of `rec` with each configuration, its channels
+/// read into memory and paged out to a scratch file (what `wildtwin detect`
+/// reads): the same bit for bit (JSON numbers print every bit), and the
+/// same samples in every channel.
+fn paged_and_in_memory_read_the_same(rec: &Path, configs: &[Option<&Path>]) {
+    let name = path_str(rec);
+    let memory = detector::read_mcap_file(rec, name).unwrap();
+    let paged = detector::read_mcap_file_paged(rec, name).unwrap();
+    assert!(!memory.accelerometers.is_empty());
+    let series = memory
+        .cribs
+        .iter()
+        .map(|c| &c.series)
+        .chain(memory.accelerometers.iter().map(|a| &a.series));
+    let pages = paged
+        .cribs
+        .iter()
+        .map(|c| &c.series)
+        .chain(paged.accelerometers.iter().map(|a| &a.series));
+    for (m, p) in series.zip(pages) {
+        use detector::samples::Samples;
+        assert_eq!(
+            (m.start_s, m.rate_hz, m.values.len()),
+            (p.start_s, p.rate_hz, p.values.len())
+        );
+        assert!((0..m.values.len()).all(|k| m.values[k].to_bits() == p.values.get(k).to_bits()));
+    }
+    assert_eq!(memory.issues, paged.issues);
+    for config in configs {
+        let config = match config {
+            Some(path) => {
+                detector::Config::from_toml(path_str(path), &std::fs::read_to_string(path).unwrap()).unwrap()
+            }
+            None => detector::Config::default(),
+        };
+        let from_memory = serde_json::to_string(&detector::detect(&memory, &config).unwrap()).unwrap();
+        let from_pages = serde_json::to_string(&detector::detect(&paged, &config).unwrap()).unwrap();
+        assert_eq!(from_memory, from_pages);
+    }
+    detector::reader::scratch_error(&paged, name).unwrap();
 }
 
 #[test]

@@ -174,7 +174,7 @@ pub struct Config {
     pub match_tolerance_m: f64,
     pub accel_half_window_m: f64,
     /// The rail's mass per length for the inertia-compensated load
-    /// ([`crate::signal::compensate_inertia`]); 0: off.
+    /// ([`crate::signal::LoadSignal::compensated`]); 0: off.
     pub inertia_compensation_kg_per_m: f64,
     pub rules: Vec<Rule>,
 }

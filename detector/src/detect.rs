@@ -36,7 +36,8 @@
 
 use crate::config::{Config, Measure};
 use crate::input::{InvalidInput, Issue, Rail, Recording, Series};
-use crate::signal::{self, Dead, Passage};
+use crate::samples::Samples;
+use crate::signal::{self, CribLoad, Dead, Passage, Zeroed};
 use serde::Serialize;
 
 /// A crib's reading of one wheel.
@@ -132,21 +133,23 @@ struct CribSignal<'a> {
     /// The gauges' distance apart (m).
     span: f64,
     window: [f64; 2],
-    load: Series,
     passages: Vec<Passage>,
     /// Runs above the passage level too short for a wheel.
     short: usize,
 }
 
 /// An accelerometer's signal less its median (m/s^2).
-struct AccelSignal {
+struct AccelSignal<'a, S> {
     rail: Rail,
     x_m: f64,
-    series: Series,
+    series: Series<Zeroed<'a, S>>,
 }
 
 /// Each working accelerometer's zeroed signal; dead ones become issues.
-fn accel_signals(recording: &Recording, issues: &mut Vec<Issue>) -> Vec<AccelSignal> {
+fn accel_signals<'a, S: Samples>(
+    recording: &'a Recording<S>,
+    issues: &mut Vec<Issue>,
+) -> Vec<AccelSignal<'a, S>> {
     let mut out = Vec::new();
     for a in &recording.accelerometers {
         match signal::zeroed(&a.series, a.scale.per_unit(), 1.0) {
@@ -194,19 +197,19 @@ impl Track {
 }
 
 /// Run the detector on `recording`.
-pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectError> {
+pub fn detect<S: Samples>(recording: &Recording<S>, config: &Config) -> Result<Report, DetectError> {
     recording.validate()?;
     if recording.cribs.is_empty() {
         return Err(DetectError::NoCribs);
     }
     let mut issues = recording.issues.clone();
     let accels = accel_signals(recording, &mut issues);
-    let mut cribs = crib_signals(recording, &accels, config, &mut issues);
+    let (mut cribs, loads) = crib_signals(recording, &accels, config, &mut issues);
     let reference = recording.cribs.iter().map(|c| c.centre()).sum::<f64>() / recording.cribs.len() as f64;
     let mut rails: Vec<(Rail, Vec<Track>)> = Vec::new();
     for rail in Rail::BOTH {
         if let Some(tracks) = wheels_on(rail, &mut cribs, config, &mut issues) {
-            let loaded = loaded_tracks(rail, tracks, &cribs, &accels, config, &mut issues);
+            let loaded = loaded_tracks(rail, tracks, (&cribs, &loads), &accels, config, &mut issues);
             rails.push((rail, loaded));
         }
     }
@@ -223,7 +226,7 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
         sides.sort_by_key(|&(r, _)| rails[r].0);
         for (r, w) in sides {
             let (rail, tracks) = &rails[r];
-            let mut reading = read_wheel(&tracks[w], &cribs, &accels, *rail, config);
+            let mut reading = read_wheel(&tracks[w], (&cribs, &loads), &accels, *rail, config);
             reading.car = ids.car;
             reading.truck = ids.truck;
             reading.axle = ids.axle;
@@ -256,11 +259,11 @@ pub fn detect(recording: &Recording, config: &Config) -> Result<Report, DetectEr
 
 /// The `tracks` on `rail` that read a wheel's load: an average below the
 /// passage's upper level is the rail's ringing linked from crib to crib.
-fn loaded_tracks(
+fn loaded_tracks<S: Samples>(
     rail: Rail,
     tracks: Vec<Track>,
-    cribs: &[CribSignal],
-    accels: &[AccelSignal],
+    cribs: (&[CribSignal], &[CribLoad<S>]),
+    accels: &[AccelSignal<S>],
     config: &Config,
     issues: &mut Vec<Issue>,
 ) -> Vec<Track> {
@@ -332,13 +335,13 @@ fn source(rail: Rail, name: &str) -> String {
 
 /// Each working crib's load signal and passages; dead channels and
 /// rejected runs become issues.
-fn crib_signals<'a>(
-    recording: &'a Recording,
-    accels: &[AccelSignal],
+fn crib_signals<'a, S: Samples>(
+    recording: &'a Recording<S>,
+    accels: &[AccelSignal<'a, S>],
     config: &Config,
     issues: &mut Vec<Issue>,
-) -> Vec<CribSignal<'a>> {
-    let mut out = Vec::new();
+) -> (Vec<CribSignal<'a>>, Vec<CribLoad<'a, S>>) {
+    let (mut out, mut loads) = (Vec::new(), Vec::new());
     for c in &recording.cribs {
         let src = source(c.rail, &c.name);
         let mut load = match signal::load(
@@ -360,35 +363,45 @@ fn crib_signals<'a>(
                 continue;
             }
         };
-        if load.despiked > 0 {
-            issues.push(Issue {
-                source: src.clone(),
-                message: format!(
-                    "{} samples stood out from their neighbours by more than {:.0} kN (spikes) and were replaced",
-                    load.despiked,
-                    config.spike_threshold_n / 1e3
-                ),
-            });
-        }
+        let mut uncompensated = false;
         if config.inertia_compensation_kg_per_m > 0.0 {
-            match accels.iter().filter(|a| a.rail == c.rail).find(|a| between(a.x_m, c.gauges_m)) {
+            match accels
+                .iter()
+                .filter(|a| a.rail == c.rail)
+                .find(|a| between(a.x_m, c.gauges_m))
+            {
                 Some(a) => {
                     let mass = config.inertia_compensation_kg_per_m * (c.gauges_m[1] - c.gauges_m[0]).abs();
-                    signal::compensate_inertia(&mut load.series, &a.series, mass);
+                    load.values = load.values.compensated(a.series.clone(), mass);
                 }
-                None => issues.push(Issue {
-                    source: src.clone(),
-                    message: "has no accelerometer between its gauges: its load is not compensated for the rail's inertia".into(),
-                }),
+                None => uncompensated = true,
             }
         }
         let (passages, rejected) = signal::passages(
-            &load.series,
+            &load,
             config.passage_on_n,
             config.passage_off_n,
             config.min_passage_s,
             config.max_flight_s,
         );
+        // counted on the pages the passages' search computed
+        let despiked = load.values.spikes();
+        if despiked > 0 {
+            issues.push(Issue {
+                source: src.clone(),
+                message: format!(
+                    "{despiked} samples stood out from their neighbours by more than {:.0} kN (spikes) and were replaced",
+                    config.spike_threshold_n / 1e3
+                ),
+            });
+        }
+        if uncompensated {
+            issues.push(Issue {
+                source: src.clone(),
+                message: "has no accelerometer between its gauges: its load is not compensated for the rail's inertia"
+                    .into(),
+            });
+        }
         if rejected.cut > 0 {
             issues.push(Issue {
                 source: src.clone(),
@@ -409,12 +422,12 @@ fn crib_signals<'a>(
             centre: c.centre(),
             span: (b - a).abs(),
             window,
-            load: load.series,
             passages,
             short: rejected.short,
         });
+        loads.push(load);
     }
-    out
+    (out, loads)
 }
 
 /// A working crib that saw nothing while the rail's others saw wheels is
@@ -762,22 +775,27 @@ fn number(axles: &[Axle], motion: &TrainMotion, car_gap: f64, issues: &mut Vec<I
 }
 
 /// The wheel's readings at its cribs, its accelerations and coverage.
-fn read_wheel(
+fn read_wheel<S: Samples>(
     track: &Track,
-    cribs: &[CribSignal],
-    accels: &[AccelSignal],
+    (cribs, loads): (&[CribSignal], &[CribLoad<S>]),
+    accels: &[AccelSignal<S>],
     rail: Rail,
     config: &Config,
 ) -> WheelReading {
     let mut readings = Vec::new();
+    let mut samples = Vec::new();
     for (c, p) in &track.passages {
-        let crib = &cribs[*c];
+        let (crib, load) = (&cribs[*c], &loads[*c]);
         let (ta, tb) = (track.time_at(crib.window[0]), track.time_at(crib.window[1]));
-        let window = crib.load.indices(ta.min(tb), ta.max(tb));
+        let window = load.indices(ta.min(tb), ta.max(tb));
         // the samples in both the window and the passage (none where the
         // fitted motion puts the window outside the passage linked to it)
         let first = window.start.max(p.first);
-        let samples = &crib.load.values[first..window.end.min(p.end).max(first)];
+        samples.clear();
+        load.values
+            .chunks(first..window.end.min(p.end).max(first), &mut |run| {
+                samples.extend_from_slice(run)
+            });
         if samples.is_empty() || samples.iter().any(|v| !v.is_finite()) {
             continue;
         }
@@ -797,11 +815,14 @@ fn read_wheel(
         .filter_map(|a| {
             let t = track.time_at(a.x_m);
             let half = config.accel_half_window_m / track.v.abs();
-            a.series.values[a.series.indices(t - half, t + half)]
-                .iter()
-                .map(|v| v.abs())
-                .filter(|v| v.is_finite())
-                .reduce(f64::max)
+            let mut peak = None;
+            a.series
+                .values
+                .chunks(a.series.indices(t - half, t + half), &mut |run| {
+                    let abs = run.iter().map(|v| v.abs()).filter(|v| v.is_finite());
+                    peak = peak.into_iter().chain(abs).reduce(f64::max);
+                });
+            peak
         })
         .reduce(f64::max)
         .unwrap_or(f64::NAN);

@@ -17,6 +17,7 @@
 //! (a gap: `NaN`s in its place), duplicated and non-monotonic (dropped)
 //! samples.
 
+use crate::samples::{SampleSink, Samples};
 use serde::Serialize;
 
 /// Which rail a channel is on, looking in the direction of travel of
@@ -48,15 +49,16 @@ impl Rail {
 }
 
 /// Uniform samples: sample `k` is at `start_s + k / rate_hz`; `NaN` marks a
-/// missing sample.
+/// missing sample. They are held in memory, or elsewhere
+/// ([`crate::samples`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Series {
+pub struct Series<S = Vec<f64>> {
     pub start_s: f64,
     pub rate_hz: f64,
-    pub values: Vec<f64>,
+    pub values: S,
 }
 
-impl Series {
+impl<S: Samples> Series<S> {
     pub fn time(&self, k: usize) -> f64 {
         self.start_s + k as f64 / self.rate_hz
     }
@@ -105,7 +107,7 @@ impl Scale {
 
 /// A load circuit in a crib.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Crib {
+pub struct Crib<S = Vec<f64>> {
     pub name: String,
     pub rail: Rail,
     /// The two gauges' positions along the rail (m).
@@ -116,10 +118,10 @@ pub struct Crib {
     /// Static calibration: wheel load per unit strain differential (N).
     pub constant_n_per_strain: f64,
     pub scale: Scale,
-    pub series: Series,
+    pub series: Series<S>,
 }
 
-impl Crib {
+impl<S> Crib<S> {
     pub fn centre(&self) -> f64 {
         0.5 * (self.gauges_m[0] + self.gauges_m[1])
     }
@@ -127,12 +129,12 @@ impl Crib {
 
 /// A rail accelerometer.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Accelerometer {
+pub struct Accelerometer<S = Vec<f64>> {
     pub name: String,
     pub rail: Rail,
     pub x_m: f64,
     pub scale: Scale,
-    pub series: Series,
+    pub series: Series<S>,
 }
 
 /// Something wrong with the input, reported beside the readings.
@@ -150,12 +152,22 @@ impl std::fmt::Display for Issue {
 }
 
 /// Everything the detector reads of one train pass.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Recording {
-    pub cribs: Vec<Crib>,
-    pub accelerometers: Vec<Accelerometer>,
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recording<S = Vec<f64>> {
+    pub cribs: Vec<Crib<S>>,
+    pub accelerometers: Vec<Accelerometer<S>>,
     /// What the reader found wrong with the samples.
     pub issues: Vec<Issue>,
+}
+
+impl<S> Default for Recording<S> {
+    fn default() -> Self {
+        Self {
+            cribs: Vec::new(),
+            accelerometers: Vec::new(),
+            issues: Vec::new(),
+        }
+    }
 }
 
 /// A contract the input breaks.
@@ -166,7 +178,7 @@ pub struct InvalidInput {
     pub rule: String,
 }
 
-impl Recording {
+impl<S> Recording<S> {
     /// Check what the algorithm relies on: names unique per rail, finite
     /// geometry, distinct gauges, windows inside their cribs, positive
     /// constants, scales and rates.
@@ -241,13 +253,14 @@ impl Recording {
 /// this after the last sample is taken for a corrupt time stamp.
 pub const MAX_GAP_S: f64 = 600.0;
 
-/// Assembles a [`Series`] from time-stamped pieces at a known rate.
+/// Assembles a [`Series`] from time-stamped pieces at a known rate, in
+/// memory or in another [`SampleSink`].
 #[derive(Clone, Debug)]
-pub struct SeriesBuilder {
+pub struct SeriesBuilder<W = Vec<f64>> {
     source: String,
     rate_hz: f64,
     start_s: Option<f64>,
-    values: Vec<f64>,
+    values: W,
     gaps: usize,
     missing: usize,
     dropped: usize,
@@ -259,11 +272,18 @@ pub struct SeriesBuilder {
 
 impl SeriesBuilder {
     pub fn new(source: impl Into<String>, rate_hz: f64) -> Self {
+        Self::into_sink(source, rate_hz, Vec::new())
+    }
+}
+
+impl<W: SampleSink> SeriesBuilder<W> {
+    /// A builder whose samples go to `sink`.
+    pub fn into_sink(source: impl Into<String>, rate_hz: f64, sink: W) -> Self {
         Self {
             source: source.into(),
             rate_hz,
             start_s: None,
-            values: Vec::new(),
+            values: sink,
             gaps: 0,
             missing: 0,
             dropped: 0,
@@ -299,13 +319,13 @@ impl SeriesBuilder {
             self.gaps += 1;
             self.missing += missing;
             self.first_gap_s.get_or_insert(start + next / self.rate_hz);
-            self.values.resize(self.values.len() + missing, f64::NAN);
+            self.values.extend_missing(missing);
         }
         self.values.extend_from_slice(samples);
     }
 
     /// The series, and what was wrong with its pieces.
-    pub fn finish(self) -> (Series, Vec<Issue>) {
+    pub fn finish(self) -> (Series<W::Storage>, Vec<Issue>) {
         let mut issues = Vec::new();
         if self.gaps > 0 {
             issues.push(Issue {
@@ -341,7 +361,7 @@ impl SeriesBuilder {
         let series = Series {
             start_s: self.start_s.unwrap_or(0.0),
             rate_hz: self.rate_hz,
-            values: self.values,
+            values: self.values.finish(),
         };
         (series, issues)
     }
@@ -396,6 +416,25 @@ mod tests {
             "{}",
             issues[0]
         );
+    }
+
+    /// The same pieces give the same series and issues in memory and
+    /// paged out to a scratch file.
+    #[test]
+    fn a_paged_series_is_built_as_one_in_memory() {
+        let scratch = crate::samples::Scratch::create().unwrap();
+        let mut memory = SeriesBuilder::new("left/A1", 10.0);
+        let mut paged = SeriesBuilder::into_sink("left/A1", 10.0, crate::samples::PagedWriter::new(scratch));
+        let block: Vec<f64> = (0..5000).map(f64::from).collect();
+        for (t, n) in [(0.0, 5000), (400.0, 5000), (1000.0, 3000), (1100.0, 10), (1e9, 4)] {
+            memory.push(t, &block[..n]);
+            paged.push(t, &block[..n]);
+        }
+        let ((m, mi), (p, pi)) = (memory.finish(), paged.finish());
+        assert_eq!(mi, pi);
+        assert_eq!(mi.len(), 3, "{mi:?}");
+        assert_eq!(m.values.len(), p.values.len());
+        assert!((0..m.values.len()).all(|k| m.values[k].to_bits() == p.values.get(k).to_bits()));
     }
 
     #[test]

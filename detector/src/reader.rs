@@ -20,6 +20,7 @@
 //! holds up to the damage, with an issue saying so.
 
 use crate::input::{Accelerometer, Crib, Issue, Rail, Recording, Scale, SeriesBuilder};
+use crate::samples::{Paged, PagedWriter, SampleSink, Scratch};
 use prost::Message as _;
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
@@ -71,24 +72,37 @@ struct CalibrationEntry {
 
 /// One rail's DAQ samples as they are read: from its block messages, or
 /// (while it has none) from its per-sample messages.
-#[derive(Default)]
-struct RailDaq {
-    blocks: BTreeMap<String, SeriesBuilder>,
-    samples: BTreeMap<String, SeriesBuilder>,
+struct RailDaq<W> {
+    blocks: BTreeMap<String, SeriesBuilder<W>>,
+    samples: BTreeMap<String, SeriesBuilder<W>>,
     has_blocks: bool,
     /// Blocks that do not decode or disagree with the layout.
     malformed: usize,
 }
 
+impl<W> Default for RailDaq<W> {
+    fn default() -> Self {
+        Self {
+            blocks: BTreeMap::new(),
+            samples: BTreeMap::new(),
+            has_blocks: false,
+            malformed: 0,
+        }
+    }
+}
+
+/// Where a reader puts each channel's samples: a new sink a channel.
+type NewSink<'a, W> = &'a dyn Fn() -> W;
+
 /// What the data section holds for the detector, decoded as it is read.
-#[derive(Default)]
-struct Daq {
+struct Daq<'a, W> {
     metadata: HashMap<String, BTreeMap<String, String>>,
     /// The DAQ rate, once the `channels` metadata has given it.
     rate: Option<f64>,
-    rails: BTreeMap<Rail, RailDaq>,
+    rails: BTreeMap<Rail, RailDaq<W>>,
     /// DAQ messages met before the rate was known: `(rail, block?, message)`.
     early: Vec<(Rail, bool, TopicMessage)>,
+    new_sink: NewSink<'a, W>,
 }
 
 /// The rail of a DAQ topic, and whether it is the rail's block topic.
@@ -108,7 +122,17 @@ fn sample_rate(channels: &BTreeMap<String, String>) -> Option<f64> {
         .filter(|r: &f64| r.is_finite() && *r > 0.0)
 }
 
-impl Daq {
+impl<'a, W: SampleSink> Daq<'a, W> {
+    fn new(new_sink: NewSink<'a, W>) -> Self {
+        Self {
+            metadata: HashMap::new(),
+            rate: None,
+            rails: BTreeMap::new(),
+            early: Vec::new(),
+            new_sink,
+        }
+    }
+
     fn message(&mut self, rail: Rail, block: bool, m: TopicMessage) {
         match self.rate {
             Some(rate) => self.decode(rail, block, &m, rate),
@@ -130,7 +154,9 @@ impl Daq {
 
     fn decode(&mut self, rail: Rail, block: bool, m: &TopicMessage, rate: f64) {
         let r = self.rails.entry(rail).or_default();
-        let builder = |name: &str| SeriesBuilder::new(format!("{}/{name}", rail.name()), rate);
+        let new_sink = self.new_sink;
+        let builder =
+            |name: &str| SeriesBuilder::into_sink(format!("{}/{name}", rail.name()), rate, new_sink());
         if block {
             if !r.has_blocks {
                 // a rail with blocks needs none of its per-sample messages
@@ -179,7 +205,7 @@ impl Daq {
         rail: Rail,
         file: &str,
         issues: &mut Vec<Issue>,
-    ) -> BTreeMap<String, SeriesBuilder> {
+    ) -> BTreeMap<String, SeriesBuilder<W>> {
         let Some(r) = self.rails.remove(&rail) else {
             return BTreeMap::new();
         };
@@ -445,9 +471,15 @@ pub fn check_mcap(ends: &Ends, file: &str) -> Result<(), ReadError> {
 
 /// The metadata and the DAQ topics' samples up to the data end (or the
 /// first damage), read from `source` in one pass.
-fn scan(source: impl Read, ends: &Ends, issues: &mut Vec<Issue>, file: &str) -> Result<Daq, ReadError> {
+fn scan<'a, W: SampleSink>(
+    source: impl Read,
+    ends: &Ends,
+    issues: &mut Vec<Issue>,
+    file: &str,
+    new_sink: NewSink<'a, W>,
+) -> Result<Daq<'a, W>, ReadError> {
     check_mcap(ends, file)?;
-    let mut out = Daq::default();
+    let mut out = Daq::new(new_sink);
     let mut messages = 0usize;
     let mut stopped = None;
     let mut contents = Contents::new(source);
@@ -548,23 +580,61 @@ pub fn doubles(data: &[u8]) -> Vec<(u32, f64)> {
 
 /// The detector's input from the bytes of a recording named `file`.
 pub fn read_mcap(bytes: &[u8], file: &str) -> Result<Recording, ReadError> {
-    read_from(bytes, &Ends::of_bytes(bytes), file)
+    read_from(bytes, &Ends::of_bytes(bytes), file, &Vec::new)
 }
 
 /// The detector's input from the recording at `path` (named `file`), read
 /// in one streaming pass: what it holds is the DAQ samples, never the file.
 pub fn read_mcap_file(path: &std::path::Path, file: &str) -> Result<Recording, ReadError> {
     let (ends, source) = open(path, file)?;
-    read_from(source, &ends, file)
+    read_from(source, &ends, file, &Vec::new)
 }
 
-fn read_from(source: impl Read, ends: &Ends, file: &str) -> Result<Recording, ReadError> {
+/// [`read_mcap_file`] with the channels paged out to a scratch file as
+/// they are read ([`crate::samples`]): it holds a few pages a channel,
+/// whatever the recording's length, and the detector reads the same values
+/// from it. After detecting, [`scratch_error`] says whether reading the
+/// pages back failed.
+pub fn read_mcap_file_paged(path: &std::path::Path, file: &str) -> Result<Recording<Paged>, ReadError> {
+    let (ends, source) = open(path, file)?;
+    let scratch = Scratch::create().map_err(|e| ReadError {
+        file: file.into(),
+        what: format!(
+            "cannot make a scratch file for its channels in {}: {e}",
+            std::env::temp_dir().display()
+        ),
+    })?;
+    let recording = read_from(source, &ends, file, &|| PagedWriter::new(scratch.clone()))?;
+    scratch_error(&recording, file)?;
+    Ok(recording)
+}
+
+/// The first I/O error the scratch file of a [`read_mcap_file_paged`]
+/// recording met (the pages it hit read as missing samples).
+pub fn scratch_error(recording: &Recording<Paged>, file: &str) -> Result<(), ReadError> {
+    let channels = recording.cribs.iter().map(|c| &c.series.values);
+    let mut all = channels.chain(recording.accelerometers.iter().map(|a| &a.series.values));
+    match all.next().map(Paged::check) {
+        Some(Err(e)) => Err(ReadError {
+            file: file.into(),
+            what: format!("its channels' scratch file failed: {e}"),
+        }),
+        _ => Ok(()),
+    }
+}
+
+fn read_from<W: SampleSink>(
+    source: impl Read,
+    ends: &Ends,
+    file: &str,
+    new_sink: NewSink<W>,
+) -> Result<Recording<W::Storage>, ReadError> {
     let bad = |what: String| ReadError {
         file: file.into(),
         what,
     };
     let mut issues = Vec::new();
-    let mut contents = scan(source, ends, &mut issues, file)?;
+    let mut contents = scan(source, ends, &mut issues, file, new_sink)?;
     let channels = contents
         .metadata
         .get("channels")
@@ -586,7 +656,7 @@ fn read_from(source: impl Read, ends: &Ends, file: &str) -> Result<Recording, Re
             let scale = Scale::of(e.scale_per_physical_unit);
             let (s, mut found) = series
                 .remove(&e.name)
-                .unwrap_or_else(|| SeriesBuilder::new(src.clone(), rate))
+                .unwrap_or_else(|| SeriesBuilder::into_sink(src.clone(), rate, new_sink()))
                 .finish();
             issues.append(&mut found);
             match e.kind.as_str() {

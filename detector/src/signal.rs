@@ -29,14 +29,12 @@
 //! to the plateau in between.
 
 use crate::input::Series;
+use crate::samples::{PAGE, Samples};
+use std::cell::RefCell;
 
-/// A conditioned load signal (N; `NaN` where a sample is missing).
-#[derive(Clone, Debug)]
-pub struct Load {
-    pub series: Series,
-    /// Samples the spike filter replaced.
-    pub despiked: usize,
-}
+/// A crib's conditioned load signal (N; `NaN` where a sample is
+/// missing), computed from its channel's samples as it is read.
+pub type CribLoad<'a, S> = Series<LoadSignal<Zeroed<'a, S>, Zeroed<'a, S>>>;
 
 /// Why a channel gives no load signal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,27 +60,163 @@ pub fn median(values: impl IntoIterator<Item = f64>) -> f64 {
     }
 }
 
+/// Bits of a key digit: four passes over a channel select one of its
+/// values.
+const DIGIT_BITS: u32 = 16;
+
+/// `x` as an unsigned key in the order of [`f64::total_cmp`].
+fn order_key(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 { !b } else { b | 1 << 63 }
+}
+
+fn from_order_key(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
+/// The median of a channel's finite samples `x / per_unit`, the value
+/// [`median`] gives, selected without holding the samples: a radix
+/// selection on the values' order keys, 16 bits a pass, each pass counting
+/// the samples whose key starts with the digits found so far (four passes
+/// and 2^16 counters, whatever the channel's length).
+pub fn channel_median(values: &impl Samples, per_unit: f64) -> f64 {
+    median_and_range(values, per_unit).0
+}
+
+/// [`channel_median`], and the lowest and highest finite `x / per_unit`.
+fn median_and_range(values: &impl Samples, per_unit: f64) -> (f64, [f64; 2]) {
+    let digits = 1usize << DIGIT_BITS;
+    let mut counts = vec![vec![0usize; digits]; 2];
+    let all = 0..values.len();
+    let mut range = [u64::MAX, 0];
+    let mut count_digits = |counts: &mut [Vec<usize>], prefixes: &[u64], shift: u32| {
+        for c in counts.iter_mut() {
+            c.fill(0);
+        }
+        let high = if shift + DIGIT_BITS == 64 {
+            0
+        } else {
+            !0u64 << (shift + DIGIT_BITS)
+        };
+        values.chunks(all.clone(), &mut |run| {
+            for &v in run {
+                let x = v / per_unit;
+                if x.is_finite() {
+                    let k = order_key(x);
+                    range = [range[0].min(k), range[1].max(k)];
+                    for (c, &prefix) in counts.iter_mut().zip(prefixes) {
+                        if k & high == prefix {
+                            c[((k >> shift) as usize) & (digits - 1)] += 1;
+                        }
+                    }
+                }
+            }
+        });
+    };
+    let first_shift = 64 - DIGIT_BITS;
+    count_digits(&mut counts[..1], &[0], first_shift);
+    let n: usize = counts[0].iter().sum();
+    if n == 0 {
+        return (f64::NAN, [f64::NAN; 2]);
+    }
+    let mid = n / 2;
+    let mut ranks = if n % 2 == 1 { vec![mid] } else { vec![mid - 1, mid] };
+    let mut prefixes = vec![0u64; ranks.len()];
+    // the first pass's counts serve both ranks
+    let first = counts[0].clone();
+    counts[1].copy_from_slice(&first);
+    let mut shift = first_shift;
+    loop {
+        for (i, (rank, prefix)) in ranks.iter_mut().zip(prefixes.iter_mut()).enumerate() {
+            let mut d = 0;
+            while *rank >= counts[i][d] {
+                *rank -= counts[i][d];
+                d += 1;
+            }
+            *prefix |= (d as u64) << shift;
+        }
+        if shift == 0 {
+            break;
+        }
+        shift -= DIGIT_BITS;
+        count_digits(&mut counts[..prefixes.len()], &prefixes, shift);
+    }
+    let median = match prefixes[..] {
+        [m] => from_order_key(m),
+        [below, m] => 0.5 * (from_order_key(below) + from_order_key(m)),
+        _ => unreachable!("one rank or two"),
+    };
+    (median, range.map(from_order_key))
+}
+
+/// A channel in physical units less its zero, times a gain,
+/// `gain (x / per_unit - zero)`, computed as it is read.
+#[derive(Debug)]
+pub struct Zeroed<'a, S> {
+    raw: &'a S,
+    per_unit: f64,
+    zero: f64,
+    gain: f64,
+}
+
+impl<S> Clone for Zeroed<'_, S> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<S> Copy for Zeroed<'_, S> {}
+
+impl<S: Samples> Samples for Zeroed<'_, S> {
+    fn len(&self) -> usize {
+        self.raw.len()
+    }
+
+    fn get(&self, k: usize) -> f64 {
+        self.gain * (self.raw.get(k) / self.per_unit - self.zero)
+    }
+
+    fn chunks(&self, range: std::ops::Range<usize>, f: &mut dyn FnMut(&[f64])) {
+        let mut out = Vec::new();
+        self.raw.chunks(range, &mut |run| {
+            out.clear();
+            out.extend(run.iter().map(|v| self.gain * (v / self.per_unit - self.zero)));
+            f(&out);
+        });
+    }
+}
+
 /// The channel's samples in physical units less their median, times
 /// `gain`: `gain (x / per_unit - median)`.
-pub fn zeroed(series: &Series, per_unit: f64, gain: f64) -> Result<Series, Dead> {
-    let zero = median(series.values.iter().map(|v| v / per_unit));
+pub fn zeroed<S: Samples>(
+    series: &Series<S>,
+    per_unit: f64,
+    gain: f64,
+) -> Result<Series<Zeroed<'_, S>>, Dead> {
+    let (zero, [lowest, highest]) = median_and_range(&series.values, per_unit);
     if zero.is_nan() {
         return Err(Dead::NoSamples);
     }
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    let values = series
-        .values
-        .iter()
-        .map(|v| {
-            let y = gain * (v / per_unit - zero);
-            if y.is_finite() {
+    let values = Zeroed {
+        raw: &series.values,
+        per_unit,
+        zero,
+        gain,
+    };
+    // a positive gain keeps the order, so the extremes of the finite
+    // values are those of the lowest and highest samples if both are
+    // finite; else they are sought
+    let ends = [lowest, highest].map(|x| gain * (x - zero));
+    let [mut lo, mut hi] = ends;
+    if !(gain > 0.0 && ends.iter().all(|y| y.is_finite())) {
+        (lo, hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        values.chunks(0..values.len(), &mut |run| {
+            for &y in run.iter().filter(|y| y.is_finite()) {
                 lo = lo.min(y);
                 hi = hi.max(y);
             }
-            y
-        })
-        .collect();
+        });
+    }
     if hi <= lo {
         return Err(Dead::Constant);
     }
@@ -98,52 +232,196 @@ pub fn zeroed(series: &Series, per_unit: f64, gain: f64) -> Result<Series, Dead>
 /// the rail's ringing, which moves the whole neighbourhood, is kept).
 const SPIKE_DEVIATIONS: f64 = 6.0;
 
-/// Replace each sample further than `threshold`, and than
-/// [`SPIKE_DEVIATIONS`] median absolute deviations, from the median of the
-/// five samples about it by that median (a Hampel filter); returns how
-/// many were replaced.
-pub fn despike(values: &mut [f64], threshold: f64) -> usize {
-    if values.len() < 5 {
-        return 0;
+/// What the middle sample of five, `x = w[2]`, becomes in the spike
+/// filter: their median if `x` lies further than `threshold`, and than
+/// [`SPIKE_DEVIATIONS`] median absolute deviations, from it (a Hampel
+/// filter on the samples as they were); `None` if it stays. The first and
+/// last two samples of a signal stay.
+#[inline]
+pub fn despiked(w: &[f64], threshold: f64) -> Option<f64> {
+    // the median of five lies within `threshold` of a sample that is
+    // within it of both neighbours (three of the five are then above
+    // `x - threshold` and three below `x + threshold`)
+    let (before, x, after) = (w[1], w[2], w[3]);
+    if (x - before).abs() <= threshold && (x - after).abs() <= threshold {
+        return None;
     }
-    let original = values.to_vec();
-    let mut replaced = 0;
-    for i in 2..values.len() - 2 {
-        // the median of five lies within `threshold` of a sample that is
-        // within it of both neighbours (three of the five are then above
-        // `x - threshold` and three below `x + threshold`)
-        let x = original[i];
-        if (x - original[i - 1]).abs() <= threshold && (x - original[i + 1]).abs() <= threshold {
-            continue;
+    hampel(w, threshold)
+}
+
+/// [`despiked`] for a sample that stands out from a neighbour.
+#[inline(never)]
+fn hampel(w: &[f64], threshold: f64) -> Option<f64> {
+    let x = w[2];
+    let mut w = [w[0], w[1], x, w[3], w[4]];
+    if w.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    w.sort_unstable_by(f64::total_cmp);
+    let m = w[2];
+    let mut dev = w.map(|x| (x - m).abs());
+    dev.sort_unstable_by(f64::total_cmp);
+    let off = (x - m).abs();
+    (off > threshold && off > SPIKE_DEVIATIONS * dev[2]).then_some(m)
+}
+
+/// The rail's inertia added back to a load: the rail's mass between the
+/// gauges (kg) and the acceleration in the crib (m/s^2, up positive).
+#[derive(Clone, Debug)]
+pub struct Inertia<A> {
+    accel: Series<A>,
+    mass: f64,
+}
+
+/// Pages of a load signal kept computed (most recently used first): a
+/// passage's search looks back to its start.
+const LOAD_PAGES: usize = 2;
+
+/// A crib's load, computed as it is read, a page ([`PAGE`] samples) at a
+/// time: the zeroed and calibrated signal, each spike replaced
+/// ([`despiked`]), less the rail's inertia if compensated
+/// ([`LoadSignal::compensated`]).
+#[derive(Clone, Debug)]
+pub struct LoadSignal<Z, A> {
+    signal: Z,
+    spike_threshold: f64,
+    start_s: f64,
+    rate_hz: f64,
+    inertia: Option<Inertia<A>>,
+    pages: RefCell<LoadPages>,
+}
+
+/// The pages of a [`LoadSignal`] computed so far: those kept (most
+/// recently used first) and how many spikes each page had.
+#[derive(Clone, Debug, Default)]
+struct LoadPages {
+    kept: Vec<(usize, Vec<f64>)>,
+    spikes: Vec<Option<usize>>,
+}
+
+impl<Z: Samples, A: Samples> Samples for LoadSignal<Z, A> {
+    fn len(&self) -> usize {
+        self.signal.len()
+    }
+
+    fn get(&self, k: usize) -> f64 {
+        let p = k / PAGE;
+        let mut pages = self.pages.borrow_mut();
+        let kept = &mut pages.kept;
+        match kept.iter().position(|(q, _)| *q == p) {
+            Some(0) => {}
+            Some(i) => {
+                let hit = kept.remove(i);
+                kept.insert(0, hit);
+            }
+            None => {
+                let mut page = match kept.len() {
+                    LOAD_PAGES => kept.pop().expect("full").1,
+                    _ => Vec::new(),
+                };
+                let spikes = self.compute_page(p, &mut page);
+                kept.insert(0, (p, page));
+                pages.spikes[p] = Some(spikes);
+            }
         }
-        let mut w = [
-            original[i - 2],
-            original[i - 1],
-            original[i],
-            original[i + 1],
-            original[i + 2],
-        ];
-        if w.iter().any(|x| !x.is_finite()) {
-            continue;
-        }
-        w.sort_unstable_by(f64::total_cmp);
-        let m = w[2];
-        let mut dev = w.map(|x| (x - m).abs());
-        dev.sort_unstable_by(f64::total_cmp);
-        let off = (original[i] - m).abs();
-        if off > threshold && off > SPIKE_DEVIATIONS * dev[2] {
-            values[i] = w[2];
-            replaced += 1;
+        pages.kept[0].1[k % PAGE]
+    }
+}
+
+impl<Z: Samples, A: Samples> LoadSignal<Z, A> {
+    /// `signal` (N) with its spikes replaced.
+    pub fn new(signal: Z, start_s: f64, rate_hz: f64, spike_threshold: f64) -> Self {
+        let len = signal.len();
+        Self {
+            signal,
+            spike_threshold,
+            start_s,
+            rate_hz,
+            inertia: None,
+            pages: RefCell::new(LoadPages {
+                kept: Vec::new(),
+                spikes: vec![None; len.div_ceil(PAGE)],
+            }),
         }
     }
-    replaced
+
+    /// The load compensated for the inertia of the rail between the
+    /// gauges, `F + m a` at each sample: `m` the rail's mass between them
+    /// (kg), `a` the acceleration measured in the crib (m/s^2, down
+    /// positive once negated: the accelerometer reads up positive),
+    /// interpolated to the load's instants. The circuit reads the
+    /// shear-force jump across the rail between its gauges, which is the
+    /// contact force less the force that accelerates that rail:
+    /// `Q_2 - Q_1 = P - m u''` (`u` down), so a sharp impact, which
+    /// accelerates the rail at thousands of m/s^2, reads low.
+    pub fn compensated(self, accel: Series<A>, mass: f64) -> Self {
+        let mut pages = self.pages.into_inner();
+        pages.kept.clear();
+        Self {
+            inertia: Some(Inertia { accel, mass }),
+            pages: RefCell::new(pages),
+            ..self
+        }
+    }
+
+    /// Page `p` of the load into `out`; returns how many of its samples
+    /// the spike filter replaced.
+    fn compute_page(&self, p: usize, out: &mut Vec<f64>) -> usize {
+        let n = self.len();
+        let (first, end) = (p * PAGE, ((p + 1) * PAGE).min(n));
+        // the page and the two samples either side that its filter reads
+        let from = first.saturating_sub(2);
+        let mut signal = Vec::with_capacity(end + 2 - from);
+        self.signal
+            .chunks(from..(end + 2).min(n), &mut |run| signal.extend_from_slice(run));
+        out.clear();
+        let mut replaced = 0;
+        for k in first..end {
+            let local = k - from;
+            let spike = (k >= 2 && k + 2 < n)
+                .then(|| despiked(&signal[local - 2..local + 3], self.spike_threshold))
+                .flatten();
+            let x = match spike {
+                Some(m) => {
+                    replaced += 1;
+                    m
+                }
+                None => signal[local],
+            };
+            out.push(match &self.inertia {
+                Some(i) => x - i.mass * sample_at(&i.accel, self.start_s + k as f64 / self.rate_hz),
+                None => x,
+            });
+        }
+        replaced
+    }
+
+    /// How many samples the spike filter replaces (counted on the pages
+    /// computed so far, and on the others now).
+    pub fn spikes(&self) -> usize {
+        let mut page = Vec::new();
+        let counted = self.pages.borrow().spikes.clone();
+        counted
+            .iter()
+            .enumerate()
+            .map(|(p, n)| n.unwrap_or_else(|| self.compute_page(p, &mut page)))
+            .sum()
+    }
 }
 
 /// A crib's load signal: zeroed, calibrated and despiked.
-pub fn load(series: &Series, per_unit: f64, constant: f64, spike_threshold: f64) -> Result<Load, Dead> {
-    let mut series = zeroed(series, per_unit, constant)?;
-    let despiked = despike(&mut series.values, spike_threshold);
-    Ok(Load { series, despiked })
+pub fn load<S: Samples>(
+    series: &Series<S>,
+    per_unit: f64,
+    constant: f64,
+    spike_threshold: f64,
+) -> Result<CribLoad<'_, S>, Dead> {
+    let signal = zeroed(series, per_unit, constant)?;
+    Ok(Series {
+        start_s: series.start_s,
+        rate_hz: series.rate_hz,
+        values: LoadSignal::new(signal.values, series.start_s, series.rate_hz, spike_threshold),
+    })
 }
 
 /// A wheel's passage over a crib: its samples `[first, end)` and the time
@@ -167,55 +445,61 @@ pub struct Rejected {
     pub cut: usize,
 }
 
-/// The load compensated for the inertia of the rail between the gauges,
-/// `F + m a` at each sample: `m` the rail's mass between them (kg), `a` the
-/// acceleration measured in the crib (m/s^2, down positive once negated:
-/// the accelerometer reads up positive), interpolated to the load's
-/// instants. The circuit reads the shear-force jump across the rail
-/// between its gauges, which is the contact force less the force that
-/// accelerates that rail: `Q_2 - Q_1 = P - m u''` (`u` down), so a sharp
-/// impact, which accelerates the rail at thousands of m/s^2, reads low.
-pub fn compensate_inertia(load: &mut Series, accel: &Series, mass: f64) {
-    for k in 0..load.values.len() {
-        load.values[k] -= mass * sample_at(accel, load.time(k));
-    }
-}
-
 /// `series` at time `t` by linear interpolation (`NaN` outside it).
-fn sample_at(series: &Series, t: f64) -> f64 {
+fn sample_at(series: &Series<impl Samples>, t: f64) -> f64 {
     let f = (t - series.start_s) * series.rate_hz;
     let i = f.floor();
-    if !(i >= 0.0 && (i as usize) < series.values.len()) {
+    let n = series.values.len();
+    if !(i >= 0.0 && (i as usize) < n) {
         return f64::NAN;
     }
     let i = i as usize;
-    let Some(&next) = series.values.get(i + 1) else {
-        return if f == i as f64 { series.values[i] } else { f64::NAN };
-    };
+    let here = series.values.get(i);
+    if i + 1 >= n {
+        return if f == i as f64 { here } else { f64::NAN };
+    }
     let w = f - i as f64;
-    series.values[i] * (1.0 - w) + next * w
+    here * (1.0 - w) + series.values.get(i + 1) * w
+}
+
+/// Whether a sample is at or above `off` (or missing): the wheel is still
+/// between the gauges.
+fn holds(x: f64, off: f64) -> bool {
+    x.is_nan() || x >= off
 }
 
 /// The passages in `load` by hysteresis between `on` and `off`, each at
 /// least `min_s` long, each running on through drops below `off` that end
 /// above `on` within `max_flight_s` between two runs at least `min_s` long.
-pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64) -> (Vec<Passage>, Rejected) {
+pub fn passages(
+    load: &Series<impl Samples>,
+    on: f64,
+    off: f64,
+    min_s: f64,
+    max_flight_s: f64,
+) -> (Vec<Passage>, Rejected) {
     let v = &load.values;
+    let n = v.len();
     let flight = (max_flight_s * load.rate_hz).floor() as usize;
     let least = (min_s * load.rate_hz).ceil() as usize;
     let mut out = Vec::new();
     let mut rejected = Rejected::default();
     let mut k = 0;
-    while k < v.len() {
-        if v[k].is_nan() || v[k] <= on {
+    while k < n {
+        let x = v.get(k);
+        if x.is_nan() || x <= on {
             k += 1;
             continue;
         }
         let first = k;
-        let mut cut = first == 0 || !v[first - 1].is_finite();
+        let mut cut = first == 0 || !v.get(first - 1).is_finite();
         loop {
-            while k < v.len() && (v[k].is_nan() || v[k] >= off) {
-                cut |= !v[k].is_finite();
+            while k < n {
+                let x = v.get(k);
+                if !holds(x, off) {
+                    break;
+                }
+                cut |= !x.is_finite();
                 k += 1;
             }
             // a flight parts two wheel-long runs; the rail's ringing after
@@ -223,13 +507,16 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
             if k - first < least {
                 break;
             }
-            let landing = (k..(k + flight + 1).min(v.len())).find(|&i| v[i].is_nan() || v[i] > on);
+            let landing = (k..(k + flight + 1).min(n)).find(|&i| {
+                let x = v.get(i);
+                x.is_nan() || x > on
+            });
             match landing {
-                Some(i) if v[i].is_finite() && run_above(v, i, off) >= least => k = i,
+                Some(i) if v.get(i).is_finite() && holds_for(v, i, off, least) => k = i,
                 _ => break,
             }
         }
-        cut |= k == v.len();
+        cut |= k == n;
         let end = k;
         if cut {
             rejected.cut += 1;
@@ -242,22 +529,30 @@ pub fn passages(load: &Series, on: f64, off: f64, min_s: f64, max_flight_s: f64)
     (out, rejected)
 }
 
-/// How many samples from `i` on stay at or above `off` (or are missing).
-fn run_above(v: &[f64], i: usize, off: f64) -> usize {
-    v[i..].iter().take_while(|x| x.is_nan() || **x >= off).count()
+/// Whether the `least` samples from `i` on stay at or above `off` (or
+/// are missing).
+fn holds_for(v: &impl Samples, i: usize, off: f64, least: usize) -> bool {
+    (i..v.len())
+        .take(least)
+        .take_while(|&j| holds(v.get(j), off))
+        .count()
+        >= least
 }
 
 /// The passage `[first, end)` timed at the midpoint of its half-plateau
 /// crossings.
-fn centre(load: &Series, first: usize, end: usize) -> Passage {
+fn centre(load: &Series<impl Samples>, first: usize, end: usize) -> Passage {
     let v = &load.values;
-    let half = 0.5 * median(v[first..end].iter().copied());
+    let half = 0.5 * median((first..end).map(|i| v.get(i)));
     let lo = first.saturating_sub(1);
     let hi = (end + 1).min(v.len());
-    let up = (lo + 1..hi).find(|&i| v[i] >= half && v[i - 1] < half);
-    let down = (lo..hi - 1).rev().find(|&i| v[i] >= half && v[i + 1] < half);
+    let up = (lo + 1..hi).find(|&i| v.get(i) >= half && v.get(i - 1) < half);
+    let down = (lo..hi - 1)
+        .rev()
+        .find(|&i| v.get(i) >= half && v.get(i + 1) < half);
     let crossing = |i: usize, j: usize| {
-        let f = (half - v[i]) / (v[j] - v[i]);
+        let (vi, vj) = (v.get(i), v.get(j));
+        let f = (half - vi) / (vj - vi);
         load.time(i) + f * (j as f64 - i as f64) / load.rate_hz
     };
     let (t_up, t_down) = match (up, down) {
@@ -363,18 +658,27 @@ mod tests {
         // a 20 kg rail accelerating up at 1000 m/s^2 takes 20 kN off the
         // reading; the accelerometer's samples fall half-way between the
         // load's
-        let mut load = series(vec![10e3; 4]);
         let accel = Series {
             start_s: -0.0005,
             rate_hz: 1000.0,
             values: vec![0.0, -2000.0, 0.0, 0.0, 1000.0],
         };
-        compensate_inertia(&mut load, &accel, 20.0);
-        assert_eq!(load.values[..3], [30e3, 30e3, 10e3]);
-        assert_eq!(load.values[3], 0.0);
-        let mut outside = series(vec![1.0; 2]);
-        compensate_inertia(&mut outside, &series(vec![0.0]), 1.0);
-        assert!(outside.values[0] == 1.0 && outside.values[1].is_nan());
+        let load = LoadSignal::new(vec![10e3; 4], 0.0, 1000.0, f64::INFINITY).compensated(accel, 20.0);
+        assert_eq!(read(&load)[..], [30e3, 30e3, 10e3, 0.0]);
+        let outside =
+            LoadSignal::new(vec![1.0; 2], 0.0, 1000.0, f64::INFINITY).compensated(series(vec![0.0]), 1.0);
+        assert!(outside.get(0) == 1.0 && outside.get(1).is_nan());
+    }
+
+    /// Every sample of a load signal.
+    fn read(load: &impl Samples) -> Vec<f64> {
+        (0..load.len()).map(|k| load.get(k)).collect()
+    }
+
+    /// `v` through the spike filter, and how many samples it replaced.
+    fn despike(v: Vec<f64>, threshold: f64) -> (Vec<f64>, usize) {
+        let load: LoadSignal<_, Vec<f64>> = LoadSignal::new(v, 0.0, 1000.0, threshold);
+        (read(&load), load.spikes())
     }
 
     #[test]
@@ -385,26 +689,24 @@ mod tests {
             *x = 100.0 * (1.0 - ((i as f64 - 17.0) / 6.0).powi(2));
         }
         let broad = v[17];
-        assert_eq!(despike(&mut v, 300.0), 1);
+        let (v, replaced) = despike(v, 300.0);
+        assert_eq!(replaced, 1);
         assert_eq!(v[5], 0.0);
         assert_eq!(v[17], broad);
         // two samples of a glitch go too
         let mut v = vec![1.0; 12];
         v[6] = 300.0;
         v[7] = 310.0;
-        assert_eq!(despike(&mut v, 50.0), 2);
-        assert_eq!(v, vec![1.0; 12]);
+        assert_eq!(despike(v, 50.0), (vec![1.0; 12], 2));
     }
 
     #[test]
     fn ringing_is_not_a_spike() {
         // a 2 kHz oscillation sampled at 10 kHz, 130 kN peak to peak
-        let mut v: Vec<f64> = (0..40)
+        let v: Vec<f64> = (0..40)
             .map(|i| 65.0 * (2.0 * std::f64::consts::PI * i as f64 / 5.0).sin())
             .collect();
-        let before = v.clone();
-        assert_eq!(despike(&mut v, 50.0), 0);
-        assert_eq!(v, before);
+        assert_eq!(despike(v.clone(), 50.0), (v, 0));
     }
 
     #[test]
@@ -416,6 +718,60 @@ mod tests {
         assert_eq!(
             zeroed(&series(vec![f64::NAN; 10]), 1.0, 1.0).unwrap_err(),
             Dead::NoSamples
+        );
+    }
+
+    /// The channel's median, selected digit by digit, is the sorted
+    /// median bit for bit: odd and even counts, ties, signed zeros,
+    /// infinities and `NaN`s left out, values of every sign and scale, and
+    /// a channel paged out to a scratch file.
+    #[test]
+    fn a_channel_s_median_is_the_median_of_its_values() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut cases: Vec<Vec<f64>> = vec![
+            vec![3.0, 1.0, 2.0],
+            vec![4.0, 1.0, 3.0, 2.0, f64::NAN],
+            vec![f64::NAN, f64::INFINITY],
+            vec![-0.0, 0.0, 0.0, -0.0],
+            vec![0.0, -0.0],
+            vec![-1e-300, 1e300, -5.0, f64::NEG_INFINITY, 7.0, 7.0],
+            vec![2.0; 9],
+        ];
+        for len in [1, 2, 101, 1000, 40_001] {
+            // noise about an offset, with a share of large loads
+            let v = (0..len)
+                .map(|_| {
+                    let r = next();
+                    let noise = (r % 2001) as f64 * 1e-9 - 1e-6;
+                    if r % 7 == 0 { 3e-4 + noise } else { 2.5e-5 + noise }
+                })
+                .collect();
+            cases.push(v);
+            cases.push((0..len).map(|_| f64::from_bits(next())).collect());
+        }
+        for v in cases {
+            for per_unit in [1.0, 2.0e3, -0.5] {
+                let sorted = median(v.iter().map(|x| x / per_unit));
+                let selected = channel_median(&v, per_unit);
+                assert_eq!(selected.to_bits(), sorted.to_bits(), "{per_unit}: {v:?}");
+            }
+        }
+        let v: Vec<f64> = (0..3 * crate::samples::PAGE + 11)
+            .map(|_| (next() % 1000) as f64)
+            .collect();
+        let scratch = crate::samples::Scratch::create().unwrap();
+        let mut paged = crate::samples::PagedWriter::new(scratch);
+        crate::samples::SampleSink::extend_from_slice(&mut paged, &v);
+        let paged = crate::samples::SampleSink::finish(paged);
+        assert_eq!(
+            channel_median(&paged, 3.0).to_bits(),
+            median(v.iter().map(|x| x / 3.0)).to_bits()
         );
     }
 }

@@ -52,17 +52,20 @@ pub fn config(path: Option<&Path>) -> Result<Config> {
 /// A recording read for the detector: its channels and the detector's
 /// report of them.
 struct Detected {
-    recording: detector::Recording,
+    recording: detector::Recording<detector::samples::Paged>,
     report: Report,
 }
 
 /// The detector's report of the recording at `path`, read in one streaming
-/// pass.
+/// pass, its channels paged out to a scratch file (memory that does not
+/// grow with the recording).
 fn detected(path: &Path, config: &Config) -> Result<Detected> {
     let name = path.display().to_string();
-    let recording = detector::read_mcap_file(path, &name).map_err(|e| super::input_error(e.to_string()))?;
+    let input = |e: detector::ReadError| super::input_error(e.to_string());
+    let recording = detector::read_mcap_file_paged(path, &name).map_err(input)?;
     let report =
         detector::detect(&recording, config).map_err(|e| super::input_error(format!("{name}: {e}")))?;
+    detector::reader::scratch_error(&recording, &name).map_err(input)?;
     Ok(Detected { recording, report })
 }
 
