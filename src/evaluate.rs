@@ -22,8 +22,11 @@
 //!
 //! The truth comes from a recording's truth topics ([`read_truth`], in one
 //! streaming pass), or from a run kept in memory ([`TruthMemory`], for
-//! sweeps); either holds what the recording's [`TruthRecord`] keeps: by
-//! default the wheels near the site, at every step.
+//! sweeps); either gives what the recording's [`TruthRecord`] keeps (by
+//! default the wheels near the site, at every step), and the evaluation
+//! reduces it as it comes, sample by sample, to a few numbers a wheel
+//! ([`Truth`], built for the report): its memory does not grow with the
+//! recording's length.
 
 use crate::instrument::DaqSamples;
 use crate::record::Sink;
@@ -42,42 +45,233 @@ pub struct EvaluateError {
     pub what: String,
 }
 
-/// A wheel's truth where it was recorded: the instants, and at each its
-/// contact force and contact position.
-#[derive(Clone, Debug, Default)]
-pub struct WheelTruth {
-    pub time: Vec<f64>,
-    pub force: Vec<f64>,
-    pub x: Vec<f64>,
+/// One instant of a wheel's truth: the time, its contact force and its
+/// contact position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TruthSample {
+    pub t: f64,
+    pub force: f64,
+    pub x: f64,
 }
 
-impl WheelTruth {
-    /// Whether `t` lies within the instants it was recorded at.
-    fn covers(&self, t: f64) -> bool {
-        self.time.first().is_some_and(|&a| a <= t) && self.time.last().is_some_and(|&b| t <= b)
+/// A simulated wheel's truth reduced, a sample at a time in time order, to
+/// what the evaluation scores: its first and last positions, its true peak
+/// on the instrumented stretch and in each of its rail's crib windows, and
+/// (through [`RailTruth::meet`]) where it was at each detected wheel's
+/// time.
+#[derive(Clone, Debug)]
+struct WheelTruth {
+    first_x: f64,
+    last: TruthSample,
+    site_peak: f64,
+    window_peaks: Vec<f64>,
+    /// The first of the rail's detected wheels (by time) not yet passed.
+    next_detected: usize,
+}
+
+/// A detected wheel as its rail's truth is scored for it.
+#[derive(Clone, Debug)]
+struct Detected {
+    time_s: f64,
+    /// Its readings' windows, as indices into [`RailTruth::windows`].
+    windows: Vec<usize>,
+    /// The simulated wheel nearest the reference point at its time, within
+    /// [`MATCH_M`], and how near.
+    nearest: Option<(f64, String)>,
+}
+
+/// One rail's truth as the evaluation holds it: per simulated wheel (named
+/// as on the truth topics) what it scores, and the static loads. It holds
+/// a few numbers a wheel, never the series.
+#[derive(Clone, Debug)]
+struct RailTruth {
+    /// The instrumented stretch: from the rail's first gauge to its last.
+    zone: [f64; 2],
+    /// The distinct crib windows the report read the rail's wheels in.
+    windows: Vec<[f64; 2]>,
+    /// The rail's detected wheels, by time.
+    detected: Vec<Detected>,
+    wheels: BTreeMap<String, WheelTruth>,
+    static_load: BTreeMap<String, f64>,
+}
+
+/// Whether `x` lies between `a` and `b`.
+fn inside([a, b]: [f64; 2], x: f64) -> bool {
+    (a.min(b)..=a.max(b)).contains(&x)
+}
+
+/// The position between samples `a` and `b` at time `t` (linear).
+fn position_at(a: TruthSample, b: TruthSample, t: f64) -> f64 {
+    let f = (t - a.t) / (b.t - a.t);
+    a.x + f * (b.x - a.x)
+}
+
+impl RailTruth {
+    fn new(zone: [f64; 2]) -> Self {
+        Self {
+            zone,
+            windows: Vec::new(),
+            detected: Vec::new(),
+            wheels: BTreeMap::new(),
+            static_load: BTreeMap::new(),
+        }
     }
 
-    /// Cut to the instants it has both values for (a recording cut between
-    /// a step's force and position messages has one more of one).
-    fn cut_to_common_instants(&mut self) {
-        let n = self.time.len().min(self.force.len()).min(self.x.len());
-        self.time.truncate(n);
-        self.force.truncate(n);
-        self.x.truncate(n);
+    /// Take in the detected wheel `w`, the next by time.
+    fn detect(&mut self, w: &WheelReading) {
+        let mut windows = Vec::new();
+        for reading in &w.readings {
+            let window = reading.window_m;
+            let k = match self.windows.iter().position(|v| *v == window) {
+                Some(k) => k,
+                None => {
+                    self.windows.push(window);
+                    self.windows.len() - 1
+                }
+            };
+            windows.push(k);
+        }
+        self.detected.push(Detected {
+            time_s: w.time_s,
+            windows,
+            nearest: None,
+        });
+    }
+
+    /// Take in a sample of `wheel`'s truth, the next in its time order.
+    fn add(&mut self, wheel: &str, s: TruthSample, reference: f64) {
+        let Self {
+            zone,
+            windows,
+            detected,
+            wheels,
+            ..
+        } = self;
+        let (w, previous) = match wheels.get_mut(wheel) {
+            Some(w) => {
+                let previous = w.last;
+                w.last = s;
+                (w, Some(previous))
+            }
+            None => {
+                let w = WheelTruth {
+                    first_x: s.x,
+                    last: s,
+                    site_peak: f64::NAN,
+                    window_peaks: vec![f64::NAN; windows.len()],
+                    next_detected: detected.partition_point(|d| d.time_s < s.t),
+                };
+                (wheels.entry(wheel.to_string()).or_insert(w), None)
+            }
+        };
+        while let Some(d) = detected.get_mut(w.next_detected).filter(|d| d.time_s <= s.t) {
+            let x = previous.map_or(s.x, |p| position_at(p, s, d.time_s));
+            Self::meet(d, wheel, (x - reference).abs());
+            w.next_detected += 1;
+        }
+        if inside(*zone, s.x) {
+            w.site_peak = w.site_peak.max(s.force);
+        }
+        for (peak, window) in w.window_peaks.iter_mut().zip(windows.iter()) {
+            if inside(*window, s.x) {
+                *peak = peak.max(s.force);
+            }
+        }
+    }
+
+    /// `wheel` was `distance` from the reference point at `d`'s time: the
+    /// nearest within [`MATCH_M`] is `d`'s, the first by name of equals.
+    fn meet(d: &mut Detected, wheel: &str, distance: f64) {
+        let nearer = distance < MATCH_M
+            && match &d.nearest {
+                None => true,
+                Some((best, name)) => distance < *best || (distance == *best && wheel < name.as_str()),
+            };
+        if nearer {
+            d.nearest = Some((distance, wheel.to_string()));
+        }
+    }
+
+    /// The largest true force of `wheel` while inside any of the windows
+    /// `d` was read in.
+    fn windows_peak(&self, wheel: &str, d: &Detected) -> f64 {
+        let Some(w) = self.wheels.get(wheel) else {
+            return f64::NAN;
+        };
+        d.windows
+            .iter()
+            .map(|&k| w.window_peaks[k])
+            .fold(f64::NAN, f64::max)
     }
 }
 
-/// One rail's truth: per wheel (named as on the truth topics) its series,
-/// and its static load.
-#[derive(Clone, Debug, Default)]
-pub struct RailTruth {
-    pub wheels: BTreeMap<String, WheelTruth>,
-    /// Static loads from the `wheels` metadata (N).
-    pub static_load: BTreeMap<String, f64>,
+/// The truth of a pass as the evaluation scores it, per rail: built for a
+/// report ([`Truth::new`]), fed the truth's samples wheel by wheel in time
+/// order ([`Truth::add`], from [`read_truth`] or [`TruthMemory`]) and the
+/// static loads. It holds a few numbers a wheel, so its memory does not
+/// grow with the length of the recording.
+#[derive(Clone, Debug)]
+pub struct Truth {
+    reference: f64,
+    rails: BTreeMap<Rail, RailTruth>,
+    /// Each of the report's wheels' place in its rail's `detected`.
+    slots: Vec<usize>,
 }
 
-/// The truth of a recording, per rail.
-pub type Truth = BTreeMap<Rail, RailTruth>;
+impl Truth {
+    /// The truth to be gathered for `report`, the detector's reading of
+    /// `recording`.
+    pub fn new<S>(recording: &Recording<S>, report: &Report) -> Self {
+        let mut rails: BTreeMap<Rail, RailTruth> = Rail::BOTH
+            .into_iter()
+            .map(|rail| (rail, RailTruth::new(instrumented_zone(recording, rail))))
+            .collect();
+        let mut order: Vec<usize> = (0..report.wheels.len()).collect();
+        order.sort_by(|&a, &b| report.wheels[a].time_s.total_cmp(&report.wheels[b].time_s));
+        let mut slots = vec![0; report.wheels.len()];
+        for k in order {
+            let w = &report.wheels[k];
+            let rail = rails.get_mut(&w.side).expect("both rails");
+            slots[k] = rail.detected.len();
+            rail.detect(w);
+        }
+        Self {
+            reference: report.train.reference_m,
+            rails,
+            slots,
+        }
+    }
+
+    /// Take in a sample of `wheel`'s truth on `rail`, the next in its time
+    /// order.
+    pub fn add(&mut self, rail: Rail, wheel: &str, s: TruthSample) {
+        let reference = self.reference;
+        self.rails
+            .get_mut(&rail)
+            .expect("both rails")
+            .add(wheel, s, reference);
+    }
+
+    /// Set `wheel`'s static load on `rail` (N).
+    pub fn set_static_load(&mut self, rail: Rail, wheel: &str, load: f64) {
+        let r = self.rails.get_mut(&rail).expect("both rails");
+        r.static_load.insert(wheel.to_string(), load);
+    }
+
+    /// `wheel`'s true peak while it was on the instrumented stretch of
+    /// `rail` (NaN if it was never recorded there).
+    pub fn site_peak(&self, rail: Rail, wheel: &str) -> f64 {
+        self.rails[&rail]
+            .wheels
+            .get(wheel)
+            .map_or(f64::NAN, |w| w.site_peak)
+    }
+
+    /// `wheel`'s static load on `rail`, if known.
+    pub fn static_load(&self, rail: Rail, wheel: &str) -> Option<f64> {
+        self.rails[&rail].static_load.get(wheel).copied()
+    }
+}
 
 /// One message of a truth topic the evaluation reads: its rail, whether it
 /// is the contact force (else the contact positions), its time, and its
@@ -176,55 +370,109 @@ pub fn for_each_truth(
     Ok(read)
 }
 
-/// Read the truth topics and the wheels' static loads from the recording
-/// at `path` (named `file`), streaming. A damaged or truncated recording
-/// gives the truth that precedes the damage (every wheel cut to the
-/// instants it has both values for), and says so in the second value.
-pub fn read_truth(path: &std::path::Path, file: &str) -> Result<(Truth, Option<String>), EvaluateError> {
-    let (ends, source) = detector::reader::open(path, file).map_err(|e| EvaluateError {
+/// A rail's contact forces at one step, held until their positions come
+/// (a step's `contact_force` and `wheel_x` messages follow each other).
+#[derive(Default)]
+struct HeldForces {
+    t: Option<f64>,
+    names: Vec<String>,
+    forces: Vec<f64>,
+}
+
+impl HeldForces {
+    /// Hold the contact forces `m`; what is wrong if the forces held before
+    /// had no positions.
+    fn hold(&mut self, m: &TruthMessage) -> Option<String> {
+        let fault = self
+            .t
+            .map(|t| format!("the contact forces at {t} s have no positions"));
+        self.t = Some(m.t);
+        self.names.resize(m.values.len(), String::new());
+        for (held, (name, _)) in self.names.iter_mut().zip(&m.values) {
+            held.clear();
+            held.push_str(name);
+        }
+        self.forces.clear();
+        self.forces.extend(m.values.iter().map(|&(_, f)| f));
+        fault
+    }
+
+    /// Pair the positions `m` with the forces held, handing each wheel's
+    /// sample to `visit`; what is wrong if they are not the same step's.
+    fn pair(&mut self, m: &TruthMessage, mut visit: impl FnMut(&str, TruthSample)) -> Option<String> {
+        let same_wheels =
+            self.names.len() == m.values.len() && self.names.iter().zip(&m.values).all(|(a, (b, _))| a == b);
+        if self.t != Some(m.t) || !same_wheels {
+            return Some(format!(
+                "the wheel positions at {} s do not follow their step's contact forces",
+                m.t
+            ));
+        }
+        for ((name, &force), &(_, x)) in self.names.iter().zip(&self.forces).zip(&m.values) {
+            visit(name, TruthSample { t: m.t, force, x });
+        }
+        self.t = None;
+        None
+    }
+}
+
+/// What [`read_truth`] read besides the truth's samples.
+pub struct TruthFacts {
+    /// Each wheel's static load from the `wheels` metadata: rail, wheel
+    /// (named as on the truth topics), load (N).
+    pub static_loads: Vec<(Rail, String, f64)>,
+    /// What was lost to damage, if anything (`FILE: ...`).
+    pub damage: Option<String>,
+}
+
+/// Read the truth topics of the recording at `path` (named `file`) in one
+/// streaming pass, handing each wheel's samples to `visit` in time order
+/// (rail, wheel named as on the truth topics, sample): what is held is the
+/// visitor's, never the series. A damaged or truncated recording gives the
+/// truth that precedes the damage (each step with both its forces and its
+/// positions), and says so.
+pub fn read_truth(
+    path: &std::path::Path,
+    file: &str,
+    mut visit: impl FnMut(Rail, &str, TruthSample),
+) -> Result<TruthFacts, EvaluateError> {
+    let bad = |what: String| EvaluateError {
         file: file.into(),
-        what: e.what,
-    })?;
-    let mut truth: Truth = BTreeMap::new();
+        what,
+    };
+    let (ends, source) = detector::reader::open(path, file).map_err(|e| bad(e.what))?;
+    let mut held: BTreeMap<Rail, HeldForces> = BTreeMap::new();
+    let mut fault = None;
     let read = for_each_truth(source, &ends, file, |m| {
-        let wheels = &mut truth.entry(m.rail).or_default().wheels;
-        for (name, v) in m.values {
-            let w = wheels.entry(name.to_string()).or_default();
-            if m.force {
-                w.time.push(m.t);
-                w.force.push(v);
-            } else {
-                w.x.push(v);
-            }
+        let rail = m.rail;
+        let h = held.entry(rail).or_default();
+        let wrong = if m.force {
+            h.hold(&m)
+        } else {
+            h.pair(&m, |name, s| visit(rail, name, s))
+        };
+        if let Some(wrong) = wrong {
+            fault.get_or_insert(format!("/truth/{}: {wrong}", rail.name()));
         }
     })?;
     if !(read.any || read.declared) {
-        return Err(EvaluateError {
-            file: file.into(),
-            what: "has no /truth topics: nothing to evaluate against".into(),
-        });
+        return Err(bad("has no /truth topics: nothing to evaluate against".into()));
     }
-    if let Some(wheels) = &read.wheels {
-        static_loads(&mut truth, wheels);
-    }
-    for (rail, r) in truth.iter_mut() {
-        for (wheel, w) in r.wheels.iter_mut() {
-            if read.damage.is_some() {
-                w.cut_to_common_instants();
-            } else if w.x.len() != w.time.len() {
-                return Err(EvaluateError {
-                    file: file.into(),
-                    what: format!(
-                        "/truth/{}: wheel {wheel} has {} contact forces and {} positions",
-                        rail.name(),
-                        w.time.len(),
-                        w.x.len()
-                    ),
-                });
-            }
+    for (rail, h) in &held {
+        if let Some(t) = h.t {
+            fault.get_or_insert(format!(
+                "/truth/{}: the contact forces at {t} s have no positions",
+                rail.name()
+            ));
         }
     }
-    Ok((truth, read.damage))
+    if let (Some(fault), None) = (fault, &read.damage) {
+        return Err(bad(fault));
+    }
+    Ok(TruthFacts {
+        static_loads: read.wheels.as_ref().map_or_else(Vec::new, static_loads),
+        damage: read.damage,
+    })
 }
 
 /// Each rail's true contact force and contact position at every step of
@@ -233,8 +481,8 @@ pub fn read_truth(path: &std::path::Path, file: &str) -> Result<(Truth, Option<S
 #[derive(Clone, Debug)]
 pub struct TruthMemory {
     record: TruthRecord,
-    /// Per rail, per wheel (in the rail's order).
-    rails: Vec<Vec<WheelTruth>>,
+    /// Per rail, per wheel (in the rail's order), its samples.
+    rails: Vec<Vec<Vec<TruthSample>>>,
 }
 
 impl TruthMemory {
@@ -246,24 +494,21 @@ impl TruthMemory {
         }
     }
 
-    /// The truth as [`read_truth`] reads it from the recording of this
-    /// run: per rail and wheel (named as on the truth topics) the force
-    /// and position series, and the static loads.
-    pub fn truth(&self, setup: &Setup, extremes: &[Vec<WheelExtremes>]) -> Truth {
-        let mut truth = Truth::new();
-        for ((rail, wheels), ext) in setup.rails.iter().zip(&self.rails).zip(extremes) {
+    /// Hand this run's truth to `truth` as [`read_truth`] reads it from
+    /// the run's recording: each wheel's samples (named as on the truth
+    /// topics) and its static load.
+    pub fn feed(&self, setup: &Setup, extremes: &[Vec<WheelExtremes>], truth: &mut Truth) {
+        for (r, (rail, ext)) in setup.rails.iter().zip(extremes).enumerate() {
             let side = Rail::parse(rail.side.name()).expect("a rail is left or right");
-            let mut r = RailTruth::default();
-            for ((wheel, w), e) in rail.wheels.iter().zip(wheels).zip(ext) {
+            for (w, (wheel, e)) in rail.wheels.iter().zip(ext).enumerate() {
                 let name = wheel_field(&wheel.id);
-                if !w.time.is_empty() {
-                    r.wheels.insert(name.clone(), w.clone());
+                let samples = self.rails.get(r).and_then(|wheels| wheels.get(w));
+                for &s in samples.into_iter().flatten() {
+                    truth.add(side, &name, s);
                 }
-                r.static_load.insert(name, e.static_load);
+                truth.set_static_load(side, &name, e.static_load);
             }
-            truth.insert(side, r);
         }
-        truth
     }
 }
 
@@ -272,14 +517,13 @@ impl Sink for TruthMemory {
         self.rails.resize(rails.len().max(self.rails.len()), Vec::new());
         for (wheels, (_, block)) in self.rails.iter_mut().zip(rails) {
             let n = block.wheels;
-            wheels.resize(n.max(wheels.len()), WheelTruth::default());
+            wheels.resize(n.max(wheels.len()), Vec::new());
             for (k, &t) in block.times.iter().enumerate() {
-                for (w, truth) in wheels.iter_mut().enumerate().take(n) {
+                for (w, samples) in wheels.iter_mut().enumerate().take(n) {
                     let x = block.x[k * n + w];
                     if self.record.keeps_wheel_at(x) {
-                        truth.time.push(t);
-                        truth.force.push(block.contact[k * n + w]);
-                        truth.x.push(x);
+                        let force = block.contact[k * n + w];
+                        samples.push(TruthSample { t, force, x });
                     }
                 }
             }
@@ -302,22 +546,19 @@ fn truth_topic(topic: &str) -> Option<(Rail, bool)> {
 
 /// The wheels' static loads from the `wheels` metadata (`rail/wheel` ->
 /// JSON with `static_load_n`).
-fn static_loads(truth: &mut Truth, metadata: &BTreeMap<String, String>) {
-    for (key, value) in metadata {
-        let (Some((side, wheel)), Ok(v)) = (
-            key.split_once('/'),
-            serde_json::from_str::<serde_json::Value>(value),
-        ) else {
-            continue;
-        };
-        if let (Some(rail), Some(load)) = (Rail::parse(side), v["static_load_n"].as_f64()) {
-            truth
-                .entry(rail)
-                .or_default()
-                .static_load
-                .insert(wheel.to_string(), load);
-        }
-    }
+fn static_loads(metadata: &BTreeMap<String, String>) -> Vec<(Rail, String, f64)> {
+    metadata
+        .iter()
+        .filter_map(|(key, value)| {
+            let (side, wheel) = key.split_once('/')?;
+            let v = serde_json::from_str::<serde_json::Value>(value).ok()?;
+            Some((
+                Rail::parse(side)?,
+                wheel.to_string(),
+                v["static_load_n"].as_f64()?,
+            ))
+        })
+        .collect()
 }
 
 /// A detected wheel scored.
@@ -391,21 +632,8 @@ pub struct Evaluation {
 /// detected wheel's time and still be the same wheel.
 const MATCH_M: f64 = 0.5;
 
-/// The value of series `v` at time `t` (linear between instants).
-fn at(time: &[f64], v: &[f64], t: f64) -> f64 {
-    let k = time.partition_point(|&s| s < t);
-    match k {
-        0 => v[0],
-        k if k == time.len() => v[k - 1],
-        k => {
-            let f = (t - time[k - 1]) / (time[k] - time[k - 1]);
-            v[k - 1] + f * (v[k] - v[k - 1])
-        }
-    }
-}
-
 /// The instrumented stretch of `rail`: from its first gauge to its last (m).
-pub fn instrumented_zone<S>(recording: &Recording<S>, rail: Rail) -> [f64; 2] {
+fn instrumented_zone<S>(recording: &Recording<S>, rail: Rail) -> [f64; 2] {
     let xs = recording
         .cribs
         .iter()
@@ -415,16 +643,6 @@ pub fn instrumented_zone<S>(recording: &Recording<S>, rail: Rail) -> [f64; 2] {
         (l.min(x), h.max(x))
     });
     [lo, hi]
-}
-
-/// The largest force while `x` is inside one of `zones`.
-pub fn peak_inside(force: &[f64], x: &[f64], zones: &[[f64; 2]]) -> f64 {
-    force
-        .iter()
-        .zip(x)
-        .filter(|(_, x)| zones.iter().any(|[a, b]| (a.min(*b)..=a.max(*b)).contains(*x)))
-        .map(|(f, _)| *f)
-        .fold(f64::NAN, f64::max)
 }
 
 /// The rule's truth value for a wheel.
@@ -438,48 +656,21 @@ pub fn truth_value(measure: Measure, site_peak: f64, static_load: f64) -> Option
     }
 }
 
-/// The simulated wheel `w` was: the one nearest the reference point at the
-/// detected wheel's time, within [`MATCH_M`], among those recorded then.
-fn matched<'a>(r: &'a RailTruth, w: &WheelReading, reference: f64) -> Option<&'a str> {
-    r.wheels
-        .iter()
-        .filter(|(_, truth)| truth.covers(w.time_s))
-        .map(|(name, truth)| {
-            (
-                name.as_str(),
-                (at(&truth.time, &truth.x, w.time_s) - reference).abs(),
-            )
-        })
-        .filter(|(_, d)| *d < MATCH_M)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(n, _)| n)
-}
-
-/// Score `report` (the detector's reading of `recording`) against `truth`.
-pub fn evaluate<S>(
-    recording: &Recording<S>,
-    report: &Report,
-    truth: &Truth,
-    rules: &[detector::Rule],
-) -> Evaluation {
-    let zone = |rail: Rail| instrumented_zone(recording, rail);
+/// Score `report` (the detector's reading of a recording) against `truth`
+/// (gathered for it).
+pub fn evaluate(report: &Report, truth: &Truth, rules: &[detector::Rule]) -> Evaluation {
     let mut found: Vec<(Rail, String)> = Vec::new();
     let mut scores = Vec::new();
-    for w in &report.wheels {
-        let rail_truth = truth.get(&w.side);
-        let name = rail_truth.and_then(|r| matched(r, w, report.train.reference_m));
-        let series = rail_truth
-            .zip(name)
-            .and_then(|(r, n)| Some((r, r.wheels.get(n)?, n)));
-        let (windows_peak, site_peak, static_load) = match series {
-            Some((r, truth, n)) => {
-                let windows: Vec<[f64; 2]> = w.readings.iter().map(|c| c.window_m).collect();
-                (
-                    peak_inside(&truth.force, &truth.x, &windows),
-                    peak_inside(&truth.force, &truth.x, &[zone(w.side)]),
-                    r.static_load.get(n).copied().unwrap_or(f64::NAN),
-                )
-            }
+    for (w, &slot) in report.wheels.iter().zip(&truth.slots) {
+        let rail = &truth.rails[&w.side];
+        let detected = &rail.detected[slot];
+        let name = detected.nearest.as_ref().map(|(_, name)| name.as_str());
+        let (windows_peak, site_peak, static_load) = match name {
+            Some(n) => (
+                rail.windows_peak(n, detected),
+                truth.site_peak(w.side, n),
+                truth.static_load(w.side, n).unwrap_or(f64::NAN),
+            ),
             None => (f64::NAN, f64::NAN, f64::NAN),
         };
         if let Some(n) = name {
@@ -513,13 +704,11 @@ pub fn evaluate<S>(
         });
     }
     let mut crossed = Vec::new();
-    for (rail, r) in truth {
-        let [lo, hi] = zone(*rail);
-        for (name, truth) in &r.wheels {
-            let x = &truth.x;
-            let crossed_zone = x.first().is_some_and(|&a| a < lo) && x.last().is_some_and(|&b| b > hi);
-            if crossed_zone {
-                crossed.push((*rail, name.clone()));
+    for (side, rail) in &truth.rails {
+        let [lo, hi] = rail.zone;
+        for (name, w) in &rail.wheels {
+            if w.first_x < lo && w.last.x > hi {
+                crossed.push((*side, name.clone()));
             }
         }
     }
@@ -582,5 +771,146 @@ pub fn evaluate<S>(
         },
         wheels: scores,
         alarms,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use detector::CribReading;
+
+    /// The value of series `v` at time `t`, linear between instants: the
+    /// whole-series definition the streamed reduction must agree with.
+    fn at(time: &[f64], v: &[f64], t: f64) -> f64 {
+        let k = time.partition_point(|&s| s < t);
+        match k {
+            0 => v[0],
+            k if k == time.len() => v[k - 1],
+            k => {
+                let f = (t - time[k - 1]) / (time[k] - time[k - 1]);
+                v[k - 1] + f * (v[k] - v[k - 1])
+            }
+        }
+    }
+
+    /// The largest of `samples`' forces while their position is in one of
+    /// `zones`, over the whole series.
+    fn peak_inside(samples: &[TruthSample], zones: &[[f64; 2]]) -> f64 {
+        samples
+            .iter()
+            .filter(|s| zones.iter().any(|&z| inside(z, s.x)))
+            .map(|s| s.force)
+            .fold(f64::NAN, f64::max)
+    }
+
+    fn detected_wheel(time_s: f64, windows: &[[f64; 2]]) -> WheelReading {
+        let reading = |window_m: [f64; 2]| CribReading {
+            crib: String::new(),
+            time_s,
+            window_m,
+            average_n: 0.0,
+            maximum_n: 0.0,
+        };
+        WheelReading {
+            car: 1,
+            truck: 1,
+            axle: 1,
+            side: Rail::Left,
+            speed_m_s: 20.0,
+            average_n: 0.0,
+            maximum_n: 0.0,
+            dynamic_n: 0.0,
+            dynamic_ratio: 0.0,
+            peak_accel_m_s2: 0.0,
+            cribs: windows.len(),
+            coverage: 1.0,
+            alarms: Vec::new(),
+            time_s,
+            train_position_m: 0.0,
+            readings: windows.iter().copied().map(reading).collect(),
+        }
+    }
+
+    /// Three wheels at 20 m/s sampled every 0.7 ms (one recorded only
+    /// from 9 m on, as the truth zone keeps it), five detected wheels (one
+    /// 0.3 m off its wheel, one at a time no wheel is near, one before any
+    /// truth): the reduction gives, bit for bit, the match, the windows'
+    /// peak, the site's peak and the crossing that the whole series give.
+    #[test]
+    fn the_streamed_truth_scores_as_the_whole_series_do() {
+        let (zone, reference) = ([10.0, 14.0], 12.0);
+        let (a, b) = ([10.5, 11.5], [13.5, 12.5]);
+        let starts = [
+            ("c1_t1_a1", 4.0, -f64::INFINITY),
+            ("c1_t1_a2", 2.2, 9.0),
+            ("c1_t2_a1", -6.0, -f64::INFINITY),
+        ];
+        let series: Vec<(&str, Vec<TruthSample>)> = starts
+            .iter()
+            .map(|&(name, x0, from)| {
+                let samples = (0..2000)
+                    .map(|k| {
+                        let t = k as f64 * 7e-4;
+                        let x = x0 + 20.0 * t;
+                        let force = 1e5 + 4e3 * (7.0 * x + x0).sin() + 1e3 * (31.0 * x).cos();
+                        TruthSample { t, force, x }
+                    })
+                    .filter(|s| s.x >= from)
+                    .collect();
+                (name, samples)
+            })
+            .collect();
+        let wheel_time = |x0: f64| (reference - x0) / 20.0;
+        let detections = [
+            detected_wheel(wheel_time(4.0) + 0.3 / 20.0, &[a, b]),
+            detected_wheel(wheel_time(2.2), &[b]),
+            detected_wheel(wheel_time(-6.0) - 1e-4, &[a]),
+            detected_wheel(0.1, &[a, b]),
+            detected_wheel(-1.0, &[a]),
+        ];
+        let mut order: Vec<&WheelReading> = detections.iter().collect();
+        order.sort_by(|p, q| p.time_s.total_cmp(&q.time_s));
+        let mut rail = RailTruth::new(zone);
+        for w in &order {
+            rail.detect(w);
+        }
+        for (name, samples) in &series {
+            for &s in samples {
+                rail.add(name, s, reference);
+            }
+        }
+        let mut matched = 0;
+        for (d, w) in rail.detected.iter().zip(&order) {
+            let nearest = series
+                .iter()
+                .filter(|(_, s)| s[0].t <= w.time_s && w.time_s <= s[s.len() - 1].t)
+                .map(|(name, s)| {
+                    let (time, x): (Vec<f64>, Vec<f64>) = s.iter().map(|s| (s.t, s.x)).unzip();
+                    (*name, (at(&time, &x, w.time_s) - reference).abs())
+                })
+                .filter(|(_, d)| *d < MATCH_M)
+                .min_by(|p, q| p.1.total_cmp(&q.1));
+            assert_eq!(d.nearest.as_ref().map(|(_, n)| n.as_str()), nearest.map(|n| n.0));
+            if let Some((name, _)) = nearest {
+                matched += 1;
+                let samples = &series.iter().find(|s| s.0 == name).unwrap().1;
+                let windows: Vec<[f64; 2]> = w.readings.iter().map(|r| r.window_m).collect();
+                let streamed = rail.windows_peak(name, d);
+                assert_eq!(streamed.to_bits(), peak_inside(samples, &windows).to_bits());
+            }
+        }
+        assert_eq!(
+            matched, 3,
+            "the three wheels, not the two detections away from them"
+        );
+        for (name, samples) in &series {
+            let w = &rail.wheels[*name];
+            assert_eq!(w.site_peak.to_bits(), peak_inside(samples, &[zone]).to_bits());
+            assert!(w.site_peak > 1e5, "{name} crossed the site");
+            assert_eq!(
+                (w.first_x, w.last.x),
+                (samples[0].x, samples[samples.len() - 1].x)
+            );
+        }
     }
 }

@@ -6,6 +6,7 @@
 //! `mcap-protobuf-support`, and `rerun` (pip package `rerun-sdk`);
 //! `scripts/test` installs them.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -269,17 +270,14 @@ type KeptWheel = (String, Vec<[f64; 3]>);
 
 /// Each wheel's truth as the recording keeps it, and the `truth` metadata.
 fn kept_truth(path: &Path) -> (Vec<KeptWheel>, serde_json::Value) {
-    let (truth, damage) = wildtwin::evaluate::read_truth(path, "kept").unwrap();
-    assert!(damage.is_none(), "{damage:?}");
-    let mut wheels = Vec::new();
-    for (rail, r) in truth {
-        for (name, w) in r.wheels {
-            let samples = (0..w.time.len())
-                .map(|k| [w.time[k], w.force[k], w.x[k]])
-                .collect();
-            wheels.push((format!("{}/{name}", rail.name()), samples));
-        }
-    }
+    let mut wheels: BTreeMap<String, Vec<[f64; 3]>> = BTreeMap::new();
+    let facts = wildtwin::evaluate::read_truth(path, "kept", |rail, name, s| {
+        let key = format!("{}/{name}", rail.name());
+        wheels.entry(key).or_default().push([s.t, s.force, s.x]);
+    })
+    .unwrap();
+    assert!(facts.damage.is_none(), "{:?}", facts.damage);
+    let wheels = wheels.into_iter().collect();
     let meta = python_check(path)["metadata"]["truth"].clone();
     (wheels, meta)
 }

@@ -74,17 +74,25 @@ fn from_order_key(k: u64) -> f64 {
     f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
 }
 
+/// The most keys a radix selection gathers to select among in memory
+/// (4 MB): once the digits found leave no more candidates than this, one
+/// pass collects them.
+const GATHERED_KEYS: usize = 1 << 19;
+
 /// The median of a channel's finite samples `x / per_unit`, the value
 /// [`median`] gives, selected without holding the samples: a radix
 /// selection on the values' order keys, 16 bits a pass, each pass counting
-/// the samples whose key starts with the digits found so far (four passes
-/// and 2^16 counters, whatever the channel's length).
+/// the samples whose key starts with the digits found so far, until the
+/// candidates are few enough ([`GATHERED_KEYS`]) to be gathered in one more
+/// pass and selected among (at most four passes and 2^16 counters,
+/// whatever the channel's length; two for a channel whose values spread).
 pub fn channel_median(values: &impl Samples, per_unit: f64) -> f64 {
-    median_and_range(values, per_unit).0
+    median_and_range(values, per_unit, GATHERED_KEYS).0
 }
 
-/// [`channel_median`], and the lowest and highest finite `x / per_unit`.
-fn median_and_range(values: &impl Samples, per_unit: f64) -> (f64, [f64; 2]) {
+/// [`channel_median`], and the lowest and highest finite `x / per_unit`,
+/// gathering at most `gathered` candidates.
+fn median_and_range(values: &impl Samples, per_unit: f64, gathered: usize) -> (f64, [f64; 2]) {
     let digits = 1usize << DIGIT_BITS;
     let mut counts = vec![vec![0usize; digits]; 2];
     let all = 0..values.len();
@@ -127,6 +135,7 @@ fn median_and_range(values: &impl Samples, per_unit: f64) -> (f64, [f64; 2]) {
     counts[1].copy_from_slice(&first);
     let mut shift = first_shift;
     loop {
+        let mut candidates = 0;
         for (i, (rank, prefix)) in ranks.iter_mut().zip(prefixes.iter_mut()).enumerate() {
             let mut d = 0;
             while *rank >= counts[i][d] {
@@ -134,8 +143,13 @@ fn median_and_range(values: &impl Samples, per_unit: f64) -> (f64, [f64; 2]) {
                 d += 1;
             }
             *prefix |= (d as u64) << shift;
+            candidates += counts[i][d];
         }
         if shift == 0 {
+            break;
+        }
+        if candidates <= gathered {
+            select_gathered(values, per_unit, shift, &ranks, &mut prefixes);
             break;
         }
         shift -= DIGIT_BITS;
@@ -147,6 +161,31 @@ fn median_and_range(values: &impl Samples, per_unit: f64) -> (f64, [f64; 2]) {
         _ => unreachable!("one rank or two"),
     };
     (median, range.map(from_order_key))
+}
+
+/// The radix selection's last step: gather, in one pass over `values`,
+/// the finite keys of `x / per_unit` that start (above bit `shift`) as
+/// each of `prefixes` does, and replace each prefix by the key of its rank
+/// among them (`ranks`, counted within its prefix).
+fn select_gathered(values: &impl Samples, per_unit: f64, shift: u32, ranks: &[usize], prefixes: &mut [u64]) {
+    let high = !0u64 << shift;
+    let mut near: Vec<Vec<u64>> = vec![Vec::new(); prefixes.len()];
+    values.chunks(0..values.len(), &mut |run| {
+        for &v in run {
+            let x = v / per_unit;
+            if x.is_finite() {
+                let k = order_key(x);
+                for (keys, &prefix) in near.iter_mut().zip(prefixes.iter()) {
+                    if k & high == prefix {
+                        keys.push(k);
+                    }
+                }
+            }
+        }
+    });
+    for ((keys, &rank), prefix) in near.iter_mut().zip(ranks).zip(prefixes.iter_mut()) {
+        *prefix = *keys.select_nth_unstable(rank).1;
+    }
 }
 
 /// A channel in physical units less its zero, times a gain,
@@ -193,7 +232,7 @@ pub fn zeroed<S: Samples>(
     per_unit: f64,
     gain: f64,
 ) -> Result<Series<Zeroed<'_, S>>, Dead> {
-    let (zero, [lowest, highest]) = median_and_range(&series.values, per_unit);
+    let (zero, [lowest, highest]) = median_and_range(&series.values, per_unit, GATHERED_KEYS);
     if zero.is_nan() {
         return Err(Dead::NoSamples);
     }
@@ -758,8 +797,15 @@ mod tests {
         for v in cases {
             for per_unit in [1.0, 2.0e3, -0.5] {
                 let sorted = median(v.iter().map(|x| x / per_unit));
-                let selected = channel_median(&v, per_unit);
-                assert_eq!(selected.to_bits(), sorted.to_bits(), "{per_unit}: {v:?}");
+                // gathering the candidates at once, after each digit, never
+                for gathered in [GATHERED_KEYS, 100, 0] {
+                    let (selected, _) = median_and_range(&v, per_unit, gathered);
+                    assert_eq!(
+                        selected.to_bits(),
+                        sorted.to_bits(),
+                        "{per_unit}, {gathered}: {v:?}"
+                    );
+                }
             }
         }
         let v: Vec<f64> = (0..3 * crate::samples::PAGE + 11)

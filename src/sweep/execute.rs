@@ -6,7 +6,7 @@
 //! the detector's readings. A detection that matches no simulated wheel
 //! gets a row of its own, with no truth.
 
-use crate::evaluate::{self, Evaluation, Truth, TruthMemory, instrumented_zone, peak_inside};
+use crate::evaluate::{self, Evaluation, Truth, TruthMemory};
 use crate::record::memory::DaqMemory;
 use crate::record::wheel_field;
 use crate::run::observers::tread_label;
@@ -102,43 +102,33 @@ pub fn run(scenario: &Scenario, recording: Option<&Path>) -> Result<(Vec<WheelRo
     let (daq, truth) = memory;
     let input = prepared.detector_input(&daq);
     let report = detector::detect(&input, &prepared.parsed.detector).map_err(failed)?;
-    let truth = truth.truth(&prepared.setup, &outcome.extremes);
-    let scores = evaluate::evaluate(&input, &report, &truth, &prepared.parsed.detector.rules);
+    let mut scored = Truth::new(&input, &report);
+    truth.feed(&prepared.setup, &outcome.extremes, &mut scored);
+    let scores = evaluate::evaluate(&report, &scored, &prepared.parsed.detector.rules);
     let stats = RunStats {
         steps: outcome.steps,
         dof_per_rail: prepared.dof_per_rail(),
         simulated_s: outcome.simulated_s,
     };
-    Ok((rows(&prepared, &input, &report, &truth, &scores), stats))
+    Ok((rows(&prepared, &report, &scored, &scores), stats))
 }
 
 /// A row for every simulated wheel, with the detector's reading of it if
 /// any, then one for every detection of no simulated wheel.
-fn rows(
-    pass: &PreparedPass,
-    input: &detector::Recording,
-    report: &detector::Report,
-    truth: &Truth,
-    scores: &Evaluation,
-) -> Vec<WheelRow> {
+fn rows(pass: &PreparedPass, report: &detector::Report, truth: &Truth, scores: &Evaluation) -> Vec<WheelRow> {
     let mut rows = Vec::new();
     let mut used = vec![false; report.wheels.len()];
     for rail in &pass.setup.rails {
         let side = detector::Rail::parse(rail.side.name()).expect("a rail is left or right");
-        let rail_truth = &truth[&side];
-        let zone = instrumented_zone(input, side);
         for wheel in &rail.wheels {
             let name = wheel_field(&wheel.id);
             let found = scores.wheels.iter().enumerate().find(|(k, s)| {
                 !used[*k] && s.side == side && s.truth_wheel.as_deref() == Some(name.as_str())
             });
-            let site_peak = rail_truth
-                .wheels
-                .get(&name)
-                .map_or(f64::NAN, |w| peak_inside(&w.force, &w.x, &[zone]));
+            let site_peak = truth.site_peak(side, &name);
             let mut row = WheelRow::unread(wheel.id.car, wheel.id.truck, wheel.id.axle, rail.side.name());
             row.tread = tread_label(&pass.parsed.train, &wheel.id);
-            row.static_load_n = rail_truth.static_load.get(&name).copied().and_then(finite);
+            row.static_load_n = truth.static_load(side, &name).and_then(finite);
             row.true_peak_n = finite(site_peak);
             if let Some((k, score)) = found {
                 used[k] = true;

@@ -6,6 +6,7 @@
 use anyhow::Result;
 use detector::{Config, N_PER_KIP, Report};
 use std::path::{Path, PathBuf};
+use wildtwin::evaluate::{Truth, evaluate, read_truth};
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
@@ -233,10 +234,14 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let config = config(args.config.as_deref())?;
     let name = args.recording.display().to_string();
     let Detected { recording, report } = detected(&args.recording, &config)?;
+    let mut truth = Truth::new(&recording, &report);
     // a damaged file's loss is the detector's issue already
-    let (truth, _damage) = wildtwin::evaluate::read_truth(&args.recording, &name)
+    let facts = read_truth(&args.recording, &name, |rail, wheel, s| truth.add(rail, wheel, s))
         .map_err(|e| super::input_error(e.to_string()))?;
-    let evaluation = wildtwin::evaluate::evaluate(&recording, &report, &truth, &config.rules);
+    for (rail, wheel, load) in &facts.static_loads {
+        truth.set_static_load(*rail, wheel, *load);
+    }
+    let evaluation = evaluate(&report, &truth, &config.rules);
     if args.json {
         let out = serde_json::json!({
             "recording": name,
