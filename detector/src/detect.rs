@@ -340,7 +340,7 @@ fn crib_signals<'a, S: Samples>(
     accels: &[AccelSignal<'a, S>],
     config: &Config,
     issues: &mut Vec<Issue>,
-) -> (Vec<CribSignal<'a>>, Vec<CribLoad<'a, S>>) {
+) -> (Vec<CribSignal<'a>>, Vec<CribLoad<S>>) {
     let (mut out, mut loads) = (Vec::new(), Vec::new());
     for c in &recording.cribs {
         let src = source(c.rail, &c.name);
@@ -377,6 +377,12 @@ fn crib_signals<'a, S: Samples>(
                 None => uncompensated = true,
             }
         }
+        let (values, despiked) = load.values.store(c.series.values.sink());
+        let load = Series {
+            start_s: load.start_s,
+            rate_hz: load.rate_hz,
+            values,
+        };
         let (passages, rejected) = signal::passages(
             &load,
             config.passage_on_n,
@@ -384,8 +390,6 @@ fn crib_signals<'a, S: Samples>(
             config.min_passage_s,
             config.max_flight_s,
         );
-        // counted on the pages the passages' search computed
-        let despiked = load.values.spikes();
         if despiked > 0 {
             issues.push(Issue {
                 source: src.clone(),

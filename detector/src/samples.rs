@@ -8,8 +8,9 @@
 //! page at a time ([`PagedWriter`]) and the detector reads them back
 //! through a few cached pages a channel, so its memory stays the same
 //! however long the recording (`detector::reader::read_mcap_file_paged`).
-//! Both hold the same values, so the detector's report is the same from
-//! either.
+//! A channel the detector derives (a crib's load) is computed once and
+//! kept as its input is ([`Samples::sink`]). Both hold the same values, so
+//! the detector's report is the same from either.
 //!
 //! The scratch file is unlinked as soon as it is created: it takes disk
 //! space (8 bytes a sample a channel) only while the recording is open, and
@@ -23,6 +24,12 @@ use std::rc::Rc;
 
 /// A channel's samples, read by index or in runs.
 pub trait Samples {
+    /// Where a channel derived from this one is kept: as this one is.
+    type Sink: SampleSink;
+
+    /// A new, empty channel kept as this one is.
+    fn sink(&self) -> Self::Sink;
+
     fn len(&self) -> usize;
 
     fn is_empty(&self) -> bool {
@@ -49,6 +56,12 @@ pub trait Samples {
 }
 
 impl Samples for Vec<f64> {
+    type Sink = Vec<f64>;
+
+    fn sink(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
     fn len(&self) -> usize {
         self.as_slice().len()
     }
@@ -61,6 +74,9 @@ impl Samples for Vec<f64> {
         f(&self[range]);
     }
 }
+
+/// A channel derived from one kept in `S`, kept as it is.
+pub type Stored<S> = <<S as Samples>::Sink as SampleSink>::Storage;
 
 /// Where a series is assembled as its samples arrive.
 pub trait SampleSink {
@@ -313,6 +329,12 @@ impl Paged {
 }
 
 impl Samples for Paged {
+    type Sink = PagedWriter;
+
+    fn sink(&self) -> PagedWriter {
+        PagedWriter::new(self.scratch.clone())
+    }
+
     fn len(&self) -> usize {
         self.len
     }

@@ -29,12 +29,14 @@
 //! to the plateau in between.
 
 use crate::input::Series;
-use crate::samples::{PAGE, Samples};
-use std::cell::RefCell;
+use crate::samples::{PAGE, SampleSink, Samples, Stored};
 
 /// A crib's conditioned load signal (N; `NaN` where a sample is
 /// missing), computed from its channel's samples as it is read.
-pub type CribLoad<'a, S> = Series<LoadSignal<Zeroed<'a, S>, Zeroed<'a, S>>>;
+pub type CribLoad<S> = Series<Stored<S>>;
+
+/// A crib's load of channels kept in `S`, to be computed.
+pub type PendingLoad<'a, S> = LoadSignal<Zeroed<'a, S>, Zeroed<'a, S>>;
 
 /// Why a channel gives no load signal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -207,6 +209,12 @@ impl<S> Clone for Zeroed<'_, S> {
 impl<S> Copy for Zeroed<'_, S> {}
 
 impl<S: Samples> Samples for Zeroed<'_, S> {
+    type Sink = S::Sink;
+
+    fn sink(&self) -> S::Sink {
+        self.raw.sink()
+    }
+
     fn len(&self) -> usize {
         self.raw.len()
     }
@@ -312,14 +320,11 @@ pub struct Inertia<A> {
     mass: f64,
 }
 
-/// Pages of a load signal kept computed (most recently used first): a
-/// passage's search looks back to its start.
-const LOAD_PAGES: usize = 2;
-
-/// A crib's load, computed as it is read, a page ([`PAGE`] samples) at a
-/// time: the zeroed and calibrated signal, each spike replaced
-/// ([`despiked`]), less the rail's inertia if compensated
-/// ([`LoadSignal::compensated`]).
+/// A crib's load as it is to be computed: the zeroed and calibrated
+/// signal, each spike replaced ([`despiked`]), less the rail's inertia if
+/// compensated ([`LoadSignal::compensated`]); computed once, a page
+/// ([`PAGE`] samples) at a time, into where its channel is kept
+/// ([`LoadSignal::store`]).
 #[derive(Clone, Debug)]
 pub struct LoadSignal<Z, A> {
     signal: Z,
@@ -327,60 +332,17 @@ pub struct LoadSignal<Z, A> {
     start_s: f64,
     rate_hz: f64,
     inertia: Option<Inertia<A>>,
-    pages: RefCell<LoadPages>,
-}
-
-/// The pages of a [`LoadSignal`] computed so far: those kept (most
-/// recently used first) and how many spikes each page had.
-#[derive(Clone, Debug, Default)]
-struct LoadPages {
-    kept: Vec<(usize, Vec<f64>)>,
-    spikes: Vec<Option<usize>>,
-}
-
-impl<Z: Samples, A: Samples> Samples for LoadSignal<Z, A> {
-    fn len(&self) -> usize {
-        self.signal.len()
-    }
-
-    fn get(&self, k: usize) -> f64 {
-        let p = k / PAGE;
-        let mut pages = self.pages.borrow_mut();
-        let kept = &mut pages.kept;
-        match kept.iter().position(|(q, _)| *q == p) {
-            Some(0) => {}
-            Some(i) => {
-                let hit = kept.remove(i);
-                kept.insert(0, hit);
-            }
-            None => {
-                let mut page = match kept.len() {
-                    LOAD_PAGES => kept.pop().expect("full").1,
-                    _ => Vec::new(),
-                };
-                let spikes = self.compute_page(p, &mut page);
-                kept.insert(0, (p, page));
-                pages.spikes[p] = Some(spikes);
-            }
-        }
-        pages.kept[0].1[k % PAGE]
-    }
 }
 
 impl<Z: Samples, A: Samples> LoadSignal<Z, A> {
     /// `signal` (N) with its spikes replaced.
     pub fn new(signal: Z, start_s: f64, rate_hz: f64, spike_threshold: f64) -> Self {
-        let len = signal.len();
         Self {
             signal,
             spike_threshold,
             start_s,
             rate_hz,
             inertia: None,
-            pages: RefCell::new(LoadPages {
-                kept: Vec::new(),
-                spikes: vec![None; len.div_ceil(PAGE)],
-            }),
         }
     }
 
@@ -394,19 +356,28 @@ impl<Z: Samples, A: Samples> LoadSignal<Z, A> {
     /// `Q_2 - Q_1 = P - m u''` (`u` down), so a sharp impact, which
     /// accelerates the rail at thousands of m/s^2, reads low.
     pub fn compensated(self, accel: Series<A>, mass: f64) -> Self {
-        let mut pages = self.pages.into_inner();
-        pages.kept.clear();
         Self {
             inertia: Some(Inertia { accel, mass }),
-            pages: RefCell::new(pages),
             ..self
         }
+    }
+
+    /// The load computed once, page by page, into `sink`; and how many of
+    /// its samples the spike filter replaced.
+    pub fn store<W: SampleSink>(&self, mut sink: W) -> (W::Storage, usize) {
+        let mut page = Vec::with_capacity(PAGE);
+        let mut replaced = 0;
+        for p in 0..self.signal.len().div_ceil(PAGE) {
+            replaced += self.compute_page(p, &mut page);
+            sink.extend_from_slice(&page);
+        }
+        (sink.finish(), replaced)
     }
 
     /// Page `p` of the load into `out`; returns how many of its samples
     /// the spike filter replaced.
     fn compute_page(&self, p: usize, out: &mut Vec<f64>) -> usize {
-        let n = self.len();
+        let n = self.signal.len();
         let (first, end) = (p * PAGE, ((p + 1) * PAGE).min(n));
         // the page and the two samples either side that its filter reads
         let from = first.saturating_sub(2);
@@ -434,27 +405,15 @@ impl<Z: Samples, A: Samples> LoadSignal<Z, A> {
         }
         replaced
     }
-
-    /// How many samples the spike filter replaces (counted on the pages
-    /// computed so far, and on the others now).
-    pub fn spikes(&self) -> usize {
-        let mut page = Vec::new();
-        let counted = self.pages.borrow().spikes.clone();
-        counted
-            .iter()
-            .enumerate()
-            .map(|(p, n)| n.unwrap_or_else(|| self.compute_page(p, &mut page)))
-            .sum()
-    }
 }
 
-/// A crib's load signal: zeroed, calibrated and despiked.
+/// A crib's load signal, to be computed: zeroed, calibrated and despiked.
 pub fn load<S: Samples>(
     series: &Series<S>,
     per_unit: f64,
     constant: f64,
     spike_threshold: f64,
-) -> Result<CribLoad<'_, S>, Dead> {
+) -> Result<Series<PendingLoad<'_, S>>, Dead> {
     let signal = zeroed(series, per_unit, constant)?;
     Ok(Series {
         start_s: series.start_s,
@@ -703,21 +662,17 @@ mod tests {
             values: vec![0.0, -2000.0, 0.0, 0.0, 1000.0],
         };
         let load = LoadSignal::new(vec![10e3; 4], 0.0, 1000.0, f64::INFINITY).compensated(accel, 20.0);
-        assert_eq!(read(&load)[..], [30e3, 30e3, 10e3, 0.0]);
+        assert_eq!(load.store(Vec::new()).0[..], [30e3, 30e3, 10e3, 0.0]);
         let outside =
             LoadSignal::new(vec![1.0; 2], 0.0, 1000.0, f64::INFINITY).compensated(series(vec![0.0]), 1.0);
-        assert!(outside.get(0) == 1.0 && outside.get(1).is_nan());
-    }
-
-    /// Every sample of a load signal.
-    fn read(load: &impl Samples) -> Vec<f64> {
-        (0..load.len()).map(|k| load.get(k)).collect()
+        let (outside, _) = outside.store(Vec::new());
+        assert!(outside[0] == 1.0 && outside[1].is_nan());
     }
 
     /// `v` through the spike filter, and how many samples it replaced.
     fn despike(v: Vec<f64>, threshold: f64) -> (Vec<f64>, usize) {
         let load: LoadSignal<_, Vec<f64>> = LoadSignal::new(v, 0.0, 1000.0, threshold);
-        (read(&load), load.spikes())
+        load.store(Vec::new())
     }
 
     #[test]
