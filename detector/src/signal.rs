@@ -32,7 +32,8 @@ use crate::input::Series;
 use crate::samples::{PAGE, SampleSink, Samples, Stored};
 
 /// A crib's conditioned load signal (N; `NaN` where a sample is
-/// missing), computed from its channel's samples as it is read.
+/// missing), computed once from its channel's samples and kept as they are
+/// ([`LoadSignal::store`]).
 pub type CribLoad<S> = Series<Stored<S>>;
 
 /// A crib's load of channels kept in `S`, to be computed.
