@@ -372,17 +372,12 @@ fn crib_signals<'a, S: Samples>(
             {
                 Some(a) => {
                     let mass = config.inertia_compensation_kg_per_m * (c.gauges_m[1] - c.gauges_m[0]).abs();
-                    load.values = load.values.compensated(a.series.clone(), mass);
+                    load = load.compensated(a.series.clone(), mass);
                 }
                 None => uncompensated = true,
             }
         }
-        let (values, despiked) = load.values.store(c.series.values.sink());
-        let load = Series {
-            start_s: load.start_s,
-            rate_hz: load.rate_hz,
-            values,
-        };
+        let (load, despiked) = load.store(c.series.values.sink());
         let (passages, rejected) = signal::passages(
             &load,
             config.passage_on_n,

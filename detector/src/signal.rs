@@ -363,26 +363,32 @@ impl<Z: Samples, A: Samples> LoadSignal<Z, A> {
         }
     }
 
-    /// The load computed once, page by page, into `sink`; and how many of
-    /// its samples the spike filter replaced.
-    pub fn store<W: SampleSink>(&self, mut sink: W) -> (W::Storage, usize) {
-        let mut page = Vec::with_capacity(PAGE);
+    /// The load computed once, page by page, into `sink`, as a series at
+    /// the signal's instants; and how many of its samples the spike filter
+    /// replaced.
+    pub fn store<W: SampleSink>(&self, mut sink: W) -> (Series<W::Storage>, usize) {
+        let (mut signal, mut page) = (Vec::new(), Vec::with_capacity(PAGE));
         let mut replaced = 0;
         for p in 0..self.signal.len().div_ceil(PAGE) {
-            replaced += self.compute_page(p, &mut page);
+            replaced += self.compute_page(p, &mut signal, &mut page);
             sink.extend_from_slice(&page);
         }
-        (sink.finish(), replaced)
+        let series = Series {
+            start_s: self.start_s,
+            rate_hz: self.rate_hz,
+            values: sink.finish(),
+        };
+        (series, replaced)
     }
 
-    /// Page `p` of the load into `out`; returns how many of its samples
-    /// the spike filter replaced.
-    fn compute_page(&self, p: usize, out: &mut Vec<f64>) -> usize {
+    /// Page `p` of the load into `out`, reading the signal into `signal`;
+    /// returns how many of its samples the spike filter replaced.
+    fn compute_page(&self, p: usize, signal: &mut Vec<f64>, out: &mut Vec<f64>) -> usize {
         let n = self.signal.len();
         let (first, end) = (p * PAGE, ((p + 1) * PAGE).min(n));
         // the page and the two samples either side that its filter reads
         let from = first.saturating_sub(2);
-        let mut signal = Vec::with_capacity(end + 2 - from);
+        signal.clear();
         self.signal
             .chunks(from..(end + 2).min(n), &mut |run| signal.extend_from_slice(run));
         out.clear();
@@ -414,13 +420,14 @@ pub fn load<S: Samples>(
     per_unit: f64,
     constant: f64,
     spike_threshold: f64,
-) -> Result<Series<PendingLoad<'_, S>>, Dead> {
+) -> Result<PendingLoad<'_, S>, Dead> {
     let signal = zeroed(series, per_unit, constant)?;
-    Ok(Series {
-        start_s: series.start_s,
-        rate_hz: series.rate_hz,
-        values: LoadSignal::new(signal.values, series.start_s, series.rate_hz, spike_threshold),
-    })
+    Ok(LoadSignal::new(
+        signal.values,
+        series.start_s,
+        series.rate_hz,
+        spike_threshold,
+    ))
 }
 
 /// A wheel's passage over a crib: its samples `[first, end)` and the time
@@ -663,17 +670,18 @@ mod tests {
             values: vec![0.0, -2000.0, 0.0, 0.0, 1000.0],
         };
         let load = LoadSignal::new(vec![10e3; 4], 0.0, 1000.0, f64::INFINITY).compensated(accel, 20.0);
-        assert_eq!(load.store(Vec::new()).0[..], [30e3, 30e3, 10e3, 0.0]);
+        assert_eq!(load.store(Vec::new()).0.values[..], [30e3, 30e3, 10e3, 0.0]);
         let outside =
             LoadSignal::new(vec![1.0; 2], 0.0, 1000.0, f64::INFINITY).compensated(series(vec![0.0]), 1.0);
         let (outside, _) = outside.store(Vec::new());
-        assert!(outside[0] == 1.0 && outside[1].is_nan());
+        assert!(outside.values[0] == 1.0 && outside.values[1].is_nan());
     }
 
     /// `v` through the spike filter, and how many samples it replaced.
     fn despike(v: Vec<f64>, threshold: f64) -> (Vec<f64>, usize) {
         let load: LoadSignal<_, Vec<f64>> = LoadSignal::new(v, 0.0, 1000.0, threshold);
-        load.store(Vec::new())
+        let (load, replaced) = load.store(Vec::new());
+        (load.values, replaced)
     }
 
     #[test]
