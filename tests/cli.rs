@@ -416,6 +416,10 @@ fn segments_cut_a_consist_and_are_refused_where_they_cannot_apply() {
         "consists/cp-1988-test-loaded.toml",
         "--segments",
         "5",
+        "--guard-trucks",
+        "1",
+        "--run-in-m",
+        "5",
         "--approach-ties",
         "rigid",
         "--dt-s",
@@ -429,11 +433,34 @@ fn segments_cut_a_consist_and_are_refused_where_they_cannot_apply() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["settings"]["segments"], "5");
     assert_eq!(v["settings"]["groups"], 5);
+    assert_eq!(v["settings"]["guard_trucks"], 1);
+    assert_eq!(v["settings"]["run_in_m"], 5.0);
+    let warnings = v["warnings"].to_string();
+    assert!(
+        warnings.contains("guard_trucks = 1 is fewer than the default 2 a side")
+            && warnings.contains("run_in_m = 5 is shorter than the default 10 m"),
+        "{warnings}"
+    );
     assert_eq!(v["wheels"].as_array().unwrap().len(), 40);
     for (args, message) in [
         (
             vec!["simulate", "--preset", "cp-empty-flats", "--segments", "2"],
-            "--segments applies to train runs",
+            "--segments, --guard-trucks and --run-in-m apply to train runs",
+        ),
+        (
+            vec!["simulate", "--guard-trucks", "3"],
+            "--guard-trucks 3: shapes the groups of a segmented pass, and this pass runs the whole train in one window",
+        ),
+        (
+            vec![
+                "simulate",
+                "--consist",
+                "consists/cp-1988-test-loaded.toml",
+                "--segments",
+                "2",
+                "--run-in-m=-2",
+            ],
+            "--run-in-m -2: must be from 0 to 1000 m",
         ),
         (vec!["simulate", "--segments", "0"], "a number of groups >= 1"),
         (

@@ -4,7 +4,8 @@
 //! a 20-car coal train over the default site, each run whole and cut into
 //! groups of cars.
 //!
-//! What is compared, and why only perfect wheels agree to 0.5%:
+//! What is compared, and why the 5-car consists' struck wheels do not
+//! agree to 0.5% where the perfect wheels and the 20-car train's do:
 //! - every wheel's peak and minimum contact force on the site's ties, as a
 //!   share of its static load;
 //! - every load circuit's reading at every DAQ sample while a wheel is
@@ -18,6 +19,14 @@
 //!   with itself (the numerical burst an end once set off on leaving a
 //!   crib is gone: [`a_window_end_leaving_a_crib_leaves_its_circuits_quiet`]);
 //! - the detector's wheels, in order, with their alarms, and its readings.
+//!
+//! A struck wheel also feels the rail ringing from the impacts of wheels
+//! farther away than the guards (each empty CP wheel with a defect flies
+//! and lands at every revolution): in groups of one car, most of the
+//! train has to ride along as guards before its extremes come within
+//! 0.6% ([`the_cp_consists_cut_into_cars_detect_as_the_whole_train`]),
+//! where the 20-car train's, a tenth of its wheels flat, come within 0.5%
+//! with the default two guard trucks a side.
 //!
 //! The runs use rigid approach ties and a step of 5e-5 s to keep the test
 //! short; the cut (guards, run-in) does not depend on them.
@@ -58,6 +67,7 @@ impl Sink for Watch {
         self.nearest.resize(rails.len(), Vec::new());
         for (r, (_, block)) in rails.iter().enumerate() {
             let n = block.wheels;
+
             self.extremes[r].resize(n, (f64::NEG_INFINITY, f64::INFINITY));
             for k in 0..block.times.len() {
                 let xs = &block.x[k * n..(k + 1) * n];
@@ -333,26 +343,28 @@ load = "loaded"
 count = 5
 "#;
 
-/// Perfect wheels: the default cut reproduces the whole window within
-/// 0.5% (measured: contact 0.056% of static, circuits 0.37% of full scale,
-/// detector 0.038%). Without guards the contact extremes move more (0.160%,
-/// detector 0.23%); a run-in of 3 m is as good as 10 m for these wheels
-/// (0.049%, 0.30%, 0.037%).
+/// Perfect wheels: the cut reproduces the whole window within 0.5%
+/// (measured with two guard trucks a side, the default: contact 0.145% of
+/// static, circuits 0.36% of full scale, detector 0.047%; with one 0.056%,
+/// 0.37%, 0.038%). Without guards the contact extremes move more (0.160%,
+/// detector 0.23%) than with one; a run-in of 3 m is as good as 10 m for
+/// these wheels (two guards: 0.113%, 0.30%, 0.028%).
 #[test]
 fn perfect_wheels_cut_into_cars_run_as_the_whole_train() {
     let smooth = Source::text("consists/smooth.toml", SMOOTH_FIVE, Path::new("consists"));
-    let no_guards = Cut {
-        guard_trucks: 0,
+    let guards = |guard_trucks| Cut {
+        guard_trucks,
         ..Cut::default()
     };
     let short_run_in = Cut {
         run_in_m: 3.0,
         ..Cut::default()
     };
-    let d = cuts_against_whole(smooth, 5, &[Cut::default(), no_guards, short_run_in]);
+    let d = cuts_against_whole(smooth, 5, &[Cut::default(), guards(1), guards(0), short_run_in]);
     assert_within(&d[0], 0.005, 0.005, 0.005);
-    assert!(d[1].contact > 1.5 * d[0].contact, "the guards do not matter");
-    assert_within(&d[2], 0.005, 0.005, 0.005);
+    assert_within(&d[1], 0.005, 0.005, 0.005);
+    assert!(d[2].contact > 1.5 * d[1].contact, "the guards do not matter");
+    assert_within(&d[3], 0.005, 0.005, 0.005);
 }
 
 /// A window's end leaving an instrumented crib leaves its circuits quiet:
@@ -430,25 +442,54 @@ fn the_cut_is_refused_with_a_window_and_auto_cuts_long_trains_only() {
 
 /// The shipped CP consists, a defect on every left wheel: the detector
 /// finds the same wheels with the same alarms, and its readings and the
-/// truth stay within what the whole window's own length moves them by
-/// (module doc; measured loaded: contact 0.88% of static, circuits 5.7%
-/// of full scale, detector 0.92%; empty: 2.6%, 2.1%, 2.6%; before the
-/// window's end zones were stiffness-damped 2.3%, 13.7%, 1.1% and 5.4%,
-/// 3.0%, 2.6%).
+/// truth stay near the whole window's (measured with two guard trucks a
+/// side, the default: loaded, contact 0.78% of static, circuits 1.3% of
+/// full scale, detector 0.17%; empty 2.1%, 0.81%, 2.7%; with one guard,
+/// loaded 0.88%, 5.7%, 0.92%, empty 2.6%, 2.1%, 2.6%).
+///
+/// What the struck wheels miss is the rail's ringing from the impacts of
+/// the wheels beyond the guards: every left wheel of the empty cars leaves
+/// the rail and lands on it at each revolution, and the landing's peak
+/// follows the rail's motion there. With four guard trucks a side (the
+/// neighbouring cars and theirs: in five groups of one car, most of the
+/// train) the contact extremes come to 0.56% (loaded) and 0.55% (empty) of
+/// static, the detector's readings to 0.21% and 0.22%. It is not the
+/// window's ends: a group window with 16 m beyond its outermost wheels
+/// instead of 8 m moved the empty consist's cut (one guard) by 0.01%, and
+/// the whole window 20 ties longer moves its own extremes by 0.34%. Nor
+/// the run-in (one guard): 40 m instead of 10 m moved the empty groups by under
+/// 0.001%, the loaded by 0.34% (25 m: 0.18%).
 #[test]
 fn the_cp_consists_cut_into_cars_detect_as_the_whole_train() {
-    let loaded = cuts_against_whole(consist("consists/cp-1988-test-loaded.toml"), 5, &[Cut::default()]);
-    assert_within(&loaded[0], 0.011, 0.07, 0.011);
-    let empty = cuts_against_whole(consist("consists/cp-1988-test-empty.toml"), 5, &[Cut::default()]);
-    assert_within(&empty[0], 0.031, 0.026, 0.031);
+    let four = Cut {
+        guard_trucks: 4,
+        ..Cut::default()
+    };
+    for (file, default_cut) in [
+        ("consists/cp-1988-test-loaded.toml", [0.0095, 0.02, 0.004]),
+        ("consists/cp-1988-test-empty.toml", [0.025, 0.012, 0.032]),
+    ] {
+        let d = cuts_against_whole(consist(file), 5, &[Cut::default(), four]);
+        assert_within(&d[0], default_cut[0], default_cut[1], default_cut[2]);
+        assert_within(&d[1], 0.0065, 0.045, 0.003);
+        assert!(
+            d[1].contact < 0.8 * d[0].contact,
+            "{file}: four guard trucks a side left the struck wheels {:.3}% of static from the whole window, two \
+             {:.3}%",
+            d[1].contact * 100.0,
+            d[0].contact * 100.0
+        );
+    }
 }
 
-/// Twenty cars in ten groups of two: the same wheels with the same alarms
-/// (measured: contact 0.55% of static, circuits 0.98% of full scale, the
-/// detector's readings 0.61%; before the window's end zones were
-/// stiffness-damped 2.3%, 3.9%, 5.5%).
+/// Twenty cars in ten groups of two, two guard trucks a side (the
+/// default): the same wheels with the same alarms, every struck wheel's
+/// contact extremes within 0.5% of static of the whole window's (measured:
+/// contact 0.479%, circuits 1.10%, detector 0.130%; with one guard truck 0.55%, 0.98%, 0.61%, with three
+/// 0.478%, 1.08%, 0.130%; before the window's end zones were
+/// stiffness-damped, one guard: 2.3%, 3.9%, 5.5%).
 #[test]
 fn twenty_cars_cut_into_pairs_detect_as_the_whole_train() {
     let d = cuts_against_whole(twenty_cars(), 10, &[Cut::default()]);
-    assert_within(&d[0], 0.007, 0.012, 0.008);
+    assert_within(&d[0], 0.005, 0.013, 0.002);
 }

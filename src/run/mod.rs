@@ -34,7 +34,7 @@ use crate::scenario::file::FileError;
 use crate::scenario::site::Site;
 use crate::scenario::{Key, Parsed, RunLength, Scenario, ScenarioError, defaults};
 use crate::sim::SimError;
-use crate::sim::train::{Pass, RailRun, Side, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
+use crate::sim::train::{Cut, Pass, RailRun, Side, TrainError, TrainRun, WINDOW_MARGIN, WheelId};
 use crate::sim::truth::WheelExtremes;
 use observers::RailObserver;
 use segmented::Pieces;
@@ -305,6 +305,24 @@ pub fn prepare(scenario: &Scenario) -> Result<PreparedPass, RunError> {
             rule: format!(
                 "sizes one window for the whole train, and this pass runs in {groups} groups of cars, each in a \
                  window of its own: set segments = \"whole\" to use it"
+            ),
+        }));
+    }
+    if groups <= 1 && scenario.cut != Cut::default() {
+        let cut = Cut::default();
+        let (key, value) = if scenario.cut.guard_trucks != cut.guard_trucks {
+            (Key::GuardTrucks, scenario.cut.guard_trucks.to_string())
+        } else {
+            (Key::RunInM, scenario.cut.run_in_m.to_string())
+        };
+        return Err(RunError::Scenario(ScenarioError::Key {
+            key,
+            value,
+            rule: format!(
+                "shapes the groups of a segmented pass, and this pass runs the whole train in one window \
+                 (segments = \"{}\"; \"auto\" cuts trains of more than {} cars): set segments to a number of groups",
+                scenario.segments.name(),
+                crate::sim::train::AUTO_CARS
             ),
         }));
     }
@@ -698,6 +716,8 @@ impl PreparedPass {
             ("window_ties", Value::from(self.window_ties())),
             ("segments", Value::from(self.scenario.segments.name())),
             ("groups", Value::from(self.groups())),
+            ("guard_trucks", Value::from(self.scenario.cut.guard_trucks)),
+            ("run_in_m", Value::from(self.scenario.cut.run_in_m)),
             (
                 "elements_per_span",
                 site.elements_per_span().map_or(Value::Null, Value::from),
@@ -759,6 +779,29 @@ impl PreparedPass {
                  {:.1}% (tests/convergence.rs)",
                 defaults::MESH_HALVED_CONTACT_CHANGE * 100.0,
                 defaults::MESH_HALVED_READING_CHANGE * 100.0
+            ));
+        }
+        let (cut, default_cut) = (self.scenario.cut, Cut::default());
+        if self.groups() > 1 && cut.guard_trucks < default_cut.guard_trucks {
+            out.push(format!(
+                "guard_trucks = {} is fewer than the default {} a side: with one, the 20-car coal train's detector \
+                 readings moved {:.2}% from the whole window's (with two {:.2}%); without guards the 5-car CP \
+                 consist's perfect wheels moved {:.1} times as far as with one (tests/segmented.rs)",
+                cut.guard_trucks,
+                default_cut.guard_trucks,
+                defaults::ONE_GUARD_READING_CHANGE * 100.0,
+                defaults::TWO_GUARDS_READING_CHANGE * 100.0,
+                defaults::NO_GUARDS_CONTACT_CHANGE / defaults::ONE_GUARD_CONTACT_CHANGE
+            ));
+        }
+        if self.groups() > 1 && cut.run_in_m < default_cut.run_in_m {
+            out.push(format!(
+                "run_in_m = {} is shorter than the default {} m, which moved the loaded CP consist's struck \
+                 wheels by {:.2}% of the static load against 40 m (tests/segmented.rs): a shorter one may stitch \
+                 in wheels that have not settled",
+                cut.run_in_m,
+                default_cut.run_in_m,
+                defaults::RUN_IN_CONTACT_CHANGE * 100.0
             ));
         }
         if self.scenario.approach_ties == Some(Approach::Rigid) {

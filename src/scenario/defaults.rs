@@ -51,6 +51,35 @@ pub const MESH_HALVED_READING_CHANGE: f64 = 0.015;
 /// this bound, 10%.
 pub const SHORT_WINDOW_CHANGE: f64 = 0.10;
 
+/// How far a segmented pass's cut moves the results from the whole
+/// window's (`tests/segmented.rs`, measured), with which a run with fewer
+/// guard trucks than the default (`sim::train::Cut`, two a side) is
+/// warned: the 20-car coal train's detector readings (share of the
+/// wheel's average) with one guard truck a side 0.61%, with two 0.13%; the
+/// 5-car CP consist's perfect wheels' contact extremes (share of static)
+/// with one 0.056%, with none 0.16%.
+pub const ONE_GUARD_READING_CHANGE: f64 = 0.0061;
+pub const TWO_GUARDS_READING_CHANGE: f64 = 0.0013;
+pub const ONE_GUARD_CONTACT_CHANGE: f64 = 0.00056;
+pub const NO_GUARDS_CONTACT_CHANGE: f64 = 0.0016;
+
+/// How far the default run-in (10 m) leaves the loaded CP consist's struck
+/// wheels from a run-in of 40 m, as a share of the static load
+/// (`tests/segmented.rs`, measured 0.34%; 25 m: 0.18%). A run with a
+/// shorter run-in is warned with it.
+pub const RUN_IN_CONTACT_CHANGE: f64 = 0.0034;
+
+/// The most guard trucks a side a segmented pass's group may carry
+/// (`guard_trucks`): 16, eight cars' worth. Beyond a few the group is most
+/// of a short train and the cut saves nothing; more is a typing error.
+/// Engineering judgement.
+pub const MAX_GUARD_TRUCKS: usize = 16;
+
+/// The longest run-in a segmented pass's group may take (`run_in_m`): 1
+/// km. The groups settle within 10-25 m (`tests/segmented.rs`); each
+/// metre more is paid for by every group. Engineering judgement.
+pub const MAX_RUN_IN_M: f64 = 1000.0;
+
 /// The cut-off of a reduced beam tie (Hz): it keeps its fixed-seat modes
 /// below 6 kHz (`tie.modes_below_hz`, [`crate::model::reduced_tie`]).
 /// Twice the 3 kHz top of the band a wheel excites (the thesis's impact

@@ -18,6 +18,8 @@
 //! tie_model = "full"                      # optional: the site's (beam ties reduced or full)
 //! wheelsets = "complete"                  # optional: "split" (each truck side's wheels on their own)
 //! segments = 4                            # optional: "auto" ("whole", or groups of cars; run::segmented)
+//! guard_trucks = 2                        # a segmented pass's guards a side (default 1; sim::train::Cut)
+//! run_in_m = 20.0                         # a segmented pass's groups' run-in (m, default 10)
 //! window_ties = 40                        # optional: the train's own
 //! elements_per_span = 8                   # optional: the site's
 //! start_m = 1.0                           # optional: the leading axle's start (m, tie 0 at 0)
@@ -175,8 +177,9 @@ pub struct Scenario {
     /// One window for the whole train, or groups of cars stitched into one
     /// pass ([`crate::run::segmented`]).
     pub segments: Segments,
-    /// How a segmented pass's groups are cut; not a key (the files and the
-    /// command line take the default), for studies of the cut from Rust.
+    /// How a segmented pass's groups are cut: the guard trucks each group
+    /// carries of each neighbour, and its run-in (keys `guard_trucks` and
+    /// `run_in_m`; only a segmented pass takes them).
     pub cut: Cut,
     /// The moving window's ties; `None`: the train plus its margins.
     pub window_ties: Option<usize>,
@@ -216,6 +219,8 @@ pub enum Key {
     TieModel,
     Wheelsets,
     Segments,
+    GuardTrucks,
+    RunInM,
     WindowTies,
     ElementsPerSpan,
     StartM,
@@ -227,7 +232,7 @@ pub enum Key {
 }
 
 impl Key {
-    pub const ALL: [Key; 15] = [
+    pub const ALL: [Key; 17] = [
         Key::SpeedKmH,
         Key::DtS,
         Key::ApproachTies,
@@ -235,6 +240,8 @@ impl Key {
         Key::TieModel,
         Key::Wheelsets,
         Key::Segments,
+        Key::GuardTrucks,
+        Key::RunInM,
         Key::WindowTies,
         Key::ElementsPerSpan,
         Key::StartM,
@@ -255,6 +262,8 @@ impl Key {
             Key::TieModel => "tie_model",
             Key::Wheelsets => "wheelsets",
             Key::Segments => "segments",
+            Key::GuardTrucks => "guard_trucks",
+            Key::RunInM => "run_in_m",
             Key::WindowTies => "window_ties",
             Key::ElementsPerSpan => "elements_per_span",
             Key::StartM => "start_m",
@@ -276,6 +285,8 @@ impl Key {
             Key::TieModel => "--tie-model",
             Key::Wheelsets => "--wheelsets",
             Key::Segments => "--segments",
+            Key::GuardTrucks => "--guard-trucks",
+            Key::RunInM => "--run-in-m",
             Key::WindowTies => "--window-ties",
             Key::ElementsPerSpan => "--elements-per-span",
             Key::StartM => "--at-m",
@@ -568,6 +579,21 @@ impl Scenario {
             }
             _ => {}
         }
+        if self.cut.guard_trucks > defaults::MAX_GUARD_TRUCKS {
+            return Err(key_error(
+                Key::GuardTrucks,
+                self.cut.guard_trucks,
+                &format!("must be from 0 to {}", defaults::MAX_GUARD_TRUCKS),
+            ));
+        }
+        let r = self.cut.run_in_m;
+        if !(r.is_finite() && (0.0..=defaults::MAX_RUN_IN_M).contains(&r)) {
+            return Err(key_error(
+                Key::RunInM,
+                r,
+                &format!("must be from 0 to {} m", defaults::MAX_RUN_IN_M),
+            ));
+        }
         if self.window_ties == Some(0) {
             return Err(key_error(Key::WindowTies, 0, "must be an integer > 0"));
         }
@@ -660,6 +686,13 @@ impl Scenario {
                     .and_then(Segments::parse)
                     .ok_or_else(|| key_error(key, value, Segments::RULE))?;
             }
+            Key::GuardTrucks => {
+                self.cut.guard_trucks = match value {
+                    toml::Value::Integer(n) if *n >= 0 => *n as usize,
+                    v => return Err(key_error(key, v, "must be an integer >= 0")),
+                }
+            }
+            Key::RunInM => self.cut.run_in_m = number()?,
             Key::WindowTies => self.window_ties = Some(count()?),
             Key::ElementsPerSpan => self.elements_per_span = Some(count()?),
             Key::StartM => self.start_m = Some(number()?),
@@ -709,6 +742,15 @@ impl Scenario {
                 Segments::Whole => Some(V::String("whole".into())),
                 Segments::Groups(n) => Some(V::Integer(n as i64)),
             },
+        );
+        let cut = Cut::default();
+        some(
+            Key::GuardTrucks,
+            (self.cut.guard_trucks != cut.guard_trucks).then_some(V::Integer(self.cut.guard_trucks as i64)),
+        );
+        some(
+            Key::RunInM,
+            (self.cut.run_in_m != cut.run_in_m).then_some(V::Float(self.cut.run_in_m)),
         );
         some(Key::WindowTies, self.window_ties.map(|n| V::Integer(n as i64)));
         some(
@@ -821,6 +863,8 @@ impl Scenario {
             Key::TieModel,
             Key::Wheelsets,
             Key::Segments,
+            Key::GuardTrucks,
+            Key::RunInM,
             Key::ElementsPerSpan,
             Key::DurationS,
             Key::RailDefects,
@@ -1030,6 +1074,49 @@ mod tests {
         for bad in [toml::Value::Integer(0), toml::Value::String("some".into())] {
             let e = s.set("segments", &bad).unwrap_err().to_string();
             assert!(e.contains("key `segments`") && e.contains(Segments::RULE), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_cut_is_two_keys_checked_and_part_of_the_identity_when_set() {
+        let mut s = Scenario::default();
+        let plain = s.identity();
+        let cut = Cut::default();
+        s.set("guard_trucks", &toml::Value::Integer(cut.guard_trucks as i64))
+            .unwrap();
+        s.set("run_in_m", &toml::Value::Float(cut.run_in_m)).unwrap();
+        assert_eq!(s.identity(), plain, "the defaults leave the identity as it was");
+        s.set("guard_trucks", &toml::Value::Integer(0)).unwrap();
+        s.set("run_in_m", &toml::Value::Integer(25)).unwrap();
+        assert_eq!(
+            s.cut,
+            Cut {
+                guard_trucks: 0,
+                run_in_m: 25.0
+            }
+        );
+        assert_ne!(s.identity(), plain);
+        let text = s.to_toml();
+        let back = Scenario::from_toml(&text, "s.toml", &OnDisk(PathBuf::from("."))).unwrap();
+        assert_eq!(back.cut, s.cut, "{text}");
+        for bad in [toml::Value::Integer(-1), toml::Value::Float(1.5)] {
+            let e = s.set("guard_trucks", &bad).unwrap_err().to_string();
+            assert!(
+                e.contains("key `guard_trucks`") && e.contains("integer >= 0"),
+                "{e}"
+            );
+        }
+        s.set("guard_trucks", &toml::Value::Integer(17)).unwrap();
+        let e = s.validate().unwrap_err().in_flags();
+        assert_eq!(e, "--guard-trucks 17: must be from 0 to 16");
+        s.set("guard_trucks", &toml::Value::Integer(2)).unwrap();
+        for bad in [-1.0, f64::NAN, 1001.0] {
+            s.cut.run_in_m = bad;
+            let e = s.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("key `run_in_m`") && e.contains("from 0 to 1000 m"),
+                "{e}"
+            );
         }
     }
 

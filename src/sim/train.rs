@@ -570,9 +570,14 @@ pub struct Cut {
 }
 
 impl Default for Cut {
+    /// Two guard trucks a side (a whole neighbouring car): the 20-car coal
+    /// train in pairs of cars came within 0.48% of static of the whole
+    /// window for its struck wheels, its detector readings within 0.13%,
+    /// against 0.55% and 0.61% with one, at 1.28 times the cost
+    /// (`tests/segmented.rs`, README). A 10 m run-in.
     fn default() -> Self {
         Self {
-            guard_trucks: 1,
+            guard_trucks: 2,
             run_in_m: 10.0,
         }
     }

@@ -61,6 +61,8 @@ fn scenario(args: &SimulateArgs) -> Result<Scenario> {
     if let Some(segments) = args.segments {
         s.segments = segments;
     }
+    s.cut.guard_trucks = args.guard_trucks.unwrap_or(s.cut.guard_trucks);
+    s.cut.run_in_m = args.run_in_m.unwrap_or(s.cut.run_in_m);
     s.window_ties = args.window;
     s.elements_per_span = args.elements_per_span;
     s.length = match (args.distance_m, args.duration_s) {

@@ -65,6 +65,18 @@ pub struct SimulateArgs {
     /// groups of 2 [default: auto].
     #[arg(long, value_parser = parse_segments)]
     segments: Option<Segments>,
+    /// A segmented pass's guards: the trucks of each neighbouring group
+    /// that a group carries along at each end, so that the rail about the
+    /// cut is loaded as in the whole train; more bring struck wheels
+    /// closer to the whole window at the cost of longer windows (README,
+    /// Long trains) [default: 1].
+    #[arg(long)]
+    guard_trucks: Option<usize>,
+    /// A segmented pass's run-in (m): how far each group runs, from its
+    /// static equilibrium, before its cars are first stitched into the pass
+    /// [default: 10].
+    #[arg(long)]
+    run_in_m: Option<f64>,
     /// Run the train without writing a recording.
     #[arg(long)]
     no_recording: bool,
@@ -256,9 +268,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             "--wheelsets applies to train runs: a --preset or --vehicle run has no trucks on two rails",
         ));
     }
-    if args.segments.is_some() {
+    if args.segments.is_some() || args.guard_trucks.is_some() || args.run_in_m.is_some() {
         return Err(input_error(
-            "--segments applies to train runs: a --preset or --vehicle run has no cars to cut",
+            "--segments, --guard-trucks and --run-in-m apply to train runs: a --preset or --vehicle run has no \
+             cars to cut",
         ));
     }
     vehicle::run(args)
