@@ -18,7 +18,7 @@
 //! tie_model = "full"                      # optional: the site's (beam ties reduced or full)
 //! wheelsets = "complete"                  # optional: "split" (each truck side's wheels on their own)
 //! segments = 4                            # optional: "auto" ("whole", or groups of cars; run::segmented)
-//! guard_trucks = 2                        # a segmented pass's guards a side (default 1; sim::train::Cut)
+//! guard_trucks = 2                        # a segmented pass's guards a side (default 2; sim::train::Cut)
 //! run_in_m = 20.0                         # a segmented pass's groups' run-in (m, default 10)
 //! window_ties = 40                        # optional: the train's own
 //! elements_per_span = 8                   # optional: the site's

@@ -69,7 +69,7 @@ pub struct SimulateArgs {
     /// that a group carries along at each end, so that the rail about the
     /// cut is loaded as in the whole train; more bring struck wheels
     /// closer to the whole window at the cost of longer windows (README,
-    /// Long trains) [default: 1].
+    /// Long trains) [default: 2].
     #[arg(long)]
     guard_trucks: Option<usize>,
     /// A segmented pass's run-in (m): how far each group runs, from its
