@@ -67,7 +67,6 @@ impl Sink for Watch {
         self.nearest.resize(rails.len(), Vec::new());
         for (r, (_, block)) in rails.iter().enumerate() {
             let n = block.wheels;
-
             self.extremes[r].resize(n, (f64::NEG_INFINITY, f64::INFINITY));
             for k in 0..block.times.len() {
                 let xs = &block.x[k * n..(k + 1) * n];
@@ -457,8 +456,8 @@ fn the_cut_is_refused_with_a_window_and_auto_cuts_long_trains_only() {
 /// window's ends: a group window with 16 m beyond its outermost wheels
 /// instead of 8 m moved the empty consist's cut (one guard) by 0.01%, and
 /// the whole window 20 ties longer moves its own extremes by 0.34%. Nor
-/// the run-in (one guard): 40 m instead of 10 m moved the empty groups by under
-/// 0.001%, the loaded by 0.34% (25 m: 0.18%).
+/// the run-in (one guard): 40 m instead of 10 m moved the empty groups by
+/// under 0.001%, the loaded by 0.34% (25 m: 0.18%).
 #[test]
 fn the_cp_consists_cut_into_cars_detect_as_the_whole_train() {
     let four = Cut {
@@ -485,9 +484,9 @@ fn the_cp_consists_cut_into_cars_detect_as_the_whole_train() {
 /// Twenty cars in ten groups of two, two guard trucks a side (the
 /// default): the same wheels with the same alarms, every struck wheel's
 /// contact extremes within 0.5% of static of the whole window's (measured:
-/// contact 0.479%, circuits 1.10%, detector 0.130%; with one guard truck 0.55%, 0.98%, 0.61%, with three
-/// 0.478%, 1.08%, 0.130%; before the window's end zones were
-/// stiffness-damped, one guard: 2.3%, 3.9%, 5.5%).
+/// contact 0.479%, circuits 1.10%, detector 0.130%; with one guard truck
+/// 0.55%, 0.98%, 0.61%, with three 0.478%, 1.08%, 0.130%; before the
+/// window's end zones were stiffness-damped, one guard: 2.3%, 3.9%, 5.5%).
 #[test]
 fn twenty_cars_cut_into_pairs_detect_as_the_whole_train() {
     let d = cuts_against_whole(twenty_cars(), 10, &[Cut::default()]);
