@@ -2,7 +2,8 @@
 //! spacing) and factorise its Newmark effective stiffness, and time one
 //! solve with the factor: faer's sparse Cholesky (fill-reducing order, the
 //! static solutions') and the envelope `L D L^T` in the track's order with
-//! its selected inverse (the time integrator's, two solves a step).
+//! its selected inverse (the time integrator's, two solves a step), and
+//! each of the envelope's substitutions alone and for two rails in one pass.
 //!
 //! Run with `cargo bench --bench track_assembly`. Prints the median of
 //! repeated runs; no timing is asserted anywhere.
@@ -127,6 +128,44 @@ fn main() {
             median(budget, || {
                 rhs.copy_from_slice(&track.gravity);
                 envelope.solve_in_place(black_box(&mut rhs));
+            }),
+            Some((n, "dof")),
+        );
+        report(
+            "its forward substitution alone (L^-1 x)",
+            median(budget, || {
+                rhs.copy_from_slice(&track.gravity);
+                envelope.forward_substitute_whole(black_box(&mut rhs));
+            }),
+            Some((n, "dof")),
+        );
+        report(
+            "its backward substitution alone (L^-T D^-1 x)",
+            median(budget, || {
+                rhs.copy_from_slice(&track.gravity);
+                envelope.back_substitute_whole(black_box(&mut rhs));
+            }),
+            Some((n, "dof")),
+        );
+        let other = envelope.clone();
+        let mut rhs2 = track.gravity.clone();
+        let rows = 0..n;
+        let whole = std::slice::from_ref(&rows);
+        report(
+            "two rails' forward substitutions in one pass",
+            median(budget, || {
+                rhs.copy_from_slice(&track.gravity);
+                rhs2.copy_from_slice(&track.gravity);
+                envelope.forward_substitute_pair(black_box(&mut rhs), &other, &mut rhs2, whole);
+            }),
+            Some((n, "dof")),
+        );
+        report(
+            "two rails' backward substitutions in one pass",
+            median(budget, || {
+                rhs.copy_from_slice(&track.gravity);
+                rhs2.copy_from_slice(&track.gravity);
+                envelope.back_substitute_pair(black_box(&mut rhs), &other, &mut rhs2, whole);
             }),
             Some((n, "dof")),
         );

@@ -33,13 +33,29 @@
 //! their pairs (a vehicle's freedoms, coupled through its body).
 //!
 //! A substitution is a recurrence down the rows: each row's dot product (or
-//! update) waits on the rows just before it, so one solve leaves most of a
-//! core's arithmetic idle, bound by its rows' latency rather than by their
-//! loads. Two envelopes of one pattern (a train's two rails) are
-//! substituted in one pass down the rows ([`Envelope::forward_substitute_pair`],
-//! [`Envelope::back_substitute_pair`]): two independent recurrences the core
-//! overlaps, each row's pattern read once, each system's values computed in
-//! the same order as on its own, so bit for bit the same.
+//! update) waits on the rows just before it, so row by row a solve leaves
+//! most of a core's arithmetic idle, bound by its rows' latency rather
+//! than by their loads. The substitutions run instead by blocks of
+//! consecutive rows that share their first column `f` (a rail node's four
+//! freedoms, a beam tie's modes), up to [`BLOCK_ROWS`] rows `b0..b1`: the
+//! rectangle of their columns `f..b0` is a product with values already
+//! known, its rows' dot products (forward) or its columns' updates
+//! (backward) independent of each other, and only the small triangle
+//! inside the block is a recurrence:
+//!
+//! ```text
+//! forward:  y_i = x_i - sum_{f<=k<b0} l_ik y_k - sum_{b0<=k<i} l_ik y_k       (i in b0..b1, in order)
+//! backward: z_i = x_i / d_i - sum_{i<k<b1} l_ki z_k   (i from b1 - 1), then x_k -= sum_i l_ik z_i (k in f..b0)
+//! ```
+//!
+//! (`x_i / d_i` as `x_i` times the stored reciprocal of `d_i`.) On a
+//! 200-tie CP track a forward substitution takes 0.69 of the time row by
+//! row, a backward 0.72 (README, Benchmarks). Two envelopes
+//! of one pattern (a train's two rails) are substituted in one pass down
+//! the blocks ([`Envelope::forward_substitute_pair`],
+//! [`Envelope::back_substitute_pair`]): two independent recurrences the
+//! core overlaps, each block's pattern read once, each system's values
+//! computed in the same order as on its own, so bit for bit the same.
 
 use crate::numerics::solver::SolverError;
 use faer::sparse::SparseColMat;
@@ -55,10 +71,16 @@ static PATTERNS: AtomicU64 = AtomicU64::new(0);
 pub struct Envelope {
     /// First column of each row's envelope.
     first: Vec<usize>,
+    /// The substitutions' blocks: runs of at most [`BLOCK_ROWS`]
+    /// consecutive rows with one first column, block `b` the rows
+    /// `blocks[b]..blocks[b + 1]`.
+    blocks: Vec<usize>,
     /// Where each row's strictly lower entries start in `lower`.
     start: Vec<usize>,
     lower: Vec<f64>,
     diagonal: Vec<f64>,
+    /// `1 / d_i`: the backward substitution multiplies by it.
+    reciprocal: Vec<f64>,
     /// Column structure `S_j` of the envelope: rows and places in `lower`.
     column_ptr: Vec<usize>,
     column_entries: Vec<(usize, usize)>,
@@ -81,6 +103,9 @@ pub struct Envelope {
     /// This pattern's number ([`Self::pattern`]).
     pattern: u64,
 }
+
+/// The most rows a block of the substitutions holds.
+const BLOCK_ROWS: usize = 8;
 
 /// The place of a diagonal entry in [`Envelope::row_entries`].
 const NO_PLACE: usize = usize::MAX;
@@ -121,10 +146,12 @@ impl Envelope {
         }
         let widest = (0..n).map(|i| i - first[i]).max().unwrap_or(0);
         let mut envelope = Self {
+            blocks: blocks(&first),
             first,
             start,
             lower: vec![0.0; size],
             diagonal: vec![0.0; n],
+            reciprocal: vec![0.0; n],
             column_ptr,
             column_entries,
             inverse_lower: vec![0.0; size],
@@ -220,6 +247,7 @@ impl Envelope {
             return Err(SolverError::NotPositiveDefinite { pivot: i });
         }
         self.diagonal[i] = d;
+        self.reciprocal[i] = 1.0 / d;
         Ok(())
     }
 
@@ -260,14 +288,7 @@ impl Envelope {
     /// allocates nothing.
     pub fn forward_substitute(&self, x: &mut [f64], ranges: &[Range<usize>]) {
         assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
-        for range in ranges {
-            for i in range.clone() {
-                let fi = self.first[i].max(range.start);
-                let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
-                let dot: f64 = row.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum();
-                x[i] -= dot;
-            }
-        }
+        self.forward_blocks([&self.lower], [x], ranges);
     }
 
     /// [`Self::forward_substitute`] over all rows: `x <- L^-1 x`, the first
@@ -282,19 +303,7 @@ impl Envelope {
     /// outside the ranges are left as they are; allocates nothing.
     pub fn back_substitute(&self, x: &mut [f64], ranges: &[Range<usize>]) {
         assert_eq!(x.len(), self.dim(), "right-hand side of the wrong size");
-        for range in ranges.iter().rev() {
-            for (xi, d) in x[range.clone()].iter_mut().zip(&self.diagonal[range.clone()]) {
-                *xi /= d;
-            }
-            for i in range.clone().rev() {
-                let fi = self.first[i].max(range.start);
-                let xi = x[i];
-                let row = &self.lower[self.start[i] + fi - self.first[i]..self.start[i + 1]];
-                for (y, l) in x[fi..i].iter_mut().zip(row) {
-                    *y -= l * xi;
-                }
-            }
-        }
+        self.back_blocks([(&self.lower, &self.reciprocal)], [x], ranges);
     }
 
     /// [`Self::back_substitute`] over all rows: `x <- L^-T D^-1 x`, which
@@ -305,8 +314,8 @@ impl Envelope {
 
     /// [`Self::forward_substitute`] of this envelope on `x` and of `other`,
     /// of the same pattern ([`Self::same_pattern`]), on `y`, over the same
-    /// `ranges`, in one pass down the rows: the same values bit for bit as
-    /// the two on their own (module doc).
+    /// `ranges`, in one pass down the blocks: the same values bit for bit
+    /// as the two on their own (module doc).
     pub fn forward_substitute_pair(
         &self,
         x: &mut [f64],
@@ -315,21 +324,7 @@ impl Envelope {
         ranges: &[Range<usize>],
     ) {
         self.assert_pair(x, other, y);
-        for range in ranges {
-            for i in range.clone() {
-                let fi = self.first[i].max(range.start);
-                let entries = self.start[i] + fi - self.first[i]..self.start[i + 1];
-                let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
-                // -0.0, as `Sum` starts, for the same signed zeros
-                let (mut dot_x, mut dot_y) = (-0.0, -0.0);
-                for (((lx, ly), xk), yk) in row_x.iter().zip(row_y).zip(&x[fi..i]).zip(&y[fi..i]) {
-                    dot_x += lx * xk;
-                    dot_y += ly * yk;
-                }
-                x[i] -= dot_x;
-                y[i] -= dot_y;
-            }
-        }
+        self.forward_blocks([&self.lower, &other.lower], [x, y], ranges);
     }
 
     /// [`Self::back_substitute`] of this envelope on `x` and of `other`, of
@@ -343,23 +338,157 @@ impl Envelope {
         ranges: &[Range<usize>],
     ) {
         self.assert_pair(x, other, y);
-        for range in ranges.iter().rev() {
-            for (xi, d) in x[range.clone()].iter_mut().zip(&self.diagonal[range.clone()]) {
-                *xi /= d;
-            }
-            for (yi, d) in y[range.clone()].iter_mut().zip(&other.diagonal[range.clone()]) {
-                *yi /= d;
-            }
-            for i in range.clone().rev() {
-                let fi = self.first[i].max(range.start);
-                let (xi, yi) = (x[i], y[i]);
-                let entries = self.start[i] + fi - self.first[i]..self.start[i + 1];
-                let (row_x, row_y) = (&self.lower[entries.clone()], &other.lower[entries]);
-                for (((xk, yk), lx), ly) in x[fi..i].iter_mut().zip(y[fi..i].iter_mut()).zip(row_x).zip(row_y)
-                {
-                    *xk -= lx * xi;
-                    *yk -= ly * yi;
+        self.back_blocks(
+            [(&self.lower, &self.reciprocal), (&other.lower, &other.reciprocal)],
+            [x, y],
+            ranges,
+        );
+    }
+
+    /// Each block of rows (clipped to its range) that meets `ranges`, in
+    /// order, with its first column (clipped to the range's start).
+    fn range_blocks<'a>(
+        &'a self,
+        range: &'a Range<usize>,
+    ) -> impl DoubleEndedIterator<Item = (Range<usize>, usize)> + 'a {
+        let from = self
+            .blocks
+            .partition_point(|&b| b <= range.start)
+            .saturating_sub(1);
+        let to = self.blocks.partition_point(|&b| b < range.end);
+        (from..to.max(from)).filter_map(move |b| {
+            let rows = self.blocks[b].max(range.start)..self.blocks[b + 1].min(range.end);
+            (!rows.is_empty()).then(|| (rows, self.first[self.blocks[b]].max(range.start)))
+        })
+    }
+
+    /// The forward substitution of `S` systems of this pattern (their
+    /// factors `lowers`), block by block (module doc).
+    fn forward_blocks<const S: usize>(
+        &self,
+        lowers: [&[f64]; S],
+        mut xs: [&mut [f64]; S],
+        ranges: &[Range<usize>],
+    ) {
+        for range in ranges {
+            for (rows, f) in self.range_blocks(range) {
+                match rows.len() {
+                    1 => self.forward_block::<S, 1>(&lowers, &mut xs, rows.start, f),
+                    2 => self.forward_block::<S, 2>(&lowers, &mut xs, rows.start, f),
+                    3 => self.forward_block::<S, 3>(&lowers, &mut xs, rows.start, f),
+                    4 => self.forward_block::<S, 4>(&lowers, &mut xs, rows.start, f),
+                    5 => self.forward_block::<S, 5>(&lowers, &mut xs, rows.start, f),
+                    6 => self.forward_block::<S, 6>(&lowers, &mut xs, rows.start, f),
+                    7 => self.forward_block::<S, 7>(&lowers, &mut xs, rows.start, f),
+                    _ => self.forward_block::<S, BLOCK_ROWS>(&lowers, &mut xs, rows.start, f),
                 }
+            }
+        }
+    }
+
+    /// The backward substitution of `S` systems of this pattern (their
+    /// factors and the reciprocals of their diagonals), block by block from
+    /// the last (module doc).
+    fn back_blocks<const S: usize>(
+        &self,
+        factors: [(&[f64], &[f64]); S],
+        mut xs: [&mut [f64]; S],
+        ranges: &[Range<usize>],
+    ) {
+        for range in ranges.iter().rev() {
+            for ((_, reciprocal), x) in factors.iter().zip(xs.iter_mut()) {
+                for (xi, r) in x[range.clone()].iter_mut().zip(&reciprocal[range.clone()]) {
+                    *xi *= r;
+                }
+            }
+            let lowers = factors.map(|(lower, _)| lower);
+            for (rows, f) in self.range_blocks(range).rev() {
+                match rows.len() {
+                    1 => self.back_block::<S, 1>(&lowers, &mut xs, rows.start, f),
+                    2 => self.back_block::<S, 2>(&lowers, &mut xs, rows.start, f),
+                    3 => self.back_block::<S, 3>(&lowers, &mut xs, rows.start, f),
+                    4 => self.back_block::<S, 4>(&lowers, &mut xs, rows.start, f),
+                    5 => self.back_block::<S, 5>(&lowers, &mut xs, rows.start, f),
+                    6 => self.back_block::<S, 6>(&lowers, &mut xs, rows.start, f),
+                    7 => self.back_block::<S, 7>(&lowers, &mut xs, rows.start, f),
+                    _ => self.back_block::<S, BLOCK_ROWS>(&lowers, &mut xs, rows.start, f),
+                }
+            }
+        }
+    }
+
+    /// Where row `b0 + r`'s entries from column `f` start in `lower`, for
+    /// the `M` rows of a block from `b0`.
+    fn block_places<const M: usize>(&self, b0: usize, f: usize) -> [usize; M] {
+        std::array::from_fn(|r| self.start[b0 + r] + f - self.first[b0 + r])
+    }
+
+    /// Rows `b0..b0 + M` of `L^-1 x` in each system: the rectangle of the
+    /// block's columns `f..b0`, a dot product for each row, all of them
+    /// independent, then the triangle inside the block.
+    #[inline(always)]
+    fn forward_block<const S: usize, const M: usize>(
+        &self,
+        lowers: &[&[f64]; S],
+        xs: &mut [&mut [f64]; S],
+        b0: usize,
+        f: usize,
+    ) {
+        let width = b0 - f;
+        let places = self.block_places::<M>(b0, f);
+        for (lower, x) in lowers.iter().zip(xs.iter_mut()) {
+            let rectangle: [&[f64]; M] = std::array::from_fn(|r| &lower[places[r]..places[r] + width]);
+            let older = &x[f..b0];
+            let mut sums = [0.0; M];
+            for (c, xc) in older.iter().enumerate() {
+                for r in 0..M {
+                    sums[r] += rectangle[r][c] * xc;
+                }
+            }
+            let mut block = [0.0; M];
+            for r in 0..M {
+                let triangle = &lower[places[r] + width..places[r] + width + r];
+                let mut t = x[b0 + r] - sums[r];
+                for q in 0..r {
+                    t -= triangle[q] * block[q];
+                }
+                block[r] = t;
+            }
+            x[b0..b0 + M].copy_from_slice(&block);
+        }
+    }
+
+    /// Rows `b0..b0 + M` of the backward substitution in each system, from
+    /// `D^-1` of them: the triangle inside the block from its last row,
+    /// then the rectangle of columns `f..b0` takes the block's values, each
+    /// column's update independent of the others.
+    #[inline(always)]
+    fn back_block<const S: usize, const M: usize>(
+        &self,
+        lowers: &[&[f64]; S],
+        xs: &mut [&mut [f64]; S],
+        b0: usize,
+        f: usize,
+    ) {
+        let width = b0 - f;
+        let places = self.block_places::<M>(b0, f);
+        for (lower, x) in lowers.iter().zip(xs.iter_mut()) {
+            let mut block: [f64; M] = std::array::from_fn(|r| x[b0 + r]);
+            for r in (0..M).rev() {
+                let triangle = &lower[places[r] + width..places[r] + width + r];
+                let xi = block[r];
+                for q in 0..r {
+                    block[q] -= triangle[q] * xi;
+                }
+            }
+            x[b0..b0 + M].copy_from_slice(&block);
+            let rectangle: [&[f64]; M] = std::array::from_fn(|r| &lower[places[r]..places[r] + width]);
+            for (c, xc) in x[f..b0].iter_mut().enumerate() {
+                let mut t = *xc;
+                for r in 0..M {
+                    t -= rectangle[r][c] * block[r];
+                }
+                *xc = t;
             }
         }
     }
@@ -406,7 +535,7 @@ impl Envelope {
                 }
                 self.inverse_lower[place_ij] = -sum;
             }
-            let mut z = 1.0 / self.diagonal[j];
+            let mut z = self.reciprocal[j];
             for &(_, place_kj) in structure {
                 z -= self.lower[place_kj] * self.inverse_lower[place_kj];
             }
@@ -433,6 +562,23 @@ impl Envelope {
             self.inverse_lower[self.start[r] + c - self.first[r]]
         }
     }
+}
+
+/// The substitutions' blocks of rows ([`Envelope::blocks`]): a block ends
+/// where a row's first column differs from the block's, or at
+/// [`BLOCK_ROWS`] rows.
+fn blocks(first: &[usize]) -> Vec<usize> {
+    let mut blocks = vec![0];
+    for i in 1..first.len() {
+        let b0 = blocks[blocks.len() - 1];
+        if first[i] != first[b0] || i - b0 == BLOCK_ROWS {
+            blocks.push(i);
+        }
+    }
+    if !first.is_empty() {
+        blocks.push(first.len());
+    }
+    blocks
 }
 
 /// Each column's structure `S_j` (rows `k > j` with `f_k <= j`, ascending)
@@ -595,6 +741,106 @@ mod tests {
         envelope.forward_substitute(&mut from, std::slice::from_ref(&(5..30)));
         envelope.back_substitute(&mut from, std::slice::from_ref(&(0..30)));
         assert_eq!(whole, from);
+    }
+
+    /// A track-like matrix: six nodes of four freedoms, each coupled
+    /// densely to itself and to the node before (a node's rows share their
+    /// first column: blocks of four, the first two nodes' eight rows one
+    /// block), then ten freedoms coupled densely to each other and to the
+    /// last node (a beam tie's modes: a block of eight and one of two).
+    /// Diagonally dominant.
+    fn blocked() -> SparseColMat<usize, f64> {
+        let mut t = Vec::new();
+        let value = |i: usize, j: usize| -0.3 + 0.05 * ((i * 7 + j * 3) % 5) as f64;
+        let mut add = |i: usize, j: usize, v: f64| {
+            t.push(faer::sparse::Triplet::new(i, j, v));
+            if i != j {
+                t.push(faer::sparse::Triplet::new(j, i, v));
+            }
+        };
+        for i in 0..34usize {
+            let from = if i < 24 { (i / 4).saturating_sub(1) * 4 } else { 20 };
+            for j in from..i {
+                add(i, j, value(i, j));
+            }
+            add(i, i, 12.0 + (i % 3) as f64);
+        }
+        SparseColMat::try_new_from_triplets(34, 34, &t).unwrap()
+    }
+
+    /// The substitutions row by row, one dot product or update a row: the
+    /// reference for the blocked ones.
+    fn by_rows(e: &Envelope, x: &mut [f64], ranges: &[Range<usize>], forward: bool) {
+        let row = |i: usize, from: usize| {
+            let fi = e.first[i].max(from);
+            (fi, &e.lower[e.start[i] + fi - e.first[i]..e.start[i + 1]])
+        };
+        if forward {
+            for range in ranges {
+                for i in range.clone() {
+                    let (fi, l) = row(i, range.start);
+                    x[i] -= l.iter().zip(&x[fi..i]).map(|(l, y)| l * y).sum::<f64>();
+                }
+            }
+            return;
+        }
+        for range in ranges.iter().rev() {
+            for i in range.clone() {
+                x[i] /= e.diagonal[i];
+            }
+            for i in range.clone().rev() {
+                let ((fi, l), xi) = (row(i, range.start), x[i]);
+                for (y, l) in x[fi..i].iter_mut().zip(l) {
+                    *y -= l * xi;
+                }
+            }
+        }
+    }
+
+    /// The blocked substitutions give what row-by-row ones give, over the
+    /// whole rows and over ranges that start and end inside blocks, and a
+    /// solve the matrix's own solution.
+    #[test]
+    fn blocked_substitutions_give_what_rows_give() {
+        let a = blocked();
+        let envelope = Envelope::factorise(&a, &[]).unwrap();
+        assert_eq!(envelope.blocks, [0, 8, 12, 16, 20, 24, 32, 34]);
+        let d = a.to_dense();
+        let x_true: Vec<f64> = (0..34).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b: Vec<f64> = (0..34)
+            .map(|i| (0..34).map(|j| d[(i, j)] * x_true[j]).sum())
+            .collect();
+        envelope.solve_in_place(&mut b);
+        let error = b
+            .iter()
+            .zip(&x_true)
+            .map(|(x, t)| (x - t).abs())
+            .fold(0.0, f64::max);
+        assert!(error < 1e-14, "{error:e}");
+        let ranges: [&[Range<usize>]; 4] = [
+            std::slice::from_ref(&(0..34)),
+            std::slice::from_ref(&(6..34)),
+            &[1..7, 9..22, 23..34],
+            &[0..13, 26..31],
+        ];
+        for ranges in ranges {
+            for forward in [true, false] {
+                let mut blocked: Vec<f64> = (0..34).map(|i| (i as f64 * 1.3).cos()).collect();
+                let mut rows = blocked.clone();
+                if forward {
+                    envelope.forward_substitute(&mut blocked, ranges);
+                } else {
+                    envelope.back_substitute(&mut blocked, ranges);
+                }
+                by_rows(&envelope, &mut rows, ranges, forward);
+                for (i, (p, q)) in blocked.iter().zip(&rows).enumerate() {
+                    assert!(
+                        (p - q).abs() <= 1e-14 * q.abs().max(1.0),
+                        "{ranges:?}, forward {forward}, row {i}: {p} against {q}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
