@@ -107,6 +107,12 @@ pub struct Envelope {
 /// The most rows a block of the substitutions holds.
 const BLOCK_ROWS: usize = 8;
 
+/// A block's rows in a factor ([`Envelope::block_rows`]).
+struct BlockRows<'a, const M: usize> {
+    rectangle: [&'a [f64]; M],
+    triangle: [&'a [f64]; M],
+}
+
 /// The place of a diagonal entry in [`Envelope::row_entries`].
 const NO_PLACE: usize = usize::MAX;
 
@@ -417,10 +423,17 @@ impl Envelope {
         }
     }
 
-    /// Where row `b0 + r`'s entries from column `f` start in `lower`, for
-    /// the `M` rows of a block from `b0`.
-    fn block_places<const M: usize>(&self, b0: usize, f: usize) -> [usize; M] {
-        std::array::from_fn(|r| self.start[b0 + r] + f - self.first[b0 + r])
+    /// The `M` rows of the block from `b0` in `lower` (a factor of this
+    /// pattern), from column `f`: each row's rectangle (columns `f..b0`)
+    /// and triangle (columns `b0..b0 + r` of row `b0 + r`).
+    #[inline(always)]
+    fn block_rows<'a, const M: usize>(&self, lower: &'a [f64], b0: usize, f: usize) -> BlockRows<'a, M> {
+        let width = b0 - f;
+        let place = |r: usize| self.start[b0 + r] + f - self.first[b0 + r];
+        BlockRows {
+            rectangle: std::array::from_fn(|r| &lower[place(r)..place(r) + width]),
+            triangle: std::array::from_fn(|r| &lower[place(r) + width..place(r) + width + r]),
+        }
     }
 
     /// Rows `b0..b0 + M` of `L^-1 x` in each system: the rectangle of the
@@ -434,23 +447,19 @@ impl Envelope {
         b0: usize,
         f: usize,
     ) {
-        let width = b0 - f;
-        let places = self.block_places::<M>(b0, f);
         for (lower, x) in lowers.iter().zip(xs.iter_mut()) {
-            let rectangle: [&[f64]; M] = std::array::from_fn(|r| &lower[places[r]..places[r] + width]);
-            let older = &x[f..b0];
+            let BlockRows { rectangle, triangle } = self.block_rows::<M>(lower, b0, f);
             let mut sums = [0.0; M];
-            for (c, xc) in older.iter().enumerate() {
+            for (c, xc) in x[f..b0].iter().enumerate() {
                 for r in 0..M {
                     sums[r] += rectangle[r][c] * xc;
                 }
             }
             let mut block = [0.0; M];
             for r in 0..M {
-                let triangle = &lower[places[r] + width..places[r] + width + r];
                 let mut t = x[b0 + r] - sums[r];
                 for q in 0..r {
-                    t -= triangle[q] * block[q];
+                    t -= triangle[r][q] * block[q];
                 }
                 block[r] = t;
             }
@@ -470,19 +479,16 @@ impl Envelope {
         b0: usize,
         f: usize,
     ) {
-        let width = b0 - f;
-        let places = self.block_places::<M>(b0, f);
         for (lower, x) in lowers.iter().zip(xs.iter_mut()) {
+            let BlockRows { rectangle, triangle } = self.block_rows::<M>(lower, b0, f);
             let mut block: [f64; M] = std::array::from_fn(|r| x[b0 + r]);
             for r in (0..M).rev() {
-                let triangle = &lower[places[r] + width..places[r] + width + r];
                 let xi = block[r];
                 for q in 0..r {
-                    block[q] -= triangle[q] * xi;
+                    block[q] -= triangle[r][q] * xi;
                 }
             }
             x[b0..b0 + M].copy_from_slice(&block);
-            let rectangle: [&[f64]; M] = std::array::from_fn(|r| &lower[places[r]..places[r] + width]);
             for (c, xc) in x[f..b0].iter_mut().enumerate() {
                 let mut t = *xc;
                 for r in 0..M {
