@@ -351,7 +351,7 @@ impl Envelope {
         );
     }
 
-    /// Each block of rows (clipped to its range) that meets `ranges`, in
+    /// Each block of rows that meets `range`, clipped to it, in
     /// order, with its first column (clipped to the range's start).
     fn range_blocks<'a>(
         &'a self,
