@@ -378,16 +378,7 @@ impl Envelope {
     ) {
         for range in ranges {
             for (rows, f) in self.range_blocks(range) {
-                match rows.len() {
-                    1 => self.forward_block::<S, 1>(&lowers, &mut xs, rows.start, f),
-                    2 => self.forward_block::<S, 2>(&lowers, &mut xs, rows.start, f),
-                    3 => self.forward_block::<S, 3>(&lowers, &mut xs, rows.start, f),
-                    4 => self.forward_block::<S, 4>(&lowers, &mut xs, rows.start, f),
-                    5 => self.forward_block::<S, 5>(&lowers, &mut xs, rows.start, f),
-                    6 => self.forward_block::<S, 6>(&lowers, &mut xs, rows.start, f),
-                    7 => self.forward_block::<S, 7>(&lowers, &mut xs, rows.start, f),
-                    _ => self.forward_block::<S, BLOCK_ROWS>(&lowers, &mut xs, rows.start, f),
-                }
+                self.substitute_block::<true, S>(&lowers, &mut xs, rows, f);
             }
         }
     }
@@ -409,17 +400,46 @@ impl Envelope {
             }
             let lowers = factors.map(|(lower, _)| lower);
             for (rows, f) in self.range_blocks(range).rev() {
-                match rows.len() {
-                    1 => self.back_block::<S, 1>(&lowers, &mut xs, rows.start, f),
-                    2 => self.back_block::<S, 2>(&lowers, &mut xs, rows.start, f),
-                    3 => self.back_block::<S, 3>(&lowers, &mut xs, rows.start, f),
-                    4 => self.back_block::<S, 4>(&lowers, &mut xs, rows.start, f),
-                    5 => self.back_block::<S, 5>(&lowers, &mut xs, rows.start, f),
-                    6 => self.back_block::<S, 6>(&lowers, &mut xs, rows.start, f),
-                    7 => self.back_block::<S, 7>(&lowers, &mut xs, rows.start, f),
-                    _ => self.back_block::<S, BLOCK_ROWS>(&lowers, &mut xs, rows.start, f),
-                }
+                self.substitute_block::<false, S>(&lowers, &mut xs, rows, f);
             }
+        }
+    }
+
+    /// The block of `rows` (first column `f`) of the forward substitution
+    /// (`FORWARD`) or the backward one, with its size as a constant.
+    #[inline(always)]
+    fn substitute_block<const FORWARD: bool, const S: usize>(
+        &self,
+        lowers: &[&[f64]; S],
+        xs: &mut [&mut [f64]; S],
+        rows: Range<usize>,
+        f: usize,
+    ) {
+        match rows.len() {
+            1 => self.block::<FORWARD, S, 1>(lowers, xs, rows.start, f),
+            2 => self.block::<FORWARD, S, 2>(lowers, xs, rows.start, f),
+            3 => self.block::<FORWARD, S, 3>(lowers, xs, rows.start, f),
+            4 => self.block::<FORWARD, S, 4>(lowers, xs, rows.start, f),
+            5 => self.block::<FORWARD, S, 5>(lowers, xs, rows.start, f),
+            6 => self.block::<FORWARD, S, 6>(lowers, xs, rows.start, f),
+            7 => self.block::<FORWARD, S, 7>(lowers, xs, rows.start, f),
+            _ => self.block::<FORWARD, S, BLOCK_ROWS>(lowers, xs, rows.start, f),
+        }
+    }
+
+    /// [`Self::forward_block`] or [`Self::back_block`].
+    #[inline(always)]
+    fn block<const FORWARD: bool, const S: usize, const M: usize>(
+        &self,
+        lowers: &[&[f64]; S],
+        xs: &mut [&mut [f64]; S],
+        b0: usize,
+        f: usize,
+    ) {
+        if FORWARD {
+            self.forward_block::<S, M>(lowers, xs, b0, f);
+        } else {
+            self.back_block::<S, M>(lowers, xs, b0, f);
         }
     }
 
