@@ -1070,3 +1070,60 @@ fn receptance_refuses_a_bad_band_or_point_with_status_2() {
         assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
     }
 }
+
+/// `simulate --json` of the default train over 1 m of its pass with the
+/// kernels on `vectors` (`WILDTWIN_VECTORS`).
+fn simulate_on_vectors(vectors: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
+        .args(["simulate", "--distance-m", "1", "--no-recording", "--json"])
+        .env("WILDTWIN_VECTORS", vectors)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+/// The kernels built for AVX2 give what the baseline build gives, bit for
+/// bit: every contact force and every setting of the JSON, all but the
+/// timings and the vectors' name (`numerics::vectors`). A processor without
+/// AVX2 refuses it, naming the variable.
+#[test]
+fn the_kernels_give_the_same_bits_on_every_vector_width() {
+    let baseline = simulate_on_vectors("baseline");
+    assert!(baseline.status.success(), "{}", stderr(&baseline));
+    let wide = simulate_on_vectors("avx2");
+    if !wide.status.success() {
+        assert_eq!(wide.status.code(), Some(2));
+        assert!(
+            stderr(&wide).contains("WILDTWIN_VECTORS=avx2: this processor lacks AVX2"),
+            "{}",
+            stderr(&wide)
+        );
+        return;
+    }
+    let mut values =
+        [&baseline, &wide].map(|o| serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap());
+    let names = values.each_mut().map(|v| {
+        let run = v["run"].as_object_mut().unwrap();
+        for timing in ["wall_s", "wall_per_simulated"] {
+            assert!(run.remove(timing).is_some(), "run.{timing}");
+        }
+        run.remove("vectors")
+    });
+    assert_eq!(names, [Some("baseline".into()), Some("avx2".into())]);
+    assert!(
+        values[0]["wheels"].as_array().unwrap().len() == 8,
+        "the default car's wheels"
+    );
+    assert_eq!(values[0], values[1]);
+}
+
+#[test]
+fn an_unknown_vector_width_is_refused_with_status_2() {
+    let o = simulate_on_vectors("avx9");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("WILDTWIN_VECTORS=avx9: expected one of baseline, avx2"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -58,6 +58,7 @@
 //! computed in the same order as on its own, so bit for bit the same.
 
 use crate::numerics::solver::SolverError;
+use crate::numerics::vectors::{Kernel, widest};
 use faer::sparse::SparseColMat;
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -111,6 +112,56 @@ const BLOCK_ROWS: usize = 8;
 struct BlockRows<'a, const M: usize> {
     rectangle: [&'a [f64]; M],
     triangle: [&'a [f64]; M],
+}
+
+/// [`Envelope::forward_blocks`]'s kernel.
+struct ForwardBlocks<'a, 'x, const S: usize> {
+    envelope: &'a Envelope,
+    lowers: [&'a [f64]; S],
+    xs: [&'x mut [f64]; S],
+    ranges: &'a [Range<usize>],
+}
+
+impl<const S: usize> Kernel for ForwardBlocks<'_, '_, S> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(mut self) {
+        for range in self.ranges {
+            for (rows, f) in self.envelope.range_blocks(range) {
+                self.envelope
+                    .substitute_block::<true, S>(&self.lowers, &mut self.xs, rows, f);
+            }
+        }
+    }
+}
+
+/// [`Envelope::back_blocks`]'s kernel.
+struct BackBlocks<'a, 'x, const S: usize> {
+    envelope: &'a Envelope,
+    factors: [(&'a [f64], &'a [f64]); S],
+    xs: [&'x mut [f64]; S],
+    ranges: &'a [Range<usize>],
+}
+
+impl<const S: usize> Kernel for BackBlocks<'_, '_, S> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(mut self) {
+        for range in self.ranges.iter().rev() {
+            for ((_, reciprocal), x) in self.factors.iter().zip(self.xs.iter_mut()) {
+                for (xi, r) in x[range.clone()].iter_mut().zip(&reciprocal[range.clone()]) {
+                    *xi *= r;
+                }
+            }
+            let lowers = self.factors.map(|(lower, _)| lower);
+            for (rows, f) in self.envelope.range_blocks(range).rev() {
+                self.envelope
+                    .substitute_block::<false, S>(&lowers, &mut self.xs, rows, f);
+            }
+        }
+    }
 }
 
 /// The place of a diagonal entry in [`Envelope::row_entries`].
@@ -353,6 +404,7 @@ impl Envelope {
 
     /// Each block of rows that meets `range`, clipped to it, in
     /// order, with its first column (clipped to the range's start).
+    #[inline(always)]
     fn range_blocks<'a>(
         &'a self,
         range: &'a Range<usize>,
@@ -373,14 +425,15 @@ impl Envelope {
     fn forward_blocks<const S: usize>(
         &self,
         lowers: [&[f64]; S],
-        mut xs: [&mut [f64]; S],
+        xs: [&mut [f64]; S],
         ranges: &[Range<usize>],
     ) {
-        for range in ranges {
-            for (rows, f) in self.range_blocks(range) {
-                self.substitute_block::<true, S>(&lowers, &mut xs, rows, f);
-            }
-        }
+        widest(ForwardBlocks {
+            envelope: self,
+            lowers,
+            xs,
+            ranges,
+        });
     }
 
     /// The backward substitution of `S` systems of this pattern (their
@@ -389,20 +442,15 @@ impl Envelope {
     fn back_blocks<const S: usize>(
         &self,
         factors: [(&[f64], &[f64]); S],
-        mut xs: [&mut [f64]; S],
+        xs: [&mut [f64]; S],
         ranges: &[Range<usize>],
     ) {
-        for range in ranges.iter().rev() {
-            for ((_, reciprocal), x) in factors.iter().zip(xs.iter_mut()) {
-                for (xi, r) in x[range.clone()].iter_mut().zip(&reciprocal[range.clone()]) {
-                    *xi *= r;
-                }
-            }
-            let lowers = factors.map(|(lower, _)| lower);
-            for (rows, f) in self.range_blocks(range).rev() {
-                self.substitute_block::<false, S>(&lowers, &mut xs, rows, f);
-            }
-        }
+        widest(BackBlocks {
+            envelope: self,
+            factors,
+            xs,
+            ranges,
+        });
     }
 
     /// The block of `rows` (first column `f`) of the forward substitution
@@ -448,12 +496,19 @@ impl Envelope {
     /// and triangle (columns `b0..b0 + r` of row `b0 + r`).
     #[inline(always)]
     fn block_rows<'a, const M: usize>(&self, lower: &'a [f64], b0: usize, f: usize) -> BlockRows<'a, M> {
+        // filled by a loop: `std::array::from_fn` is not inlined into the
+        // AVX2 build of a kernel (`crate::numerics::vectors`)
         let width = b0 - f;
-        let place = |r: usize| self.start[b0 + r] + f - self.first[b0 + r];
-        BlockRows {
-            rectangle: std::array::from_fn(|r| &lower[place(r)..place(r) + width]),
-            triangle: std::array::from_fn(|r| &lower[place(r) + width..place(r) + width + r]),
+        let mut rows = BlockRows {
+            rectangle: [&lower[..0]; M],
+            triangle: [&lower[..0]; M],
+        };
+        for r in 0..M {
+            let place = self.start[b0 + r] + f - self.first[b0 + r];
+            rows.rectangle[r] = &lower[place..place + width];
+            rows.triangle[r] = &lower[place + width..place + width + r];
         }
+        rows
     }
 
     /// Rows `b0..b0 + M` of `L^-1 x` in each system: the rectangle of the
@@ -501,7 +556,8 @@ impl Envelope {
     ) {
         for (lower, x) in lowers.iter().zip(xs.iter_mut()) {
             let BlockRows { rectangle, triangle } = self.block_rows::<M>(lower, b0, f);
-            let mut block: [f64; M] = std::array::from_fn(|r| x[b0 + r]);
+            let mut block = [0.0; M];
+            block.copy_from_slice(&x[b0..b0 + M]);
             for r in (0..M).rev() {
                 let xi = block[r];
                 for q in 0..r {

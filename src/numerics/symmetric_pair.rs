@@ -29,6 +29,7 @@
 //! suggest: the passes are bound by their rows' overheads as much as by
 //! their loads.
 
+use super::vectors::{Kernel, widest};
 use faer::sparse::SparseColMat;
 
 /// The widest gap between two columns of a row that one run bridges with
@@ -144,6 +145,7 @@ impl SymmetricPair {
     }
 
     /// Row `i`'s runs: each one's first column and its pairs.
+    #[inline(always)]
     fn row_runs(&self, i: usize) -> impl Iterator<Item = (usize, &[[f64; 2]])> {
         let runs = &self.runs[self.run_ptr[i]..=self.run_ptr[i + 1]];
         runs.windows(2)
@@ -183,21 +185,7 @@ impl SymmetricPair {
     pub fn products(&self, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
         let n = self.dim();
         assert!(x.len() == n && y.len() == n, "vectors of the wrong size");
-        for i in 0..n {
-            let xi = x[i];
-            let d = self.diagonal[i];
-            let mut sum = [d[0] * xi[0], d[1] * xi[1]];
-            for (first, pairs) in self.row_runs(i) {
-                let end = first + pairs.len();
-                for ((p, xk), yk) in pairs.iter().zip(&x[first..end]).zip(&mut y[first..end]) {
-                    sum[0] += p[0] * xk[0];
-                    sum[1] += p[1] * xk[1];
-                    yk[0] += p[0] * xi[0];
-                    yk[1] += p[1] * xi[1];
-                }
-            }
-            y[i] = sum;
-        }
+        widest(Products { pair: self, x, y });
     }
 
     /// `x^T A x`.
@@ -234,6 +222,37 @@ impl SymmetricPair {
             })
             .sum();
         own + self.diagonal[i][1] * x[i] + below
+    }
+}
+
+/// [`SymmetricPair::products`]'s kernel.
+struct Products<'a> {
+    pair: &'a SymmetricPair,
+    x: &'a [[f64; 2]],
+    y: &'a mut [[f64; 2]],
+}
+
+impl Kernel for Products<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let Products { pair, x, y } = self;
+        for i in 0..pair.dim() {
+            let xi = x[i];
+            let d = pair.diagonal[i];
+            let mut sum = [d[0] * xi[0], d[1] * xi[1]];
+            for (first, pairs) in pair.row_runs(i) {
+                let end = first + pairs.len();
+                for ((p, xk), yk) in pairs.iter().zip(&x[first..end]).zip(&mut y[first..end]) {
+                    sum[0] += p[0] * xk[0];
+                    sum[1] += p[1] * xk[1];
+                    yk[0] += p[0] * xi[0];
+                    yk[1] += p[1] * xi[1];
+                }
+            }
+            y[i] = sum;
+        }
     }
 }
 

@@ -132,6 +132,7 @@ use crate::numerics::solver::{
     NEWMARK_BETA, NEWMARK_GAMMA, SolverError, SparseCholesky, effective_stiffness,
 };
 use crate::numerics::symmetric_pair::SymmetricPair;
+use crate::numerics::vectors::{Kernel, widest};
 use faer::sparse::SparseColMat;
 
 /// Errors of a simulation.

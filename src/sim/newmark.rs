@@ -368,29 +368,33 @@ impl Simulation {
     /// `r` into `self.rhs` ([`Self::forward_newmark_rhs`] before its
     /// substitution).
     fn newmark_rhs(&mut self, c: &Newmark) {
-        for (((h, u), v), a) in self.histories.iter_mut().zip(&self.u).zip(&self.v).zip(&self.a) {
-            *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
-        }
+        widest(Histories {
+            c,
+            u: &self.u,
+            v: &self.v,
+            a: &self.a,
+            histories: &mut self.histories,
+        });
         self.mass_damping
             .products(&self.histories, &mut self.history_products);
-        for ((r, f), [inertial, viscous]) in self.rhs.iter_mut().zip(&self.load).zip(&self.history_products) {
-            *r = f + inertial + viscous;
-        }
+        widest(LoadsAndProducts {
+            load: &self.load,
+            products: &self.history_products,
+            rhs: &mut self.rhs,
+        });
     }
 
     /// Accept the trial: accelerations, velocities, displacements. Whether
     /// every displacement is finite and within [`DIVERGED_M`].
     pub(super) fn commit(&mut self, c: &Newmark) -> bool {
-        let mut bounded = true;
-        for i in 0..self.u.len() {
-            let u_new = self.trial[i];
-            let a_new = c.a0 * (u_new - self.u[i]) - c.a2 * self.v[i] - c.a3 * self.a[i];
-            self.v[i] += self.dt * ((1.0 - NEWMARK_GAMMA) * self.a[i] + NEWMARK_GAMMA * a_new);
-            self.a[i] = a_new;
-            self.u[i] = u_new;
-            bounded &= within_bounds(u_new);
-        }
-        bounded
+        widest(Commit {
+            c,
+            dt: self.dt,
+            trial: &self.trial,
+            u: &mut self.u,
+            v: &mut self.v,
+            a: &mut self.a,
+        })
     }
 
     /// The run's end if it diverged: a displacement past [`DIVERGED_M`]
@@ -437,8 +441,111 @@ impl Simulation {
 }
 
 /// Whether a displacement is finite and within [`DIVERGED_M`] (not NaN).
+#[inline(always)]
 fn within_bounds(u: f64) -> bool {
     u.abs() <= DIVERGED_M
+}
+
+/// The Newmark histories `[a0 u + a2 v + a3 a, a1 u + a4 v + a5 a]` of
+/// each freedom, the vectors `M` and `C` multiply
+/// ([`Simulation::newmark_rhs`]).
+struct Histories<'a> {
+    c: &'a Newmark,
+    u: &'a [f64],
+    v: &'a [f64],
+    a: &'a [f64],
+    histories: &'a mut [[f64; 2]],
+}
+
+impl Kernel for Histories<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let c = self.c;
+        for (((h, u), v), a) in self.histories.iter_mut().zip(self.u).zip(self.v).zip(self.a) {
+            *h = [c.a0 * u + c.a2 * v + c.a3 * a, c.a1 * u + c.a4 * v + c.a5 * a];
+        }
+    }
+}
+
+/// `r = F + M h_M + C h_C` from the products (`[M h_M, C h_C]` a freedom).
+struct LoadsAndProducts<'a> {
+    load: &'a [f64],
+    products: &'a [[f64; 2]],
+    rhs: &'a mut [f64],
+}
+
+impl Kernel for LoadsAndProducts<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        for ((r, f), [inertial, viscous]) in self.rhs.iter_mut().zip(self.load).zip(self.products) {
+            *r = f + inertial + viscous;
+        }
+    }
+}
+
+/// [`Simulation::commit`]'s kernel: Newmark's acceleration and velocity
+/// from the trial's displacements (section 2.6); whether every
+/// displacement is within bounds.
+struct Commit<'a> {
+    c: &'a Newmark,
+    dt: f64,
+    trial: &'a [f64],
+    u: &'a mut [f64],
+    v: &'a mut [f64],
+    a: &'a mut [f64],
+}
+
+impl Kernel for Commit<'_> {
+    type Output = bool;
+
+    #[inline(always)]
+    fn run(self) -> bool {
+        let Commit {
+            c,
+            dt,
+            trial,
+            u,
+            v,
+            a,
+        } = self;
+        let mut bounded = true;
+        for (((u, v), a), &u_new) in u.iter_mut().zip(v.iter_mut()).zip(a.iter_mut()).zip(trial) {
+            let a_new = c.a0 * (u_new - *u) - c.a2 * *v - c.a3 * *a;
+            *v += dt * ((1.0 - NEWMARK_GAMMA) * *a + NEWMARK_GAMMA * a_new);
+            *a = a_new;
+            *u = u_new;
+            bounded &= within_bounds(u_new);
+        }
+        bounded
+    }
+}
+
+/// The trial's velocities `a1 (u_n+1 - u_n) - a4 v_n - a5 a_n` (section
+/// 2.6), for the supports' forces ([`Simulation::update_support_states`]).
+pub(super) struct TrialVelocities<'a> {
+    pub(super) c: &'a Newmark,
+    pub(super) trial: &'a [f64],
+    pub(super) u: &'a [f64],
+    pub(super) v: &'a [f64],
+    pub(super) a: &'a [f64],
+    pub(super) velocities: &'a mut [f64],
+}
+
+impl Kernel for TrialVelocities<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let c = self.c;
+        let state = self.trial.iter().zip(self.u).zip(self.v).zip(self.a);
+        for (w, (((t, u), v), a)) in self.velocities.iter_mut().zip(state) {
+            *w = c.a1 * (t - u) - c.a4 * v - c.a5 * a;
+        }
+    }
 }
 
 #[cfg(test)]

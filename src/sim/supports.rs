@@ -236,9 +236,14 @@ impl Simulation {
 
     /// [`Self::update_support_states_with`] at the trial's velocities.
     pub(super) fn update_support_states(&mut self, c: &Newmark) -> bool {
-        for i in 0..self.u.len() {
-            self.work[i] = c.a1 * (self.trial[i] - self.u[i]) - c.a4 * self.v[i] - c.a5 * self.a[i];
-        }
+        widest(TrialVelocities {
+            c,
+            trial: &self.trial,
+            u: &self.u,
+            v: &self.v,
+            a: &self.a,
+            velocities: &mut self.work,
+        });
         self.update_support_states_with(true)
     }
 

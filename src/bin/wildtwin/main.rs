@@ -7,6 +7,7 @@ use signals::{Interrupted, stop_on_signals};
 use std::path::Path;
 use std::process::ExitCode;
 use terminal::{own_command, plural, print_json, print_text, shell_word};
+use wildtwin::numerics::vectors::{self, Vectors};
 use wildtwin::scenario::site::SiteError;
 
 #[macro_use]
@@ -96,7 +97,7 @@ fn main() -> ExitCode {
     restore_default_sigpipe();
     keep_freed_memory();
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result = choose_vectors().and_then(|()| match cli.command {
         Command::Modes(args) => modes::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
@@ -109,7 +110,7 @@ fn main() -> ExitCode {
         Command::WheelProfile(args) => wheel_profile::run(&args),
         Command::Sweep(command) => sweep::run(&command),
         Command::Tune(args) => sweep::tune(&args),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
@@ -148,6 +149,20 @@ fn restore_default_sigpipe() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+}
+
+/// The vectors the kernels run on, as `WILDTWIN_VECTORS` names them
+/// ([`wildtwin::numerics::vectors`]); unset, the widest the processor has.
+fn choose_vectors() -> Result<()> {
+    const VARIABLE: &str = "WILDTWIN_VECTORS";
+    let Some(name) = std::env::var_os(VARIABLE) else {
+        return Ok(());
+    };
+    let name = name.to_string_lossy();
+    let names: Vec<&str> = Vectors::ALL.iter().map(|v| v.name()).collect();
+    let vectors = Vectors::from_name(&name)
+        .ok_or_else(|| input_error(format!("{VARIABLE}={name}: expected one of {}", names.join(", "))))?;
+    vectors::choose(vectors).map_err(|e| input_error(format!("{VARIABLE}={name}: {e}")))
 }
 
 fn input_error(msg: impl Into<String>) -> anyhow::Error {

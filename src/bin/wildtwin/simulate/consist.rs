@@ -488,6 +488,7 @@ fn summary_json(prepared: &PreparedPass, run: &RunFacts) -> serde_json::Value {
             "wall_s": run.wall,
             "wall_per_simulated": run.wall / simulated.max(1e-12),
             "window_shifts": prepared.window_shifts(),
+            "vectors": wildtwin::numerics::vectors::in_use().name(),
         },
     })
 }

@@ -170,6 +170,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 "dof": sim.dof(), "steps": steps, "dt_s": args.dt, "wall_s": wall,
                 "wall_per_simulated": wall / (steps as f64 * args.dt).max(1e-12),
                 "window_shifts": sim.window_shifts(),
+                "vectors": wildtwin::numerics::vectors::in_use().name(),
             },
         });
         crate::print_json(&out)?;
