@@ -3,7 +3,8 @@
 //! solve with the factor: faer's sparse Cholesky (fill-reducing order, the
 //! static solutions') and the envelope `L D L^T` in the track's order with
 //! its selected inverse (the time integrator's, two solves a step), and
-//! each of the envelope's substitutions alone and for two rails in one pass.
+//! each of the envelope's substitutions alone and for two rails in one pass,
+//! and the Newmark products with the mass and damping.
 //!
 //! Run with `cargo bench --bench track_assembly`. Prints the median of
 //! repeated runs; no timing is asserted anywhere.
@@ -13,6 +14,7 @@ use std::time::{Duration, Instant};
 use wildtwin::model::track::{Support, TieSupport, Track, TrackSpec};
 use wildtwin::numerics::envelope::Envelope;
 use wildtwin::numerics::solver::{SparseCholesky, effective_stiffness};
+use wildtwin::numerics::symmetric_pair::SymmetricPair;
 use wildtwin::scenario::presets::builtin_site;
 
 /// Median wall time of `f` over enough runs to fill about `budget`.
@@ -166,6 +168,16 @@ fn main() {
                 rhs.copy_from_slice(&track.gravity);
                 rhs2.copy_from_slice(&track.gravity);
                 envelope.back_substitute_pair(black_box(&mut rhs), &other, &mut rhs2, whole);
+            }),
+            Some((n, "dof")),
+        );
+        let pair = SymmetricPair::new(&track.matrices.mass, &track.matrices.damping);
+        let histories: Vec<[f64; 2]> = track.gravity.iter().map(|&g| [g, -g]).collect();
+        let mut products = vec![[0.0; 2]; n];
+        report(
+            "the Newmark products M h_M and C h_C (per time step: one)",
+            median(budget, || {
+                pair.products(black_box(&histories), &mut products);
             }),
             Some((n, "dof")),
         );
