@@ -4,12 +4,11 @@
 //! substitutions, the mass and damping products, the Newmark updates) are
 //! compiled a second time for AVX2 and FMA (four doubles a vector, x86-64
 //! processors since 2013) and run so where the processor has them
-//! ([`widest`]). The default job takes 0.56x the time so on one thread,
-//! 0.64x on two (README, Benchmarks). Part of that is not the width: on
-//! the machine measured, the baseline build's SSE instructions ran slower
-//! after the C library's AVX string functions (a `copy_from_slice` is one)
-//! than after its SSE ones, and the AVX2 build's VEX-encoded instructions
-//! do not.
+//! ([`widest`]). Without its recording the default job takes 0.56x the
+//! time so on one thread, 0.64x on two (README, Benchmarks), mostly not by
+//! the width: on the machine measured, the baseline build's SSE
+//! instructions ran slower after the C library's AVX string functions (a
+//! `copy_from_slice` calls one), and VEX-encoded instructions do not.
 //!
 //! The two builds give the same values bit for bit: Rust evaluates each
 //! floating-point operation as written, with no contraction of a product
