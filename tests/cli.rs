@@ -3,12 +3,15 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// `wildtwin` with `args`, run from the project's folder.
+fn command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_wildtwin"));
+    command.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    command
+}
+
 fn wildtwin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
+    command(args).output().expect("the binary runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -1074,10 +1077,8 @@ fn receptance_refuses_a_bad_band_or_point_with_status_2() {
 /// `simulate --json` of the default train over 1 m of its pass with the
 /// kernels on `vectors` (`WILDTWIN_VECTORS`).
 fn simulate_on_vectors(vectors: &str) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wildtwin"))
-        .args(["simulate", "--distance-m", "1", "--no-recording", "--json"])
+    command(&["simulate", "--distance-m", "1", "--no-recording", "--json"])
         .env("WILDTWIN_VECTORS", vectors)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the binary runs")
 }
